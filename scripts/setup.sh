@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# One-shot set-up for a fresh Debian machine (run as root, or with the packages present).
+# Idempotent: each step checks whether it is needed first.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_pkgs=()
+# Mesa's off-screen OpenGL for the pyrender reference.
+ldconfig -p | grep -q 'libOSMesa\.so\.8' || need_pkgs+=(libosmesa6)
+# Dr.Jit/Mitsuba abort on Debian's default LLVM 14/15: they need libLLVM >= 16.
+ls /usr/lib/x86_64-linux-gnu/libLLVM-19.so* /usr/lib/*/libLLVM.so.19* >/dev/null 2>&1 || need_pkgs+=(libllvm19)
+if [ "${PHONGREF_BROWSER:-0}" = 1 ]; then
+  command -v chromium >/dev/null 2>&1 || need_pkgs+=(chromium)
+fi
+if ((${#need_pkgs[@]})); then
+  echo "setup: installing Debian packages: ${need_pkgs[*]}"
+  if [ "$(id -u)" != 0 ]; then
+    echo "setup: need root to install ${need_pkgs[*]} (apt-get install -y ${need_pkgs[*]})" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >/dev/null
+fi
+
+PY=${PYTHON:-python3.11}
+command -v "$PY" >/dev/null 2>&1 || PY=python3
+if ! command -v uv >/dev/null 2>&1 && ! "$PY" -m uv --version >/dev/null 2>&1; then
+  echo "setup: installing uv with pip"
+  "$PY" -m pip install -q uv
+fi
+UV="uv"
+command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
+
+export UV_PYTHON_DOWNLOADS=never
+$UV sync -q --python "$(command -v "$PY")" --extra test

@@ -1,0 +1,63 @@
+"""phongref: a reference suite for shading polygonal geometry.
+
+Flat, Gouraud and Phong shading of the Phong reflection model, rendered by a
+Dr.Jit rasterizer and checked against independent references.
+
+>>> import phongref
+>>> scene = phongref.load_scene("validation/scenes/sphere.toml")   # doctest: +SKIP
+>>> image = phongref.render(scene, shading="gouraud")              # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from .errors import PlatformError, SceneError
+from .meshes import Mesh
+from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "render", "render_with_info", "load_scene", "scene_from_dict", "Scene", "Camera", "RenderSettings",
+    "Light", "Material", "Transform", "SceneObject", "Mesh", "SceneError", "PlatformError", "BACKENDS",
+    "__version__",
+]
+
+BACKENDS = ("raster",)
+
+
+def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | None = None,
+                     ssaa: int | None = None, precision: str | None = None, device: str | None = None,
+                     **render_overrides):
+    """Like :func:`render`, and also return a dict of what was computed."""
+    if not isinstance(scene, Scene):
+        raise SceneError("scene", type(scene).__name__, "expected a phongref.Scene (see load_scene)")
+    scene = scene.with_render(shading=shading, ssaa=ssaa, precision=precision, **render_overrides)
+    if backend == "raster":
+        from .raster.pipeline import render_raster
+
+        return render_raster(scene, device=device)
+    raise SceneError("backend", backend, "expected one of " + ", ".join(repr(b) for b in BACKENDS))
+
+
+def render(scene: Scene, *, backend: str = "raster", shading: str | None = None, ssaa: int | None = None,
+           precision: str | None = None, device: str | None = None, **render_overrides):
+    """Render a scene.
+
+    Parameters
+    ----------
+    scene : Scene
+    backend : str
+        ``"raster"`` (the Dr.Jit rasterizer).
+    shading, ssaa, precision : optional
+        Override the scene's ``[render]`` values; other ``[render]`` fields
+        (``interpolation``, ``specular``, ``cull``, ...) may be passed by name too.
+    device : str, optional
+        ``"llvm"`` (CPU) or ``"cuda"``; default ``$PHONGREF_DEVICE`` or ``"llvm"``.
+
+    Returns
+    -------
+    ndarray, [height, width, 3] float32
+        Linear colour, row 0 at the top.
+    """
+    return render_with_info(scene, backend=backend, shading=shading, ssaa=ssaa, precision=precision,
+                            device=device, **render_overrides)[0]

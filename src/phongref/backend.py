@@ -1,0 +1,63 @@
+"""Dr.Jit array types for one device and precision.
+
+All pipeline code is written against a :class:`Types` bundle, so one code path
+runs on the LLVM (CPU) and CUDA (GPU) backends, in single or double precision.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ._platform import check_llvm
+from .errors import SceneError
+
+__all__ = ["Types", "types", "default_device", "DEVICES"]
+
+DEVICES = ("llvm", "cuda")
+
+
+@dataclass(frozen=True)
+class Types:
+    """The Dr.Jit types of one backend; ``Float``/``Array3`` are the working precision."""
+
+    device: str
+    double: bool
+    Float: type
+    Array3: type
+    Float32: type
+    Float64: type
+    UInt32: type
+    UInt64: type
+    Int32: type
+    Bool: type
+
+
+def default_device() -> str:
+    """``$PHONGREF_DEVICE`` if set, else ``"llvm"``."""
+    return os.environ.get("PHONGREF_DEVICE", "llvm")
+
+
+@lru_cache(maxsize=None)
+def types(device: str = "llvm", precision: str = "single") -> Types:
+    """The types for ``device`` ("llvm" | "cuda") and ``precision`` ("single" | "double")."""
+    import drjit as dr
+
+    if device not in DEVICES:
+        raise SceneError("device", device, "expected 'llvm' or 'cuda'")
+    if device == "llvm":
+        check_llvm()
+        import drjit.llvm as m
+    else:
+        if not dr.has_backend(dr.JitBackend.CUDA):
+            raise SceneError("device", device, "no CUDA device is available on this machine")
+        import drjit.cuda as m
+    double = precision == "double"
+    return Types(
+        device=device, double=double,
+        Float=m.Float64 if double else m.Float32,
+        Array3=m.Array3f64 if double else m.Array3f,
+        Float32=m.Float32, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
+        Int32=m.Int32, Bool=m.Bool,
+    )

@@ -1,0 +1,175 @@
+"""Scene assembly: every object's mesh in world space, and what the scene requires.
+
+:func:`requirements` decides, from the scene alone, which terms, light kinds and
+attributes the shading needs; :func:`assemble` then loads and transforms only
+those (vertex normals are not even computed for flat shading, or for a scene
+whose only term is ambient).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+from .meshes import Mesh, generate, load_mesh_file, validate_mesh
+from .normals import face_normals, vertex_normals
+from .scene import Material, Scene
+
+__all__ = ["Needs", "Geometry", "requirements", "assemble", "object_mesh"]
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a scene's shading requires.
+
+    Attributes
+    ----------
+    ambient : bool
+        Some Ra·La product is non-zero.
+    lights : tuple of (bool, bool)
+        Per light: (diffuse term needed, specular term needed).
+    normals : bool
+        Some diffuse or specular term is needed.
+    positions : bool
+        Shading needs surface positions: a point light with a diffuse or
+        specular term, or a specular term seen by a perspective (finite) viewer.
+    vertex_normals : bool
+        Normals are needed and the shading mode interpolates them (Gouraud, Phong).
+    """
+
+    ambient: bool
+    lights: tuple[tuple[bool, bool], ...]
+    normals: bool
+    positions: bool
+    vertex_normals: bool
+
+    def describe(self) -> dict:
+        return {"ambient": self.ambient, "lights": [list(t) for t in self.lights],
+                "normals": self.normals, "positions": self.positions,
+                "vertex_normals": self.vertex_normals}
+
+
+def _any_product(a, b) -> bool:
+    return bool(np.any(np.asarray(a) * np.asarray(b) > 0))
+
+
+def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
+    """The terms and attributes ``scene`` needs (see :class:`Needs`)."""
+    shading = shading or scene.render.shading
+    materials = [o.material for o in scene.objects]
+    ambient = any(_any_product(m.ambient, L.ambient) for m in materials for L in scene.lights)
+    per_light = tuple(
+        (any(_any_product(m.diffuse, L.diffuse) for m in materials),
+         any(_any_product(m.specular, L.specular) for m in materials))
+        for L in scene.lights
+    )
+    normals = any(d or s for d, s in per_light)
+    positions = any(
+        (d or s) and L.kind == "point" for (d, s), L in zip(per_light, scene.lights)
+    ) or (scene.camera.projection == "perspective" and any(s for _, s in per_light))
+    return Needs(ambient, per_light, normals, positions,
+                 vertex_normals=normals and shading in ("gouraud", "phong"))
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """All objects of a scene concatenated, in world space.
+
+    Attributes
+    ----------
+    vertices : ndarray, [n, 3] float64
+    faces : ndarray, [m, 3] int64
+    normals : ndarray, [n, 3] float64 or None
+        Unit vertex normals (zero where none exists); None when not needed.
+    face_object : ndarray, [m] int32
+        Index into ``materials`` per triangle.
+    materials : tuple of Material
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    face_object: np.ndarray
+    materials: tuple[Material, ...]
+
+
+_CACHE: dict = {}
+
+
+def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
+    """The validated mesh of one scene object, in object space (cached per file/generator)."""
+    if isinstance(obj.mesh, Mesh):
+        return validate_mesh(obj.mesh, f"{where}.mesh")
+    if isinstance(obj.mesh, dict):
+        key = ("gen", repr(sorted(obj.mesh.items())))
+        make = lambda: generate(obj.mesh, f"{where}.mesh")  # noqa: E731
+    else:
+        path = Path(obj.mesh)
+        path = path if path.is_absolute() else Path(base_dir) / path
+        try:
+            stamp = path.stat().st_mtime_ns
+        except OSError:
+            raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
+        key = ("file", str(path), stamp)
+        make = lambda: load_mesh_file(path, f"{where}.mesh")  # noqa: E731
+    if key not in _CACHE:
+        if len(_CACHE) > 64:
+            _CACHE.clear()
+        _CACHE[key] = make()
+    return _CACHE[key]
+
+
+def _object_normals(mesh: Mesh, mode: str, where: str) -> np.ndarray:
+    if mode == "file":
+        if mesh.normals is None:
+            raise SceneError(f"{where}.normals", "file", f"the mesh {mesh.name!r} stores no vertex normals; "
+                             "use 'uniform', 'area', 'angle', 'face' or 'analytic'")
+        return mesh.normals
+    if mode == "analytic":
+        if mesh.analytic is None:
+            raise SceneError(f"{where}.normals", "analytic", f"the mesh {mesh.name!r} has no analytic normals "
+                             "(only generators know their exact surface)")
+        return mesh.analytic
+    return vertex_normals(mesh.vertices, mesh.faces, weighting=mode)
+
+
+def assemble(scene: Scene, needs: Needs) -> Geometry:
+    """Load, transform and concatenate the scene's objects; compute normals only if ``needs`` says so."""
+    Vs, Fs, Ns, objs = [], [], [], []
+    offset = 0
+    for i, obj in enumerate(scene.objects):
+        where = f"objects[{i}]"
+        mesh = object_mesh(obj, scene.base_dir, where)
+        V, F = mesh.vertices, mesh.faces
+        N = None
+        if obj.normals == "face":
+            # faceted: every triangle gets its own three vertices carrying its face normal
+            if needs.vertex_normals:
+                N = np.repeat(face_normals(V, F), 3, axis=0)
+            V, F = V[F].reshape(-1, 3), np.arange(3 * len(F), dtype=np.int64).reshape(-1, 3)
+        elif needs.vertex_normals:
+            N = _object_normals(mesh, obj.normals, where)
+        M = obj.transform.matrix()
+        Vw = V @ M[:3, :3].T + M[:3, 3]
+        if not np.isfinite(Vw).all():
+            raise SceneError(f"{where}.transform", obj.transform, "makes vertex positions overflow")
+        if np.linalg.det(M[:3, :3]) < 0:
+            F = F[:, [0, 2, 1]]  # a mirroring transform flips the winding: keep CCW outward
+        if N is not None:
+            normal_matrix = np.linalg.inv(M[:3, :3]).T
+            Nw = N @ normal_matrix.T
+            norm = np.linalg.norm(Nw, axis=1, keepdims=True)
+            Ns.append(np.divide(Nw, norm, out=np.zeros_like(Nw), where=norm > 0))
+        Vs.append(Vw)
+        Fs.append(F + offset)
+        objs.append(np.full(len(F), i, dtype=np.int32))
+        offset += len(V)
+    return Geometry(
+        vertices=np.concatenate(Vs), faces=np.concatenate(Fs),
+        normals=np.concatenate(Ns) if Ns else None,
+        face_object=np.concatenate(objs),
+        materials=tuple(o.material for o in scene.objects),
+    )

@@ -1,0 +1,237 @@
+"""Normal vectors: plane normals, averaged vertex normals, implicit and parametric normals.
+
+numpy in, numpy out. Plane and vertex normals are plain float64 numpy: their
+sums over incident faces run in a fixed order, so the result is bit-identical
+across runs (a Dr.Jit float ``scatter_reduce`` add is order-dependent under
+threads). Implicit (∇f) and parametric (∂p/∂u × ∂p/∂v) normals use Dr.Jit's
+automatic differentiation in float64.
+
+Why AD rather than finite differences: a finite difference needs a step size,
+too large and it measures the secant rather than the tangent (truncation
+error ∝ h²), too small and cancellation in f(p + h) − f(p − h) dominates (round-off
+∝ ε/h). AD evaluates the derivative of the very expression you wrote, exact to
+round-off, with no step to choose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "face_normals", "vertex_normals", "implicit_normals", "parametric_normals",
+    "angular_error", "WEIGHTINGS",
+]
+
+WEIGHTINGS = ("uniform", "area", "angle")
+
+
+def _unit(v: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``v`` normalized; zero (not NaN) where the norm is ≤ ``eps``. Returns (unit, norm)."""
+    norm = np.linalg.norm(v, axis=-1)
+    ok = norm > eps
+    out = np.zeros_like(v)
+    out[ok] = v[ok] / norm[ok, None]
+    return out, norm
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Unit outward normals of counter-clockwise triangles.
+
+    n = normalize((p1 − p0) × (p2 − p0)). The seed writes (p2 − p0) × (p1 − p0):
+    that is the normal for *clockwise* winding (it points the other way).
+
+    Parameters
+    ----------
+    V : ndarray, [n, 3] float
+    F : ndarray, [m, 3] int
+
+    Returns
+    -------
+    ndarray, [m, 3] float64
+        Zero vectors (never NaN) for zero-area faces.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return _unit(np.cross(p1 - p0, p2 - p0))[0]
+
+
+def _corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """[m, 3] interior angle (radians) of each triangle at each of its corners."""
+    P = V[F]                                   # [m, 3, 3]
+    a = np.roll(P, -1, axis=1) - P             # to the next corner
+    b = np.roll(P, 1, axis=1) - P              # to the previous corner
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("mkc,mkc->mk", a, b))
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform") -> np.ndarray:
+    """Vertex normals averaged from the incident faces.
+
+    ``"uniform"`` is the seed's n = (n1 + … + nk) / ‖n1 + … + nk‖ over unit face
+    normals; ``"area"`` weights each face normal by the face's area; ``"angle"``
+    by the corner angle at the vertex (Thürmer & Wüthrich 1998).
+
+    Fallbacks (finite, never NaN): where the weighted sum cancels (a knife edge,
+    ‖sum‖ ≤ 1e-12 × the summed weights) the vertex takes the unit normal of its
+    largest incident face; a vertex that no non-degenerate face uses gets the
+    zero vector (shading then gives it the ambient term only).
+
+    Returns
+    -------
+    ndarray, [n, 3] float64
+    """
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting = {weighting!r}: expected one of {', '.join(WEIGHTINGS)}")
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    unit, double_area = _unit(np.cross(p1 - p0, p2 - p0))
+    if weighting == "uniform":
+        w = np.repeat((double_area > 0).astype(np.float64)[:, None], 3, axis=1)
+    elif weighting == "area":
+        w = np.repeat(0.5 * double_area[:, None], 3, axis=1)
+    else:
+        w = _corner_angles(V, F) * (double_area > 0)[:, None]
+    total = np.zeros_like(V)
+    weight = np.zeros(len(V))
+    for k in range(3):  # fixed order: deterministic sums
+        np.add.at(total, F[:, k], w[:, k, None] * unit)
+        np.add.at(weight, F[:, k], w[:, k])
+    out, norm = _unit(total)
+    cancelled = (weight > 0) & (norm <= 1e-12 * np.maximum(weight, 1e-300))
+    if cancelled.any():
+        best = np.full(len(V), -1.0)
+        for k in range(3):
+            np.maximum.at(best, F[:, k], double_area)
+        for k in range(3):
+            hit = cancelled[F[:, k]] & (double_area == best[F[:, k]]) & (double_area > 0)
+            out[F[hit, k]] = unit[hit]
+    return out
+
+
+# ---- AD normals ------------------------------------------------------------------
+
+def _ad():
+    from ._platform import check_llvm
+
+    check_llvm()
+    import drjit.llvm.ad as ad
+
+    return ad
+
+
+def implicit_normals(f, P: np.ndarray) -> np.ndarray:
+    """Unit normals normalize(∇f) of an implicit surface f(p) = 0, by Dr.Jit AD.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(p) -> Float`` written with Dr.Jit operations on an ``Array3f64`` of
+        points (use ``p.x``, ``p.y``, ``p.z``).
+    P : ndarray, [K, 3] float
+        Points (on or near the surface).
+
+    Returns
+    -------
+    ndarray, [K, 3] float64
+        Zero vectors where ∇f = 0 (a singular point: no normal exists).
+    """
+    import drjit as dr
+
+    ad = _ad()
+    P = np.ascontiguousarray(np.asarray(P, dtype=np.float64))
+    p = ad.Array3f64(P[:, 0], P[:, 1], P[:, 2])
+    dr.enable_grad(p)
+    value = f(p)
+    dr.backward(value)
+    g = np.array(dr.grad(p)).T.reshape(-1, 3)
+    return _unit(g)[0]
+
+
+def _tangents(p, ad, U: np.ndarray, Vp: np.ndarray):
+    """(∂p/∂u, ∂p/∂v) as [K, 3] float64 arrays, by forward-mode AD."""
+    import drjit as dr
+
+    out = []
+    for which in (0, 1):
+        u, v = ad.Float64(U), ad.Float64(Vp)
+        seed = (u, v)[which]
+        dr.enable_grad(seed)
+        q = p(u, v)
+        q = ad.Array3f64(*q) if isinstance(q, (tuple, list)) else q
+        dr.forward(seed)
+        out.append(np.array(dr.grad(q)).T.reshape(-1, 3))
+    return out
+
+
+def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4) -> np.ndarray:
+    """Unit normals normalize(∂p/∂u × ∂p/∂v) of a parametric surface, by Dr.Jit AD.
+
+    Parameters
+    ----------
+    p : callable
+        ``p(u, v)`` returning an ``Array3f64`` (or a tuple of three ``Float64``)
+        of the same backend and AD mode as ``u`` and ``v``, written with Dr.Jit ops.
+    U, Vp : ndarray, [K] float
+        Parameter values.
+    step : float
+        Only used at degenerate points (see Notes).
+
+    Returns
+    -------
+    ndarray, [K, 3] float64
+        The order ∂p/∂u × ∂p/∂v fixes the orientation.
+
+    Notes
+    -----
+    Where the cross product vanishes (a sphere's pole, a cone's apex) the result
+    is the limit normal along the degenerate parameter, by L'Hôpital's rule:
+    if ∂p/∂u vanishes, ∂p/∂u(u, v + s) ≈ s · ∂²p/∂u∂v, so ∂p/∂u is replaced by
+    its value a small step ``s = ±step`` into the sampled parameter range (only
+    its direction is used, which is exact for the usual trigonometric forms),
+    and likewise for ∂p/∂v. A point that is still degenerate gets the zero vector.
+    """
+    ad = _ad()
+    U = np.ascontiguousarray(np.asarray(U, dtype=np.float64).ravel())
+    Vp = np.ascontiguousarray(np.asarray(Vp, dtype=np.float64).ravel())
+    pu, pv = _tangents(p, ad, U, Vp)
+    n, norm = _unit(np.cross(pu, pv))
+    scale = np.linalg.norm(pu, axis=1) * np.linalg.norm(pv, axis=1)
+    bad = norm <= 1e-10 * np.maximum(scale, 1e-300)
+    if bad.any():
+        idx = np.nonzero(bad)[0]
+        su = np.where(U[idx] <= 0.5 * (U.min() + U.max()), step, -step)
+        sv = np.where(Vp[idx] <= 0.5 * (Vp.min() + Vp.max()), step, -step)
+        lpu, lpv = pu[idx], pv[idx]
+        small_u = np.linalg.norm(lpu, axis=1) <= np.linalg.norm(lpv, axis=1)
+        # the vanishing tangent, taken a step into the domain along the other parameter
+        pu_near = _tangents(p, ad, U[idx], Vp[idx] + sv)[0]
+        pv_near = _tangents(p, ad, U[idx] + su, Vp[idx])[1]
+        cross = np.where(small_u[:, None], np.cross(pu_near * np.sign(sv)[:, None], lpv),
+                         np.cross(lpu, pv_near * np.sign(su)[:, None]))
+        n[idx] = _unit(cross)[0]
+    return n
+
+
+def angular_error(A: np.ndarray, B: np.ndarray) -> dict:
+    """Angle between two normal fields, in degrees.
+
+    Parameters
+    ----------
+    A, B : ndarray, [K, 3] float
+
+    Returns
+    -------
+    dict
+        ``max``, ``mean``, ``p50``, ``p95``, ``p99`` (degrees) and ``angles``
+        (the [K] per-normal angles). atan2(‖a × b‖, a · b) stays accurate for
+        tiny angles, where acos(a · b) does not.
+    """
+    A = np.asarray(A, dtype=np.float64)
+    B = np.asarray(B, dtype=np.float64)
+    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(A, B), axis=1), np.einsum("ij,ij->i", A, B)))
+    return {
+        "max": float(ang.max()), "mean": float(ang.mean()),
+        "p50": float(np.percentile(ang, 50)), "p95": float(np.percentile(ang, 95)),
+        "p99": float(np.percentile(ang, 99)), "angles": ang,
+    }

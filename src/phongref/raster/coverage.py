@@ -1,0 +1,191 @@
+"""Coverage: screen-space set-up, bounding-box spans and fragment candidates.
+
+Each primitive's screen bounding box (the pixel centres it may cover) becomes a
+span of candidate fragments; an exclusive prefix sum over the span sizes gives
+every candidate a global index, so the work is the sum of the boxes — never the
+pixels × triangles cross product. Candidates are produced in chunks of at most
+``chunk`` fragments, which bounds memory however large the frame.
+
+Edge functions and the tie-break rule
+-------------------------------------
+A pixel centre p is inside when all three oriented edge functions are positive,
+or zero on an edge that *owns* its boundary. Two rules make a mesh watertight:
+
+* An edge function is always evaluated with the edge's endpoints in a canonical
+  order (lexicographic in (x, y)) and then negated if needed, so the two
+  triangles sharing an edge compute bit-identical values of opposite sign.
+* After orienting each triangle so that its interior is positive, an edge with
+  direction d owns its boundary iff d.y > 0, or d.y = 0 and d.x > 0. The two
+  triangles sharing an edge traverse it in opposite directions, so exactly one
+  owns it: a pixel centre on a shared edge is covered exactly once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import drjit as dr
+
+from ..backend import Types
+from .clip import Prims
+
+__all__ = ["Screen", "Spans", "to_screen", "spans", "fragments", "edge_functions"]
+
+
+@dataclass
+class Screen:
+    """Primitives in screen space (pixels, row 0 at the top), each list indexed by vertex.
+
+    ``x``, ``y``: window coordinates; ``z``: NDC depth in [−1, 1]; ``w``: clip w
+    (for perspective-correct barycentrics); ``sign``: +1 or −1, the sign of the
+    screen-space area (−1 is counter-clockwise in NDC, i.e. front-facing).
+    """
+
+    x: list
+    y: list
+    z: list
+    w: list
+    sign: object
+    width: int
+    height: int
+
+
+@dataclass
+class Spans:
+    """The primitives with a non-empty bounding box, in fragment order.
+
+    ``prim``: index into :class:`Screen`; ``x0``, ``y0``, ``bw``: the box's
+    top-left pixel and width; ``offset``: exclusive prefix sum of the box sizes
+    (UInt64); ``total``: the number of fragment candidates. ``x``, ``y``, ``z``,
+    ``sign``: the screen data gathered in this order.
+    """
+
+    prim: object
+    x0: object
+    y0: object
+    bw: object
+    offset: object
+    total: int
+    x: list
+    y: list
+    z: list
+    sign: object
+
+
+def to_screen(T: Types, prims: Prims, width: int, height: int) -> Screen:
+    """Perspective divide and viewport: pixel centres at (i + 0.5, j + 0.5), row 0 at the top."""
+    xs, ys, zs, ws = [], [], [], []
+    for cx, cy, cz, cw in prims.clip:
+        inv_w = 1.0 / cw  # clipping guarantees w > 0
+        xs.append((cx * inv_w * 0.5 + 0.5) * width)
+        ys.append((0.5 - cy * inv_w * 0.5) * height)
+        zs.append(cz * inv_w)
+        ws.append(cw)
+    area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
+    sign = dr.select(area > 0, T.Float(1.0), dr.select(area < 0, T.Float(-1.0), T.Float(0.0)))
+    return Screen(xs, ys, zs, ws, sign, width, height)
+
+
+def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
+    """Bounding boxes of the primitives that survive culling, and their fragment offsets.
+
+    ``cull="back"`` keeps front-facing primitives (counter-clockwise in NDC);
+    ``"none"`` keeps both; degenerate (zero screen area) ones are always dropped.
+    """
+    W, H = screen.width, screen.height
+    keep = screen.sign < 0 if cull == "back" else screen.sign != 0
+
+    def box(vals, size):
+        lo = dr.minimum(dr.minimum(vals[0], vals[1]), vals[2])
+        hi = dr.maximum(dr.maximum(vals[0], vals[1]), vals[2])
+        # clamp in float first: far off-screen vertices must not overflow the integer cast
+        lo = dr.clip(dr.ceil(lo - 0.5), -1.0, size + 1.0)
+        hi = dr.clip(dr.floor(hi - 0.5), -1.0, size + 1.0)
+        return dr.maximum(T.Int32(lo), 0), dr.minimum(T.Int32(hi), size - 1)
+
+    x0, x1 = box(screen.x, W)
+    y0, y1 = box(screen.y, H)
+    keep &= (x1 >= x0) & (y1 >= y0)
+    prim = dr.compress(keep)
+    gi = lambda a: dr.gather(type(a), a, prim)  # noqa: E731
+    x0, y0, x1, y1 = gi(x0), gi(y0), gi(x1), gi(y1)
+    bw = T.UInt32(x1 - x0 + 1)
+    count = T.UInt64(bw * T.UInt32(y1 - y0 + 1))
+    offset = dr.prefix_sum(count)
+    total = int(dr.sum(count)[0]) if dr.width(count) else 0
+    return Spans(
+        prim=prim, x0=T.UInt32(x0), y0=T.UInt32(y0), bw=bw, offset=offset, total=total,
+        x=[gi(v) for v in screen.x], y=[gi(v) for v in screen.y], z=[gi(v) for v in screen.z],
+        sign=gi(screen.sign),
+    )
+
+
+def _edge(ax, ay, bx, by, px, py):
+    """Edge function of a→b at p, evaluated in canonical endpoint order; and b − a."""
+    swap = (bx < ax) | ((bx == ax) & (by < ay))
+    lx, ly = dr.select(swap, bx, ax), dr.select(swap, by, ay)
+    hx, hy = dr.select(swap, ax, bx), dr.select(swap, ay, by)
+    e = (hx - lx) * (py - ly) - (hy - ly) * (px - lx)
+    return dr.select(swap, -e, e), bx - ax, by - ay
+
+
+def edge_functions(xs, ys, sign, px, py):
+    """Oriented edge functions (positive inside) and the coverage mask.
+
+    ``e[i]`` belongs to the edge opposite vertex i, so ``e[i] / sum(e)`` is the
+    screen-space barycentric weight of vertex i.
+
+    Returns
+    -------
+    (list of 3 Float, Bool)
+    """
+    es, inside = [], None
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        e, dx, dy = _edge(xs[a], ys[a], xs[b], ys[b], px, py)
+        e, dx, dy = e * sign, dx * sign, dy * sign
+        owns = (dy > 0) | ((dy == 0) & (dx > 0))
+        ok = (e > 0) | ((e == 0) & owns)
+        inside = ok if inside is None else inside & ok
+        es.append(e)
+    return es, inside
+
+
+def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int):
+    """Fragment candidates ``[f0, f1)`` with their coverage and depth.
+
+    Returns
+    -------
+    pixel : UInt32, [f1 − f0]
+        Linear pixel index y · width + x.
+    prim : UInt32
+        Index into :class:`Screen` / :class:`~phongref.raster.clip.Prims`.
+    depth : Float
+        NDC depth z/w in [−1, 1], interpolated linearly in screen space.
+    active : Bool
+        Covered (edge test) and not beyond the far plane.
+    sign : Float
+        The primitive's orientation (−1 front-facing).
+    """
+    n = f1 - f0
+    i = dr.arange(T.UInt32, n)
+    # j: which span each candidate belongs to (marks at span starts, then a running sum)
+    marks = dr.zeros(T.UInt32, n)
+    starts = (sp.offset > f0) & (sp.offset < f1)
+    dr.scatter(marks, T.UInt32(1), T.UInt32(sp.offset - f0), active=starts)
+    base = int(dr.count(sp.offset <= f0)[0]) - 1
+    j = T.UInt32(base) + dr.cumsum(marks)
+    local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))
+    bw = dr.gather(T.UInt32, sp.bw, j)
+    row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
+    px = dr.gather(T.UInt32, sp.x0, j) + (local - row * bw)
+    py = dr.gather(T.UInt32, sp.y0, j) + row
+    xs = [dr.gather(T.Float, v, j) for v in sp.x]
+    ys = [dr.gather(T.Float, v, j) for v in sp.y]
+    sign = dr.gather(T.Float, sp.sign, j)
+    es, inside = edge_functions(xs, ys, sign, T.Float(px) + 0.5, T.Float(py) + 0.5)
+    total = es[0] + es[1] + es[2]
+    zs = [dr.gather(T.Float, v, j) for v in sp.z]
+    depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / dr.select(total > 0, total, 1.0)
+    active = inside & (total > 0) & (depth <= 1.0)
+    return py * width + px, dr.gather(T.UInt32, sp.prim, j), depth, active, sign

@@ -1,0 +1,61 @@
+"""Barycentric interpolation at the visible pixels.
+
+For each covered pixel the visible primitive's edge functions are evaluated at
+the pixel centre again, giving screen-space weights λ. Perspective-correct
+weights are b_i = (λ_i / w_i) / Σ_j (λ_j / w_j) (attributes are linear in world
+space, so linear in screen space only after division by w); ``affine`` keeps
+b = λ (GLSL's ``noperspective``). For a piece of a clipped triangle the weights
+are mapped back onto the original triangle through its vertices' weights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import drjit as dr
+
+from ..backend import Types
+from .clip import Prims
+from .coverage import Screen, edge_functions
+from .depth import EMPTY
+
+__all__ = ["Surface", "barycentrics"]
+
+
+@dataclass
+class Surface:
+    """The visible surface at each covered pixel.
+
+    ``pixel``: UInt32 [K] linear pixel index; ``tri``: UInt32 [K] original
+    triangle; ``bary``: list of 3 Float [K], weights of the triangle's vertices 0, 1, 2.
+    """
+
+    pixel: object
+    tri: object
+    bary: list
+
+
+def barycentrics(T: Types, prims: Prims, screen: Screen, vis, *, interpolation: str = "perspective") -> Surface:
+    """Interpolation weights at every pixel with a visible primitive (see module docstring)."""
+    pixel = dr.compress(vis != EMPTY)
+    prim = dr.gather(T.UInt32, vis, pixel)
+    W = screen.width
+    py = pixel // W
+    px = pixel - py * W
+    g = lambda a: dr.gather(T.Float, a, prim)  # noqa: E731
+    xs, ys = [g(v) for v in screen.x], [g(v) for v in screen.y]
+    es, _ = edge_functions(xs, ys, g(screen.sign), T.Float(px) + 0.5, T.Float(py) + 0.5)
+    if interpolation == "perspective":
+        es = [e / g(w) for e, w in zip(es, screen.w)]
+    total = es[0] + es[1] + es[2]
+    total = dr.select(total != 0, total, 1.0)
+    b = [e / total for e in es]
+    if prims.weights is not None:
+        clipped = prim >= prims.n_direct
+        k = prim - prims.n_direct
+        mapped = [T.Float(0.0)] * 3
+        for v in range(3):
+            wv = dr.gather(T.Array3, prims.weights[v], k, active=clipped)
+            mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
+        b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
+    return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b)

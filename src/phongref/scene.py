@@ -1,0 +1,411 @@
+"""The scene model: camera, render settings, lights, objects and materials.
+
+A scene is plain frozen dataclasses. :func:`load_scene` reads a TOML file,
+:func:`scene_from_dict` a dictionary of the same shape; both validate every
+field and raise :class:`~phongref.errors.SceneError` (a ``ValueError``) that
+names the field and the value. Building the dataclasses directly in Python runs
+the same checks (``__post_init__``).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import SceneError
+
+__all__ = [
+    "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
+    "load_scene", "scene_from_dict", "MAX_SAMPLES", "MAX_SIDE",
+]
+
+#: Largest number of samples (width × height × ssaa²) one frame may hold. The
+#: visibility buffer costs 8 bytes a sample; 2**26 samples is 512 MiB.
+MAX_SAMPLES = 1 << 26
+#: Largest image side in samples (width × ssaa, height × ssaa).
+MAX_SIDE = 16384
+
+SHADINGS = ("flat", "gouraud", "phong")
+SPECULARS = ("phong", "blinn")
+INTERPOLATIONS = ("perspective", "affine")
+PRECISIONS = ("single", "double")
+PROJECTIONS = ("perspective", "orthographic")
+LIGHT_KINDS = ("point", "directional")
+NORMALS = ("file", "face", "uniform", "area", "angle", "analytic")
+CULLS = ("back", "none")
+
+
+# ---- field checks (each names the field and the value) ----------------------
+
+def _number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SceneError(path, value, "expected a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SceneError(path, value, "must be finite")
+    if integer and value != int(value):
+        raise SceneError(path, value, "expected an integer")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise SceneError(path, value, f"must be {'>' if lo_open else '>='} {lo:g}")
+    if hi is not None and value > hi:
+        raise SceneError(path, value, f"must be <= {hi:g}")
+    return int(value) if integer else value
+
+
+def _vec3(path: str, value, *, nonneg=False) -> tuple[float, float, float]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
+        raise SceneError(path, value, "expected a list of 3 numbers")
+    out = tuple(_number(f"{path}[{i}]", v, lo=0.0 if nonneg else None) for i, v in enumerate(value))
+    return out  # type: ignore[return-value]
+
+
+def _choice(path: str, value, allowed) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise SceneError(path, value, "expected one of " + ", ".join(repr(a) for a in allowed))
+    return value
+
+
+def _bool(path: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise SceneError(path, value, "expected true or false")
+    return value
+
+
+# ---- the nouns ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole (perspective) or orthographic camera, OpenGL conventions.
+
+    The camera looks from ``eye`` towards ``target``; ``up`` fixes the roll.
+    ``fov_y`` is the full vertical field of view in degrees (perspective);
+    ``ortho_height`` the visible height in world units (orthographic).
+    ``width`` × ``height`` is the output image size in pixels.
+    """
+
+    projection: str = "perspective"
+    eye: tuple[float, float, float] = (0.0, 0.0, 3.0)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    fov_y: float = 60.0
+    ortho_height: float = 2.0
+    near: float = 0.1
+    far: float = 100.0
+    width: int = 256
+    height: int = 256
+
+    def __post_init__(self):
+        p = "camera"
+        set_ = object.__setattr__
+        set_(self, "projection", _choice(f"{p}.projection", self.projection, PROJECTIONS))
+        for name in ("eye", "target", "up"):
+            set_(self, name, _vec3(f"{p}.{name}", getattr(self, name)))
+        set_(self, "fov_y", _number(f"{p}.fov_y", self.fov_y, lo=0.0, lo_open=True))
+        if self.fov_y >= 180.0:
+            raise SceneError(f"{p}.fov_y", self.fov_y, "must be < 180 degrees")
+        set_(self, "ortho_height", _number(f"{p}.ortho_height", self.ortho_height, lo=0.0, lo_open=True))
+        set_(self, "near", _number(f"{p}.near", self.near, lo=0.0, lo_open=True))
+        set_(self, "far", _number(f"{p}.far", self.far, lo=0.0, lo_open=True))
+        if not self.far > self.near:
+            raise SceneError(f"{p}.far", self.far, f"must be greater than camera.near = {self.near:g}")
+        for name in ("width", "height"):
+            set_(self, name, _number(f"{p}.{name}", getattr(self, name), lo=1, hi=MAX_SIDE, integer=True))
+        view = np.subtract(self.target, self.eye)
+        if not np.linalg.norm(view) > 0.0:
+            raise SceneError(f"{p}.eye", self.eye, "equals camera.target: the view direction is undefined")
+        up = np.asarray(self.up)
+        if not np.linalg.norm(up) > 0.0:
+            raise SceneError(f"{p}.up", self.up, "is the zero vector")
+        side = np.cross(view / np.linalg.norm(view), up / np.linalg.norm(up))
+        if np.linalg.norm(side) < 1e-9:
+            raise SceneError(f"{p}.up", self.up, "is parallel to the view direction (camera.target - camera.eye)")
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """How to render: shading mode, specular form, interpolation, sampling, precision.
+
+    Options beyond the scene-file minimum: ``cull`` (``"back"`` drops
+    triangles facing away from the camera, as OpenGL with ``GL_CULL_FACE``;
+    ``"none"`` keeps them), ``renormalize`` (Phong shading renormalizes the
+    interpolated normal; switching it off only shows why it must), ``clamp``
+    (clamp each sample to [0, 1] before the SSAA box filter, like a fixed-point
+    framebuffer).
+    """
+
+    shading: str = "phong"
+    specular: str = "phong"
+    interpolation: str = "perspective"
+    ssaa: int = 1
+    precision: str = "single"
+    background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cull: str = "back"
+    renormalize: bool = True
+    clamp: bool = True
+
+    def __post_init__(self):
+        p = "render"
+        set_ = object.__setattr__
+        set_(self, "shading", _choice(f"{p}.shading", self.shading, SHADINGS))
+        set_(self, "specular", _choice(f"{p}.specular", self.specular, SPECULARS))
+        set_(self, "interpolation", _choice(f"{p}.interpolation", self.interpolation, INTERPOLATIONS))
+        set_(self, "ssaa", _number(f"{p}.ssaa", self.ssaa, lo=1, hi=16, integer=True))
+        set_(self, "precision", _choice(f"{p}.precision", self.precision, PRECISIONS))
+        set_(self, "background", _vec3(f"{p}.background", self.background))
+        set_(self, "cull", _choice(f"{p}.cull", self.cull, CULLS))
+        set_(self, "renormalize", _bool(f"{p}.renormalize", self.renormalize))
+        set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
+
+
+@dataclass(frozen=True)
+class Light:
+    """A point light (``position``) or a directional light (``direction`` it travels).
+
+    ``ambient``, ``diffuse`` and ``specular`` are La, Ld and Ls (linear RGB).
+    No distance attenuation.
+    """
+
+    kind: str = "point"
+    position: tuple[float, float, float] | None = None
+    direction: tuple[float, float, float] | None = None
+    ambient: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    diffuse: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    specular: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    where: str = field(default="light", compare=False, repr=False)
+
+    def __post_init__(self):
+        p = self.where
+        set_ = object.__setattr__
+        set_(self, "kind", _choice(f"{p}.kind", self.kind, LIGHT_KINDS))
+        if self.kind == "point":
+            if self.position is None:
+                raise SceneError(f"{p}.position", None, "a point light needs a position")
+            set_(self, "position", _vec3(f"{p}.position", self.position))
+        else:
+            if self.direction is None:
+                raise SceneError(f"{p}.direction", None, "a directional light needs a direction")
+            set_(self, "direction", _vec3(f"{p}.direction", self.direction))
+            if not np.linalg.norm(self.direction) > 0.0:
+                raise SceneError(f"{p}.direction", self.direction, "is the zero vector")
+        for name in ("ambient", "diffuse", "specular"):
+            set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
+
+
+@dataclass(frozen=True)
+class Material:
+    """Phong material: Ra, Rd, Rs (linear RGB) and the shininess exponent α ≥ 0."""
+
+    ambient: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    diffuse: tuple[float, float, float] = (0.7, 0.7, 0.7)
+    specular: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    shininess: float = 32.0
+    where: str = field(default="material", compare=False, repr=False)
+
+    def __post_init__(self):
+        p = self.where
+        set_ = object.__setattr__
+        for name in ("ambient", "diffuse", "specular"):
+            set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
+        set_(self, "shininess", _number(f"{p}.shininess", self.shininess, lo=0.0))
+
+
+@dataclass(frozen=True)
+class Transform:
+    """Model transform: scale, then rotate (degrees about x, then y, then z), then translate."""
+
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotate_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float | tuple[float, float, float] = 1.0
+    where: str = field(default="transform", compare=False, repr=False)
+
+    def __post_init__(self):
+        p = self.where
+        set_ = object.__setattr__
+        set_(self, "translate", _vec3(f"{p}.translate", self.translate))
+        set_(self, "rotate_deg", _vec3(f"{p}.rotate_deg", self.rotate_deg))
+        if isinstance(self.scale, (list, tuple, np.ndarray)):
+            s = _vec3(f"{p}.scale", self.scale)
+        else:
+            s = (_number(f"{p}.scale", self.scale),) * 3
+        if any(c == 0.0 for c in s):
+            raise SceneError(f"{p}.scale", self.scale, "must be non-zero")
+        set_(self, "scale", s)
+
+    def matrix(self) -> np.ndarray:
+        """The 4×4 float64 model matrix."""
+        rx, ry, rz = np.radians(self.rotate_deg)
+        cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        M = np.eye(4)
+        M[:3, :3] = Rz @ Ry @ Rx @ np.diag(self.scale)
+        M[:3, 3] = self.translate
+        return M
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One mesh in the scene.
+
+    ``mesh`` is a path (relative to the scene file), a generator table such as
+    ``{"generator": "icosphere", "subdivisions": 3}``, or a
+    :class:`phongref.meshes.Mesh` built in Python.
+    """
+
+    mesh: Any
+    normals: str = "file"
+    transform: Transform = field(default_factory=Transform)
+    material: Material = field(default_factory=Material)
+    name: str = ""
+    where: str = field(default="object", compare=False, repr=False)
+
+    def __post_init__(self):
+        from .meshes import Mesh
+
+        p = self.where
+        if not isinstance(self.mesh, (str, dict, Mesh)) or (isinstance(self.mesh, str) and not self.mesh):
+            raise SceneError(f"{p}.mesh", self.mesh, "expected a file path, a generator table or a Mesh")
+        object.__setattr__(self, "normals", _choice(f"{p}.normals", self.normals, NORMALS))
+        if not isinstance(self.transform, Transform):
+            raise SceneError(f"{p}.transform", self.transform, "expected a Transform")
+        if not isinstance(self.material, Material):
+            raise SceneError(f"{p}.material", self.material, "expected a Material")
+        if not isinstance(self.name, str):
+            raise SceneError(f"{p}.name", self.name, "expected a string")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete scene: one camera, render settings, lights and objects."""
+
+    camera: Camera = field(default_factory=Camera)
+    render: RenderSettings = field(default_factory=RenderSettings)
+    lights: tuple[Light, ...] = ()
+    objects: tuple[SceneObject, ...] = ()
+    base_dir: Path = field(default_factory=Path.cwd, compare=False)
+    name: str = "scene"
+
+    def __post_init__(self):
+        object.__setattr__(self, "lights", tuple(self.lights))
+        object.__setattr__(self, "objects", tuple(self.objects))
+        if not self.objects:
+            raise SceneError("objects", [], "a scene needs at least one object")
+        for i, light in enumerate(self.lights):
+            if not isinstance(light, Light):
+                raise SceneError(f"lights[{i}]", light, "expected a Light")
+        for i, obj in enumerate(self.objects):
+            if not isinstance(obj, SceneObject):
+                raise SceneError(f"objects[{i}]", obj, "expected a SceneObject")
+        k = self.render.ssaa
+        samples = self.camera.width * self.camera.height * k * k
+        if samples > MAX_SAMPLES or max(self.camera.width, self.camera.height) * k > MAX_SIDE:
+            raise SceneError(
+                "camera.width × camera.height × render.ssaa²",
+                f"{self.camera.width}×{self.camera.height}×{k}²",
+                f"{samples} samples exceed the memory bound of {MAX_SAMPLES} samples "
+                f"(and {MAX_SIDE} per side); lower the resolution or the SSAA factor",
+            )
+
+    def with_render(self, **overrides) -> "Scene":
+        """A copy with some render settings replaced (``None`` values are ignored)."""
+        overrides = {k: v for k, v in overrides.items() if v is not None}
+        return replace(self, render=replace(self.render, **overrides)) if overrides else self
+
+
+# ---- reading dictionaries and TOML files -------------------------------------
+
+def _table(path: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise SceneError(path, value, "expected a table")
+    return value
+
+
+def _known(path: str, table: dict, cls, extra=()) -> dict:
+    allowed = {f.name for f in fields(cls) if f.name not in ("where", "base_dir")} | set(extra)
+    for key in table:
+        if key not in allowed:
+            where = f"{path}.{key}" if path else str(key)
+            raise SceneError(where, table[key], "unknown key; allowed: " + ", ".join(sorted(allowed)))
+    return dict(table)
+
+
+def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str = "scene") -> Scene:
+    """Build and validate a :class:`Scene` from a dictionary shaped like the TOML file.
+
+    Raises
+    ------
+    SceneError
+        For any unknown key, wrong type or invalid value, naming the field.
+    """
+    data = _table("scene", data)
+    _known("", data, Scene, extra=("name",))
+    camera = Camera(**_known("camera", _table("camera", data.get("camera", {})), Camera))
+    render = RenderSettings(**_known("render", _table("render", data.get("render", {})), RenderSettings))
+    lights_in = data.get("lights", [])
+    if not isinstance(lights_in, list):
+        raise SceneError("lights", lights_in, "expected an array of tables ([[lights]])")
+    lights = [
+        Light(**_known(f"lights[{i}]", _table(f"lights[{i}]", t), Light), where=f"lights[{i}]")
+        for i, t in enumerate(lights_in)
+    ]
+    objects_in = data.get("objects", [])
+    if not isinstance(objects_in, list):
+        raise SceneError("objects", objects_in, "expected an array of tables ([[objects]])")
+    objects = []
+    for i, t in enumerate(objects_in):
+        p = f"objects[{i}]"
+        t = _known(p, _table(p, t), SceneObject)
+        if "mesh" not in t:
+            raise SceneError(f"{p}.mesh", None, "every object needs a mesh")
+        mat = _known(f"{p}.material", _table(f"{p}.material", t.pop("material", {})), Material)
+        xf = _known(f"{p}.transform", _table(f"{p}.transform", t.pop("transform", {})), Transform)
+        objects.append(SceneObject(
+            material=Material(**mat, where=f"{p}.material"),
+            transform=Transform(**xf, where=f"{p}.transform"),
+            where=p, **t,
+        ))
+    scene_name = data.get("name", name)
+    if not isinstance(scene_name, str):
+        raise SceneError("name", scene_name, "expected a string")
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    return Scene(camera=camera, render=render, lights=tuple(lights), objects=tuple(objects),
+                 base_dir=base, name=scene_name)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file (TOML).
+
+    Parameters
+    ----------
+    path : str or Path
+        The scene file. Mesh paths inside it are relative to its folder.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        Missing or unreadable file, TOML syntax error, or any invalid field.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError("scene file", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError("scene file", str(path), f"is not valid TOML ({exc})") from None
+    return scene_from_dict(data, base_dir=path.resolve().parent, name=path.stem)
