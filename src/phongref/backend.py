@@ -61,3 +61,13 @@ def types(device: str = "llvm", precision: str = "single") -> Types:
         Float32=m.Float32, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
         Int32=m.Int32, Bool=m.Bool,
     )
+
+
+def concat(parts):
+    """Concatenate flat Dr.Jit arrays, skipping empty ones (``dr.concat`` rejects them)."""
+    import drjit as dr
+
+    parts = [p for p in parts if dr.width(p) > 0]
+    if not parts:
+        raise ValueError("concat: nothing to concatenate")
+    return parts[0] if len(parts) == 1 else dr.concat(parts)

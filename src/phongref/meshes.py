@@ -115,7 +115,8 @@ def load_mesh_file(path: str | Path, where: str = "mesh") -> Mesh:
         with open(path, "rb") as f:
             kwargs = mesh_loaders[file_type](f, file_type=file_type)
         parts = [kwargs] if "vertices" in kwargs else list(kwargs.get("geometry", {}).values())
-        if len(parts) != 1 or kwargs.get("graph"):
+        moved = any(not np.allclose(edge.get("matrix", np.eye(4)), np.eye(4)) for edge in kwargs.get("graph") or [])
+        if len(parts) != 1 or moved:
             # Several parts or a scene graph: let trimesh apply the transforms (normals are dropped).
             tm = trimesh.load(path, force="mesh", process=False)
             parts = [{"vertices": tm.vertices, "faces": tm.faces}]

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types
+from ..backend import Types, concat
 
 __all__ = ["Prims", "clip_near"]
 
@@ -36,7 +36,8 @@ class Prims:
         The original triangle of each primitive.
     n_direct : int
         Primitives ``[0, n_direct)`` are original triangles; the rest are pieces of cut ones.
-    weights : list of 3 Array3, each [S − n_direct], or None
+    weights : list of 3 lists of 3 Float, each [S − n_direct], or None
+        ``weights[v][j]``: weight of original vertex j in piece vertex v.
         Weights of each piece vertex over its original triangle's vertices 0, 1, 2.
     """
 
@@ -145,13 +146,13 @@ def clip_near(T: Types, clip, faces) -> Prims:
         ]
         quad = dr.compress(~one_in)
         second = [(p_ka, w_ka), (cb, wb), (p_bk, w_bk)]
-        second = [(tuple(dr.gather(T.Float, c, quad) for c in p), dr.gather(T.Array3, w, quad))
+        second = [(tuple(dr.gather(T.Float, c, quad) for c in p), [dr.gather(T.Float, w[j], quad) for j in range(3)])
                   for p, w in second]
         clip_out = [
-            tuple(dr.concat([clip_out[v][i], first[v][0][i], second[v][0][i]]) for i in range(4))
+            tuple(concat([clip_out[v][i], first[v][0][i], second[v][0][i]]) for i in range(4))
             for v in range(3)
         ]
-        weights = [dr.concat([first[v][1], second[v][1]]) for v in range(3)]
+        weights = [[concat([first[v][1][j], second[v][1][j]]) for j in range(3)] for v in range(3)]
         tri_out += [crossing, dr.gather(T.UInt32, crossing, quad)]
-    tri = dr.concat(tri_out) if len(tri_out) > 1 else tri_out[0]
+    tri = concat(tri_out) if any(dr.width(t) for t in tri_out) else direct
     return Prims(clip=clip_out, tri=tri, n_direct=n_direct, weights=weights)

@@ -75,6 +75,9 @@ class Spans:
 def to_screen(T: Types, prims: Prims, width: int, height: int) -> Screen:
     """Perspective divide and viewport: pixel centres at (i + 0.5, j + 0.5), row 0 at the top."""
     xs, ys, zs, ws = [], [], [], []
+    if prims.count == 0:
+        empty = T.Float()
+        return Screen([empty] * 3, [empty] * 3, [empty] * 3, [empty] * 3, empty, width, height)
     for cx, cy, cz, cw in prims.clip:
         inv_w = 1.0 / cw  # clipping guarantees w > 0
         xs.append((cx * inv_w * 0.5 + 0.5) * width)
@@ -93,6 +96,8 @@ def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
     ``"none"`` keeps both; degenerate (zero screen area) ones are always dropped.
     """
     W, H = screen.width, screen.height
+    if dr.width(screen.sign) == 0:
+        return _no_spans(T)
     keep = screen.sign < 0 if cull == "back" else screen.sign != 0
 
     def box(vals, size):
@@ -107,6 +112,8 @@ def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
     y0, y1 = box(screen.y, H)
     keep &= (x1 >= x0) & (y1 >= y0)
     prim = dr.compress(keep)
+    if dr.width(prim) == 0:
+        return _no_spans(T)
     gi = lambda a: dr.gather(type(a), a, prim)  # noqa: E731
     x0, y0, x1, y1 = gi(x0), gi(y0), gi(x1), gi(y1)
     bw = T.UInt32(x1 - x0 + 1)
@@ -118,6 +125,12 @@ def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
         x=[gi(v) for v in screen.x], y=[gi(v) for v in screen.y], z=[gi(v) for v in screen.z],
         sign=gi(screen.sign),
     )
+
+
+def _no_spans(T: Types) -> Spans:
+    empty_f, empty_u = T.Float(), T.UInt32()
+    return Spans(prim=empty_u, x0=empty_u, y0=empty_u, bw=empty_u, offset=T.UInt64(), total=0,
+                 x=[empty_f] * 3, y=[empty_f] * 3, z=[empty_f] * 3, sign=empty_f)
 
 
 def _edge(ax, ay, bx, by, px, py):

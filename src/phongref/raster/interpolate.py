@@ -38,6 +38,8 @@ class Surface:
 def barycentrics(T: Types, prims: Prims, screen: Screen, vis, *, interpolation: str = "perspective") -> Surface:
     """Interpolation weights at every pixel with a visible primitive (see module docstring)."""
     pixel = dr.compress(vis != EMPTY)
+    if dr.width(pixel) == 0:
+        return Surface(pixel=pixel, tri=T.UInt32(), bary=[T.Float()] * 3)
     prim = dr.gather(T.UInt32, vis, pixel)
     W = screen.width
     py = pixel // W
@@ -55,7 +57,7 @@ def barycentrics(T: Types, prims: Prims, screen: Screen, vis, *, interpolation: 
         k = prim - prims.n_direct
         mapped = [T.Float(0.0)] * 3
         for v in range(3):
-            wv = dr.gather(T.Array3, prims.weights[v], k, active=clipped)
+            wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
     return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b)

@@ -83,14 +83,17 @@ def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAU
     dg = DeviceGeometry.upload(T, geo)
     surface, stats = rasterize(T, scene, dg, chunk=chunk)
     ctx = Lighting(scene, needs, scene.render.specular, highlight_guard=highlight_guard)
-    colour = shade_surface(T, dg, ctx, surface.tri, surface.bary, mode=scene.render.shading,
-                           renormalize=scene.render.renormalize)
+    colour = None
+    if stats["covered"]:
+        colour = shade_surface(T, dg, ctx, surface.tri, surface.bary, mode=scene.render.shading,
+                               renormalize=scene.render.renormalize)
     cam, k = scene.camera, scene.render.ssaa
     W, H = cam.width * k, cam.height * k
     out = []
     for c in range(3):
         channel = dr.full(T.Float32, float(scene.render.background[c]), W * H)
-        dr.scatter(channel, T.Float32(colour[c]), surface.pixel)
+        if colour is not None:
+            dr.scatter(channel, T.Float32(colour[c]), surface.pixel)
         if scene.render.clamp:
             channel = dr.clip(channel, 0.0, 1.0)
         out.append(box_filter(T, channel, cam.width, cam.height, k))

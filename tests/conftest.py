@@ -1,0 +1,71 @@
+"""Shared fixtures: small scenes, and a numpy evaluation of the model written independently."""
+
+from __future__ import annotations
+
+import os
+
+import drjit as dr
+import numpy as np
+import pytest
+
+from phongref import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+from phongref.meshes import Mesh
+
+SLOW = os.environ.get("PHONGREF_SLOW") == "1"
+
+
+def pytest_collection_modifyitems(config, items):
+    if SLOW:
+        return
+    skip = pytest.mark.skip(reason="exhaustive variant: PHONGREF_SLOW=1 runs it (CI runs the bounded sample)")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture(params=["llvm", "cuda"])
+def device(request):
+    """Each Dr.Jit backend this machine has (CUDA is skipped without a GPU)."""
+    backend = {"llvm": dr.JitBackend.LLVM, "cuda": dr.JitBackend.CUDA}[request.param]
+    if not dr.has_backend(backend):
+        pytest.skip(f"no {request.param} backend on this machine")
+    return request.param
+
+
+def make_scene(*, mesh=None, objects=None, lights=None, camera=None, **render) -> Scene:
+    if objects is None:
+        objects = (SceneObject(mesh=mesh or {"generator": "icosphere", "subdivisions": 2}, normals="analytic"),)
+    if lights is None:
+        lights = (Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.2, 0.2, 0.2)),)
+    return Scene(camera=camera or Camera(width=64, height=64), render=RenderSettings(**render),
+                 lights=tuple(lights), objects=tuple(objects))
+
+
+def triangle_mesh(P, normals=None) -> Mesh:
+    P = np.asarray(P, dtype=float)
+    return Mesh(P, np.array([[0, 1, 2]]), None if normals is None else np.asarray(normals, float), None, "tri")
+
+
+def unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None):
+    """The Phong model in numpy, float64, written from the formula (not from phongref.shade)."""
+    p, n = np.atleast_2d(p), unit(np.atleast_2d(n))
+    out = np.zeros_like(p)
+    v = unit(eye - p) if viewer_dir is None else np.broadcast_to(-unit(viewer_dir), p.shape)
+    for L in lights:
+        out += np.multiply(material.ambient, L.ambient)
+        l = unit(np.subtract(L.position, p)) if L.kind == "point" else np.broadcast_to(-unit(L.direction), p.shape)
+        ndl = np.sum(n * l, axis=-1, keepdims=True)
+        out += np.multiply(material.diffuse, L.diffuse) * np.maximum(ndl, 0)
+        if specular == "phong":
+            x = np.sum(v * (2 * ndl * n - l), axis=-1, keepdims=True)
+        else:
+            x = np.sum(n * unit(l + v), axis=-1, keepdims=True)
+        s = np.where(ndl > 0, np.maximum(x, 0) ** material.shininess, 0.0)
+        out += np.multiply(material.specular, L.specular) * s
+    return out

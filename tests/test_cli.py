@@ -1,0 +1,45 @@
+"""The command line: exit codes, one-line errors, files written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+from click.testing import CliRunner
+from PIL import Image
+
+from phongref.cli import main
+
+from test_scene import TOML
+
+
+def test01_render_png_and_exr(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(TOML)
+    out, exr = tmp_path / "o.png", tmp_path / "o.exr"
+    result = CliRunner().invoke(main, ["render", str(scene), "-o", str(out), "--shading", "flat", "--ssaa", "2",
+                                       "--exr", str(exr)])
+    assert result.exit_code == 0, result.output
+    img = np.asarray(Image.open(out))
+    assert img.shape == (10, 20, 3) and img.max() > 0
+    assert exr.stat().st_size > 100
+
+
+def test02_bad_input_is_one_line_and_exit_2(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(TOML.replace('shading = "gouraud"', 'shading = "toon"'))
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.png")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "render.shading" in lines[0] and "toon" in lines[0]
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(tmp_path / "nope.toml"), "-o", "x.png"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test03_version_and_help():
+    runner = CliRunner()
+    assert runner.invoke(main, ["--version"]).output.startswith("phongref, version")
+    assert "render" in runner.invoke(main, ["--help"]).output

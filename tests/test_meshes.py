@@ -1,0 +1,82 @@
+"""Meshes: generators' winding, files through trimesh (normals kept), and mesh validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+import phongref
+from phongref import SceneError, SceneObject
+from phongref.meshes import GENERATORS, Mesh, generate, load_mesh_file, validate_mesh
+from phongref.normals import face_normals
+
+from conftest import make_scene
+
+
+@pytest.mark.parametrize("name", [*GENERATORS, "cone"])
+def test01_generators_wind_ccw_outward(name):
+    m = generate({"generator": name})
+    fn = face_normals(m.vertices, m.faces)
+    corner = m.analytic[m.faces].mean(axis=1)
+    assert np.all(np.einsum("ij,ij->i", fn, corner) > 0.5)
+    assert np.allclose(np.linalg.norm(m.analytic, axis=1), 1.0)
+
+
+def test02_face_orientation_agrees_with_trimesh():
+    m = generate({"generator": "torus", "rows": 6, "cols": 9})
+    tm = trimesh.Trimesh(m.vertices, m.faces, process=False)
+    assert np.allclose(face_normals(m.vertices, m.faces), tm.face_normals, atol=1e-12)
+
+
+@pytest.mark.parametrize("ext", ["ply", "obj", "off", "stl", "glb"])
+def test03_files_round_trip(tmp_path, ext):
+    tm = trimesh.creation.icosphere(subdivisions=1)
+    normals = np.array(tm.vertex_normals)
+    path = tmp_path / f"m.{ext}"
+    kwargs = {"ply": {"vertex_normal": True}, "obj": {"include_normals": True}}.get(ext, {})
+    tm.export(path, **kwargs)
+    mesh = load_mesh_file(path)
+    assert len(mesh.faces) == 80
+    if ext in ("ply", "obj"):
+        assert mesh.normals is not None and np.allclose(np.linalg.norm(mesh.normals, axis=1), 1, atol=1e-5)
+    if ext == "ply":
+        assert np.allclose(mesh.normals, normals, atol=1e-6)
+    scene = make_scene(objects=(SceneObject(mesh=str(path), normals="file" if ext in ("ply", "obj") else "uniform"),))
+    assert (phongref.render(scene) > 0).any()
+
+
+def test04_file_normals_missing_is_a_clear_error(tmp_path):
+    path = tmp_path / "m.stl"
+    trimesh.creation.box().export(path)
+    with pytest.raises(SceneError, match="stores no vertex normals") as info:
+        phongref.render(make_scene(objects=(SceneObject(mesh=str(path), normals="file"),)))
+    assert info.value.field == "objects[0].normals"
+
+
+def test05_unreadable_file(tmp_path):
+    path = tmp_path / "junk.ply"
+    path.write_bytes(b"ply\nthis is not a mesh\n")
+    with pytest.raises(SceneError, match="cannot be read|no triangles"):
+        load_mesh_file(path)
+    with pytest.raises(SceneError, match="unsupported mesh format"):
+        (tmp_path / "x.abc").write_text("x")
+        load_mesh_file(tmp_path / "x.abc")
+
+
+V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+
+
+@pytest.mark.parametrize("mesh, field", [
+    (Mesh(np.array([[0, 0, 0], [np.nan, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]])), "mesh.vertices[1]"),
+    (Mesh(V, np.array([[0, 1, 3]])), "mesh.faces[0]"),
+    (Mesh(V, np.array([[0, -1, 2]])), "mesh.faces[0]"),
+    (Mesh(V, np.array([[0, 1, 2, 0]])), "mesh.faces"),
+    (Mesh(V, np.zeros((0, 3), int)), "mesh.faces"),
+    (Mesh(V, np.array([[0, 1, 2]]), np.array([[0, 0, 1], [0, 0, np.inf], [0, 0, 1]])), "mesh.normals[1]"),
+    (Mesh(V, np.array([[0, 1, 2]]), np.zeros((2, 3))), "mesh.normals"),
+])
+def test06_validation(mesh, field):
+    with pytest.raises(SceneError) as info:
+        validate_mesh(mesh)
+    assert info.value.field == field

@@ -1,0 +1,96 @@
+"""The whole pipeline: SSAA, precision, several objects and lights, and computing only what is asked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import phongref
+from phongref import Camera, Light, Material, SceneObject, Transform
+from phongref.raster.pipeline import render_raster
+
+from conftest import make_scene
+
+
+def test01_ssaa_is_the_box_filter_of_the_larger_image(device):
+    scene = make_scene(ssaa=3)
+    small = phongref.render(scene, device=device)
+    big_scene = make_scene(camera=Camera(width=64 * 3, height=64 * 3), ssaa=1)
+    big = phongref.render(big_scene, device=device)
+    expect = big.reshape(64, 3, 64, 3, 3).mean(axis=(1, 3))
+    assert np.abs(small - expect).max() < 1e-6
+    assert 0.01 < np.mean((small > 0) & (small < 1)) and (small != small.round()).any()
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test02_single_and_double_agree(shading, device):
+    a = phongref.render(make_scene(shading=shading, precision="single"), device=device)
+    b = phongref.render(make_scene(shading=shading, precision="double"), device=device)
+    assert (a > 0).any(-1).mean() > 0.2
+    assert np.abs(a - b).max() < 1e-4
+
+
+def test03_several_objects_and_lights():
+    objs = (SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                        material=Material(diffuse=(0.8, 0.1, 0.1)), transform=Transform(translate=(-0.8, 0, 0))),
+            SceneObject(mesh={"generator": "cube"}, normals="face", material=Material(diffuse=(0.1, 0.1, 0.8)),
+                        transform=Transform(translate=(0.9, 0, 0), rotate_deg=(30, 40, 0), scale=0.8)))
+    lights = (Light(kind="point", position=(-2, 2, 2), diffuse=(1, 0.9, 0.8)),
+              Light(kind="directional", direction=(1, -0.5, -1), diffuse=(0.3, 0.3, 0.5), ambient=(0.1, 0.1, 0.1)))
+    img = phongref.render(make_scene(objects=objs, lights=lights))
+    left, right = img[:, :28], img[:, 36:]
+    assert left[..., 0].max() > 0.5 and left[..., 2].max() < 0.9   # the red sphere
+    assert right[..., 2].max() > 0.3 and right[..., 0].max() < 0.7  # the blue cube
+
+
+def test04_nothing_visible_gives_the_background():
+    cam = Camera(eye=(0, 0, 3), target=(0, 0, 6), width=16, height=16)  # looking away
+    img, info = render_raster(make_scene(camera=cam, background=(0.1, 0.2, 0.3)))
+    assert info["covered"] == 0
+    assert np.allclose(img, [0.1, 0.2, 0.3])
+
+
+def test05_flat_does_not_compute_vertex_normals(monkeypatch):
+    import phongref.geometry as geometry
+
+    def forbidden(*a, **k):
+        raise AssertionError("vertex normals were computed for flat shading")
+
+    monkeypatch.setattr(geometry, "vertex_normals", forbidden)
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform")
+    img, info = render_raster(make_scene(objects=(obj,), shading="flat"))
+    assert (img > 0).any() and not info["needs"]["vertex_normals"]
+    with pytest.raises(AssertionError, match="vertex normals"):
+        render_raster(make_scene(objects=(obj,), shading="phong"))
+
+
+def test06_only_the_needed_terms():
+    dark = Material(ambient=(0.3, 0.2, 0.1), diffuse=(0, 0, 0), specular=(0, 0, 0))
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform", material=dark)
+    img, info = render_raster(make_scene(objects=(obj,), shading="phong"))
+    assert info["needs"] == {"ambient": True, "lights": [[False, False]], "normals": False,
+                             "positions": False, "vertex_normals": False}
+    covered = (img > 0).any(-1)
+    assert np.allclose(img[covered], np.multiply((0.3, 0.2, 0.1), 0.2), atol=1e-7)
+    # diffuse only, directional light, orthographic viewer: no positions needed
+    lam = Material(ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5), specular=(0, 0, 0))
+    lights = (Light(kind="directional", direction=(0, 0, -1)),)
+    _, info = render_raster(make_scene(objects=(SceneObject(mesh={"generator": "cube"}, normals="face", material=lam),),
+                                       lights=lights, camera=Camera(projection="orthographic")))
+    assert info["needs"]["positions"] is False and info["needs"]["lights"] == [[True, False]]
+    # specular with a perspective viewer needs positions even for a directional light
+    _, info = render_raster(make_scene(lights=lights))
+    assert info["needs"]["positions"] is True
+
+
+def test07_affine_differs_from_perspective_only_under_perspective():
+    obj = SceneObject(mesh={"generator": "plane", "size": 4.0}, normals="analytic",
+                      transform=Transform(rotate_deg=(-70, 0, 0)))
+    lights = (Light(kind="point", position=(0, 1, 0.5)),)
+    a = phongref.render(make_scene(objects=(obj,), lights=lights, shading="phong"))
+    b = phongref.render(make_scene(objects=(obj,), lights=lights, shading="phong", interpolation="affine"))
+    assert np.abs(a - b).max() > 0.01
+    ortho = Camera(projection="orthographic", ortho_height=4.0)
+    c = phongref.render(make_scene(objects=(obj,), lights=lights, camera=ortho, shading="phong"))
+    d = phongref.render(make_scene(objects=(obj,), lights=lights, camera=ortho, shading="phong", interpolation="affine"))
+    assert np.abs(c - d).max() < 1e-6

@@ -1,0 +1,91 @@
+"""Coverage: watertight, no double hits, exact ties owned once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from phongref import Camera, SceneObject, Transform
+from phongref.meshes import Mesh
+from phongref.raster.pipeline import coverage_counts
+
+from conftest import make_scene
+
+
+def _convex_mesh(seed: int, n: int) -> Mesh:
+    rng = np.random.default_rng(seed)
+    hull = trimesh.convex.convex_hull(rng.normal(size=(n, 3)))
+    return Mesh(np.array(hull.vertices), np.array(hull.faces), None, None, "hull")
+
+
+views = st.tuples(
+    st.floats(-np.pi, np.pi), st.floats(-1.2, 1.2),  # azimuth, elevation
+    st.floats(3.0, 8.0),                            # distance
+    st.sampled_from(["perspective", "orthographic"]),
+    st.integers(17, 61), st.integers(17, 61),       # width, height
+)
+
+
+def _camera(view) -> Camera:
+    az, el, dist, projection, w, h = view
+    eye = dist * np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
+    return Camera(projection=projection, eye=tuple(eye), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0),
+                  fov_y=50.0, ortho_height=5.0, width=w, height=h, near=0.05)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31), n=st.integers(5, 60), view=views)
+def test01_random_convex_meshes_are_covered_exactly_once(seed, n, view):
+    """Inside the silhouette of a closed convex mesh every pixel centre has exactly one front hit and one back hit."""
+    scene = make_scene(objects=(SceneObject(mesh=_convex_mesh(seed, n), normals="face"),), camera=_camera(view))
+    front, back = coverage_counts(scene)
+    silhouette = (front + back) > 0
+    cracks = int(np.sum(silhouette & ((front == 0) | (back == 0))))
+    doubles = int(np.sum((front > 1) | (back > 1)))
+    assert silhouette.sum() > 0
+    assert cracks == 0 and doubles == 0, (cracks, doubles)
+
+
+@settings(max_examples=15, deadline=None)
+@given(view=views, rows=st.integers(3, 12))
+def test02_closed_torus_enters_as_often_as_it_leaves(view, rows):
+    """A closed non-convex mesh: every pixel centre crosses as many front faces as back faces."""
+    obj = SceneObject(mesh={"generator": "torus", "rows": rows, "cols": 2 * rows + 1}, normals="face",
+                      transform=Transform(rotate_deg=(30.0, 10.0, 0.0)))
+    front, back = coverage_counts(make_scene(objects=(obj,), camera=_camera(view)))
+    assert (front + back).sum() > 0
+    assert np.array_equal(front, back)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test03_vertices_on_pixel_centres_tie_break(seed):
+    """A grid whose vertices and edges pass exactly through pixel centres: interior pixels covered once."""
+    rng = np.random.default_rng(seed)
+    W = H = 48
+    n = 8  # quads per side; vertex k sits on the pixel centre 8.5 + 4k (window space)
+    xs = (4 * np.arange(n + 1) + 0.5 + 8) / W * 2 - 1  # NDC x of pixel centres 8.5, 12.5, ...
+    X, Y = np.meshgrid(xs, xs)
+    V = np.stack([X.ravel(), Y.ravel(), np.zeros(X.size)], -1)
+    F = []
+    for r in range(n):
+        for c in range(n):
+            a, b, d, e = r * (n + 1) + c, r * (n + 1) + c + 1, (r + 1) * (n + 1) + c + 1, (r + 1) * (n + 1) + c
+            F += [(a, b, d), (a, d, e)] if rng.random() < 0.5 else [(a, b, e), (b, d, e)]
+    mesh = Mesh(V, np.array(F), None, None, "grid")
+    camera = Camera(projection="orthographic", eye=(0, 0, 1), ortho_height=2.0, width=W, height=H)
+    front, back = coverage_counts(make_scene(objects=(SceneObject(mesh=mesh, normals="face"),), camera=camera))
+    assert back.sum() == 0
+    # window x of the vertices: 8.5 + 4k; window y (row 0 at the top): 39.5 − 4k — all on pixel centres
+    interior = front[8:39, 9:40]
+    assert interior.size == 31 * 31
+    assert front.max() == 1  # boundary ties are owned at most once too
+    assert np.all(interior == 1)
+
+
+@pytest.mark.slow
+@settings(max_examples=400, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(5, 200), view=views)
+def test04_exhaustive_convex(seed, n, view):
+    test01_random_convex_meshes_are_covered_exactly_once.hypothesis.inner_test(seed, n, view)

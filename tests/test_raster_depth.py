@@ -1,0 +1,67 @@
+"""Depth test: nearest wins, independent of triangle order, bit-identical across runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import phongref
+from phongref import SceneObject, Transform
+from phongref.meshes import Mesh, generate
+
+from conftest import make_scene
+
+
+def _two_spheres(perm=None):
+    m = generate({"generator": "icosphere", "subdivisions": 2})
+    F = m.faces if perm is None else m.faces[perm]
+    mesh = Mesh(m.vertices, F, None, m.analytic, "s")
+    return (SceneObject(mesh=mesh, normals="analytic", transform=Transform(translate=(-0.4, 0, 0))),
+            SceneObject(mesh=mesh, normals="analytic", transform=Transform(translate=(0.5, 0.1, -0.6))))
+
+
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test01_triangle_order_does_not_matter(precision, device):
+    base = phongref.render(make_scene(objects=_two_spheres(), precision=precision), device=device)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        perm = rng.permutation(320)
+        other = phongref.render(make_scene(objects=_two_spheres(perm)[::-1], precision=precision), device=device)
+        assert np.array_equal(base, other)
+    assert (base > 0).any(-1).mean() > 0.3
+
+
+def test02_nearest_wins(device):
+    """A red sphere in front of a blue one: the overlap is red."""
+    from phongref import Material
+
+    red = SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                      material=Material(ambient=(1, 0, 0), diffuse=(0, 0, 0), specular=(0, 0, 0)))
+    blue = SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                       transform=Transform(translate=(1.2, 0, -2), scale=1.5),
+                       material=Material(ambient=(0, 0, 1), diffuse=(0, 0, 0), specular=(0, 0, 0)))
+    from phongref import Light
+
+    lights = (Light(kind="directional", direction=(0, 0, -1), ambient=(1, 1, 1)),)
+    for objs in ((red, blue), (blue, red)):
+        img = phongref.render(make_scene(objects=objs, lights=lights), device=device)
+        assert np.array_equal(img[32, 32], [1, 0, 0])
+        assert (img[..., 2] == 1).sum() > 100  # the blue sphere shows around the red one
+
+
+def test03_bit_identical_across_runs(device):
+    scene = make_scene(objects=_two_spheres(), ssaa=2)
+    a = phongref.render(scene, device=device)
+    b = phongref.render(scene, device=device)
+    assert a.tobytes() == b.tobytes()
+
+
+def test04_chunked_equals_unchunked():
+    """The fragment chunking (memory bound) does not change the image."""
+    from phongref.raster.pipeline import render_raster
+
+    scene = make_scene(objects=_two_spheres())
+    a, info = render_raster(scene)
+    b, _ = render_raster(scene, chunk=997)
+    assert info["fragments"] > 997 * 3
+    assert np.array_equal(a, b)
