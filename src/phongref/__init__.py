@@ -22,7 +22,7 @@ __all__ = [
     "__version__",
 ]
 
-BACKENDS = ("raster",)
+BACKENDS = ("raster", "pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf")
 
 
 def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | None = None,
@@ -36,6 +36,18 @@ def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | No
         from .raster.pipeline import render_raster
 
         return render_raster(scene, device=device)
+    if backend in ("pyrender", "pyrender-seed"):
+        from .references.opengl import render_opengl
+
+        return render_opengl(scene, seed=backend == "pyrender-seed"), {}
+    if backend == "mitsuba":
+        from .references.mitsuba import render_mitsuba
+
+        return render_mitsuba(scene), {}
+    if backend == "mitsuba-bsdf":
+        from .references.mitsuba import render_mitsuba_bsdf
+
+        return render_mitsuba_bsdf(scene), {}
     raise SceneError("backend", backend, "expected one of " + ", ".join(repr(b) for b in BACKENDS))
 
 
@@ -47,7 +59,10 @@ def render(scene: Scene, *, backend: str = "raster", shading: str | None = None,
     ----------
     scene : Scene
     backend : str
-        ``"raster"`` (the Dr.Jit rasterizer).
+        ``"raster"`` (the Dr.Jit rasterizer), ``"pyrender"`` (OpenGL via OSMesa
+        running phongref's GLSL), ``"pyrender-seed"`` (the seed's own shaders),
+        ``"mitsuba"`` (Mitsuba 3 ray casting with phongref's model) or
+        ``"mitsuba-bsdf"`` (Mitsuba's own BSDFs and integrator).
     shading, ssaa, precision : optional
         Override the scene's ``[render]`` values; other ``[render]`` fields
         (``interpolation``, ``specular``, ``cull``, ...) may be passed by name too.

@@ -40,8 +40,11 @@ def default_device() -> str:
 
 
 @lru_cache(maxsize=None)
-def types(device: str = "llvm", precision: str = "single") -> Types:
-    """The types for ``device`` ("llvm" | "cuda") and ``precision`` ("single" | "double")."""
+def types(device: str = "llvm", precision: str = "single", *, ad: bool = False) -> Types:
+    """The types for ``device`` ("llvm" | "cuda") and ``precision`` ("single" | "double").
+
+    ``ad=True`` gives the autodiff-enabled types (those Mitsuba's ``*_ad_rgb`` variants use).
+    """
     import drjit as dr
 
     if device not in DEVICES:
@@ -49,10 +52,13 @@ def types(device: str = "llvm", precision: str = "single") -> Types:
     if device == "llvm":
         check_llvm()
         import drjit.llvm as m
+        import drjit.llvm.ad as m_ad
     else:
         if not dr.has_backend(dr.JitBackend.CUDA):
             raise SceneError("device", device, "no CUDA device is available on this machine")
         import drjit.cuda as m
+        import drjit.cuda.ad as m_ad
+    m = m_ad if ad else m
     double = precision == "double"
     return Types(
         device=device, double=double,

@@ -5,7 +5,7 @@ Library code raises; only :mod:`phongref.cli` turns these into exit codes.
 
 from __future__ import annotations
 
-__all__ = ["SceneError", "PlatformError"]
+__all__ = ["SceneError", "PlatformError", "BackendError"]
 
 
 class SceneError(ValueError):
@@ -26,6 +26,10 @@ class SceneError(ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field} = {_short(value)}: {reason}")
+
+
+class BackendError(RuntimeError):
+    """A reference renderer failed on one case (crash, hang or driver error): that case's error."""
 
 
 class PlatformError(RuntimeError):

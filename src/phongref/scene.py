@@ -139,7 +139,8 @@ class RenderSettings:
     ``"none"`` keeps them), ``renormalize`` (Phong shading renormalizes the
     interpolated normal; switching it off only shows why it must), ``clamp``
     (clamp each sample to [0, 1] before the SSAA box filter, like a fixed-point
-    framebuffer).
+    framebuffer) and ``highlight_guard`` (spec = 0 where n·l ≤ 0; the seed's own
+    shaders have no such guard, so their equivalent setting switches it off).
     """
 
     shading: str = "phong"
@@ -151,6 +152,7 @@ class RenderSettings:
     cull: str = "back"
     renormalize: bool = True
     clamp: bool = True
+    highlight_guard: bool = True
 
     def __post_init__(self):
         p = "render"
@@ -164,6 +166,7 @@ class RenderSettings:
         set_(self, "cull", _choice(f"{p}.cull", self.cull, CULLS))
         set_(self, "renormalize", _bool(f"{p}.renormalize", self.renormalize))
         set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
+        set_(self, "highlight_guard", _bool(f"{p}.highlight_guard", self.highlight_guard))
 
 
 @dataclass(frozen=True)

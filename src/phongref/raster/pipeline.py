@@ -65,8 +65,7 @@ def box_filter(T: Types, channel, width: int, height: int, k: int):
     return acc * (1.0 / (k * k))
 
 
-def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK,
-                  highlight_guard: bool = True):
+def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK):
     """Render ``scene`` with the Dr.Jit rasterizer.
 
     Returns
@@ -82,7 +81,7 @@ def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAU
     geo = assemble(scene, needs)
     dg = DeviceGeometry.upload(T, geo)
     surface, stats = rasterize(T, scene, dg, chunk=chunk)
-    ctx = Lighting(scene, needs, scene.render.specular, highlight_guard=highlight_guard)
+    ctx = Lighting(scene, needs, scene.render.specular, highlight_guard=scene.render.highlight_guard)
     colour = None
     if stats["covered"]:
         colour = shade_surface(T, dg, ctx, surface.tri, surface.bary, mode=scene.render.shading,

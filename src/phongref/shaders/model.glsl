@@ -1,0 +1,45 @@
+// The Phong reflection model, as in docs/conventions.md. Included after the #version line.
+// Defines: BLINN (n·h instead of v·r), ORTHO (viewer at infinity), GUARD (spec = 0 where n·l <= 0).
+#define MAX_LIGHTS 8
+uniform vec3 cam_pos;                // set by pyrender
+uniform vec3 view_to_viewer;         // ORTHO: unit vector towards the viewer
+uniform int n_lights;
+uniform vec4 light_vec[MAX_LIGHTS];  // w = 1: point light position; w = 0: unit vector towards the light
+uniform vec3 light_ambient[MAX_LIGHTS];
+uniform vec3 light_diffuse[MAX_LIGHTS];
+uniform vec3 light_specular[MAX_LIGHTS];
+uniform vec3 mat_ambient;
+uniform vec3 mat_diffuse;
+uniform vec3 mat_specular;
+uniform float mat_shininess;
+
+vec3 safe_normalize(vec3 v) {
+    float d = dot(v, v);
+    return d > 0.0 ? v / sqrt(d) : vec3(0.0);
+}
+
+vec3 phong_model(vec3 p, vec3 n) {
+#ifdef ORTHO
+    vec3 v = view_to_viewer;
+#else
+    vec3 v = safe_normalize(cam_pos - p);
+#endif
+    vec3 c = vec3(0.0);
+    for (int i = 0; i < n_lights; ++i) {
+        c += mat_ambient * light_ambient[i];
+        vec3 l = light_vec[i].w > 0.5 ? safe_normalize(light_vec[i].xyz - p) : light_vec[i].xyz;
+        float ndl = dot(n, l);
+        c += mat_diffuse * light_diffuse[i] * max(ndl, 0.0);
+#ifdef BLINN
+        float x = dot(n, safe_normalize(l + v));
+#else
+        float x = dot(v, 2.0 * ndl * n - l);
+#endif
+        float s = mat_shininess == 0.0 ? 1.0 : (x > 0.0 ? exp2(mat_shininess * log2(x)) : 0.0);
+#ifdef GUARD
+        if (ndl <= 0.0) s = 0.0;
+#endif
+        c += mat_specular * light_specular[i] * s;
+    }
+    return c;
+}

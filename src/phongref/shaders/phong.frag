@@ -1,0 +1,12 @@
+INTERP in vec3 frag_position;
+INTERP in vec3 frag_normal;
+out vec4 out_color;
+
+void main() {
+#ifdef NO_RENORMALIZE
+    vec3 n = frag_normal;
+#else
+    vec3 n = safe_normalize(frag_normal);
+#endif
+    out_color = vec4(phong_model(frag_position, n), 1.0);
+}
