@@ -79,6 +79,9 @@ def validate_mesh(mesh: Mesh, where: str = "mesh") -> Mesh:
         i = int(np.argmax((F >= len(V)).any(axis=1)))
         raise SceneError(f"{where}.faces[{i}]", F[i].tolist(), f"index out of range for {len(V)} vertices")
     _finite_rows(where, V, "vertices")
+    if np.abs(V).max() > 1e18:
+        i = int(np.argmax(np.abs(V).max(axis=1)))
+        raise SceneError(f"{where}.vertices[{i}]", V[i].tolist(), "must be within ±1e18")
     normals = {}
     for what in ("normals", "analytic"):
         N = getattr(mesh, what)

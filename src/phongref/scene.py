@@ -29,6 +29,8 @@ __all__ = [
 MAX_SAMPLES = 1 << 26
 #: Largest image side in samples (width × ssaa, height × ssaa).
 MAX_SIDE = 16384
+#: Largest magnitude of any number in a scene (products of two stay far from overflow).
+MAX_MAGNITUDE = 1e18
 
 SHADINGS = ("flat", "gouraud", "phong")
 SPECULARS = ("phong", "blinn")
@@ -48,6 +50,8 @@ def _number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False)
     value = float(value)
     if not math.isfinite(value):
         raise SceneError(path, value, "must be finite")
+    if abs(value) > MAX_MAGNITUDE:
+        raise SceneError(path, value, f"must be within ±{MAX_MAGNITUDE:g}")
     if integer and value != int(value):
         raise SceneError(path, value, "expected an integer")
     if lo is not None and (value <= lo if lo_open else value < lo):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["box_filter", "split_objects"]
+__all__ = ["box_filter", "split_objects", "coverage_scene", "coverage_mask"]
 
 
 def box_filter(image: np.ndarray, k: int) -> np.ndarray:
@@ -30,3 +30,30 @@ def split_objects(geo):
         remap[used] = np.arange(len(used))
         out.append((geo.vertices[used], remap[F], None if geo.normals is None else geo.normals[used]))
     return out
+
+
+def coverage_scene(scene):
+    """``scene`` with every object white and ambient-only under one ambient light, on black.
+
+    Rendered by any backend (``mitsuba-bsdf`` included), covered pixels are 1 and
+    the rest 0: a coverage mask that does not depend on how the surface is lit.
+    """
+    from dataclasses import replace
+
+    from ..scene import Light, Material
+
+    white = Material(ambient=(1.0, 1.0, 1.0), diffuse=(1.0, 1.0, 1.0), specular=(0.0, 0.0, 0.0), shininess=1.0)
+    light = Light(kind="directional", direction=(0.0, 0.0, -1.0), ambient=(1.0, 1.0, 1.0), diffuse=(0.0, 0.0, 0.0),
+                  specular=(0.0, 0.0, 0.0))
+    objects = tuple(replace(o, material=white) for o in scene.objects)
+    render = replace(scene.render, background=(0.0, 0.0, 0.0), ssaa=1, clamp=True,
+                     shading="flat" if scene.render.shading == "flat" else "phong")
+    return replace(scene, objects=objects, lights=(light,), render=render)
+
+
+def coverage_mask(scene, backend: str):
+    """[H, W] bool: the pixel centres ``backend`` covers (see :func:`coverage_scene`)."""
+    from .. import render
+
+    name = "pyrender" if backend == "pyrender-seed" else backend
+    return render(coverage_scene(scene), backend=name)[..., 0] > 0.5

@@ -37,11 +37,14 @@ MAX_LIGHTS = 8  # model.glsl
 class _Worker:
     """``python -m phongref.references._gl_worker`` with pickles over its stdin/stdout."""
 
+    #: The worker's command line (tests point it at a crashing or hanging stand-in).
+    COMMAND = ("-m", "phongref.references._gl_worker")
+
     def __init__(self):
         from ._gl_worker import _Pipe
 
         self.log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty driver cannot block the worker
-        self.proc = subprocess.Popen([sys.executable, "-m", "phongref.references._gl_worker"],
+        self.proc = subprocess.Popen([sys.executable, *self.COMMAND],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log)
         self.pipe = _Pipe(self.proc.stdout, self.proc.stdin)
 
@@ -72,7 +75,12 @@ class _Worker:
                 self.proc.wait(2)
             except (OSError, ValueError, subprocess.TimeoutExpired):
                 self.proc.kill()
-                self.proc.wait()
+        self.proc.wait()
+        for f in (self.proc.stdin, self.proc.stdout, self.log):
+            try:
+                f.close()
+            except OSError:
+                pass
 
 
 _worker: _Worker | None = None

@@ -1,0 +1,101 @@
+"""Image comparison metrics: SSIM, PSNR, FLIP, absolute errors, 1-LSB agreement, coverage IoU.
+
+Images are [H, W, 3] float arrays in linear colour, compared as they are
+(clamped to [0, 1], the range every backend writes) unless a case says otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "LSB"]
+
+#: One step of an 8-bit framebuffer.
+LSB = 1.0 / 255.0
+
+
+def _prep(a: np.ndarray, b: np.ndarray):
+    a = np.clip(np.asarray(a, dtype=np.float64), 0.0, 1.0)
+    b = np.clip(np.asarray(b, dtype=np.float64), 0.0, 1.0)
+    if a.shape != b.shape or a.ndim != 3:
+        raise ValueError(f"images must both be [H, W, C]: {a.shape} vs {b.shape}")
+    return a, b
+
+
+def ssim(a: np.ndarray, b: np.ndarray, *, full: bool = False):
+    """Mean SSIM (Wang et al. 2004: Gaussian weights σ = 1.5, data_range = 1), and the map if ``full``.
+
+    Returns
+    -------
+    float, or (float, ndarray [H, W]) with ``full=True`` (the map averaged over channels).
+    """
+    from skimage.metrics import structural_similarity
+
+    a, b = _prep(a, b)
+    if min(a.shape[:2]) < 7:
+        value = float(1.0 - np.abs(a - b).mean())  # too small for the 11×11 window: fall back to 1 − MAE
+        return (value, 1.0 - np.abs(a - b).mean(-1)) if full else value
+    mean, smap = structural_similarity(a, b, data_range=1.0, channel_axis=2, gaussian_weights=True, sigma=1.5,
+                                       use_sample_covariance=False, full=True)
+    return (float(mean), smap.mean(axis=-1)) if full else float(mean)
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    """Peak signal-to-noise ratio in dB for data range 1 (``inf`` for identical images)."""
+    a, b = _prep(a, b)
+    mse = float(np.mean((a - b) ** 2))
+    return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
+
+
+def flip(reference: np.ndarray, test: np.ndarray, *, full: bool = False):
+    """Mean LDR FLIP error (NVIDIA ꟻLIP, linear inputs), and the [H, W] error map if ``full``."""
+    import flip_evaluator
+
+    a, b = _prep(reference, test)
+    emap, mean, _ = flip_evaluator.evaluate(a.astype(np.float32), b.astype(np.float32), "LDR",
+                                            inputsRGB=False, applyMagma=False)
+    emap = np.asarray(emap, dtype=np.float64).reshape(a.shape[:2])
+    return (float(mean), emap) if full else float(mean)
+
+
+def coverage_iou(mask_a: np.ndarray, mask_b: np.ndarray) -> float:
+    """Intersection over union of two coverage masks; 0 when both are empty (blank never agrees)."""
+    a, b = np.asarray(mask_a, bool), np.asarray(mask_b, bool)
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 0.0
+
+
+def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_reference=None,
+            maps: bool = False) -> dict:
+    """Every metric for one image pair.
+
+    Parameters
+    ----------
+    test, reference : ndarray, [H, W, 3] float
+    mask_test, mask_reference : ndarray, [H, W] bool, optional
+        Coverage masks; with both, ``iou`` and ``coverage`` are reported.
+    maps : bool
+        Also return ``error_map`` (max abs error over channels), ``ssim_map`` and ``flip_map``.
+
+    Returns
+    -------
+    dict
+        ``ssim``, ``psnr``, ``flip``, ``max_abs``, ``mean_abs``, ``within_1lsb`` (fraction of
+        pixels whose every channel is within 1/255), and ``iou``, ``coverage`` (covered
+        fraction of the reference) when masks are given.
+    """
+    a, b = _prep(test, reference)
+    err = np.abs(a - b).max(axis=-1)
+    s, smap = ssim(a, b, full=True)
+    f, fmap = flip(b, a, full=True)
+    out = {
+        "ssim": s, "psnr": psnr(a, b), "flip": f,
+        "max_abs": float(err.max()), "mean_abs": float(np.abs(a - b).mean()),
+        "within_1lsb": float(np.mean(err <= LSB + 1e-9)),
+    }
+    if mask_test is not None and mask_reference is not None:
+        out["iou"] = coverage_iou(mask_test, mask_reference)
+        out["coverage"] = float(np.mean(mask_reference))
+    if maps:
+        out.update(error_map=err, ssim_map=smap, flip_map=fmap)
+    return out

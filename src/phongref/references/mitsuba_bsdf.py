@@ -1,0 +1,238 @@
+"""``mitsuba-bsdf``: the model from Mitsuba's own physics, sharing none of phongref's shading code.
+
+Mitsuba's stock ``direct`` integrator is run on one ray through each sample
+position (pixel centres, as every other backend):
+
+* **diffuse**: the stock ``diffuse`` BSDF (reflectance Rd) under a stock
+  ``directional`` emitter of irradiance π·Ld reflects Rd·Ld·cosθ.
+* **ambient**: a stock ``constant`` emitter of radiance L seen through a
+  diffuse BSDF reflects Rd·L on an unoccluded (convex) surface; L = ΣLa·Ra/Rd
+  gives Ra·ΣLa.
+* **specular**: a Python BSDF registered with ``mi.register_bsdf``
+  (``phongref_phong``) adds Rs·q·spec/π to Rd/π (times cosθ), where Ls = q·Ld.
+
+Each directional light is its own pass (a delta light: one emitter sample is
+exact) and the ambient pass uses BSDF sampling only (cosine sampling of a
+diffuse BSDF under a constant emitter has zero variance): the image is noise-free.
+
+What it can represent, and refuses otherwise with a SceneError:
+
+* one object, and it must be convex (no shadows, no occluded sky);
+* directional lights only (Mitsuba's point emitter has 1/r² falloff);
+* ambient and specular terms not both present (the constant emitter would be
+  reflected by the specular lobe too);
+* Ra a multiple of Rd per channel, and Ls = q·Ld with one q for every light;
+* shading ``phong`` (Mitsuba shades with its interpolated normal), or ``flat``
+  with face normals when there is no specular term (then per-fragment and
+  per-centroid evaluation agree); perspective-correct interpolation.
+"""
+
+from __future__ import annotations
+
+import drjit as dr
+import numpy as np
+
+from ..errors import SceneError
+from ..geometry import assemble, requirements
+from ..normals import face_normals
+from ..scene import Scene
+from .mitsuba import _finish, _mesh, _pixel_rays, _sensor, mitsuba_module
+
+__all__ = ["render_mitsuba_bsdf", "check_supported"]
+
+_CURRENT: dict = {}
+_REGISTERED = False
+
+
+def check_supported(scene: Scene) -> None:
+    """Raise SceneError unless ``mitsuba-bsdf`` can represent ``scene`` (see the module docstring)."""
+    r = scene.render
+    if len(scene.objects) != 1:
+        raise SceneError("objects", f"{len(scene.objects)} objects", "mitsuba-bsdf represents one convex object only")
+    for i, L in enumerate(scene.lights):
+        if L.kind != "directional":
+            raise SceneError(f"lights[{i}].kind", L.kind, "mitsuba-bsdf represents directional lights only")
+    needs = requirements(scene)
+    specular = any(s for _, s in needs.lights)
+    if needs.ambient and specular:
+        raise SceneError("objects[0].material", "ambient and specular",
+                         "mitsuba-bsdf cannot show both (its sky would be reflected by the specular lobe)")
+    if r.shading == "gouraud" or (r.shading == "flat" and specular):
+        raise SceneError("render.shading", r.shading, "mitsuba-bsdf shades per fragment: use phong (or flat without a specular term)")
+    if r.interpolation != "perspective":
+        raise SceneError("render.interpolation", r.interpolation, "a ray tracer interpolates perspective-correctly only")
+    m = scene.objects[0].material
+    Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
+    if needs.ambient and np.any((Ra > 0) & (Rd <= 0)):
+        raise SceneError("objects[0].material.diffuse", m.diffuse, "mitsuba-bsdf needs Rd > 0 where Ra > 0")
+    if specular:
+        _specular_ratio(scene)
+
+
+def _specular_ratio(scene: Scene) -> np.ndarray:
+    """q with Ls = q·Ld for every light (per channel)."""
+    q = None
+    for i, L in enumerate(scene.lights):
+        Ld, Ls = np.asarray(L.diffuse), np.asarray(L.specular)
+        if np.any((Ls > 0) & (Ld <= 0)):
+            raise SceneError(f"lights[{i}].diffuse", L.diffuse, "mitsuba-bsdf needs Ld > 0 where Ls > 0")
+        qi = np.divide(Ls, Ld, out=np.zeros(3), where=Ld > 0)
+        if q is not None and not np.allclose(qi, q):
+            raise SceneError(f"lights[{i}].specular", L.specular, "mitsuba-bsdf needs one ratio Ls/Ld for all lights")
+        q = qi
+    return q if q is not None else np.zeros(3)
+
+
+def _register(mi) -> None:
+    global _REGISTERED
+    if _REGISTERED:
+        return
+
+    class PhongBSDF(mi.BSDF):
+        """Rd/π + Rs·q·spec/π (phongref's model under irradiance π·Ld), cosine-weighted."""
+
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            p = _CURRENT
+            self.rd = mi.Color3f(*map(float, p["rd"]))
+            self.rs = mi.Color3f(*map(float, p["rs"] * p["q"]))
+            self.alpha = float(p["alpha"])
+            self.blinn = p["blinn"]
+            self.guard = p["guard"]
+            flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
+            self.m_components = [flags]
+            self.m_flags = flags
+
+        def _value(self, si, wo):
+            wi = si.wi
+            ndl = mi.Frame3f.cos_theta(wo)
+            if self.blinn:
+                x = mi.Frame3f.cos_theta(dr.normalize(wi + wo))
+            else:
+                x = 2.0 * ndl * mi.Frame3f.cos_theta(wi) - dr.dot(wi, wo)
+            spec = mi.Float(1.0) if self.alpha == 0 else dr.select(
+                x > 0, dr.exp2(self.alpha * dr.log2(dr.select(x > 0, x, 1.0))), 0.0)
+            if self.guard:
+                spec = dr.select(ndl > 0, spec, 0.0)
+            value = (self.rd * dr.maximum(ndl, 0.0) + self.rs * spec) * dr.inv_pi
+            return dr.select(mi.Frame3f.cos_theta(wi) > 0, value, 0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            return self._value(si, wo)
+
+        def pdf(self, ctx, si, wo, active=True):
+            return mi.warp.square_to_cosine_hemisphere_pdf(wo)
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            return self._value(si, wo), self.pdf(ctx, si, wo, active)
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            wo = mi.warp.square_to_cosine_hemisphere(sample2)
+            bs = mi.BSDFSample3f()
+            bs.wo = wo
+            bs.pdf = mi.warp.square_to_cosine_hemisphere_pdf(wo)
+            bs.eta = 1.0
+            bs.sampled_type = mi.UInt32(+mi.BSDFFlags.DiffuseReflection)
+            bs.sampled_component = mi.UInt32(0)
+            value = self._value(si, wo) / dr.select(bs.pdf > 0, bs.pdf, 1.0)
+            return bs, dr.select(bs.pdf > 0, value, 0.0)
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return "PhongBSDF[phongref]"
+
+    mi.register_bsdf("phongref_phong", lambda props: PhongBSDF(props))
+    _REGISTERED = True
+
+
+def _convex(V: np.ndarray, F: np.ndarray) -> bool:
+    import trimesh
+
+    return bool(trimesh.Trimesh(V, F, process=True).is_convex)
+
+
+def _pass(mi, mesh_dict: dict, emitter: dict, sensor, rays, *, emitter_samples: int, bsdf_samples: int):
+    scene = mi.load_dict({"type": "scene", "mesh": mesh_dict, "light": emitter})
+    integrator = mi.load_dict({"type": "direct", "emitter_samples": emitter_samples, "bsdf_samples": bsdf_samples})
+    sampler = mi.load_dict({"type": "independent", "sample_count": 1})
+    sampler.seed(0, dr.width(rays.o))
+    colour, valid, _ = integrator.sample(scene, sampler, mi.RayDifferential3f(rays))
+    return colour
+
+
+def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:
+    """Render with Mitsuba's own BSDFs, emitters and integrator (see the module docstring).
+
+    Returns
+    -------
+    ndarray, [height, width, 3] float32
+    """
+    check_supported(scene)
+    mi = mitsuba_module()
+    r, cam, k = scene.render, scene.camera, scene.render.ssaa
+    W, H = cam.width * k, cam.height * k
+    needs = requirements(scene)
+    geo = assemble(scene, requirements(scene, shading="phong"))
+    if not _convex(geo.vertices, geo.faces):
+        raise SceneError("objects[0].mesh", scene.objects[0].mesh if isinstance(scene.objects[0].mesh, (str, dict))
+                         else "Mesh", "mitsuba-bsdf represents convex objects only (no shadows, open sky)")
+    V, F, N = geo.vertices, geo.faces, geo.normals
+    if r.shading == "flat":  # face normals: unshared vertices
+        N = np.repeat(face_normals(V, F), 3, axis=0)
+        V, F = V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)
+    m = scene.objects[0].material
+    specular = any(s for _, s in needs.lights)
+    if specular:
+        _register(mi)
+        _CURRENT.update(rd=np.asarray(m.diffuse), rs=np.asarray(m.specular), q=_specular_ratio(scene),
+                        alpha=m.shininess, blinn=r.specular == "blinn", guard=r.highlight_guard)
+        bsdf = {"type": "phongref_phong"}
+    else:
+        bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
+    mesh = _mesh(mi, V, F, N)
+    sensor = mi.load_dict(_sensor(mi, scene, W, H))
+    rays = _pixel_rays(mi, sensor, W, H)
+    total = mi.Color3f(0.0)
+    for L in scene.lights:
+        if not np.any(np.asarray(L.diffuse) * np.asarray(m.diffuse) > 0) and not specular:
+            continue
+        mesh_obj = _with_bsdf(mi, mesh, bsdf)
+        emitter = {"type": "directional", "direction": [float(c) for c in L.direction],
+                   "irradiance": {"type": "rgb", "value": [float(np.pi * c) for c in L.diffuse]}}
+        total += _pass(mi, mesh_obj, emitter, sensor, rays, emitter_samples=1, bsdf_samples=0)
+    if needs.ambient:
+        La = np.sum([L.ambient for L in scene.lights], axis=0)
+        Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
+        radiance = np.divide(Ra * La, Rd, out=np.zeros(3), where=Rd > 0)
+        diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
+        emitter = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in radiance]}}
+        # rays that miss the object see the sky: _finish keeps hits only and puts the background elsewhere
+        total += _pass(mi, _with_bsdf(mi, mesh, diffuse), emitter, sensor, rays, emitter_samples=0, bsdf_samples=1)
+    hit = _hits(mi, mesh, rays)
+    return _finish(mi, scene, total, hit, W, H)
+
+
+def _with_bsdf(mi, mesh, bsdf: dict):
+    """A copy of ``mesh`` carrying ``bsdf`` (Mitsuba meshes take their BSDF at construction)."""
+    params = mi.traverse(mesh)
+    out = mi.Mesh("phongref", mesh.vertex_count(), mesh.face_count(), props=_props(mi, bsdf),
+                  has_vertex_normals=mesh.has_vertex_normals())
+    p = mi.traverse(out)
+    for key in ("vertex_positions", "faces", "vertex_normals"):
+        if key in params and key in p:
+            p[key] = params[key]
+    p.update()
+    return out
+
+
+def _props(mi, bsdf: dict):
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    return props
+
+
+def _hits(mi, mesh, rays):
+    scene = mi.load_dict({"type": "scene", "mesh": mesh})
+    return scene.ray_intersect_preliminary(rays).is_valid()
