@@ -22,7 +22,7 @@ __all__ = [
     "__version__",
 ]
 
-BACKENDS = ("raster", "pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf")
+BACKENDS = ("raster", "pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth")
 
 
 def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | None = None,
@@ -44,6 +44,10 @@ def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | No
         from .references.mitsuba import render_mitsuba
 
         return render_mitsuba(scene), {}
+    if backend == "truth":
+        from .references.truth import render_truth
+
+        return render_truth(scene), {}
     if backend == "mitsuba-bsdf":
         from .references.mitsuba import render_mitsuba_bsdf
 
@@ -62,7 +66,8 @@ def render(scene: Scene, *, backend: str = "raster", shading: str | None = None,
         ``"raster"`` (the Dr.Jit rasterizer), ``"pyrender"`` (OpenGL via OSMesa
         running phongref's GLSL), ``"pyrender-seed"`` (the seed's own shaders),
         ``"mitsuba"`` (Mitsuba 3 ray casting with phongref's model) or
-        ``"mitsuba-bsdf"`` (Mitsuba's own BSDFs and integrator).
+        ``"mitsuba-bsdf"`` (Mitsuba's own BSDFs and integrator) or ``"truth"``
+        (the exact smooth spheres, ray-cast, shaded per pixel).
     shading, ssaa, precision : optional
         Override the scene's ``[render]`` values; other ``[render]`` fields
         (``interpolation``, ``specular``, ``cull``, ...) may be passed by name too.

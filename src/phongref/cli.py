@@ -57,5 +57,60 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
     click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
 
 
-def _entry():  # pragma: no cover - console script shim
-    main()
+@main.command()
+@click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/latest"),
+              show_default=True, help="Report folder (index.html, results.json, img/).")
+@click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the results JSON here.")
+@click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="Worker processes (each renders whole cases).")
+@click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
+def validate(suites, out_dir, json_file, jobs, only):
+    """Run the validation suite (default: validation/suite.toml) and write the HTML report.
+
+    Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
+    """
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .report import write_json, write_report
+    from .validate import DEFAULT_SUITE, load_suite, run_case
+
+    cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
+    if not cases:
+        raise click.UsageError(f"no case matches {only!r}" if only else "the suite has no cases")
+    t0 = time.perf_counter()
+    results = []
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
+        task = bar.add_task("validating", total=len(cases))
+        if jobs == 1:
+            for case in cases:
+                bar.update(task, description=case.id)
+                results.append(run_case(case, keep_images=True))
+                bar.advance(task)
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+            import multiprocessing as mp
+
+            with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
+                for result in pool.map(_run_one, cases):
+                    results.append(result)
+                    bar.advance(task)
+    seconds = time.perf_counter() - t0
+    index = write_report(results, out_dir, seconds=seconds)
+    if json_file:
+        write_json(results, json_file, seconds=seconds)
+    failed = [r for r in results if not r.passed]
+    for r in failed:
+        click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
+    click.echo(f"{len(results) - len(failed)} passed, {len(failed)} failed in {seconds:.1f} s — report: {index}")
+    sys.exit(1 if failed else 0)
+
+
+def _run_one(case):
+    from .validate import run_case
+
+    return run_case(case, keep_images=True)
