@@ -267,7 +267,17 @@ def _triangle(vertices=((-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (0.0, 1.0, 0.0))):
     return P, np.array([[0, 1, 2]], dtype=np.int64), np.tile(n / norm if norm > 0 else n, (3, 1))
 
 
-#: name -> (function, {parameter: (kind, lower bound)}); kind "int" or "float" or "any".
+def _implicit(surface: str = "sphere", resolution: int = 48):
+    from .surfaces import IMPLICIT_SURFACES, implicit_mesh
+
+    if surface not in IMPLICIT_SURFACES:
+        raise ValueError(f"surface = {surface!r}: expected one of {', '.join(IMPLICIT_SURFACES)}")
+    f, bounds = IMPLICIT_SURFACES[surface]
+    m = implicit_mesh(f, bounds, resolution)
+    return m.vertices, m.faces, m.analytic
+
+
+#: name -> (function, {parameter: (kind, lower bound, upper bound)}); kind "int", "float" or "any".
 GENERATORS = {
     "icosphere": (_icosphere, {"subdivisions": ("int", 0, 7), "radius": ("float", 0, None)}),
     "uv_sphere": (_uv_sphere, {"rows": ("int", 2, 4096), "cols": ("int", 3, 4096), "radius": ("float", 0, None)}),
@@ -278,6 +288,7 @@ GENERATORS = {
     "cube": (_cube, {"size": ("float", 0, None)}),
     "plane": (_plane, {"size": ("float", 0, None)}),
     "triangle": (_triangle, {"vertices": ("any", None, None)}),
+    "implicit": (_implicit, {"surface": ("any", None, None), "resolution": ("int", 8, 256)}),
 }
 
 

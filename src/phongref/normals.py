@@ -143,6 +143,9 @@ def implicit_normals(f, P: np.ndarray) -> np.ndarray:
     p = ad.Array3f64(P[:, 0], P[:, 1], P[:, 2])
     dr.enable_grad(p)
     value = f(p)
+    if not dr.is_array_v(value):
+        raise TypeError(f"f must return a Dr.Jit Float, not {type(value).__name__} "
+                        "(use Python floats, not numpy scalars, inside f)")
     dr.backward(value)
     g = np.array(dr.grad(p)).T.reshape(-1, 3)
     return _unit(g)[0]
@@ -159,12 +162,14 @@ def _tangents(p, ad, U: np.ndarray, Vp: np.ndarray):
         dr.enable_grad(seed)
         q = p(u, v)
         q = ad.Array3f64(*q) if isinstance(q, (tuple, list)) else q
-        dr.forward(seed)
+        # ClearNone: a component that *is* the parameter (p.y = v) keeps its gradient of 1
+        dr.forward(seed, flags=dr.ADFlag.ClearNone)
         out.append(np.array(dr.grad(q)).T.reshape(-1, 3))
     return out
 
 
-def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4) -> np.ndarray:
+def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4,
+                       domain=((0.0, 1.0), (0.0, 1.0))) -> np.ndarray:
     """Unit normals normalize(∂p/∂u × ∂p/∂v) of a parametric surface, by Dr.Jit AD.
 
     Parameters
@@ -176,6 +181,8 @@ def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4) 
         Parameter values.
     step : float
         Only used at degenerate points (see Notes).
+    domain : ((u0, u1), (v0, v1))
+        The parameter domain; at a degenerate point the step goes towards its centre.
 
     Returns
     -------
@@ -187,9 +194,9 @@ def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4) 
     Where the cross product vanishes (a sphere's pole, a cone's apex) the result
     is the limit normal along the degenerate parameter, by L'Hôpital's rule:
     if ∂p/∂u vanishes, ∂p/∂u(u, v + s) ≈ s · ∂²p/∂u∂v, so ∂p/∂u is replaced by
-    its value a small step ``s = ±step`` into the sampled parameter range (only
-    its direction is used, which is exact for the usual trigonometric forms),
-    and likewise for ∂p/∂v. A point that is still degenerate gets the zero vector.
+    its value a small step ``step`` into the parameter ``domain`` (only its
+    direction matters, which is exact for the usual trigonometric forms), and
+    likewise for ∂p/∂v. A point that is still degenerate gets the zero vector.
     """
     ad = _ad()
     U = np.ascontiguousarray(np.asarray(U, dtype=np.float64).ravel())
@@ -200,15 +207,16 @@ def parametric_normals(p, U: np.ndarray, Vp: np.ndarray, *, step: float = 1e-4) 
     bad = norm <= 1e-10 * np.maximum(scale, 1e-300)
     if bad.any():
         idx = np.nonzero(bad)[0]
-        su = np.where(U[idx] <= 0.5 * (U.min() + U.max()), step, -step)
-        sv = np.where(Vp[idx] <= 0.5 * (Vp.min() + Vp.max()), step, -step)
+        (u0, u1), (v0, v1) = domain
+        su = np.where(U[idx] <= 0.5 * (u0 + u1), step, -step)
+        sv = np.where(Vp[idx] <= 0.5 * (v0 + v1), step, -step)
         lpu, lpv = pu[idx], pv[idx]
         small_u = np.linalg.norm(lpu, axis=1) <= np.linalg.norm(lpv, axis=1)
         # the vanishing tangent, taken a step into the domain along the other parameter
         pu_near = _tangents(p, ad, U[idx], Vp[idx] + sv)[0]
         pv_near = _tangents(p, ad, U[idx] + su, Vp[idx])[1]
-        cross = np.where(small_u[:, None], np.cross(pu_near * np.sign(sv)[:, None], lpv),
-                         np.cross(lpu, pv_near * np.sign(su)[:, None]))
+        # the limit from inside the domain: the stepped tangent as it is
+        cross = np.where(small_u[:, None], np.cross(pu_near, lpv), np.cross(lpu, pv_near))
         n[idx] = _unit(cross)[0]
     return n
 
