@@ -20,15 +20,20 @@ def _two_spheres(perm=None):
             SceneObject(mesh=mesh, normals="analytic", transform=Transform(translate=(0.5, 0.1, -0.6))))
 
 
+@pytest.mark.parametrize("depth", ["standard", "reversed", "linear"])
 @pytest.mark.parametrize("precision", ["single", "double"])
-def test01_triangle_order_does_not_matter(precision, device):
-    base = phongref.render(make_scene(objects=_two_spheres(), precision=precision), device=device)
+def test01_triangle_order_does_not_matter(precision, depth, device):
+    base = phongref.render(make_scene(objects=_two_spheres(), precision=precision, depth=depth), device=device)
     rng = np.random.default_rng(1)
     for _ in range(3):
         perm = rng.permutation(320)
-        other = phongref.render(make_scene(objects=_two_spheres(perm)[::-1], precision=precision), device=device)
+        other = phongref.render(make_scene(objects=_two_spheres(perm)[::-1], precision=precision, depth=depth),
+                                device=device)
         assert np.array_equal(base, other)
     assert (base > 0).any(-1).mean() > 0.3
+    # every depth mode orders these well-separated surfaces the same way
+    standard = phongref.render(make_scene(objects=_two_spheres(), precision=precision), device=device)
+    assert np.mean(np.all(base == standard, axis=-1)) > 0.999
 
 
 def test02_nearest_wins(device):

@@ -66,7 +66,9 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Worker processes (each renders whole cases).")
 @click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
-def validate(suites, out_dir, json_file, jobs, only):
+@click.option("--stress/--no-stress", default=None,
+              help="Include the numerical-stability study (default: with the whole suite, not with --only).")
+def validate(suites, out_dir, json_file, jobs, only, stress):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
     Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
@@ -99,14 +101,25 @@ def validate(suites, out_dir, json_file, jobs, only):
                 for result in pool.map(_run_one, cases):
                     results.append(result)
                     bar.advance(task)
+    stress_data = None
+    if stress or (stress is None and only is None):
+        from .stress import run_stress
+
+        stress_data = run_stress(quick=True)
     seconds = time.perf_counter() - t0
-    index = write_report(results, out_dir, seconds=seconds)
+    index = write_report(results, out_dir, seconds=seconds, stress=stress_data)
     if json_file:
-        write_json(results, json_file, seconds=seconds)
+        write_json(results, json_file, seconds=seconds, stress=stress_data)
     failed = [r for r in results if not r.passed]
     for r in failed:
         click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
-    click.echo(f"{len(results) - len(failed)} passed, {len(failed)} failed in {seconds:.1f} s — report: {index}")
+    if stress_data is not None:
+        click.echo(f"stress: {stress_data['nan_total']} NaN/Inf pixels in {stress_data['images']} images "
+                   "(single and double precision)")
+        if stress_data["nan_total"]:
+            failed.append("stress")
+    n_failed = sum(not r.passed for r in results)
+    click.echo(f"{len(results) - n_failed} passed, {n_failed} failed in {seconds:.1f} s — report: {index}")
     sys.exit(1 if failed else 0)
 
 

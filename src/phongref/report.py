@@ -26,6 +26,10 @@ def _fmt(value, digits: int) -> str:
     return f"{value:.{digits}f}"
 
 
+def _g(value) -> str:
+    return "—" if value is None else (f"{value:g}" if isinstance(value, float) else str(value))
+
+
 def _colormap(values: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray:
     from matplotlib import colormaps
 
@@ -49,8 +53,10 @@ def _threshold_text(th: dict) -> str:
     return ", ".join(parts) or "none"
 
 
-def write_json(results, path: Path, *, seconds: float) -> dict:
+def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
     data = {"summary": _summary(results, seconds), "cases": [r.as_json() | {"images": None} for r in results]}
+    if stress is not None:
+        data["stress"] = stress
     for case in data["cases"]:
         case.pop("images", None)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -174,7 +180,7 @@ def _comparison_grid(results, out: Path):
     return out
 
 
-def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None) -> Path:
+def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None) -> Path:
     """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path."""
     import jinja2
 
@@ -201,12 +207,21 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None) ->
             plots.append({"title": title, "file": f"img/{path.name}"})
     orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
               for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+    stress_breaks = []
+    if stress:
+        table = {}
+        for b in stress["breaks"]:
+            table.setdefault((b["study"], b["depth"]), {})[b["precision"]] = b["first_degraded"]
+        stress_breaks = [{"study": k[0], "depth": k[1], "single": _g(v.get("single")), "double": _g(v.get("double"))}
+                         for k, v in table.items()]
+        stress = {**stress, "rows": [{**{"depth": None, "within_1lsb": None, "max_abs": None, "cracks": None,
+                                         "doubles": None, "zfight": None}, **r} for r in stress["rows"]]}
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(
         results=view, summary=_summary(results, seconds), plots=plots, normal_orders=orders,
-        version=__version__, fmt=_fmt)
+        version=__version__, fmt=_fmt, stress=stress, stress_breaks=stress_breaks)
     index = out_dir / "index.html"
     index.write_text(html, encoding="utf-8")
-    write_json(results, out_dir / "results.json", seconds=seconds)
+    write_json(results, out_dir / "results.json", seconds=seconds, stress=stress)
     return index

@@ -40,6 +40,7 @@ PROJECTIONS = ("perspective", "orthographic")
 LIGHT_KINDS = ("point", "directional")
 NORMALS = ("file", "face", "uniform", "area", "angle", "analytic")
 CULLS = ("back", "none")
+DEPTHS = ("standard", "reversed", "linear")
 
 
 # ---- field checks (each names the field and the value) ----------------------
@@ -144,7 +145,9 @@ class RenderSettings:
     interpolated normal; switching it off only shows why it must), ``clamp``
     (clamp each sample to [0, 1] before the SSAA box filter, like a fixed-point
     framebuffer) and ``highlight_guard`` (spec = 0 where n·l ≤ 0; the seed's own
-    shaders have no such guard, so their equivalent setting switches it off).
+    shaders have no such guard, so their equivalent setting switches it off) and
+    ``depth`` (the depth-test quantity: ``"standard"`` window z, ``"reversed"``
+    near/w with greater winning, ``"linear"`` eye depth w).
     """
 
     shading: str = "phong"
@@ -157,6 +160,7 @@ class RenderSettings:
     renormalize: bool = True
     clamp: bool = True
     highlight_guard: bool = True
+    depth: str = "standard"
 
     def __post_init__(self):
         p = "render"
@@ -171,6 +175,7 @@ class RenderSettings:
         set_(self, "renormalize", _bool(f"{p}.renormalize", self.renormalize))
         set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
         set_(self, "highlight_guard", _bool(f"{p}.highlight_guard", self.highlight_guard))
+        set_(self, "depth", _choice(f"{p}.depth", self.depth, DEPTHS))
 
 
 @dataclass(frozen=True)

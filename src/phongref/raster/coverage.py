@@ -57,7 +57,8 @@ class Spans:
     ``prim``: index into :class:`Screen`; ``x0``, ``y0``, ``bw``: the box's
     top-left pixel and width; ``offset``: exclusive prefix sum of the box sizes
     (UInt64); ``total``: the number of fragment candidates. ``x``, ``y``, ``z``,
-    ``sign``: the screen data gathered in this order.
+    ``sign``: the screen data gathered in this order; ``w`` only for the
+    ``reversed`` and ``linear`` depth modes.
     """
 
     prim: object
@@ -70,6 +71,7 @@ class Spans:
     y: list
     z: list
     sign: object
+    w: list | None = None
 
 
 def to_screen(T: Types, prims: Prims, width: int, height: int) -> Screen:
@@ -89,7 +91,7 @@ def to_screen(T: Types, prims: Prims, width: int, height: int) -> Screen:
     return Screen(xs, ys, zs, ws, sign, width, height)
 
 
-def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
+def spans(T: Types, screen: Screen, *, cull: str = "back", need_w: bool = False) -> Spans:
     """Bounding boxes of the primitives that survive culling, and their fragment offsets.
 
     ``cull="back"`` keeps front-facing primitives (counter-clockwise in NDC);
@@ -123,7 +125,7 @@ def spans(T: Types, screen: Screen, *, cull: str = "back") -> Spans:
     return Spans(
         prim=prim, x0=T.UInt32(x0), y0=T.UInt32(y0), bw=bw, offset=offset, total=total,
         x=[gi(v) for v in screen.x], y=[gi(v) for v in screen.y], z=[gi(v) for v in screen.z],
-        sign=gi(screen.sign),
+        sign=gi(screen.sign), w=[gi(v) for v in screen.w] if need_w else None,
     )
 
 
@@ -164,7 +166,7 @@ def edge_functions(xs, ys, sign, px, py):
     return es, inside
 
 
-def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int):
+def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: str = "standard"):
     """Fragment candidates ``[f0, f1)`` with their coverage and depth.
 
     Returns
@@ -174,7 +176,9 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int):
     prim : UInt32
         Index into :class:`Screen` / :class:`~phongref.raster.clip.Prims`.
     depth : Float
-        NDC depth z/w in [−1, 1], interpolated linearly in screen space.
+        ``standard``: NDC depth z/w ∈ [−1, 1], linear in screen space. ``linear``:
+        eye-space depth w (the reciprocal of the screen-linear 1/w). ``reversed``:
+        −1/w (near/w reversed, negated so that less still wins). Only its order matters.
     active : Bool
         Covered (edge test) and not beyond the far plane.
     sign : Float
@@ -199,6 +203,11 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int):
     es, inside = edge_functions(xs, ys, sign, T.Float(px) + 0.5, T.Float(py) + 0.5)
     total = es[0] + es[1] + es[2]
     zs = [dr.gather(T.Float, v, j) for v in sp.z]
-    depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / dr.select(total > 0, total, 1.0)
+    safe = dr.select(total > 0, total, 1.0)
+    depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
     active = inside & (total > 0) & (depth <= 1.0)
+    if depth_mode != "standard":
+        ws = [dr.gather(T.Float, v, j) for v in sp.w]
+        inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe  # 1/w is linear in screen space
+        depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
     return py * width + px, dr.gather(T.UInt32, sp.prim, j), depth, active, sign

@@ -6,6 +6,11 @@ in the high 32 bits, the primitive id in the low 32 bits. The nearest fragment
 wins and, at equal depth, the lower primitive id: the result does not depend on
 the order in which triangles or threads arrive.
 
+Depth modes (``render.depth``): ``standard`` window depth (z/w + 1)/2;
+``linear`` the eye-space depth w; ``reversed`` near/w with greater winning (the
+key stores −1/w with its bits flipped). Orthographic cameras have w = 1, so they
+always use ``standard`` (already linear there).
+
 Double precision keeps all 64 depth bits: a first pass takes the minimum depth
 per pixel, a second the lowest primitive id among the fragments at that depth.
 """
@@ -30,12 +35,18 @@ def _chunks(total: int, chunk: int):
         yield f0, min(total, f0 + chunk)
 
 
-def _window_depth(depth):
-    # NDC [-1, 1] -> [0, 1]; adding +0.0 turns -0.0 into +0.0 (its bits would sort last)
-    return dr.maximum(depth * 0.5 + 0.5, 0.0) + 0.0
+def _key_bits(T: Types, depth, mode: str):
+    """Unsigned bits whose order is the depth order (less wins)."""
+    if mode == "reversed":  # depth = −1/w < 0: flip every bit so that the order of negatives is kept
+        bits = dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
+        return ~bits
+    if mode == "standard":  # NDC [-1, 1] -> [0, 1]; +0.0 turns -0.0 into +0.0 (its bits would sort last)
+        depth = dr.maximum(depth * 0.5 + 0.5, 0.0) + 0.0
+    return dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
 
 
-def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK):
+def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK,
+               depth_mode: str = "standard"):
     """The nearest primitive per pixel.
 
     Returns
@@ -48,22 +59,22 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     if not T.double:
         vis = dr.full(T.UInt64, 0xFFFFFFFFFFFFFFFF, n_pixels)
         for f0, f1 in _chunks(sp.total, chunk):
-            pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1)
-            bits = dr.reinterpret_array(T.UInt32, _window_depth(depth))
+            pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
+            bits = _key_bits(T, depth, depth_mode)
             key = (T.UInt64(bits) << 32) | T.UInt64(prim)
             dr.scatter_reduce(dr.ReduceOp.Min, vis, key, pix, active=active)
             dr.eval(vis)
         return dr.select(vis == 0xFFFFFFFFFFFFFFFF, T.UInt32(EMPTY), T.UInt32(vis & 0xFFFFFFFF))
     nearest = dr.full(T.UInt64, 0xFFFFFFFFFFFFFFFF, n_pixels)
     for f0, f1 in _chunks(sp.total, chunk):
-        pix, _, depth, active, _ = fragments(T, sp, width, f0, f1)
-        bits = dr.reinterpret_array(T.UInt64, _window_depth(depth))
+        pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
+        bits = _key_bits(T, depth, depth_mode)
         dr.scatter_reduce(dr.ReduceOp.Min, nearest, bits, pix, active=active)
         dr.eval(nearest)
     vis = dr.full(T.UInt32, EMPTY, n_pixels)
     for f0, f1 in _chunks(sp.total, chunk):
-        pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1)
-        bits = dr.reinterpret_array(T.UInt64, _window_depth(depth))
+        pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
+        bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
         dr.scatter_reduce(dr.ReduceOp.Min, vis, prim, pix, active=active)
         dr.eval(vis)

@@ -38,8 +38,9 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     clip = to_clip(T, dg.vertices, view_proj)
     prims = clip_near(T, clip, dg.faces)
     screen = to_screen(T, prims, W, H)
-    sp = spans(T, screen, cull=scene.render.cull)
-    vis = visibility(T, sp, W, W * H, chunk=chunk)
+    depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
+    sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
+    vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
     surface = barycentrics(T, prims, screen, vis, interpolation=scene.render.interpolation)
     stats = {"triangles": dr.width(dg.faces[0]), "primitives": prims.count,
              "clipped_pieces": prims.count - prims.n_direct, "fragments": sp.total,
