@@ -123,6 +123,62 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
     sys.exit(1 if failed else 0)
 
 
+@main.command()
+@click.option("--quick", is_flag=True, help="A few minutes: the anchor grid with fewer runs, a smaller trade study.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/bench"),
+              show_default=True)
+@click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the JSON here.")
+@click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99 or FLIP=0.05.")
+@click.option("--runs", type=click.IntRange(1, 100), help="Warm frames per timing (default 3 quick, 7 full).")
+def bench(quick, out_dir, json_file, budget, runs):
+    """Measure the speed/accuracy trade and the speed grid against OpenGL and Mitsuba."""
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from . import bench as b
+    from .backend import default_device
+
+    metric = b.parse_budget(budget) if budget else None
+    runs = runs or (3 if quick else 7)
+    console = Console(stderr=True)
+    say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
+    data = {"quick": quick, "runs": runs, "device": default_device(), "machine": b.machine()}
+    data["grid"] = b.anchor_grid(runs=runs, progress=say)
+    table = Table(title="anchor grid: warm frame (ms), ratio = raster / faster anchor")
+    for col in ("triangles", "pixels", "raster", "pyrender", "mitsuba", "ratio"):
+        table.add_column(col, justify="right")
+    for r in data["grid"]:
+        table.add_row(str(r["triangles"]), f"{r['size']}²", f"{r['raster_ms']:.1f}", f"{r['pyrender_ms']:.1f}",
+                      f"{r['mitsuba_ms']:.1f}", f"{r['ratio']:.2f}")
+    Console().print(table)
+    if quick:
+        data["trade"] = b.trade_study(subdivisions=(1, 2, 3, 4), ssaa=(1, 2), size=128, runs=runs, progress=say)
+        data["scaling"] = b.scaling(subdivisions=(3, 5, 7), sizes=(256, 512, 1024), runs=runs, progress=say)
+        data["memory"] = b.memory_probe(size=2048, ssaa=2, subdivisions=7)
+    else:
+        data["trade"] = b.trade_study(ssaa=(1, 2, 3), runs=runs, progress=say)
+        data["scaling"] = b.scaling(runs=runs, progress=say)
+        data["memory"] = b.memory_probe()
+    if metric:
+        best = b.fastest_within(data["trade"], *metric)
+        data["budget"] = {"metric": metric[0], "bound": metric[1], "best": best}
+        if best:
+            click.echo(f"fastest under {budget}: {best['backend']} {best['shading']} {best['triangles']} triangles "
+                       f"ssaa {best['ssaa']} {best['precision']}: {best['ms']:.2f} ms "
+                       f"(SSIM {best['ssim']:.4f}, FLIP {best['flip']:.4f})")
+        else:
+            click.echo(f"no setting meets {budget}")
+    index = b.write_bench_report(data, out_dir)
+    if json_file:
+        json_file.parent.mkdir(parents=True, exist_ok=True)
+        json_file.write_text(json.dumps(data, indent=1))
+    m = data["memory"]
+    click.echo(f"memory: {m['size']}² ssaa {m['ssaa']}, {m['triangles']} triangles: peak RSS {m['peak_rss_mib']:.0f} MiB")
+    click.echo(f"report: {index}")
+
+
 def _run_one(case):
     from .validate import run_case
 

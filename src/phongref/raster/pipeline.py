@@ -21,7 +21,7 @@ from .depth import DEFAULT_CHUNK, visibility
 from .interpolate import barycentrics
 from .vertex import to_clip
 
-__all__ = ["render_raster", "rasterize", "coverage_counts", "box_filter"]
+__all__ = ["RasterRenderer", "render_raster", "rasterize", "coverage_counts", "box_filter", "resolve"]
 
 
 def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK):
@@ -48,22 +48,68 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     return surface, stats
 
 
-def box_filter(T: Types, channel, width: int, height: int, k: int):
-    """Average k×k samples per pixel (a gather per sample, in a fixed order: deterministic).
+def box_filter(T: Types, rgb, width: int, height: int, k: int):
+    """Average k×k samples per pixel of interleaved RGB (a gather per sample, in a fixed order: deterministic).
 
-    ``channel`` is [width·k · height·k] in row-major sample order; returns [width · height].
+    ``rgb`` is [width·k · height·k · 3] (row-major samples, RGB interleaved); returns [width · height · 3].
     """
     if k == 1:
-        return channel
-    i = dr.arange(T.UInt32, width * height)
-    y = i // width
-    x = i - y * width
-    base = y * (k * k * width) + x * k
+        return rgb
+    i = dr.arange(T.UInt32, width * height * 3)
+    c = i % 3
+    p = i // 3
+    y = p // width
+    x = p - y * width
+    base = (y * (k * k * width) + x * k) * 3 + c
     acc = T.Float32(0.0)
     for sy in range(k):
         for sx in range(k):
-            acc += dr.gather(T.Float32, channel, base + (sy * width * k + sx))
+            acc += dr.gather(T.Float32, rgb, base + (sy * width * k + sx) * 3)
     return acc * (1.0 / (k * k))
+
+
+def resolve(T: Types, scene: Scene, pixel, colour):
+    """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32."""
+    cam, k, r = scene.camera, scene.render.ssaa, scene.render
+    n = cam.width * k * cam.height * k
+    c = dr.arange(T.UInt32, 3 * n) % 3
+    bg = [float(v) for v in r.background]
+    rgb = dr.select(c == 0, bg[0], dr.select(c == 1, bg[1], bg[2]))
+    rgb = T.Float32(rgb)
+    if colour is not None:
+        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
+        for ch in range(3):
+            dr.scatter(rgb, T.Float32(colour[ch]), pixel * 3 + ch)
+    if r.clamp:
+        rgb = dr.clip(rgb, 0.0, 1.0)
+    out = box_filter(T, rgb, cam.width, cam.height, k)
+    dr.eval(out)
+    return np.asarray(out, dtype=np.float32).reshape(cam.height, cam.width, 3)
+
+
+class RasterRenderer:
+    """The rasterizer prepared for one scene: geometry assembled and uploaded once.
+
+    ``render()`` runs the whole pipeline and reads the image back to numpy; call it
+    again for another frame of the same scene (the benchmark's warm frame).
+    """
+
+    def __init__(self, scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK):
+        self.scene, self.chunk = scene, chunk
+        self.T = types(device or default_device(), scene.render.precision)
+        self.needs = requirements(scene)
+        self.dg = DeviceGeometry.upload(self.T, assemble(scene, self.needs))
+        self.ctx = Lighting(scene, self.needs, scene.render.specular, highlight_guard=scene.render.highlight_guard)
+
+    def render(self):
+        """Returns (image [H, W, 3] float32, info dict)."""
+        T, scene = self.T, self.scene
+        surface, stats = rasterize(T, scene, self.dg, chunk=self.chunk)
+        colour = None
+        if stats["covered"]:
+            colour = shade_surface(T, self.dg, self.ctx, surface.tri, surface.bary, mode=scene.render.shading,
+                                   renormalize=scene.render.renormalize)
+        return resolve(T, scene, surface.pixel, colour), {"needs": self.needs.describe(), **stats}
 
 
 def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK):
@@ -77,29 +123,7 @@ def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAU
     info : dict
         What was computed (``needs``) and primitive / fragment counts.
     """
-    T = types(device or default_device(), scene.render.precision)
-    needs = requirements(scene)
-    geo = assemble(scene, needs)
-    dg = DeviceGeometry.upload(T, geo)
-    surface, stats = rasterize(T, scene, dg, chunk=chunk)
-    ctx = Lighting(scene, needs, scene.render.specular, highlight_guard=scene.render.highlight_guard)
-    colour = None
-    if stats["covered"]:
-        colour = shade_surface(T, dg, ctx, surface.tri, surface.bary, mode=scene.render.shading,
-                               renormalize=scene.render.renormalize)
-    cam, k = scene.camera, scene.render.ssaa
-    W, H = cam.width * k, cam.height * k
-    out = []
-    for c in range(3):
-        channel = dr.full(T.Float32, float(scene.render.background[c]), W * H)
-        if colour is not None:
-            dr.scatter(channel, T.Float32(colour[c]), surface.pixel)
-        if scene.render.clamp:
-            channel = dr.clip(channel, 0.0, 1.0)
-        out.append(box_filter(T, channel, cam.width, cam.height, k))
-    dr.eval(*out)
-    image = np.stack([np.asarray(c, dtype=np.float32).reshape(cam.height, cam.width) for c in out], axis=-1)
-    return image, {"needs": needs.describe(), **stats}
+    return RasterRenderer(scene, device=device, chunk=chunk).render()
 
 
 def coverage_counts(scene: Scene, *, device: str | None = None):

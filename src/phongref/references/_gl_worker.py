@@ -11,6 +11,7 @@ import os
 import pickle
 import sys
 import tempfile
+import time
 import traceback
 from importlib import resources
 
@@ -107,19 +108,27 @@ def _serve(conn) -> None:
         if payload is None:
             return
         try:
-            state["payload"] = payload
-            scene = pyrender.Scene(bg_color=np.append(payload["background"], 1.0), ambient_light=np.zeros(3))
-            state["materials"] = {}
-            for obj in payload["objects"]:
-                prim = pyrender.Primitive(positions=obj["positions"], normals=obj["normals"],
-                                          tangents=obj.get("tangents"), indices=obj["faces"], mode=4)
-                state["materials"][id(prim)] = obj["material"]
-                scene.add(pyrender.Mesh([prim]))
-            scene.add(Camera(payload["projection"]), pose=payload["camera_pose"])
+            if payload.get("repeat"):  # another frame of the cached scene (benchmarks)
+                if state.get("key") != payload["key"]:
+                    raise RuntimeError("no cached scene for this key")
+                payload = state["payload"]
+            else:
+                state["payload"], state["key"] = payload, payload.get("key")
+                scene = pyrender.Scene(bg_color=np.append(payload["background"], 1.0), ambient_light=np.zeros(3))
+                state["materials"] = {}
+                for obj in payload["objects"]:
+                    prim = pyrender.Primitive(positions=obj["positions"], normals=obj["normals"],
+                                              tangents=obj.get("tangents"), indices=obj["faces"], mode=4)
+                    state["materials"][id(prim)] = obj["material"]
+                    scene.add(pyrender.Mesh([prim]))
+                scene.add(Camera(payload["projection"]), pose=payload["camera_pose"])
+                state["scene"] = scene
             r = renderer_for(payload["width"], payload["height"])
             flags = pyrender.RenderFlags.SKIP_CULL_FACES if payload["cull"] == "none" else pyrender.RenderFlags.NONE
-            color, _ = r.render(scene, flags=flags)  # the next frame frees this frame's buffers
-            conn.send(("ok", np.ascontiguousarray(color[..., :3])))
+            t0 = time.perf_counter()
+            color, _ = r.render(state["scene"], flags=flags)  # includes glReadPixels into numpy
+            seconds = time.perf_counter() - t0
+            conn.send(("ok", (np.ascontiguousarray(color[..., :3]), seconds)))
         except Exception:  # reported to the parent as this case's error
             conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
 

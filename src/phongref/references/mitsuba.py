@@ -28,7 +28,7 @@ from ..scene import Scene
 from ..shade import DeviceGeometry, Lighting, evaluate, shade_surface, _material
 from . import box_filter
 
-__all__ = ["render_mitsuba", "render_mitsuba_bsdf", "mitsuba_module"]
+__all__ = ["MitsubaRenderer", "render_mitsuba", "render_mitsuba_bsdf", "mitsuba_module"]
 
 _MAX_BACKFACE_SKIPS = 8
 
@@ -79,6 +79,7 @@ def _pixel_rays(mi, sensor, width: int, height: int):
 
 def _finish(mi, scene: Scene, colour, hit, width: int, height: int) -> np.ndarray:
     bg = scene.render.background
+    dr.eval(colour, hit)  # one kernel for the three channels
     out = []
     for c in range(3):
         ch = dr.select(hit, colour[c], float(bg[c]))
@@ -88,6 +89,57 @@ def _finish(mi, scene: Scene, colour, hit, width: int, height: int) -> np.ndarra
     return box_filter(np.stack(out, axis=-1), scene.render.ssaa)
 
 
+class MitsubaRenderer:
+    """The ray-cast reference prepared for one scene: Mitsuba scene (BVH) and sensor built once."""
+
+    def __init__(self, scene: Scene):
+        if scene.render.interpolation == "affine":
+            raise SceneError("render.interpolation", "affine",
+                             "a ray caster interpolates in world space (perspective-correct) only")
+        self.mi = mi = mitsuba_module()
+        self.T = types(default_device(), "single", ad=True)
+        self.scene = scene
+        r, cam, k = scene.render, scene.camera, scene.render.ssaa
+        self.W, self.H = cam.width * k, cam.height * k
+        self.needs = requirements(scene)
+        geo = assemble(scene, replace(self.needs, vertex_normals=self.needs.vertex_normals or r.shading == "phong"))
+        self.mscene = mi.load_dict({"type": "scene", "mesh": _mesh(mi, geo.vertices, geo.faces, geo.normals)})
+        self.sensor = mi.load_dict(_sensor(mi, scene, self.W, self.H))
+        self.dg = DeviceGeometry.upload(self.T, geo)
+        self.ctx = Lighting(scene, self.needs, r.specular, highlight_guard=r.highlight_guard)
+
+    def render(self) -> np.ndarray:
+        mi, T, r, needs, dg = self.mi, self.T, self.scene.render, self.needs, self.dg
+        # ---- visibility by ray tracing (skipping back faces where the rasterizer culls them) ----
+        ray = _pixel_rays(mi, self.sensor, self.W, self.H)
+        pi = self.mscene.ray_intersect_preliminary(ray)
+        if r.cull == "back":
+            for _ in range(_MAX_BACKFACE_SKIPS):
+                si = pi.compute_surface_interaction(ray)
+                back = si.is_valid() & (dr.dot(si.n, ray.d) >= 0)
+                if not dr.any(back):
+                    break
+                ray = dr.select(back, si.spawn_ray(ray.d), ray)
+                pi = dr.select(back, self.mscene.ray_intersect_preliminary(ray, active=back), pi)
+        si = pi.compute_surface_interaction(ray)
+        hit = si.is_valid()
+        # ---- shading ----
+        tri = T.UInt32(dr.select(hit, pi.prim_index, 0))
+        u, v = T.Float(pi.prim_uv.x), T.Float(pi.prim_uv.y)
+        if r.shading == "phong":
+            n = T.Array3(si.sh_frame.n)
+            if not r.renormalize:  # Mitsuba normalizes sh_frame.n; the raw interpolation is from prim_uv
+                idx = [dr.gather(T.UInt32, f, tri) for f in dg.faces]
+                n = sum((dr.gather(T.Array3, dg.normals, i) * b for i, b in zip(idx, (1 - u - v, u, v))),
+                        T.Array3(0.0))
+            obj = None if dg.face_object is None else dr.gather(T.UInt32, dg.face_object, tri)
+            colour = evaluate(T, self.ctx, T.Array3(si.p) if needs.positions else None,
+                              n if needs.normals else None, _material(T, dg.materials, obj))
+        else:
+            colour = shade_surface(T, dg, self.ctx, tri, [1.0 - u - v, u, v], mode=r.shading)
+        return _finish(mi, self.scene, colour, T.Bool(hit), self.W, self.H)
+
+
 def render_mitsuba(scene: Scene) -> np.ndarray:
     """Ray-cast evaluation of the model with Mitsuba 3 (see the module docstring).
 
@@ -95,50 +147,7 @@ def render_mitsuba(scene: Scene) -> np.ndarray:
     -------
     ndarray, [height, width, 3] float32
     """
-    if scene.render.interpolation == "affine":
-        raise SceneError("render.interpolation", "affine",
-                         "a ray caster interpolates in world space (perspective-correct) only")
-    mi = mitsuba_module()
-    T = types(default_device(), "single", ad=True)
-    r, cam, k = scene.render, scene.camera, scene.render.ssaa
-    W, H = cam.width * k, cam.height * k
-    needs = requirements(scene)
-    geo = assemble(scene, replace(needs, vertex_normals=needs.vertex_normals or r.shading == "phong"))
-    mesh = _mesh(mi, geo.vertices, geo.faces, geo.normals)
-    mscene = mi.load_dict({"type": "scene", "mesh": mesh})
-    sensor = mi.load_dict(_sensor(mi, scene, W, H))
-
-    # ---- visibility by ray tracing (skipping back faces where the rasterizer culls them) ----
-    ray = _pixel_rays(mi, sensor, W, H)
-    pi = mscene.ray_intersect_preliminary(ray)
-    if r.cull == "back":
-        for _ in range(_MAX_BACKFACE_SKIPS):
-            si = pi.compute_surface_interaction(ray)
-            back = si.is_valid() & (dr.dot(si.n, ray.d) >= 0)
-            if not dr.any(back):
-                break
-            ray = dr.select(back, si.spawn_ray(ray.d), ray)
-            pi = dr.select(back, mscene.ray_intersect_preliminary(ray, active=back), pi)
-    si = pi.compute_surface_interaction(ray)
-    hit = si.is_valid()
-
-    # ---- shading ----
-    dg = DeviceGeometry.upload(T, geo)
-    ctx = Lighting(scene, needs, r.specular, highlight_guard=r.highlight_guard)
-    tri = T.UInt32(dr.select(hit, pi.prim_index, 0))
-    if r.shading == "phong":
-        n = T.Array3(si.sh_frame.n)
-        if not r.renormalize:  # Mitsuba normalizes sh_frame.n; the raw interpolation is from prim_uv
-            u, v = T.Float(pi.prim_uv.x), T.Float(pi.prim_uv.y)
-            idx = [dr.gather(T.UInt32, f, tri) for f in dg.faces]
-            n = sum((dr.gather(T.Array3, dg.normals, i) * b for i, b in zip(idx, (1 - u - v, u, v))), T.Array3(0.0))
-        obj = None if dg.face_object is None else dr.gather(T.UInt32, dg.face_object, tri)
-        colour = evaluate(T, ctx, T.Array3(si.p) if needs.positions else None, n if needs.normals else None,
-                          _material(T, dg.materials, obj))
-    else:
-        u, v = T.Float(pi.prim_uv.x), T.Float(pi.prim_uv.y)
-        colour = shade_surface(T, dg, ctx, tri, [1.0 - u - v, u, v], mode=r.shading)
-    return _finish(mi, scene, colour, T.Bool(hit), W, H)
+    return MitsubaRenderer(scene).render()
 
 
 def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:  # defined in full below

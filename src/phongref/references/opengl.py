@@ -29,7 +29,7 @@ from ..normals import face_normals
 from ..scene import Light, Material, Scene
 from . import box_filter, split_objects
 
-__all__ = ["render_opengl", "seed_equivalent", "MAX_LIGHTS", "close"]
+__all__ = ["OpenGLRenderer", "render_opengl", "seed_equivalent", "MAX_LIGHTS", "close"]
 
 MAX_LIGHTS = 8  # model.glsl
 
@@ -66,7 +66,7 @@ class _Worker:
             raise BackendError(f"pyrender worker died (exit code {self.proc.wait()}): {last}") from None
         if status != "ok":
             raise BackendError(f"pyrender: {value}")
-        return value
+        return value  # (uint8 image, seconds the worker spent rendering and reading back)
 
     def stop(self):
         if self.alive():
@@ -161,6 +161,39 @@ def _payload(scene: Scene, seed: bool) -> dict:
     }
 
 
+class OpenGLRenderer:
+    """The OpenGL reference prepared for one scene: the worker keeps its meshes between frames.
+
+    ``render()`` returns the image; ``last_seconds`` is the worker's own time for that
+    frame (draw and ``glReadPixels``), without the pipe transfer.
+    """
+
+    _count = 0
+
+    def __init__(self, scene: Scene, *, seed: bool = False, timeout: float = 120.0):
+        if seed:
+            _check_seed(scene)
+        OpenGLRenderer._count += 1
+        self.scene, self.timeout = scene, timeout
+        self.key = f"{id(self)}-{OpenGLRenderer._count}"
+        self.payload = {**_payload(scene, seed), "key": self.key}
+        self.sent = False
+        self.last_seconds = None
+
+    def render(self) -> np.ndarray:
+        global _worker
+        if _worker is None or not _worker.alive():
+            _worker, self.sent = _Worker(), False
+        message = {"repeat": True, "key": self.key} if self.sent else self.payload
+        try:
+            image, self.last_seconds = _worker.render(message, self.timeout)
+        except BackendError:
+            close()
+            raise
+        self.sent = True
+        return box_filter(image.astype(np.float32) / 255.0, self.scene.render.ssaa)
+
+
 def render_opengl(scene: Scene, *, seed: bool = False, timeout: float = 120.0) -> np.ndarray:
     """Render ``scene`` with pyrender/OSMesa and phongref's GLSL (or the seed's own shaders).
 
@@ -175,18 +208,7 @@ def render_opengl(scene: Scene, *, seed: bool = False, timeout: float = 120.0) -
     -------
     ndarray, [height, width, 3] float32 in [0, 1] (8-bit values / 255, box-filtered).
     """
-    global _worker
-    if seed:
-        _check_seed(scene)
-    payload = _payload(scene, seed)
-    if _worker is None or not _worker.alive():
-        _worker = _Worker()
-    try:
-        image = _worker.render(payload, timeout)
-    except BackendError:
-        close()
-        raise
-    return box_filter(image.astype(np.float32) / 255.0, scene.render.ssaa)
+    return OpenGLRenderer(scene, seed=seed, timeout=timeout).render()
 
 
 def _check_seed(scene: Scene) -> None:

@@ -1,0 +1,247 @@
+"""The speed/accuracy trade, measured (``phongref bench``).
+
+Timings are wall-clock medians of warm frames of *prepared* renderers (geometry
+uploaded once: OpenGL keeps its buffers, Mitsuba its BVH, phongref its device
+arrays), each frame read back to numpy; the first frame (with its JIT compile
+or shader build) is reported separately. Speed is reported as ratios against
+the anchors measured in the same run, never as absolute targets.
+"""
+
+from __future__ import annotations
+
+import platform
+import resource
+import time
+
+import numpy as np
+
+from .metrics import compare
+from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
+
+__all__ = ["sphere_scene", "time_frames", "anchor_grid", "trade_study", "pareto", "fastest_within",
+           "scaling", "memory_probe", "parse_budget"]
+
+
+def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phong", ssaa: int = 1,
+                 precision: str = "single") -> Scene:
+    """The benchmark scene: an icosphere, Phong shading, one point light, pixel-centre sampling."""
+    return Scene(
+        camera=Camera(eye=(0.0, 0.4, 3.2), fov_y=45.0, width=size, height=size),
+        render=RenderSettings(shading=shading, ssaa=ssaa, precision=precision),
+        lights=(Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.15, 0.15, 0.15)),),
+        objects=(SceneObject(mesh={"generator": "icosphere", "subdivisions": subdivisions}, normals="analytic",
+                             material=Material(ambient=(0.7, 0.3, 0.3), diffuse=(0.7, 0.3, 0.3))),),
+    )
+
+
+def _renderer(scene: Scene, backend: str):
+    """An object with ``render() -> image`` for one prepared backend, and whether it reports its own time."""
+    if backend == "raster":
+        from .raster.pipeline import RasterRenderer
+
+        r = RasterRenderer(scene)
+        return (lambda: r.render()[0]), None
+    if backend == "pyrender":
+        from .references.opengl import OpenGLRenderer
+
+        r = OpenGLRenderer(scene)
+        return r.render, (lambda: r.last_seconds)
+    if backend == "mitsuba":
+        from .references.mitsuba import MitsubaRenderer
+
+        r = MitsubaRenderer(scene)
+        return r.render, None
+    raise ValueError(f"backend {backend!r} has no benchmark renderer")
+
+
+def time_frames(scene: Scene, backend: str, *, runs: int = 5):
+    """(first-frame seconds incl. preparation, median warm-frame seconds, last image)."""
+    t0 = time.perf_counter()
+    render, own_time = _renderer(scene, backend)
+    image = render()
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        image = render()
+        elapsed = time.perf_counter() - t
+        times.append(own_time() if own_time else elapsed)
+    return first, float(np.median(times)), image
+
+
+def anchor_grid(*, subdivisions=(3, 5, 7), sizes=(512, 1024), runs: int = 5, progress=None) -> list[dict]:
+    """The speed grid: phongref's raster against pyrender (OpenGL) and Mitsuba ray casting.
+
+    ``ratio`` = raster / the faster anchor (< 1: phongref is faster).
+    """
+    rows = []
+    for s in subdivisions:
+        for size in sizes:
+            scene = sphere_scene(s, size)
+            row = {"triangles": 20 * 4 ** s, "size": size}
+            for backend in ("raster", "pyrender", "mitsuba"):
+                if progress:
+                    progress(f"grid {row['triangles']} tris {size}² {backend}")
+                first, warm, _ = time_frames(scene, backend, runs=runs)
+                row[f"{backend}_ms"] = 1000 * warm
+                row[f"{backend}_first_ms"] = 1000 * first
+            row["ratio"] = row["raster_ms"] / min(row["pyrender_ms"], row["mitsuba_ms"])
+            rows.append(row)
+    return rows
+
+
+def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),
+                backends=("raster", "pyrender", "mitsuba"), size: int = 256, runs: int = 3, progress=None):
+    """Every setting's warm frame time and error against the exact sphere (``truth``)."""
+    from . import render
+
+    truth = {k: render(sphere_scene(3, size, ssaa=k), backend="truth") for k in ssaa}
+    rows = []
+    for backend in backends:
+        for shading in ("flat", "gouraud", "phong"):
+            for s in subdivisions:
+                for k in ssaa:
+                    for precision in (precisions if backend == "raster" else ("single",)):
+                        scene = sphere_scene(s, size, shading=shading, ssaa=k, precision=precision)
+                        if progress:
+                            progress(f"trade {backend} {shading} ico{s} ssaa{k} {precision}")
+                        first, warm, image = time_frames(scene, backend, runs=runs)
+                        m = compare(image, truth[k])
+                        rows.append({"backend": backend, "shading": shading, "subdivisions": s,
+                                     "triangles": 20 * 4 ** s, "ssaa": k, "precision": precision,
+                                     "ms": 1000 * warm, "first_ms": 1000 * first, "ssim": m["ssim"],
+                                     "flip": m["flip"], "max_abs": m["max_abs"]})
+    return rows
+
+
+def pareto(rows: list[dict], *, time_key: str = "ms", error_key: str = "flip") -> list[dict]:
+    """The settings no other setting beats in both time and error (lower is better for both)."""
+    front, best = [], np.inf
+    for r in sorted(rows, key=lambda r: (r[time_key], r[error_key])):
+        if r[error_key] < best:
+            front.append(r)
+            best = r[error_key]
+    return front
+
+
+def parse_budget(text: str) -> tuple[str, float]:
+    """``"SSIM=0.99"`` → ("ssim", 0.99); metrics: ssim (a minimum), flip and max_abs (maxima)."""
+    from .errors import SceneError
+
+    name, _, value = text.partition("=")
+    name = name.strip().lower()
+    if name not in ("ssim", "flip", "max_abs") or not value:
+        raise SceneError("--budget", text, "expected SSIM=x, FLIP=x or MAX_ABS=x")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise SceneError("--budget", text, "the bound must be a number") from None
+
+
+def fastest_within(rows: list[dict], metric: str, bound: float) -> dict | None:
+    """The fastest setting whose error meets the budget (SSIM ≥ bound, FLIP or max_abs ≤ bound)."""
+    ok = [r for r in rows if (r[metric] >= bound if metric == "ssim" else r[metric] <= bound)]
+    return min(ok, key=lambda r: r["ms"]) if ok else None
+
+
+def scaling(*, subdivisions=(3, 4, 5, 6, 7, 8), sizes=(256, 512, 1024, 2048), runs: int = 3, progress=None):
+    """Raster time against triangles (at 512²) and against pixels (at 20 480 triangles)."""
+    rows = []
+    for s in subdivisions:
+        if progress:
+            progress(f"scaling {20 * 4 ** s} triangles")
+        _, warm, _ = time_frames(sphere_scene(s, 512), "raster", runs=runs)
+        rows.append({"axis": "triangles", "triangles": 20 * 4 ** s, "pixels": 512 * 512, "ms": 1000 * warm})
+    for size in sizes:
+        if progress:
+            progress(f"scaling {size}²")
+        _, warm, _ = time_frames(sphere_scene(5, size), "raster", runs=runs)
+        rows.append({"axis": "pixels", "triangles": 20 * 4 ** 5, "pixels": size * size, "ms": 1000 * warm})
+    return rows
+
+
+def memory_probe(*, size: int = 4096, ssaa: int = 2, subdivisions: int = 8) -> dict:
+    """Render one large frame and report the process's peak resident memory (ru_maxrss).
+
+    The visibility buffer costs 8 bytes per sample and fragments are processed in
+    chunks of 2²³, so the peak is bounded by the sample count, not by triangles × pixels.
+    """
+    from .raster.pipeline import render_raster
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    scene = sphere_scene(subdivisions, size, ssaa=ssaa)
+    t = time.perf_counter()
+    image, info = render_raster(scene)
+    seconds = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"size": size, "ssaa": ssaa, "samples": (size * ssaa) ** 2, "triangles": info["triangles"],
+            "fragments": info["fragments"], "seconds": seconds, "peak_rss_mib": peak / 1024,
+            "peak_rss_before_mib": before / 1024, "finite": bool(np.isfinite(image).all())}
+
+
+def machine() -> dict:
+    import os
+
+    import drjit as dr
+
+    return {"python": platform.python_version(), "cpus": os.cpu_count(), "drjit": dr.__version__,
+            "machine": platform.machine()}
+
+
+def write_bench_report(data: dict, out_dir) -> "Path":
+    """``index.html`` (tables and plots) and ``bench.json`` into ``out_dir``."""
+    import json
+    from pathlib import Path
+
+    import jinja2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    (out / "img").mkdir(parents=True, exist_ok=True)
+    plots = []
+    trade = data.get("trade") or []
+    if trade:
+        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
+        for backend, marker in (("raster", "o"), ("pyrender", "s"), ("mitsuba", "^")):
+            for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
+                pts = [(r["ms"], r["flip"]) for r in trade if r["backend"] == backend and r["shading"] == shading]
+                if pts:
+                    x, y = zip(*pts)
+                    ax.scatter(x, y, marker=marker, color=colour, alpha=0.6, label=f"{backend} {shading}")
+        front = pareto(trade)
+        ax.plot([r["ms"] for r in front], [r["flip"] for r in front], "k-", lw=1.5, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("warm frame time (ms)")
+        ax.set_ylabel("FLIP against the exact sphere")
+        ax.set_title("Speed against accuracy: sphere, every mode × tessellation × SSAA × precision")
+        ax.legend(fontsize=6, ncol=3)
+        ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "img" / "pareto.png")
+        plt.close(fig)
+        plots.append({"title": "Pareto front", "file": "img/pareto.png"})
+    scal = data.get("scaling") or []
+    for axis, key, label in (("triangles", "triangles", "triangles (512²)"), ("pixels", "pixels", "pixels (20 480 triangles)")):
+        pts = [(r[key], r["ms"]) for r in scal if r["axis"] == axis]
+        if pts:
+            fig, ax = plt.subplots(figsize=(5, 3.6), dpi=100)
+            x, y = zip(*pts)
+            ax.loglog(x, y, "o-")
+            ax.set_xlabel(label)
+            ax.set_ylabel("raster warm frame (ms)")
+            ax.set_title(f"Cost against {axis}")
+            ax.grid(True, which="both", alpha=0.3)
+            fig.tight_layout()
+            fig.savefig(out / "img" / f"scaling-{axis}.png")
+            plt.close(fig)
+            plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
+    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
+                             autoescape=jinja2.select_autoescape(["html", "j2"]))
+    html = env.get_template("bench.html.j2").render(data=data, plots=plots, front=pareto(trade) if trade else [])
+    (out / "index.html").write_text(html, encoding="utf-8")
+    (out / "bench.json").write_text(json.dumps(data, indent=1))
+    return out / "index.html"

@@ -1,0 +1,39 @@
+"""The benchmark machinery (correctness only: no timing is asserted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from phongref import SceneError
+from phongref.bench import fastest_within, pareto, parse_budget, sphere_scene, time_frames, trade_study
+
+
+def test01_pareto_and_budget_closed_form():
+    rows = [{"ms": 1, "flip": 0.5, "ssim": 0.8}, {"ms": 2, "flip": 0.1, "ssim": 0.95},
+            {"ms": 3, "flip": 0.2, "ssim": 0.9}, {"ms": 4, "flip": 0.01, "ssim": 0.999}]
+    assert [r["ms"] for r in pareto(rows)] == [1, 2, 4]
+    assert fastest_within(rows, "ssim", 0.95)["ms"] == 2
+    assert fastest_within(rows, "flip", 0.05)["ms"] == 4
+    assert fastest_within(rows, "ssim", 0.9999) is None
+    assert parse_budget("SSIM=0.99") == ("ssim", 0.99)
+    with pytest.raises(SceneError, match="--budget"):
+        parse_budget("speed=fast")
+
+
+def test02_every_backend_times_and_renders_the_same_scene():
+    scene = sphere_scene(2, 48)
+    images = {}
+    for backend in ("raster", "pyrender", "mitsuba"):
+        first, warm, img = time_frames(scene, backend, runs=2)
+        assert first > 0 and warm > 0 and img.shape == (48, 48, 3)
+        images[backend] = img
+    assert abs(images["raster"] - images["pyrender"]).max() < 0.05
+
+
+def test03_trade_study_measures_error_against_truth():
+    rows = trade_study(subdivisions=(1, 3), ssaa=(1,), precisions=("single",), backends=("raster",), size=48, runs=1)
+    assert len(rows) == 6
+    by = {(r["shading"], r["subdivisions"]): r for r in rows}
+    # finer tessellation is closer to the exact sphere, and Phong beats flat
+    assert by[("phong", 3)]["flip"] < by[("phong", 1)]["flip"]
+    assert by[("phong", 3)]["flip"] < by[("flat", 3)]["flip"]
