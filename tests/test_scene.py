@@ -50,8 +50,8 @@ diffuse = [0.7, 0.3, 0.3]
 """
 
 
-def _with(path, value):
-    data = copy.deepcopy(GOOD)
+def _mutate(data, path, value):
+    """Set (or, for ``KeyError``, delete) the entry at ``path`` in place."""
     node = data
     for key in path[:-1]:
         node = node[key]
@@ -59,6 +59,11 @@ def _with(path, value):
         del node[path[-1]]
     else:
         node[path[-1]] = value
+
+
+def _with(path, value):
+    data = copy.deepcopy(GOOD)
+    _mutate(data, path, value)
     return data
 
 
@@ -175,15 +180,9 @@ PATHS = _mutations()
 def test06_malformed_dictionaries_load_or_raise_value_error(mutations):
     data = copy.deepcopy(GOOD)
     for path, value in mutations:
-        node = data
         try:
-            for key in path[:-1]:
-                node = node[key]
-            if value is KeyError:
-                del node[path[-1]]
-            else:
-                node[path[-1]] = value
-        except (KeyError, IndexError, TypeError):
+            _mutate(data, path, value)
+        except (KeyError, IndexError, TypeError):  # an earlier mutation removed the parent
             continue
     try:
         scene = scene_from_dict(data)

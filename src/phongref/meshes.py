@@ -279,7 +279,7 @@ def _implicit(surface: str = "sphere", resolution: int = 48):
 
 #: name -> (function, {parameter: (kind, lower bound, upper bound)}); kind "int", "float" or "any".
 GENERATORS = {
-    "icosphere": (_icosphere, {"subdivisions": ("int", 0, 7), "radius": ("float", 0, None)}),
+    "icosphere": (_icosphere, {"subdivisions": ("int", 0, 8), "radius": ("float", 0, None)}),
     "uv_sphere": (_uv_sphere, {"rows": ("int", 2, 4096), "cols": ("int", 3, 4096), "radius": ("float", 0, None)}),
     "torus": (_torus, {"major": ("float", 0, None), "minor": ("float", 0, None),
                        "rows": ("int", 3, 4096), "cols": ("int", 3, 4096)}),

@@ -95,6 +95,18 @@ def _figure():
     return plt, fig, ax
 
 
+def _save(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, legend_size=None) -> Path:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=legend_size)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
 def _plot_accuracy(results, out: Path):
     rows = [r for r in results if r.group == "sphere-accuracy" and r.ssim is not None]
     if not rows:
@@ -105,15 +117,8 @@ def _plot_accuracy(results, out: Path):
         if pts:
             x, y, _ = zip(*pts)
             ax.loglog(x, np.maximum(y, 1e-6), "o-", label=shading)
-    ax.set_xlabel("triangles (icosphere)")
-    ax.set_ylabel("1 − SSIM against the exact sphere")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    ax.set_title("Error against the smooth surface as tessellation refines")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, ax, out, xlabel="triangles (icosphere)", ylabel="1 − SSIM against the exact sphere",
+                 title="Error against the smooth surface as tessellation refines")
 
 
 def _plot_mach(results, out: Path):
@@ -128,15 +133,8 @@ def _plot_mach(results, out: Path):
         ax.plot(img[row].mean(axis=-1), label=r.shading)
         truth = r.images["reference"][row].mean(axis=-1)
     ax.plot(truth, "k--", label="exact sphere (truth)")
-    ax.set_xlabel("pixel column (middle row)")
-    ax.set_ylabel("intensity (mean of RGB, linear)")
-    ax.set_title("Mach bands: a coarse sphere's scanline per mode")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, ax, out, xlabel="pixel column (middle row)", ylabel="intensity (mean of RGB, linear)",
+                 title="Mach bands: a coarse sphere's scanline per mode")
 
 
 def _plot_normals(rows, out: Path):
@@ -148,15 +146,8 @@ def _plot_normals(rows, out: Path):
             if pts:
                 x, y = zip(*pts)
                 ax.loglog(x, y, style, label=f"{surface} / {w}")
-    ax.set_xlabel("triangles")
-    ax.set_ylabel("mean angular error of vertex normals (degrees)")
-    ax.set_title("Averaged vertex normals against the analytic normals")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, ax, out, xlabel="triangles", ylabel="mean angular error of vertex normals (degrees)",
+                 title="Averaged vertex normals against the analytic normals", legend_size=8)
 
 
 def _comparison_grid(results, out: Path):

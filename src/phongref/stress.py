@@ -57,34 +57,37 @@ def _sphere_scene(offset=0.0, scale=1.0, size=96) -> Scene:
     return Scene(camera=cam, lights=(light,), objects=(obj,))
 
 
-def study_offset(values=(1e0, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7)) -> list[dict]:
-    from .raster.pipeline import coverage_counts
-
+def _sweep(study: str, values, make_scene, measure=None) -> list[dict]:
+    """Render ``make_scene(v)`` in both precisions against the float64 sphere at the origin, unit scale."""
     reference = _render(_sphere_scene(), "double")
     rows = []
     for v in values:
-        scene = _sphere_scene(offset=v)
+        scene = make_scene(v)
         for p in PRECISIONS:
             img = _render(scene, p)
             within, err = _agree(img, reference)
-            front, back = coverage_counts(replace(scene, render=replace(scene.render, precision=p)))
-            rows.append({"study": "offset", "parameter": "offset", "value": v, "precision": p, "within_1lsb": within,
-                         "max_abs": err, "cracks": int(np.sum(((front + back) > 0) & (front != back))),
-                         "doubles": int(np.sum((front > 1) | (back > 1))), "nan": _nan(img)})
+            row = {"study": study, "parameter": study, "value": v, "precision": p, "within_1lsb": within,
+                   "max_abs": err, "nan": _nan(img)}
+            if measure:
+                row.update(measure(replace(scene, render=replace(scene.render, precision=p))))
+            rows.append(row)
     return rows
+
+
+def _coverage_faults(scene: Scene) -> dict:
+    from .raster.pipeline import coverage_counts
+
+    front, back = coverage_counts(scene)
+    return {"cracks": int(np.sum(((front + back) > 0) & (front != back))),
+            "doubles": int(np.sum((front > 1) | (back > 1)))}
+
+
+def study_offset(values=(1e0, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7)) -> list[dict]:
+    return _sweep("offset", values, lambda v: _sphere_scene(offset=v), measure=_coverage_faults)
 
 
 def study_scale(values=(1e-6, 1e-4, 1e-2, 1e0, 1e2, 1e4, 1e6)) -> list[dict]:
-    reference = _render(_sphere_scene(), "double")
-    rows = []
-    for v in values:
-        scene = _sphere_scene(scale=v)
-        for p in PRECISIONS:
-            img = _render(scene, p)
-            within, err = _agree(img, reference)
-            rows.append({"study": "scale", "parameter": "scale", "value": v, "precision": p, "within_1lsb": within,
-                         "max_abs": err, "nan": _nan(img)})
-    return rows
+    return _sweep("scale", values, lambda v: _sphere_scene(scale=v))
 
 
 def _quad(z: float, half: float) -> Mesh:
