@@ -68,7 +68,8 @@ def test04_a_sign_error_in_the_light_fails_everything_lit(monkeypatch):
 def test05_cli_writes_report_and_json(tmp_path):
     out, js = tmp_path / "rep", tmp_path / "r.json"
     proc = subprocess.run([sys.executable, "-m", "phongref", "validate", str(DEFAULT_SUITE), "--out", str(out),
-                           "--json", str(js), "--only", "cube*"], capture_output=True, text=True, timeout=600)
+                           "--json", str(js), "--only", "cube*", "--jobs", "2"], capture_output=True, text=True,
+                          timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     data = json.loads(js.read_text())
     keys = {"scene", "shading", "reference", "ssim", "psnr", "flip", "max_abs", "within_1lsb", "iou", "threshold",

@@ -217,7 +217,7 @@ def write_bench_report(data: dict, out_dir) -> "Path":
         ax.set_yscale("log")
         ax.set_xlabel("warm frame time (ms)")
         ax.set_ylabel("FLIP against the exact sphere")
-        ax.set_title("Speed against accuracy: sphere, every mode × tessellation × SSAA × precision")
+        ax.set_title("Speed against accuracy (sphere): every setting")
         ax.legend(fontsize=6, ncol=3)
         ax.grid(True, which="both", alpha=0.3)
         fig.tight_layout()
