@@ -147,6 +147,8 @@ def test05_render_overrides_and_bad_backend():
         phongref.render(scene, shading="toon")
     with pytest.raises(SceneError, match="backend"):
         phongref.render(scene, backend="vulkan")
+    with pytest.raises(SceneError, match="render.shadows"):
+        phongref.render(scene, shadows=True)
 
 
 # ---- property: random malformed dictionaries either load or raise ValueError ----

@@ -331,6 +331,10 @@ class Scene:
     def with_render(self, **overrides) -> "Scene":
         """A copy with some render settings replaced (``None`` values are ignored)."""
         overrides = {k: v for k, v in overrides.items() if v is not None}
+        known = {f.name for f in fields(RenderSettings)}
+        for key, value in overrides.items():
+            if key not in known:
+                raise SceneError(f"render.{key}", value, "unknown render setting; allowed: " + ", ".join(sorted(known)))
         return replace(self, render=replace(self.render, **overrides)) if overrides else self
 
 

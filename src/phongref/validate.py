@@ -210,8 +210,7 @@ def _render_pair(case: Case, raster_overrides: dict):
     return test, reference, test_scene, ref_scene
 
 
-def run_case(case: Case, *, out_dir: Path | None = None, raster_overrides: dict | None = None,
-             keep_images: bool = False) -> CaseResult:
+def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: bool = False) -> CaseResult:
     """Render, measure and judge one case. Reference failures become the case's ``error``."""
     from .references import coverage_mask
 
@@ -225,16 +224,14 @@ def run_case(case: Case, *, out_dir: Path | None = None, raster_overrides: dict 
         mask_r = coverage_mask(ref_scene, "raster" if case.reference == "raster" else case.reference)
         m = compare(test, ref, mask_test=mask_t, mask_reference=mask_r, maps=True)
         m["coverage_test"] = float(mask_t.mean())
-        edge = mask_t ^ mask_r
         bad = m["error_map"] > 1.0 / 255.0 + 1e-9
         result.silhouette_mismatch = int(np.sum(bad & _boundary(mask_r | mask_t)))
         for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
             setattr(result, k, m[k])
         result.failures = judge(m, case.threshold)
         result.passed = not result.failures
-        if out_dir is not None or keep_images:
-            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
-                             "coverage_xor": edge}
+        if keep_images:
+            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]
