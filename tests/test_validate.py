@@ -17,7 +17,8 @@ def test01_default_suite_covers_what_the_issue_lists():
     groups = {c.group for c in cases}
     for needed in ("sphere", "torus", "cube", "two-lights", "directional", "orthographic", "blinn", "affine",
                    "perspective-correct", "seed-shaders", "polygonal-silhouette", "perspective-distortion",
-                   "orientation-dependence", "unrepresentative-normals", "mach-bands", "sphere-accuracy"):
+                   "orientation-dependence", "orientation-independent-phong", "rotated-quad",
+                   "unrepresentative-normals", "mach-bands", "sphere-accuracy"):
         assert needed in groups, needed
     assert {c.reference for c in cases} >= {"pyrender", "mitsuba", "mitsuba-bsdf", "truth", "pyrender-seed"}
     assert all(c.reason for c in cases)

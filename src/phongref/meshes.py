@@ -252,10 +252,12 @@ def _icosphere(subdivisions: int = 3, radius: float = 1.0):
     return V, np.array(tm.faces, dtype=np.int64), V / np.linalg.norm(V, axis=1, keepdims=True)
 
 
-def _plane(size: float = 2.0):
+def _plane(size: float = 2.0, diagonal: int = 0):
+    """A square in z = 0 facing +z, split along the diagonal 0–2 (``diagonal = 0``) or 1–3 (``1``)."""
     h = size / 2
     P = np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]], dtype=float)
-    return P, np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64), np.tile([0.0, 0.0, 1.0], (4, 1))
+    F = [[0, 1, 2], [0, 2, 3]] if diagonal == 0 else [[1, 2, 3], [1, 3, 0]]
+    return P, np.array(F, dtype=np.int64), np.tile([0.0, 0.0, 1.0], (4, 1))
 
 
 def _triangle(vertices=((-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (0.0, 1.0, 0.0))):
@@ -286,7 +288,7 @@ GENERATORS = {
     "cylinder": (_cylinder, {"radius": ("float", 0, None), "height": ("float", 0, None),
                              "cols": ("int", 3, 4096), "rows": ("int", 1, 4096), "apex": ("float", -1, 1)}),
     "cube": (_cube, {"size": ("float", 0, None)}),
-    "plane": (_plane, {"size": ("float", 0, None)}),
+    "plane": (_plane, {"size": ("float", 0, None), "diagonal": ("int", 0, 1)}),
     "triangle": (_triangle, {"vertices": ("any", None, None)}),
     "implicit": (_implicit, {"surface": ("any", None, None), "resolution": ("int", 8, 256)}),
 }
