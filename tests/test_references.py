@@ -127,3 +127,14 @@ def test08_seed_shaders_match_the_equivalent_setting():
         ours = phongref.render(opengl.seed_equivalent(scene))
         ok, m = agree(ours, seed, coverage_mask(scene, "raster"), coverage_mask(scene, "pyrender"))
         assert ok, (shading, m)
+
+
+@pytest.mark.parametrize("mesh", [{"generator": "icosphere", "subdivisions": 6},
+                                  {"generator": "torus", "major": 1.0, "minor": 0.4, "rows": 128, "cols": 256}])
+def test09_truth_is_the_limit_of_fine_tessellations(mesh):
+    """The exact surfaces (Mitsuba's sphere; the ray–torus quartic) agree with a very fine mesh shaded per pixel."""
+    obj = SceneObject(mesh=mesh, normals="analytic", transform=Transform(rotate_deg=(30, 10, 0)),
+                      material=Material(diffuse=(0.6, 0.5, 0.4)))
+    scene = make_scene(objects=(obj,), lights=TWO_LIGHTS, camera=CAMERAS["perspective"], shading="phong")
+    m = compare(phongref.render(scene), phongref.render(scene, backend="truth"))
+    assert m["within_1lsb"] >= 0.99 and m["ssim"] >= 0.999, m

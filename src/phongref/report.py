@@ -108,17 +108,18 @@ def _save(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, lege
 
 
 def _plot_accuracy(results, out: Path):
-    rows = [r for r in results if r.group == "sphere-accuracy" and r.ssim is not None]
+    rows = [r for r in results if r.group.endswith("-accuracy") and r.ssim is not None and r.triangles]
     if not rows:
         return None
     plt, fig, ax = _figure()
-    for shading in ("flat", "gouraud", "phong"):
-        pts = sorted((20 * 4 ** int(r.variant), 1 - r.ssim, r.mean_abs) for r in rows if r.shading == shading)
-        if pts:
-            x, y, _ = zip(*pts)
-            ax.loglog(x, np.maximum(y, 1e-6), "o-", label=shading)
-    return _save(plt, fig, ax, out, xlabel="triangles (icosphere)", ylabel="1 − SSIM against the exact sphere",
-                 title="Error against the smooth surface as tessellation refines")
+    for group, style in (("sphere-accuracy", "o-"), ("torus-accuracy", "s--")):
+        for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
+            pts = sorted((r.triangles, 1 - r.ssim) for r in rows if r.group == group and r.shading == shading)
+            if pts:
+                x, y = zip(*pts)
+                ax.loglog(x, np.maximum(y, 1e-6), style, color=colour, label=f"{group.split('-')[0]} {shading}")
+    return _save(plt, fig, ax, out, xlabel="triangles", ylabel="1 − SSIM against the exact surface",
+                 title="Error against the smooth surface as tessellation refines", legend_size=8)
 
 
 def _plot_mach(results, out: Path):

@@ -75,6 +75,7 @@ class CaseResult:
     coverage: float | None = None
     coverage_test: float | None = None
     silhouette_mismatch: int | None = None
+    triangles: int | None = None
     seconds: float = 0.0
     images: dict = field(default_factory=dict)
 
@@ -136,7 +137,8 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]
             sweep = c.get("sweep")
             variants = [(c["name"], {}, None)]
             if sweep:
-                variants = [(f"{c['name']}-{_label(v)}", {sweep["path"]: v}, v) for v in sweep["values"]]
+                labels = sweep.get("labels") or [_label(v) for v in sweep["values"]]
+                variants = [(f"{c['name']}-{lab}", {sweep["path"]: v}, lab) for v, lab in zip(sweep["values"], labels)]
             for name, extra, variant in variants:
                 for shading in c.get("shadings", ["flat", "gouraud", "phong"]):
                     threshold = dict(c.get("threshold", {}))
@@ -212,6 +214,7 @@ def _render_pair(case: Case, raster_overrides: dict):
 
 def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: bool = False) -> CaseResult:
     """Render, measure and judge one case. Reference failures become the case's ``error``."""
+    from .geometry import object_mesh
     from .references import coverage_mask
 
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
@@ -220,6 +223,8 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
     t0 = time.perf_counter()
     try:
         test, ref, test_scene, ref_scene = _render_pair(case, raster_overrides or {})
+        result.triangles = sum(len(object_mesh(o, test_scene.base_dir, f"objects[{i}]").faces)
+                               for i, o in enumerate(test_scene.objects))
         mask_t = coverage_mask(test_scene, "raster")
         mask_r = coverage_mask(ref_scene, "raster" if case.reference == "raster" else case.reference)
         m = compare(test, ref, mask_test=mask_t, mask_reference=mask_r, maps=True)

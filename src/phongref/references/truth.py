@@ -1,11 +1,14 @@
 """Ground truth for accuracy: the smooth surface a tessellation approximates, ray-cast exactly.
 
-A scene whose objects are spheres (``icosphere`` or ``uv_sphere`` generators,
-uniform scale) is rendered with Mitsuba's analytic ``sphere`` shape — exact
-intersection, exact normal — and the model evaluated per sample at the hit
-point: per-pixel Phong shading of the surface itself. Comparing a tessellated
-render with it measures how far each shading mode on each tessellation is from
-the smooth surface (silhouette included).
+* Spheres (``icosphere`` or ``uv_sphere`` generators, uniform scale, any number):
+  Mitsuba's analytic ``sphere`` shape — exact intersection, exact normal.
+* One torus (``torus`` generator): the ray–torus quartic solved per ray in float64
+  (companion-matrix eigenvalues, then Newton steps), normal p − R·(p_x, 0, p_z)/‖(p_x, p_z)‖.
+
+The model is then evaluated per sample at the hit point with the exact normal:
+per-pixel Phong shading of the surface itself. Comparing a tessellated render
+with it measures how far each shading mode on each tessellation is from the
+smooth surface (silhouette included).
 """
 
 from __future__ import annotations
@@ -31,15 +34,75 @@ def _sphere_of(obj, where: str):
     mesh = obj.mesh
     if not (isinstance(mesh, dict) and mesh.get("generator") in SPHERES):
         raise SceneError(f"{where}.mesh", mesh if isinstance(mesh, (str, dict)) else "Mesh",
-                         "ground truth needs a sphere generator (icosphere or uv_sphere)")
+                         "ground truth needs sphere generators (icosphere, uv_sphere) or one torus")
     s = np.asarray(obj.transform.scale)
     if not np.allclose(s, s[0]) or s[0] <= 0:
         raise SceneError(f"{where}.transform.scale", obj.transform.scale, "ground truth needs a uniform positive scale")
     return np.asarray(obj.transform.translate, float), float(mesh.get("radius", 1.0)) * float(s[0])
 
 
+def _torus_hits(o: np.ndarray, d: np.ndarray, obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest ray–torus hits: (hit [K] bool, point [K, 3], unit normal [K, 3]) in world space."""
+    mesh = obj.mesh
+    R, r = float(mesh.get("major", 1.0)), float(mesh.get("minor", 0.35))
+    M = obj.transform.matrix()
+    Minv = np.linalg.inv(M)
+    oo = o @ Minv[:3, :3].T + Minv[:3, 3]
+    dd = d @ Minv[:3, :3].T
+    a, b, c = (dd * dd).sum(1), 2 * (oo * dd).sum(1), (oo * oo).sum(1)
+    k = c + R * R - r * r
+    g2 = dd[:, 0] ** 2 + dd[:, 2] ** 2
+    g1 = 2 * (oo[:, 0] * dd[:, 0] + oo[:, 2] * dd[:, 2])
+    g0 = oo[:, 0] ** 2 + oo[:, 2] ** 2
+    coeffs = np.stack([a * a, 2 * a * b, b * b + 2 * a * k - 4 * R * R * g2, 2 * b * k - 4 * R * R * g1,
+                       k * k - 4 * R * R * g0], axis=1)
+    # companion matrices of the monic quartics, all rays at once
+    monic = coeffs[:, 1:] / coeffs[:, :1]
+    comp = np.zeros((len(o), 4, 4))
+    comp[:, 0, :] = -monic
+    comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
+    roots = np.linalg.eigvals(comp)
+    real = np.abs(roots.imag) <= 1e-6 * (1 + np.abs(roots.real))
+    t = np.where(real & (roots.real > 1e-9), roots.real, np.inf).min(axis=1)
+    hit = np.isfinite(t)
+    tt = np.where(hit, t, 0.0)
+    for _ in range(3):  # Newton on the quartic: eigenvalues are accurate to ~1e-8, this to round-off
+        val = sum(coeffs[:, i] * tt ** (4 - i) for i in range(5))
+        der = sum((4 - i) * coeffs[:, i] * tt ** (3 - i) for i in range(4))
+        tt = np.where(hit & (der != 0), tt - val / np.where(der != 0, der, 1.0), tt)
+    p_obj = oo + tt[:, None] * dd
+    ring = np.linalg.norm(p_obj[:, [0, 2]], axis=1, keepdims=True)
+    centre = R * np.c_[p_obj[:, 0:1], np.zeros_like(ring), p_obj[:, 2:3]] / np.maximum(ring, 1e-300)
+    n_obj = p_obj - centre
+    n = n_obj @ np.linalg.inv(M[:3, :3])  # (M⁻¹)ᵀ applied to row vectors
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    return hit, o + tt[:, None] * d, n
+
+
+def _render_torus(scene: Scene, obj) -> np.ndarray:
+    mi = mitsuba_module()
+    r, cam, k = scene.render, scene.camera, scene.render.ssaa
+    W, H = cam.width * k, cam.height * k
+    sensor = mi.load_dict(_sensor(mi, scene, W, H))
+    rays = _pixel_rays(mi, sensor, W, H)
+    o = np.asarray(rays.o, dtype=np.float64).reshape(3, -1).T
+    d = np.asarray(rays.d, dtype=np.float64).reshape(3, -1).T
+    hit, p, n = _torus_hits(o, d, obj)
+    T = types(default_device(), "double")
+    needs = requirements(scene, shading="phong")
+    ctx = Lighting(replace(scene, render=replace(r, shading="phong")), needs, r.specular,
+                   highlight_guard=r.highlight_guard)
+    as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
+    colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
+                      _material(T, (obj.material,), None))
+    return _finish(mi, scene, colour, T.Bool(hit), W, H)
+
+
 def render_truth(scene: Scene) -> np.ndarray:
-    """Per-pixel Phong shading of the exact spheres of ``scene``, [H, W, 3] float32."""
+    """Per-pixel Phong shading of the exact spheres (or the one torus) of ``scene``, [H, W, 3] float32."""
+    if len(scene.objects) == 1 and isinstance(scene.objects[0].mesh, dict) \
+            and scene.objects[0].mesh.get("generator") == "torus":
+        return _render_torus(scene, scene.objects[0])
     mi = mitsuba_module()
     T = types(default_device(), "single", ad=True)
     spheres = [_sphere_of(o, f"objects[{i}]") for i, o in enumerate(scene.objects)]
