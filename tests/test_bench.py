@@ -32,8 +32,10 @@ def test02_every_backend_times_and_renders_the_same_scene():
 
 def test03_trade_study_measures_error_against_truth():
     rows = trade_study(subdivisions=(1, 3), ssaa=(1,), precisions=("single",), backends=("raster",), size=48, runs=1)
-    assert len(rows) == 6
-    by = {(r["shading"], r["subdivisions"]): r for r in rows}
+    assert len(rows) == 12 and {r["surface"] for r in rows} == {"sphere", "torus"}
+    by = {(r["shading"], r["subdivisions"]): r for r in rows if r["surface"] == "sphere"}
     # finer tessellation is closer to the exact sphere, and Phong beats flat
     assert by[("phong", 3)]["flip"] < by[("phong", 1)]["flip"]
     assert by[("phong", 3)]["flip"] < by[("flat", 3)]["flip"]
+    torus = {(r["shading"], r["subdivisions"]): r for r in rows if r["surface"] == "torus"}
+    assert torus[("phong", 3)]["flip"] < torus[("phong", 1)]["flip"] and torus[("phong", 3)]["triangles"] == 2 * 32 * 64

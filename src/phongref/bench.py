@@ -16,22 +16,36 @@ import time
 import numpy as np
 
 from .metrics import compare
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
+from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["sphere_scene", "time_frames", "anchor_grid", "trade_study", "pareto", "fastest_within",
            "scaling", "memory_probe", "parse_budget"]
 
 
 def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phong", ssaa: int = 1,
-                 precision: str = "single") -> Scene:
-    """The benchmark scene: an icosphere, Phong shading, one point light, pixel-centre sampling."""
+                 precision: str = "single", surface: str = "sphere") -> Scene:
+    """The benchmark scene: an icosphere (or a torus of ``8·2^level`` rows), Phong shading,
+    one point light, pixel-centre sampling."""
+    if surface == "sphere":
+        mesh = {"generator": "icosphere", "subdivisions": subdivisions}
+        transform = Transform()
+    else:
+        rows = 8 * 2 ** (subdivisions - 1)
+        mesh = {"generator": "torus", "major": 1.0, "minor": 0.4, "rows": rows, "cols": 2 * rows}
+        transform = Transform(rotate_deg=(35.0, 0.0, 0.0))
     return Scene(
         camera=Camera(eye=(0.0, 0.4, 3.2), fov_y=45.0, width=size, height=size),
         render=RenderSettings(shading=shading, ssaa=ssaa, precision=precision),
         lights=(Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.15, 0.15, 0.15)),),
-        objects=(SceneObject(mesh={"generator": "icosphere", "subdivisions": subdivisions}, normals="analytic",
+        objects=(SceneObject(mesh=mesh, normals="analytic", transform=transform,
                              material=Material(ambient=(0.7, 0.3, 0.3), diffuse=(0.7, 0.3, 0.3))),),
     )
+
+
+def _triangles(scene: Scene) -> int:
+    from .geometry import object_mesh
+
+    return len(object_mesh(scene.objects[0], scene.base_dir, "objects[0]").faces)
 
 
 def _renderer(scene: Scene, backend: str):
@@ -91,26 +105,33 @@ def anchor_grid(*, subdivisions=(3, 5, 7), sizes=(512, 1024), runs: int = 5, pro
 
 
 def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),
-                backends=("raster", "pyrender", "mitsuba"), size: int = 256, runs: int = 3, progress=None):
-    """Every setting's warm frame time and error against the exact sphere (``truth``)."""
+                backends=("raster", "pyrender", "mitsuba"), size: int = 256, runs: int = 3,
+                surfaces=("sphere", "torus"), progress=None):
+    """Every setting's warm frame time and error against the exact surface (``truth``), per surface.
+
+    ``subdivisions`` are tessellation levels: icosphere subdivisions, or a torus of
+    8·2^(level−1) × 2·that quads.
+    """
     from . import render
 
-    truth = {k: render(sphere_scene(3, size, ssaa=k), backend="truth") for k in ssaa}
     rows = []
-    for backend in backends:
-        for shading in ("flat", "gouraud", "phong"):
-            for s in subdivisions:
-                for k in ssaa:
-                    for precision in (precisions if backend == "raster" else ("single",)):
-                        scene = sphere_scene(s, size, shading=shading, ssaa=k, precision=precision)
-                        if progress:
-                            progress(f"trade {backend} {shading} ico{s} ssaa{k} {precision}")
-                        first, warm, image = time_frames(scene, backend, runs=runs)
-                        m = compare(image, truth[k])
-                        rows.append({"backend": backend, "shading": shading, "subdivisions": s,
-                                     "triangles": 20 * 4 ** s, "ssaa": k, "precision": precision,
-                                     "ms": 1000 * warm, "first_ms": 1000 * first, "ssim": m["ssim"],
-                                     "flip": m["flip"], "max_abs": m["max_abs"]})
+    for surface in surfaces:
+        truth = {k: render(sphere_scene(1, size, ssaa=k, surface=surface), backend="truth") for k in ssaa}
+        for backend in backends:
+            for shading in ("flat", "gouraud", "phong"):
+                for s in subdivisions:
+                    for k in ssaa:
+                        for precision in (precisions if backend == "raster" else ("single",)):
+                            scene = sphere_scene(s, size, shading=shading, ssaa=k, precision=precision,
+                                                 surface=surface)
+                            if progress:
+                                progress(f"trade {surface} {backend} {shading} level {s} ssaa {k} {precision}")
+                            first, warm, image = time_frames(scene, backend, runs=runs)
+                            m = compare(image, truth[k])
+                            rows.append({"surface": surface, "backend": backend, "shading": shading,
+                                         "subdivisions": s, "triangles": _triangles(scene), "ssaa": k,
+                                         "precision": precision, "ms": 1000 * warm, "first_ms": 1000 * first,
+                                         "ssim": m["ssim"], "flip": m["flip"], "max_abs": m["max_abs"]})
     return rows
 
 
@@ -203,27 +224,30 @@ def write_bench_report(data: dict, out_dir) -> "Path":
     (out / "img").mkdir(parents=True, exist_ok=True)
     plots = []
     trade = data.get("trade") or []
-    if trade:
+    fronts = {}
+    for surface in sorted({r["surface"] for r in trade}):
+        rows = [r for r in trade if r["surface"] == surface]
+        fronts[surface] = pareto(rows)
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
         for backend, marker in (("raster", "o"), ("pyrender", "s"), ("mitsuba", "^")):
             for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
-                pts = [(r["ms"], r["flip"]) for r in trade if r["backend"] == backend and r["shading"] == shading]
+                pts = [(r["ms"], r["flip"]) for r in rows if r["backend"] == backend and r["shading"] == shading]
                 if pts:
                     x, y = zip(*pts)
                     ax.scatter(x, y, marker=marker, color=colour, alpha=0.6, label=f"{backend} {shading}")
-        front = pareto(trade)
-        ax.plot([r["ms"] for r in front], [r["flip"] for r in front], "k-", lw=1.5, label="Pareto front")
+        ax.plot([r["ms"] for r in fronts[surface]], [r["flip"] for r in fronts[surface]], "k-", lw=1.5,
+                label="Pareto front")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("warm frame time (ms)")
-        ax.set_ylabel("FLIP against the exact sphere")
-        ax.set_title("Speed against accuracy (sphere): every setting")
+        ax.set_ylabel(f"FLIP against the exact {surface}")
+        ax.set_title(f"Speed against accuracy ({surface}): every setting")
         ax.legend(fontsize=6, ncol=3)
         ax.grid(True, which="both", alpha=0.3)
         fig.tight_layout()
-        fig.savefig(out / "img" / "pareto.png")
+        fig.savefig(out / "img" / f"pareto-{surface}.png")
         plt.close(fig)
-        plots.append({"title": "Pareto front", "file": "img/pareto.png"})
+        plots.append({"title": f"Pareto front, {surface}", "file": f"img/pareto-{surface}.png"})
     scal = data.get("scaling") or []
     for axis, key, label in (("triangles", "triangles", "triangles (512²)"), ("pixels", "pixels", "pixels (20 480 triangles)")):
         pts = [(r[key], r["ms"]) for r in scal if r["axis"] == axis]
@@ -241,7 +265,7 @@ def write_bench_report(data: dict, out_dir) -> "Path":
             plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]))
-    html = env.get_template("bench.html.j2").render(data=data, plots=plots, front=pareto(trade) if trade else [])
+    html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts)
     (out / "index.html").write_text(html, encoding="utf-8")
     (out / "bench.json").write_text(json.dumps(data, indent=1))
     return out / "index.html"

@@ -162,14 +162,16 @@ def bench(quick, out_dir, json_file, budget, runs):
         data["scaling"] = b.scaling(runs=runs, progress=say)
         data["memory"] = b.memory_probe()
     if metric:
-        best = b.fastest_within(data["trade"], *metric)
-        data["budget"] = {"metric": metric[0], "bound": metric[1], "best": best}
-        if best:
-            click.echo(f"fastest under {budget}: {best['backend']} {best['shading']} {best['triangles']} triangles "
-                       f"ssaa {best['ssaa']} {best['precision']}: {best['ms']:.2f} ms "
-                       f"(SSIM {best['ssim']:.4f}, FLIP {best['flip']:.4f})")
-        else:
-            click.echo(f"no setting meets {budget}")
+        data["budget"] = {"metric": metric[0], "bound": metric[1], "per_surface": {}}
+        for surface in sorted({r["surface"] for r in data["trade"]}):
+            best = b.fastest_within([r for r in data["trade"] if r["surface"] == surface], *metric)
+            data["budget"]["per_surface"][surface] = best
+            if best:
+                click.echo(f"fastest under {budget} ({surface}): {best['backend']} {best['shading']} "
+                           f"{best['triangles']} triangles ssaa {best['ssaa']} {best['precision']}: {best['ms']:.2f} ms "
+                           f"(SSIM {best['ssim']:.4f}, FLIP {best['flip']:.4f})")
+            else:
+                click.echo(f"no setting meets {budget} ({surface})")
     index = b.write_bench_report(data, out_dir)
     if json_file:
         json_file.parent.mkdir(parents=True, exist_ok=True)
