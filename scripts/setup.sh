@@ -8,7 +8,11 @@ need_pkgs=()
 # Mesa's off-screen OpenGL for the pyrender reference.
 ldconfig -p | grep -q 'libOSMesa\.so\.8' || need_pkgs+=(libosmesa6)
 # Dr.Jit/Mitsuba abort on Debian's default LLVM 14/15: they need libLLVM >= 16.
-ls /usr/lib/x86_64-linux-gnu/libLLVM-19.so* /usr/lib/*/libLLVM.so.19* >/dev/null 2>&1 || need_pkgs+=(libllvm19)
+have_llvm=0
+for f in /usr/lib/*/libLLVM-19.so* /usr/lib/*/libLLVM.so.19* /usr/lib/libLLVM-19.so*; do
+  [ -e "$f" ] && have_llvm=1
+done
+[ "$have_llvm" = 1 ] || need_pkgs+=(libllvm19)
 if [ "${PHONGREF_BROWSER:-0}" = 1 ]; then
   command -v chromium >/dev/null 2>&1 || need_pkgs+=(chromium)
 fi
@@ -27,7 +31,11 @@ PY=${PYTHON:-python3.11}
 command -v "$PY" >/dev/null 2>&1 || PY=python3
 if ! command -v uv >/dev/null 2>&1 && ! "$PY" -m uv --version >/dev/null 2>&1; then
   echo "setup: installing uv with pip"
-  "$PY" -m pip install -q uv
+  if ! "$PY" -m pip --version >/dev/null 2>&1; then
+    [ "$(id -u)" = 0 ] && apt-get install -y -qq --no-install-recommends python3-pip >/dev/null
+  fi
+  # Debian's own Python is "externally managed" (PEP 668): uv is a standalone tool, allow it there
+  "$PY" -m pip install -q uv 2>/dev/null || "$PY" -m pip install -q --break-system-packages uv
 fi
 UV="uv"
 command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
