@@ -15,8 +15,11 @@ from conftest import make_scene
 
 
 def _convex_mesh(seed: int, n: int) -> Mesh:
+    """A random convex hull inside radius 1.5: the cameras below (distance ≥ 3) stay outside it and
+    in front of its near plane, so it is a closed mesh on screen (a mesh cut by the near plane is not)."""
     rng = np.random.default_rng(seed)
-    hull = trimesh.convex.convex_hull(rng.normal(size=(n, 3)))
+    pts = rng.normal(size=(n, 3))
+    hull = trimesh.convex.convex_hull(1.5 * pts / np.linalg.norm(pts, axis=1).max())
     return Mesh(np.array(hull.vertices), np.array(hull.faces), None, None, "hull")
 
 
