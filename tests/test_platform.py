@@ -36,3 +36,15 @@ def test03_cli_reports_it_and_exits_2(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "libllvm19" in lines[0]
+
+
+def test04_cuda_without_a_gpu_is_a_clear_error():
+    import drjit as dr
+
+    from phongref import SceneError
+    from phongref.backend import types
+
+    if dr.has_backend(dr.JitBackend.CUDA):
+        pytest.skip("this machine has a CUDA device")
+    with pytest.raises(SceneError, match="no CUDA device"):
+        types("cuda", "single")

@@ -41,7 +41,8 @@ def main():
 @click.option("--shading", type=SHADINGS, help="Override [render].shading.")
 @click.option("--ssaa", type=click.IntRange(1, 16), help="Override [render].ssaa (k×k samples per pixel).")
 @click.option("--precision", type=PRECISIONS, help="Override [render].precision.")
-@click.option("--backend", default="raster", show_default=True, help="raster | pyrender | mitsuba | mitsuba-bsdf")
+@click.option("--backend", type=click.Choice(["raster", "pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth"]),
+              default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
 @click.option("--srgb", is_flag=True, help="Encode the PNG with the sRGB curve (default: linear values).")
 def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
