@@ -92,3 +92,35 @@ def test03_vertices_on_pixel_centres_tie_break(seed):
 @given(seed=st.integers(0, 2**31), n=st.integers(5, 200), view=views)
 def test04_exhaustive_convex(seed, n, view):
     test01_random_convex_meshes_are_covered_exactly_once.hypothesis.inner_test(seed, n, view)
+
+
+def _sliver_views(segments: int, n_views: int, seed: int = 0):
+    """A closed 'segments'-sided cylinder (screen-space slivers far thinner than a pixel), random views."""
+    th = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    ring = np.stack([np.cos(th), np.zeros_like(th), np.sin(th)], -1)
+    hull = trimesh.convex.convex_hull(np.concatenate([ring + [0, -0.7, 0], ring + [0, 0.7, 0]]))
+    mesh = Mesh(np.array(hull.vertices), np.array(hull.faces), None, None, "cylinder")
+    rng = np.random.default_rng(seed)
+    for _ in range(n_views):
+        view = (rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 1.4), rng.uniform(3, 6),
+                str(rng.choice(["perspective", "orthographic"])), int(rng.integers(31, 97)), int(rng.integers(31, 97)))
+        for precision in ("single", "double"):
+            yield make_scene(objects=(SceneObject(mesh=mesh, normals="face"),), camera=_camera(view),
+                             precision=precision)
+
+
+def _faults(scene):
+    front, back = coverage_counts(scene)
+    silhouette = (front + back) > 0
+    return int(np.sum(silhouette & ((front == 0) | (back == 0)))), int(np.sum((front > 1) | (back > 1)))
+
+
+def test05_sub_pixel_slivers_stay_watertight():
+    """4 096 segments: triangles ~0.02 px wide; every pixel still covered once front, once back."""
+    assert all(_faults(s) == (0, 0) for s in _sliver_views(4096, 4))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("segments", [512, 4096, 16384])
+def test06_exhaustive_slivers(segments):
+    assert all(_faults(s) == (0, 0) for s in _sliver_views(segments, 12, seed=segments))
