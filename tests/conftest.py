@@ -8,7 +8,7 @@ import drjit as dr
 import numpy as np
 import pytest
 
-from phongref import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+from phongref import Camera, Light, RenderSettings, Scene, SceneObject
 from phongref.meshes import Mesh
 
 SLOW = os.environ.get("PHONGREF_SLOW") == "1"

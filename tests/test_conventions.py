@@ -59,7 +59,18 @@ def test04_back_faces_culled_by_default_and_drawn_with_cull_none():
 
 
 def test05_mirror_transform_keeps_faces_outward():
-    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="analytic",
-                      transform=Transform(scale=(-1.0, 1.0, 1.0)))
-    img = phongref.render(make_scene(objects=(obj,)))
-    assert (img > 0).any(-1).mean() > 0.15
+    """Mirroring in x (negative determinant) equals the unmirrored image flipped, with the light mirrored too.
+
+    Without the winding flip the near faces would be culled and the far, inward-facing ones shown.
+    """
+    mesh = {"generator": "icosphere", "subdivisions": 1}
+    light = Light(kind="point", position=(2.0, 1.5, 3.0), ambient=(0.1, 0.1, 0.1))
+    mirror_light = Light(kind="point", position=(-2.0, 1.5, 3.0), ambient=(0.1, 0.1, 0.1))
+    cam = Camera(eye=(0, 0, 3), width=48, height=48)
+    mirrored = phongref.render(make_scene(objects=(SceneObject(mesh=mesh, normals="analytic",
+                                                               transform=Transform(scale=(-1.0, 1.0, 1.0))),),
+                                          lights=(light,), camera=cam, precision="double"))
+    plain = phongref.render(make_scene(objects=(SceneObject(mesh=mesh, normals="analytic"),),
+                                       lights=(mirror_light,), camera=cam, precision="double"))
+    assert (mirrored > 0).any(-1).mean() > 0.15
+    assert np.abs(mirrored - plain[:, ::-1]).max() < 1e-5

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import drjit as dr
 import numpy as np
 
 import phongref

@@ -48,7 +48,6 @@ def test03_an_injected_bug_fails_the_right_cases():
 
 def test04_a_sign_error_in_the_light_fails_everything_lit(monkeypatch):
     """A sign error injected through a test hook (l flipped in phongref's model only)."""
-    import drjit as dr
 
     import phongref.shade as shade
 

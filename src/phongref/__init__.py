@@ -49,7 +49,7 @@ def render_with_info(scene: Scene, *, backend: str = "raster", shading: str | No
 
         return render_truth(scene), {}
     if backend == "mitsuba-bsdf":
-        from .references.mitsuba import render_mitsuba_bsdf
+        from .references.mitsuba_bsdf import render_mitsuba_bsdf
 
         return render_mitsuba_bsdf(scene), {}
     raise SceneError("backend", backend, "expected one of " + ", ".join(repr(b) for b in BACKENDS))

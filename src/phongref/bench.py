@@ -12,6 +12,7 @@ from __future__ import annotations
 import platform
 import resource
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -209,16 +210,13 @@ def machine() -> dict:
             "machine": platform.machine()}
 
 
-def write_bench_report(data: dict, out_dir) -> "Path":
+def write_bench_report(data: dict, out_dir) -> Path:
     """``index.html`` (tables and plots) and ``bench.json`` into ``out_dir``."""
     import json
-    from pathlib import Path
 
     import jinja2
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .report import figure, save_plot
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -228,7 +226,7 @@ def write_bench_report(data: dict, out_dir) -> "Path":
     for surface in sorted({r["surface"] for r in trade}):
         rows = [r for r in trade if r["surface"] == surface]
         fronts[surface] = pareto(rows)
-        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
+        plt, fig, ax = figure((7, 4.5))
         for backend, marker in (("raster", "o"), ("pyrender", "s"), ("mitsuba", "^")):
             for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
                 pts = [(r["ms"], r["flip"]) for r in rows if r["backend"] == backend and r["shading"] == shading]
@@ -239,29 +237,19 @@ def write_bench_report(data: dict, out_dir) -> "Path":
                 label="Pareto front")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("warm frame time (ms)")
-        ax.set_ylabel(f"FLIP against the exact {surface}")
-        ax.set_title(f"Speed against accuracy ({surface}): every setting")
-        ax.legend(fontsize=6, ncol=3)
-        ax.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out / "img" / f"pareto-{surface}.png")
-        plt.close(fig)
+        save_plot(plt, fig, ax, out / "img" / f"pareto-{surface}.png", xlabel="warm frame time (ms)",
+                  ylabel=f"FLIP against the exact {surface}", title=f"Speed against accuracy ({surface}): every setting",
+                  legend={"fontsize": 6, "ncol": 3})
         plots.append({"title": f"Pareto front, {surface}", "file": f"img/pareto-{surface}.png"})
     scal = data.get("scaling") or []
     for axis, key, label in (("triangles", "triangles", "triangles (512²)"), ("pixels", "pixels", "pixels (20 480 triangles)")):
         pts = [(r[key], r["ms"]) for r in scal if r["axis"] == axis]
         if pts:
-            fig, ax = plt.subplots(figsize=(5, 3.6), dpi=100)
+            plt, fig, ax = figure((5, 3.6))
             x, y = zip(*pts)
             ax.loglog(x, y, "o-")
-            ax.set_xlabel(label)
-            ax.set_ylabel("raster warm frame (ms)")
-            ax.set_title(f"Cost against {axis}")
-            ax.grid(True, which="both", alpha=0.3)
-            fig.tight_layout()
-            fig.savefig(out / "img" / f"scaling-{axis}.png")
-            plt.close(fig)
+            save_plot(plt, fig, ax, out / "img" / f"scaling-{axis}.png", xlabel=label,
+                      ylabel="raster warm frame (ms)", title=f"Cost against {axis}", legend=False)
             plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]))

@@ -15,7 +15,7 @@ import numpy as np
 
 from .imageio import save_png
 
-__all__ = ["write_report", "write_json"]
+__all__ = ["write_report", "write_json", "figure", "save_plot"]
 
 
 def _fmt(value, digits: int) -> str:
@@ -54,11 +54,9 @@ def _threshold_text(th: dict) -> str:
 
 
 def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
-    data = {"summary": _summary(results, seconds), "cases": [r.as_json() | {"images": None} for r in results]}
+    data = {"summary": _summary(results, seconds), "cases": [r.as_json() for r in results]}
     if stress is not None:
         data["stress"] = stress
-    for case in data["cases"]:
-        case.pop("images", None)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1))
     return data
@@ -85,22 +83,25 @@ def _save_case_images(r, img_dir: Path) -> dict:
 
 # ---- plots ----------------------------------------------------------------------------
 
-def _figure():
+def figure(figsize=(6.4, 4.0), ncols: int = 1):
+    """(pyplot, figure, axes) on the Agg backend; ``axes`` is an array when ``ncols > 1``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
+    fig, ax = plt.subplots(1, ncols, figsize=figsize, dpi=100)
     return plt, fig, ax
 
 
-def _save(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, legend_size=None) -> Path:
+def save_plot(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, legend: dict | None = None) -> Path:
+    """Label, grid, legend (``legend`` = its keyword arguments; ``False`` for none), save as PNG, close."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=legend_size)
+    if legend is not False:
+        ax.legend(**(legend or {}))
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
@@ -111,22 +112,22 @@ def _plot_accuracy(results, out: Path):
     rows = [r for r in results if r.group.endswith("-accuracy") and r.ssim is not None and r.triangles]
     if not rows:
         return None
-    plt, fig, ax = _figure()
+    plt, fig, ax = figure()
     for group, style in (("sphere-accuracy", "o-"), ("torus-accuracy", "s--")):
         for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
             pts = sorted((r.triangles, 1 - r.ssim) for r in rows if r.group == group and r.shading == shading)
             if pts:
                 x, y = zip(*pts)
                 ax.loglog(x, np.maximum(y, 1e-6), style, color=colour, label=f"{group.split('-')[0]} {shading}")
-    return _save(plt, fig, ax, out, xlabel="triangles", ylabel="1 − SSIM against the exact surface",
-                 title="Error against the smooth surface as tessellation refines", legend_size=8)
+    return save_plot(plt, fig, ax, out, xlabel="triangles", ylabel="1 − SSIM against the exact surface",
+                 title="Error against the smooth surface as tessellation refines", legend={"fontsize": 8})
 
 
 def _plot_mach(results, out: Path):
     rows = [r for r in results if r.group == "mach-bands" and r.images]
     if not rows:
         return None
-    plt, fig, ax = _figure()
+    plt, fig, ax = figure()
     truth = None
     for r in rows:
         img = r.images["test"]
@@ -134,12 +135,12 @@ def _plot_mach(results, out: Path):
         ax.plot(img[row].mean(axis=-1), label=r.shading)
         truth = r.images["reference"][row].mean(axis=-1)
     ax.plot(truth, "k--", label="exact sphere (truth)")
-    return _save(plt, fig, ax, out, xlabel="pixel column (middle row)", ylabel="intensity (mean of RGB, linear)",
+    return save_plot(plt, fig, ax, out, xlabel="pixel column (middle row)", ylabel="intensity (mean of RGB, linear)",
                  title="Mach bands: a coarse sphere's scanline per mode")
 
 
 def _plot_normals(rows, out: Path):
-    plt, fig, ax = _figure()
+    plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
         for w in ("uniform", "area", "angle"):
             pts = [(r["triangles"], r["mean"]) for r in rows
@@ -147,8 +148,8 @@ def _plot_normals(rows, out: Path):
             if pts:
                 x, y = zip(*pts)
                 ax.loglog(x, y, style, label=f"{surface} / {w}")
-    return _save(plt, fig, ax, out, xlabel="triangles", ylabel="mean angular error of vertex normals (degrees)",
-                 title="Averaged vertex normals against the analytic normals", legend_size=8)
+    return save_plot(plt, fig, ax, out, xlabel="triangles", ylabel="mean angular error of vertex normals (degrees)",
+                 title="Averaged vertex normals against the analytic normals", legend={"fontsize": 8})
 
 
 def _comparison_grid(results, out: Path):
@@ -156,9 +157,7 @@ def _comparison_grid(results, out: Path):
     rows = {r.shading: r for r in results if r.name == "sphere-accuracy-2" and r.images}
     if len(rows) < 3:
         return None
-    plt, fig, _ = _figure()
-    plt.close(fig)
-    fig, axes = plt.subplots(1, 4, figsize=(12, 3.3), dpi=100)
+    plt, fig, axes = figure((12, 3.3), ncols=4)
     panels = [(s, rows[s].images["test"]) for s in ("flat", "gouraud", "phong")]
     panels.append(("exact sphere", rows["phong"].images["reference"]))
     for ax, (title, img) in zip(axes, panels):

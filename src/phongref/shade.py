@@ -46,8 +46,14 @@ class Lighting:
 
     scene: Scene
     needs: Needs
-    specular: str
-    highlight_guard: bool = True
+
+    @property
+    def specular(self) -> str:
+        return self.scene.render.specular
+
+    @property
+    def highlight_guard(self) -> bool:
+        return self.scene.render.highlight_guard
 
     @property
     def perspective(self) -> bool:

@@ -11,7 +11,7 @@ import fnmatch
 import math
 import time
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -80,7 +80,8 @@ class CaseResult:
     images: dict = field(default_factory=dict)
 
     def as_json(self) -> dict:
-        d = asdict(self)
+        """Every field but the images, with infinities spelled for JSON."""
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "images"}
         for k, v in d.items():  # JSON has no inf
             if isinstance(v, float) and not math.isfinite(v):
                 d[k] = None if math.isnan(v) else ("inf" if v > 0 else "-inf")

@@ -48,7 +48,7 @@ class Prims:
 
     @property
     def count(self) -> int:
-        return dr.width(self.tri) if dr.width(self.tri) else 0
+        return dr.width(self.tri)
 
 
 def _pick(idx, values):

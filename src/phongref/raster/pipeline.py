@@ -17,7 +17,7 @@ from ..scene import Scene
 from ..shade import DeviceGeometry, Lighting, shade_surface
 from .clip import clip_near
 from .coverage import fragments, spans, to_screen
-from .depth import DEFAULT_CHUNK, visibility
+from .depth import DEFAULT_CHUNK, _chunks, visibility
 from .interpolate import barycentrics
 from .vertex import to_clip
 
@@ -99,7 +99,7 @@ class RasterRenderer:
         self.T = types(device or default_device(), scene.render.precision)
         self.needs = requirements(scene)
         self.dg = DeviceGeometry.upload(self.T, assemble(scene, self.needs))
-        self.ctx = Lighting(scene, self.needs, scene.render.specular, highlight_guard=scene.render.highlight_guard)
+        self.ctx = Lighting(scene, self.needs)
 
     def render(self):
         """Returns (image [H, W, 3] float32, info dict)."""
@@ -141,8 +141,8 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     screen = to_screen(T, clip_near(T, clip, dg.faces), W, H)
     sp = spans(T, screen, cull="none")
     front, back = dr.zeros(T.UInt32, W * H), dr.zeros(T.UInt32, W * H)
-    for f0 in range(0, sp.total, DEFAULT_CHUNK):
-        pix, _, _, active, sign = fragments(T, sp, W, f0, min(sp.total, f0 + DEFAULT_CHUNK))
+    for f0, f1 in _chunks(sp.total, DEFAULT_CHUNK):
+        pix, _, _, active, sign = fragments(T, sp, W, f0, f1)
         dr.scatter_reduce(dr.ReduceOp.Add, front, T.UInt32(1), pix, active=active & (sign < 0))
         dr.scatter_reduce(dr.ReduceOp.Add, back, T.UInt32(1), pix, active=active & (sign > 0))
         dr.eval(front, back)

@@ -8,7 +8,7 @@ weighted by ``prim_uv``, Phong from Mitsuba's own interpolated shading normal
 ``sh_frame.n`` and hit point ``p``. Barycentrics of a ray hit are exact in world
 space, i.e. perspective-correct: ``interpolation = "affine"`` is refused.
 
-``mitsuba-bsdf``: Mitsuba's own physics (see :func:`render_mitsuba_bsdf`).
+``mitsuba-bsdf``: Mitsuba's own physics (:mod:`phongref.references.mitsuba_bsdf`).
 
 Mitsuba's ``*_ad_rgb`` variants are float32: ``precision = "double"`` renders in single.
 """
@@ -21,14 +21,13 @@ import drjit as dr
 import numpy as np
 
 from ..backend import default_device, types
-from ..camera import view_direction
 from ..errors import SceneError
 from ..geometry import assemble, requirements
 from ..scene import Scene
 from ..shade import DeviceGeometry, Lighting, evaluate, shade_surface, _material
 from . import box_filter
 
-__all__ = ["MitsubaRenderer", "render_mitsuba", "render_mitsuba_bsdf", "mitsuba_module"]
+__all__ = ["MitsubaRenderer", "render_mitsuba", "mitsuba_module"]
 
 _MAX_BACKFACE_SKIPS = 8
 
@@ -43,8 +42,12 @@ def mitsuba_module():
     return mi
 
 
-def _mesh(mi, vertices, faces, normals):
-    mesh = mi.Mesh("phongref", len(vertices), len(faces), has_vertex_normals=normals is not None)
+def _mesh(mi, vertices, faces, normals, bsdf: dict | None = None):
+    """An in-memory Mitsuba mesh (with ``bsdf``, a plugin dict, if given: meshes take it at construction)."""
+    props = mi.Properties()
+    if bsdf is not None:
+        props["bsdf"] = mi.load_dict(bsdf)
+    mesh = mi.Mesh("phongref", len(vertices), len(faces), props=props, has_vertex_normals=normals is not None)
     params = mi.traverse(mesh)
     params["vertex_positions"] = mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
     params["faces"] = mi.UInt32(np.ascontiguousarray(faces, dtype=np.uint32).ravel())
@@ -106,7 +109,7 @@ class MitsubaRenderer:
         self.mscene = mi.load_dict({"type": "scene", "mesh": _mesh(mi, geo.vertices, geo.faces, geo.normals)})
         self.sensor = mi.load_dict(_sensor(mi, scene, self.W, self.H))
         self.dg = DeviceGeometry.upload(self.T, geo)
-        self.ctx = Lighting(scene, self.needs, r.specular, highlight_guard=r.highlight_guard)
+        self.ctx = Lighting(scene, self.needs)
 
     def render(self) -> np.ndarray:
         mi, T, r, needs, dg = self.mi, self.T, self.scene.render, self.needs, self.dg
@@ -149,8 +152,3 @@ def render_mitsuba(scene: Scene) -> np.ndarray:
     """
     return MitsubaRenderer(scene).render()
 
-
-def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:  # defined in full below
-    from .mitsuba_bsdf import render_mitsuba_bsdf as _impl
-
-    return _impl(scene)

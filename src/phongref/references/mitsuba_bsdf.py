@@ -153,13 +153,14 @@ def _convex(V: np.ndarray, F: np.ndarray) -> bool:
     return bool(trimesh.Trimesh(V, F, process=True).is_convex)
 
 
-def _pass(mi, mesh_dict: dict, emitter: dict, sensor, rays, *, emitter_samples: int, bsdf_samples: int):
-    scene = mi.load_dict({"type": "scene", "mesh": mesh_dict, "light": emitter})
+def _pass(mi, mesh, emitter: dict, rays, *, emitter_samples: int, bsdf_samples: int):
+    """(colour, the Mitsuba scene) of one integrator pass with one emitter."""
+    scene = mi.load_dict({"type": "scene", "mesh": mesh, "light": emitter})
     integrator = mi.load_dict({"type": "direct", "emitter_samples": emitter_samples, "bsdf_samples": bsdf_samples})
     sampler = mi.load_dict({"type": "independent", "sample_count": 1})
     sampler.seed(0, dr.width(rays.o))
-    colour, valid, _ = integrator.sample(scene, sampler, mi.RayDifferential3f(rays))
-    return colour
+    colour, _, _ = integrator.sample(scene, sampler, mi.RayDifferential3f(rays))
+    return colour, scene
 
 
 def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:
@@ -189,50 +190,30 @@ def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:
         _CURRENT.update(rd=np.asarray(m.diffuse), rs=np.asarray(m.specular), q=_specular_ratio(scene),
                         alpha=m.shininess, blinn=r.specular == "blinn", guard=r.highlight_guard)
         bsdf = {"type": "phongref_phong"}
-    else:
-        bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
-    mesh = _mesh(mi, V, F, N)
+    diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
+    if not specular:
+        bsdf = diffuse
     sensor = mi.load_dict(_sensor(mi, scene, W, H))
     rays = _pixel_rays(mi, sensor, W, H)
     total = mi.Color3f(0.0)
+    mscene = None
     for L in scene.lights:
         if not np.any(np.asarray(L.diffuse) * np.asarray(m.diffuse) > 0) and not specular:
             continue
-        mesh_obj = _with_bsdf(mi, mesh, bsdf)
         emitter = {"type": "directional", "direction": [float(c) for c in L.direction],
                    "irradiance": {"type": "rgb", "value": [float(np.pi * c) for c in L.diffuse]}}
-        total += _pass(mi, mesh_obj, emitter, sensor, rays, emitter_samples=1, bsdf_samples=0)
+        colour, mscene = _pass(mi, _mesh(mi, V, F, N, bsdf), emitter, rays, emitter_samples=1, bsdf_samples=0)
+        total += colour
     if needs.ambient:
         La = np.sum([L.ambient for L in scene.lights], axis=0)
         Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
         radiance = np.divide(Ra * La, Rd, out=np.zeros(3), where=Rd > 0)
-        diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
         emitter = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in radiance]}}
         # rays that miss the object see the sky: _finish keeps hits only and puts the background elsewhere
-        total += _pass(mi, _with_bsdf(mi, mesh, diffuse), emitter, sensor, rays, emitter_samples=0, bsdf_samples=1)
-    hit = _hits(mi, mesh, rays)
+        colour, mscene = _pass(mi, _mesh(mi, V, F, N, diffuse), emitter, rays, emitter_samples=0, bsdf_samples=1)
+        total += colour
+    if mscene is None:  # no term to light: only the coverage is left to find
+        mscene = mi.load_dict({"type": "scene", "mesh": _mesh(mi, V, F, N, diffuse)})
+    hit = mscene.ray_intersect_preliminary(rays).is_valid()
     return _finish(mi, scene, total, hit, W, H)
 
-
-def _with_bsdf(mi, mesh, bsdf: dict):
-    """A copy of ``mesh`` carrying ``bsdf`` (Mitsuba meshes take their BSDF at construction)."""
-    params = mi.traverse(mesh)
-    out = mi.Mesh("phongref", mesh.vertex_count(), mesh.face_count(), props=_props(mi, bsdf),
-                  has_vertex_normals=mesh.has_vertex_normals())
-    p = mi.traverse(out)
-    for key in ("vertex_positions", "faces", "vertex_normals"):
-        if key in params and key in p:
-            p[key] = params[key]
-    p.update()
-    return out
-
-
-def _props(mi, bsdf: dict):
-    props = mi.Properties()
-    props["bsdf"] = mi.load_dict(bsdf)
-    return props
-
-
-def _hits(mi, mesh, rays):
-    scene = mi.load_dict({"type": "scene", "mesh": mesh})
-    return scene.ray_intersect_preliminary(rays).is_valid()

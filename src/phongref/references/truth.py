@@ -41,6 +41,13 @@ def _sphere_of(obj, where: str):
     return np.asarray(obj.transform.translate, float), float(mesh.get("radius", 1.0)) * float(s[0])
 
 
+def _phong_lighting(scene: Scene):
+    """(Lighting, Needs) for per-sample shading of the exact surface, whatever the scene's mode."""
+    phong = replace(scene, render=replace(scene.render, shading="phong"))
+    needs = requirements(phong)
+    return Lighting(phong, needs), needs
+
+
 def _torus_hits(o: np.ndarray, d: np.ndarray, obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest ray–torus hits: (hit [K] bool, point [K, 3], unit normal [K, 3]) in world space."""
     mesh = obj.mesh
@@ -81,7 +88,7 @@ def _torus_hits(o: np.ndarray, d: np.ndarray, obj) -> tuple[np.ndarray, np.ndarr
 
 def _render_torus(scene: Scene, obj) -> np.ndarray:
     mi = mitsuba_module()
-    r, cam, k = scene.render, scene.camera, scene.render.ssaa
+    cam, k = scene.camera, scene.render.ssaa
     W, H = cam.width * k, cam.height * k
     sensor = mi.load_dict(_sensor(mi, scene, W, H))
     rays = _pixel_rays(mi, sensor, W, H)
@@ -89,9 +96,7 @@ def _render_torus(scene: Scene, obj) -> np.ndarray:
     d = np.asarray(rays.d, dtype=np.float64).reshape(3, -1).T
     hit, p, n = _torus_hits(o, d, obj)
     T = types(default_device(), "double")
-    needs = requirements(scene, shading="phong")
-    ctx = Lighting(replace(scene, render=replace(r, shading="phong")), needs, r.specular,
-                   highlight_guard=r.highlight_guard)
+    ctx, needs = _phong_lighting(scene)
     as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
     colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
                       _material(T, (obj.material,), None))
@@ -108,7 +113,7 @@ def render_truth(scene: Scene) -> np.ndarray:
     spheres = [_sphere_of(o, f"objects[{i}]") for i, o in enumerate(scene.objects)]
     shapes = {f"s{i}": {"type": "sphere", "center": c.tolist(), "radius": r} for i, (c, r) in enumerate(spheres)}
     mscene = mi.load_dict({"type": "scene", **shapes})
-    r, cam, k = scene.render, scene.camera, scene.render.ssaa
+    cam, k = scene.camera, scene.render.ssaa
     W, H = cam.width * k, cam.height * k
     sensor = mi.load_dict(_sensor(mi, scene, W, H))
     si = mscene.ray_intersect(_pixel_rays(mi, sensor, W, H))
@@ -124,9 +129,7 @@ def render_truth(scene: Scene) -> np.ndarray:
             best = dr.minimum(best, d)
     centre = dr.gather(T.Array3, T.Array3(*(np.array([c[j] for c, _ in spheres]) for j in range(3))), obj)
     n = dr.normalize(p - centre)
-    needs = requirements(scene, shading="phong")
-    ctx = Lighting(replace(scene, render=replace(r, shading="phong")), needs, r.specular,
-                   highlight_guard=r.highlight_guard)
+    ctx, needs = _phong_lighting(scene)
     mats = tuple(o.material for o in scene.objects)
     colour = evaluate(T, ctx, p if needs.positions else None, n if needs.normals else None,
                       _material(T, mats, obj if len(mats) > 1 else None))
