@@ -10,7 +10,7 @@ Dr.Jit rasterizer and checked against independent references.
 
 from __future__ import annotations
 
-from .errors import BackendError, PlatformError, SceneError
+from .errors import BackendError, PlatformError, SceneError, SceneWarning
 from .meshes import Mesh
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
 
@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "render", "render_with_info", "load_scene", "scene_from_dict", "Scene", "Camera", "RenderSettings",
-    "Light", "Material", "Transform", "SceneObject", "Mesh", "SceneError", "PlatformError", "BackendError", "BACKENDS",
+    "Light", "Material", "Transform", "SceneObject", "Mesh", "SceneError", "SceneWarning", "PlatformError", "BackendError", "BACKENDS",
     "__version__",
 ]
 

@@ -5,7 +5,7 @@ Library code raises; only :mod:`phongref.cli` turns these into exit codes.
 
 from __future__ import annotations
 
-__all__ = ["SceneError", "PlatformError", "BackendError"]
+__all__ = ["SceneError", "SceneWarning", "PlatformError", "BackendError"]
 
 
 class SceneError(ValueError):
@@ -26,6 +26,13 @@ class SceneError(ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field} = {_short(value)}: {reason}")
+
+
+class SceneWarning(UserWarning):
+    """A suspicious but renderable input (no lights, an ignored material, inconsistent winding, ...).
+
+    Issued with :func:`warnings.warn`; the CLI prints each one once, on one line.
+    """
 
 
 class BackendError(RuntimeError):

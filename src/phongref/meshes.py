@@ -300,7 +300,7 @@ def generate(table: dict, where: str = "mesh") -> Mesh:
     ``cone`` is ``cylinder`` with ``apex = 0``. Returns a validated mesh whose
     ``analytic`` normals are the exact surface normals.
     """
-    from .scene import _number  # one set of field checks for the whole package
+    from .scene import check_number  # one set of field checks for the whole package
 
     table = dict(table)
     name = table.pop("generator", None)
@@ -318,7 +318,7 @@ def generate(table: dict, where: str = "mesh") -> Mesh:
         if kind == "any":
             kwargs[key] = value
             continue
-        kwargs[key] = _number(f"{where}.{key}", value, lo=lo, hi=hi, integer=kind == "int",
+        kwargs[key] = check_number(f"{where}.{key}", value, lo=lo, hi=hi, integer=kind == "int",
                               lo_open=kind == "float" and lo == 0)
     try:
         V, F, N = func(**kwargs)

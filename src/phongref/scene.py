@@ -21,7 +21,7 @@ from .errors import SceneError
 
 __all__ = [
     "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
-    "load_scene", "scene_from_dict", "MAX_SAMPLES", "MAX_SIDE",
+    "load_scene", "scene_from_dict", "check_number", "MAX_SAMPLES", "MAX_SIDE",
 ]
 
 #: Largest number of samples (width × height × ssaa²) one frame may hold. The
@@ -45,7 +45,7 @@ DEPTHS = ("standard", "reversed", "linear")
 
 # ---- field checks (each names the field and the value) ----------------------
 
-def _number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False) -> float:
+def check_number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise SceneError(path, value, "expected a number")
     value = float(value)
@@ -65,7 +65,7 @@ def _number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False)
 def _vec3(path: str, value, *, nonneg=False) -> tuple[float, float, float]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
         raise SceneError(path, value, "expected a list of 3 numbers")
-    out = tuple(_number(f"{path}[{i}]", v, lo=0.0 if nonneg else None) for i, v in enumerate(value))
+    out = tuple(check_number(f"{path}[{i}]", v, lo=0.0 if nonneg else None) for i, v in enumerate(value))
     return out  # type: ignore[return-value]
 
 
@@ -110,16 +110,16 @@ class Camera:
         set_(self, "projection", _choice(f"{p}.projection", self.projection, PROJECTIONS))
         for name in ("eye", "target", "up"):
             set_(self, name, _vec3(f"{p}.{name}", getattr(self, name)))
-        set_(self, "fov_y", _number(f"{p}.fov_y", self.fov_y, lo=0.0, lo_open=True))
+        set_(self, "fov_y", check_number(f"{p}.fov_y", self.fov_y, lo=0.0, lo_open=True))
         if self.fov_y >= 180.0:
             raise SceneError(f"{p}.fov_y", self.fov_y, "must be < 180 degrees")
-        set_(self, "ortho_height", _number(f"{p}.ortho_height", self.ortho_height, lo=0.0, lo_open=True))
-        set_(self, "near", _number(f"{p}.near", self.near, lo=0.0, lo_open=True))
-        set_(self, "far", _number(f"{p}.far", self.far, lo=0.0, lo_open=True))
+        set_(self, "ortho_height", check_number(f"{p}.ortho_height", self.ortho_height, lo=0.0, lo_open=True))
+        set_(self, "near", check_number(f"{p}.near", self.near, lo=0.0, lo_open=True))
+        set_(self, "far", check_number(f"{p}.far", self.far, lo=0.0, lo_open=True))
         if not self.far > self.near:
             raise SceneError(f"{p}.far", self.far, f"must be greater than camera.near = {self.near:g}")
         for name in ("width", "height"):
-            set_(self, name, _number(f"{p}.{name}", getattr(self, name), lo=1, hi=MAX_SIDE, integer=True))
+            set_(self, name, check_number(f"{p}.{name}", getattr(self, name), lo=1, hi=MAX_SIDE, integer=True))
         view = np.subtract(self.target, self.eye)
         if not np.linalg.norm(view) > 0.0:
             raise SceneError(f"{p}.eye", self.eye, "equals camera.target: the view direction is undefined")
@@ -168,7 +168,7 @@ class RenderSettings:
         set_(self, "shading", _choice(f"{p}.shading", self.shading, SHADINGS))
         set_(self, "specular", _choice(f"{p}.specular", self.specular, SPECULARS))
         set_(self, "interpolation", _choice(f"{p}.interpolation", self.interpolation, INTERPOLATIONS))
-        set_(self, "ssaa", _number(f"{p}.ssaa", self.ssaa, lo=1, hi=16, integer=True))
+        set_(self, "ssaa", check_number(f"{p}.ssaa", self.ssaa, lo=1, hi=16, integer=True))
         set_(self, "precision", _choice(f"{p}.precision", self.precision, PRECISIONS))
         set_(self, "background", _vec3(f"{p}.background", self.background))
         set_(self, "cull", _choice(f"{p}.cull", self.cull, CULLS))
@@ -227,7 +227,7 @@ class Material:
         set_ = object.__setattr__
         for name in ("ambient", "diffuse", "specular"):
             set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
-        set_(self, "shininess", _number(f"{p}.shininess", self.shininess, lo=0.0))
+        set_(self, "shininess", check_number(f"{p}.shininess", self.shininess, lo=0.0))
 
 
 @dataclass(frozen=True)
@@ -247,7 +247,7 @@ class Transform:
         if isinstance(self.scale, (list, tuple, np.ndarray)):
             s = _vec3(f"{p}.scale", self.scale)
         else:
-            s = (_number(f"{p}.scale", self.scale),) * 3
+            s = (check_number(f"{p}.scale", self.scale),) * 3
         if any(c == 0.0 for c in s):
             raise SceneError(f"{p}.scale", self.scale, "must be non-zero")
         set_(self, "scale", s)

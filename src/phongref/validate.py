@@ -11,6 +11,7 @@ import fnmatch
 import math
 import time
 import tomllib
+from importlib import resources
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -21,7 +22,8 @@ from .metrics import compare
 
 __all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
 
-DEFAULT_SUITE = Path(__file__).resolve().parents[2] / "validation" / "suite.toml"
+#: The default suite, shipped as package data (works from an installed wheel too).
+DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
 MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
