@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import compare
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["sphere_scene", "time_frames", "anchor_grid", "trade_study", "pareto", "fastest_within",
@@ -41,12 +40,6 @@ def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phon
         objects=(SceneObject(mesh=mesh, normals="analytic", transform=transform,
                              material=Material(ambient=(0.7, 0.3, 0.3), diffuse=(0.7, 0.3, 0.3))),),
     )
-
-
-def _triangles(scene: Scene) -> int:
-    from .geometry import object_mesh
-
-    return len(object_mesh(scene.objects[0], scene.base_dir, "objects[0]").faces)
 
 
 def _renderer(scene: Scene, backend: str):
@@ -111,28 +104,21 @@ def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("singl
     """Every setting's warm frame time and error against the exact surface (``truth``), per surface.
 
     ``subdivisions`` are tessellation levels: icosphere subdivisions, or a torus of
-    8·2^(level−1) × 2·that quads.
+    8·2^(level−1) × 2·that quads. One code path with ``phongref trade``: each surface's
+    sweep is :func:`phongref.trade.sweep` on the benchmark scene, against the truth at the
+    highest SSAA asked; rows also carry ``surface`` and ``subdivisions``.
     """
-    from . import render
+    from .trade import Level, sweep
 
     rows = []
+    order = sorted(subdivisions, reverse=True)  # finest first, as trade's levels
     for surface in surfaces:
-        truth = {k: render(sphere_scene(1, size, ssaa=k, surface=surface), backend="truth") for k in ssaa}
-        for backend in backends:
-            for shading in ("flat", "gouraud", "phong"):
-                for s in subdivisions:
-                    for k in ssaa:
-                        for precision in (precisions if backend == "raster" else ("single",)):
-                            scene = sphere_scene(s, size, shading=shading, ssaa=k, precision=precision,
-                                                 surface=surface)
-                            if progress:
-                                progress(f"trade {surface} {backend} {shading} level {s} ssaa {k} {precision}")
-                            first, warm, image = time_frames(scene, backend, runs=runs)
-                            m = compare(image, truth[k])
-                            rows.append({"surface": surface, "backend": backend, "shading": shading,
-                                         "subdivisions": s, "triangles": _triangles(scene), "ssaa": k,
-                                         "precision": precision, "ms": 1000 * warm, "first_ms": 1000 * first,
-                                         "ssim": m["ssim"], "flip": m["flip"], "max_abs": m["max_abs"]})
+        levels = [Level.of(sphere_scene(s, size, surface=surface)) for s in order]
+        scene = sphere_scene(order[0], size, surface=surface)
+        measured, _, _, _ = sweep(scene, levels, reference="truth", shadings=("flat", "gouraud", "phong"), ssaa=ssaa,
+                                  precisions=precisions, backends=backends, runs=runs,
+                                  progress=(lambda msg: progress(f"{surface}: {msg}")) if progress else None)
+        rows += [{"surface": surface, "subdivisions": order[r["level"]], **r} for r in measured]
     return rows
 
 

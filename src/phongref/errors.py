@@ -5,7 +5,7 @@ Library code raises; only :mod:`phongref.cli` turns these into exit codes.
 
 from __future__ import annotations
 
-__all__ = ["SceneError", "SceneWarning", "PlatformError", "BackendError"]
+__all__ = ["SceneError", "SceneWarning", "PlatformError", "BackendError", "CheckError"]
 
 
 class SceneError(ValueError):
@@ -37,6 +37,10 @@ class SceneWarning(UserWarning):
 
 class BackendError(RuntimeError):
     """A reference renderer failed on one case (crash, hang or driver error): that case's error."""
+
+
+class CheckError(RuntimeError):
+    """A measured result did not reproduce when it was checked (e.g. ``trade``'s answer re-rendered)."""
 
 
 class PlatformError(RuntimeError):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "LSB"]
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "LSB"]
 
 #: One step of an 8-bit framebuffer.
 LSB = 1.0 / 255.0
@@ -63,6 +63,17 @@ def coverage_iou(mask_a: np.ndarray, mask_b: np.ndarray) -> float:
     a, b = np.asarray(mask_a, bool), np.asarray(mask_b, bool)
     union = np.logical_or(a, b).sum()
     return float(np.logical_and(a, b).sum() / union) if union else 0.0
+
+
+def silhouette_band(mask: np.ndarray) -> np.ndarray:
+    """[H, W] bool: pixels of ``mask`` with a 4-neighbour outside it, or outside with one inside.
+
+    The band on both sides of a coverage mask's edge, where a polygonal silhouette differs
+    from a smooth one and where antialiasing mixes surface and background.
+    """
+    m = np.pad(np.asarray(mask, bool), 1, mode="edge")
+    inner = m[1:-1, 1:-1]
+    return (inner != m[:-2, 1:-1]) | (inner != m[2:, 1:-1]) | (inner != m[1:-1, :-2]) | (inner != m[1:-1, 2:])
 
 
 def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_reference=None,

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BackendError, SceneError
-from .metrics import compare
+from .metrics import compare, silhouette_band
 
 __all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
 
@@ -233,7 +233,7 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         m = compare(test, ref, mask_test=mask_t, mask_reference=mask_r, maps=True)
         m["coverage_test"] = float(mask_t.mean())
         bad = m["error_map"] > 1.0 / 255.0 + 1e-9
-        result.silhouette_mismatch = int(np.sum(bad & _boundary(mask_r | mask_t)))
+        result.silhouette_mismatch = int(np.sum(bad & silhouette_band(mask_r | mask_t)))
         for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
             setattr(result, k, m[k])
         result.failures = judge(m, case.threshold)
@@ -245,14 +245,6 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         result.failures = [result.error]
     result.seconds = time.perf_counter() - t0
     return result
-
-
-def _boundary(mask: np.ndarray) -> np.ndarray:
-    """Pixels of ``mask`` with a 4-neighbour outside it, or outside with one inside (the silhouette band)."""
-    m = np.pad(mask, 1, mode="edge")
-    inner = m[1:-1, 1:-1]
-    diff = (inner != m[:-2, 1:-1]) | (inner != m[2:, 1:-1]) | (inner != m[1:-1, :-2]) | (inner != m[1:-1, 2:])
-    return diff
 
 
 def run_suite(cases, *, raster_overrides: dict | None = None, keep_images: bool = True, progress=None):
