@@ -186,3 +186,80 @@ def _run_one(case):
     from .validate import run_case
 
     return run_case(case, keep_images=True)
+
+
+def _list(kind=str):
+    def parse(ctx, param, value):
+        if value is None:
+            return None
+        items = [v.strip() for v in value.split(",") if v.strip()]
+        try:
+            return tuple(kind(v) for v in items)
+        except ValueError:
+            raise SceneError(f"--{param.name}", value, f"expected a comma-separated list of {kind.__name__} values") from None
+    return parse
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99, FLIP=0.05 or MAX_ABS=0.1.")
+@click.option("--reference", type=click.Choice(["auto", "truth", "best"]), default="auto", show_default=True,
+              help="truth: the exact surface (spheres, one torus); best: phongref's most accurate setting (a self-reference).")
+@click.option("--shadings", callback=_list(), default="flat,gouraud,phong", show_default=True)
+@click.option("--ssaa", callback=_list(int), default="1,2", show_default=True)
+@click.option("--precisions", callback=_list(), default="single,double", show_default=True)
+@click.option("--levels", type=int, default=3, show_default=True,
+              help="Tessellation levels: the scene's own meshes, then coarser (generator parameters or decimation to ½, ¼, …).")
+@click.option("--runs", type=click.IntRange(1, 100), default=3, show_default=True, help="Warm frames per timing.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/trade"),
+              show_default=True)
+@click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the JSON here.")
+def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, runs, out_dir, json_file):
+    """Measure the speed/accuracy trade for SCENE_FILE: every shading × SSAA × precision × tessellation level.
+
+    Exit status: 0 done, 1 the budget's answer did not reproduce when re-rendered, 2 usage or input errors.
+    """
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from . import load_scene
+    from .bench import machine
+    from .backend import default_device
+    from .errors import CheckError
+    from .trade import trade as run_trade, write_trade_report
+
+    console = Console(stderr=True)
+    say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
+    try:
+        result = run_trade(load_scene(scene_file), budget=budget, reference=reference, shadings=shadings, ssaa=ssaa,
+                           precisions=precisions, levels=levels, runs=runs, progress=say)
+    except CheckError as exc:
+        click.echo(f"phongref: check failed: {exc}", err=True)
+        sys.exit(1)
+    click.echo(f"reference: {result.reference['label']} — {result.reference['note']}")
+    click.echo("levels: " + "; ".join(f"{lv['label']} ({lv['triangles']} triangles)" for lv in result.levels))
+    table = Table(title="Pareto front: FLIP against warm frame time, and what the next point costs")
+    for col in ("shading", "level", "triangles", "SSAA", "precision", "ms", "FLIP", "SSIM", "next: time ×", "FLIP ÷"):
+        table.add_column(col, justify="right")
+    for r, step in zip(result.front, result.steps):
+        ratio = lambda v: "—" if step is None else ("∞" if v is None else f"{v:.2f}")  # noqa: E731
+        table.add_row(r["shading"], r["level_label"], str(r["triangles"]), str(r["ssaa"]), r["precision"],
+                      f"{r['ms']:.2f}", f"{r['flip']:.4f}", f"{r['ssim']:.4f}",
+                      ratio(step and step["time_ratio"]), ratio(step and step["error_ratio"]))
+    Console(width=None if sys.stdout.isatty() else 160).print(table)
+    if result.budget:
+        a = result.answer
+        if a:
+            click.echo(f"fastest under {budget}: {a['shading']}, {a['level_label']} ({a['triangles']} triangles), "
+                       f"SSAA {a['ssaa']}, {a['precision']}: {a['ms']:.2f} ms (SSIM {a['ssim']:.4f}, FLIP {a['flip']:.4f}); "
+                       f"re-rendered and re-measured: differs by {result.check['max_difference']:.1e}")
+        else:
+            click.echo(f"no setting meets {budget}")
+    info = {**machine(), "device": default_device()}
+    index = write_trade_report(result, out_dir, machine=info)
+    if json_file:
+        json_file.parent.mkdir(parents=True, exist_ok=True)
+        json_file.write_text(json.dumps({**result.as_json(), "machine": info}, indent=1))
+    click.echo(f"report: {index}")

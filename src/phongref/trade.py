@@ -117,7 +117,7 @@ def _generator_params(table: dict) -> dict:
 
 
 def _coarser_table(table: dict, steps: int) -> tuple[dict, str] | None:
-    """The generator table ``steps`` levels coarser and its label, or None where it cannot coarsen."""
+    """The generator table ``steps`` levels coarser and its label, or None where it is no coarser than ``steps − 1``."""
     rules = _COARSEN.get(table.get("generator"))
     if not rules:
         return None
@@ -125,10 +125,9 @@ def _coarser_table(table: dict, steps: int) -> tuple[dict, str] | None:
     out, changed = dict(table), False
     for key, how, lo in rules:
         value = int(params[key])
-        new = value - steps if how == "minus" else value // 2 ** steps
-        new = max(new, lo)
-        changed |= new != value
-        out[key] = new
+        at = lambda k: max(value - k if how == "minus" else value // 2 ** k, lo)  # noqa: E731
+        changed |= steps > 0 and at(steps) != at(steps - 1)  # else this step repeats the level before
+        out[key] = at(steps)
     if steps and not changed:
         return None
     return out, ", ".join(f"{key} {out[key]}" for key, _, _ in rules)
@@ -222,14 +221,15 @@ def _reference(scene: Scene, levels, reference: str, ssaa_max: int):
     if kind == "truth":
         ref_scene = scene.with_render(ssaa=ssaa_max)
         return kind, {"kind": "truth", "self_reference": False, "backend": "truth", "ssaa": ssaa_max,
-                      "label": f"the exact smooth surface (ray-cast, per-pixel Phong), SSAA {ssaa_max}"}, \
+                      "label": f"the exact smooth surface (ray-cast, per-pixel Phong), SSAA {ssaa_max}",
+                      "note": "ground truth"}, \
             ref_scene, "truth"
     ref_scene = replace(scene, objects=levels[0].objects).with_render(shading="phong", precision="double",
                                                                        ssaa=ssaa_max)
     return kind, {"kind": "best", "self_reference": True, "backend": "raster", "shading": "phong",
                   "precision": "double", "ssaa": ssaa_max, "level": 0, "level_label": levels[0].label,
-                  "label": (f"self-reference, not ground truth: phongref's most accurate setting (Phong, double, "
-                            f"the finest level, SSAA {ssaa_max})")}, ref_scene, "raster"
+                  "label": f"phongref's most accurate setting (Phong, double, the finest level, SSAA {ssaa_max})",
+                  "note": "self-reference, not ground truth"}, ref_scene, "raster"
 
 
 # ---- errors -------------------------------------------------------------------------------------
@@ -493,6 +493,8 @@ def _plot(result: TradeResult, out: Path) -> Path:
     if result.answer:
         ax.scatter([result.answer["ms"]], [max(result.answer["flip"], floor)], marker="*", s=220,
                    facecolor="none", edgecolor="crimson", lw=1.6, label="budget's answer", zorder=5)
+    if any(r["flip"] == 0 for r in rows):
+        ax.axhline(floor, ls=":", color="grey", lw=1, label="error 0 (the reference itself), drawn here")
     ax.set_xscale("log")
     ax.set_yscale("log")
     against = ("phongref's best setting (self-reference)" if result.reference["self_reference"]
