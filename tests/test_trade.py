@@ -193,3 +193,15 @@ normals = "angle"
     assert "Self-reference, not ground truth" in html and (out / "img" / "trade.png").stat().st_size > 1000
     bad = CliRunner().invoke(main, [*args[:2], "--ssaa", "1,x"])
     assert bad.exit_code == 2 and "--ssaa" in bad.output
+
+
+def test09_a_mismatched_answer_is_an_error():
+    """The check can fail: an answer whose recorded error is not what its setting renders raises CheckError."""
+    from phongref.errors import CheckError
+    from phongref.trade import check_answer, sweep
+
+    scene = sphere_scene(2, 32)
+    rows, _, _, context = sweep(scene, levels_of(scene, 1), shadings=("flat",), ssaa=(1,), precisions=("single",), runs=1)
+    assert check_answer(rows[0], context)["max_difference"] == 0.0
+    with pytest.raises(CheckError, match="flip"):
+        check_answer({**rows[0], "flip": rows[0]["flip"] + 0.01}, context)

@@ -208,7 +208,7 @@ def _list(kind=str):
 @click.option("--shadings", callback=_list(), default="flat,gouraud,phong", show_default=True)
 @click.option("--ssaa", callback=_list(int), default="1,2", show_default=True)
 @click.option("--precisions", callback=_list(), default="single,double", show_default=True)
-@click.option("--levels", type=int, default=3, show_default=True,
+@click.option("--levels", type=click.IntRange(1, 12), default=3, show_default=True,
               help="Tessellation levels: the scene's own meshes, then coarser (generator parameters or decimation to ½, ¼, …).")
 @click.option("--runs", type=click.IntRange(1, 100), default=3, show_default=True, help="Warm frames per timing.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/trade"),
