@@ -46,7 +46,7 @@ from .metrics import LSB, compare, silhouette_band
 from .scene import PRECISIONS, SHADINGS, Scene, SceneObject
 
 __all__ = ["trade", "TradeResult", "Level", "levels_of", "has_truth", "sweep", "front_steps",
-           "write_trade_report", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
+           "measure_setting", "check_answer", "write_trade_report", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
 
 REFERENCES = ("auto", "truth", "best")
 #: Decimated levels down to ⅛ of the faces keep the silhouette (covered pixel count at SSAA 1)
@@ -281,7 +281,6 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
         triangles, covered fraction and silhouette area change against the finest level;
         ``context``: what :func:`check_answer` needs (reference image and masks).
     """
-    from .bench import time_frames
     from .references import coverage_mask
 
     shadings = _choices("shadings", shadings, SHADINGS)
@@ -315,25 +314,30 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
         levels_info.append({"level": i, "label": lv.label, "triangles": lv.triangles,
                             "coverage": covered / ref_mask.size,
                             "silhouette_area_change": covered / finest - 1.0 if finest else 0.0})
+    settings = [(backend, shading, i, k, precision) for backend in backends for shading in shadings
+                for i in range(len(levels)) for k in ssaa
+                for precision in (precisions if backend == "raster" else ("single",))]
     rows = []
-    for backend in backends:
-        for shading in shadings:
-            for i, lv in enumerate(levels):
-                for k in ssaa:
-                    for precision in (precisions if backend == "raster" else ("single",)):
-                        s = level_scene(i).with_render(shading=shading, ssaa=k, precision=precision)
-                        if progress:
-                            progress(f"trade {backend} {shading} {lv.label} ssaa {k} {precision}")
-                        first, warm, image = time_frames(s, backend, runs=runs)
-                        is_ref = kind == "best" and (backend, shading, i, k, precision) == \
-                            ("raster", "phong", 0, max(ssaa), "double")
-                        rows.append({"backend": backend, "shading": shading, "level": i, "level_label": lv.label,
-                                     "triangles": lv.triangles, "ssaa": k, "precision": precision,
-                                     "ms": 1000 * warm, "first_ms": 1000 * first,
-                                     **_errors(image, ref_image, mask_of(i, backend), ref_mask),
-                                     "is_reference": is_ref})
+    for backend, shading, i, k, precision in settings:
+        if progress:
+            progress(f"trade {backend} {shading} {levels[i].label} ssaa {k} {precision}")
+        measured = measure_setting(level_scene(i).with_render(shading=shading, ssaa=k, precision=precision), backend,
+                                   runs=runs, reference=ref_image, mask=mask_of(i, backend), mask_reference=ref_mask)
+        rows.append({"backend": backend, "shading": shading, "level": i, "level_label": levels[i].label,
+                     "triangles": levels[i].triangles, "ssaa": k, "precision": precision, **measured,
+                     "is_reference": kind == "best" and (backend, shading, i, k, precision)
+                     == ("raster", "phong", 0, max(ssaa), "double")})
     context = {"scene": scene, "levels": levels, "ref_image": ref_image, "ref_mask": ref_mask, "mask_of": mask_of}
     return rows, ref_info, levels_info, context
+
+
+def measure_setting(scene: Scene, backend: str, *, runs: int, reference: np.ndarray, mask: np.ndarray,
+                    mask_reference: np.ndarray) -> dict:
+    """One setting: ``ms`` and ``first_ms`` (timed as bench times), and its errors against ``reference``."""
+    from .bench import time_frames
+
+    first, warm, image = time_frames(scene, backend, runs=runs)
+    return {"ms": 1000 * warm, "first_ms": 1000 * first, **_errors(image, reference, mask, mask_reference)}
 
 
 def front_steps(front: list[dict], *, error_key: str = "flip") -> list[dict]:
