@@ -7,7 +7,7 @@ import pytest
 
 import phongref
 from phongref import Camera, Light, Material, SceneObject, Transform
-from phongref.raster.pipeline import render_raster
+from phongref import render_with_info
 
 from conftest import make_scene
 
@@ -45,7 +45,7 @@ def test03_several_objects_and_lights():
 
 def test04_nothing_visible_gives_the_background():
     cam = Camera(eye=(0, 0, 3), target=(0, 0, 6), width=16, height=16)  # looking away
-    img, info = render_raster(make_scene(camera=cam, background=(0.1, 0.2, 0.3)))
+    img, info = render_with_info(make_scene(camera=cam, background=(0.1, 0.2, 0.3)))
     assert info["covered"] == 0
     assert np.allclose(img, [0.1, 0.2, 0.3])
 
@@ -58,16 +58,16 @@ def test05_flat_does_not_compute_vertex_normals(monkeypatch):
 
     monkeypatch.setattr(geometry, "vertex_normals", forbidden)
     obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform")
-    img, info = render_raster(make_scene(objects=(obj,), shading="flat"))
+    img, info = render_with_info(make_scene(objects=(obj,), shading="flat"))
     assert (img > 0).any() and not info["needs"]["vertex_normals"]
     with pytest.raises(AssertionError, match="vertex normals"):
-        render_raster(make_scene(objects=(obj,), shading="phong"))
+        render_with_info(make_scene(objects=(obj,), shading="phong"))
 
 
 def test06_only_the_needed_terms():
     dark = Material(ambient=(0.3, 0.2, 0.1), diffuse=(0, 0, 0), specular=(0, 0, 0))
     obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform", material=dark)
-    img, info = render_raster(make_scene(objects=(obj,), shading="phong"))
+    img, info = render_with_info(make_scene(objects=(obj,), shading="phong"))
     assert info["needs"] == {"ambient": True, "lights": [[False, False]], "normals": False,
                              "positions": False, "vertex_normals": False}
     covered = (img > 0).any(-1)
@@ -75,11 +75,11 @@ def test06_only_the_needed_terms():
     # diffuse only, directional light, orthographic viewer: no positions needed
     lam = Material(ambient=(0, 0, 0), diffuse=(0.5, 0.5, 0.5), specular=(0, 0, 0))
     lights = (Light(kind="directional", direction=(0, 0, -1)),)
-    _, info = render_raster(make_scene(objects=(SceneObject(mesh={"generator": "cube"}, normals="face", material=lam),),
+    _, info = render_with_info(make_scene(objects=(SceneObject(mesh={"generator": "cube"}, normals="face", material=lam),),
                                        lights=lights, camera=Camera(projection="orthographic")))
     assert info["needs"]["positions"] is False and info["needs"]["lights"] == [[True, False]]
     # specular with a perspective viewer needs positions even for a directional light
-    _, info = render_raster(make_scene(lights=lights))
+    _, info = render_with_info(make_scene(lights=lights))
     assert info["needs"]["positions"] is True
 
 

@@ -63,10 +63,12 @@ def test03_bit_identical_across_runs(device):
 
 def test04_chunked_equals_unchunked():
     """The fragment chunking (memory bound) does not change the image."""
-    from phongref.raster.pipeline import render_raster
+    from phongref.backends import BACKENDS
+    from phongref.raster.pipeline import RasterRenderer
 
     scene = make_scene(objects=_two_spheres())
-    a, info = render_raster(scene)
-    b, _ = render_raster(scene, chunk=997)
-    assert info["fragments"] > 997 * 3
+    whole = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"])
+    chunked = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"], chunk=997)
+    a, b = whole.render(), chunked.render()
+    assert whole.info["fragments"] > 997 * 3
     assert np.array_equal(a, b)

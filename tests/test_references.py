@@ -111,8 +111,10 @@ def test06_blank_versus_blank_does_not_agree():
 def test07_worker_crash_or_hang_is_an_error_for_that_case(monkeypatch, command, message):
     opengl.close()
     monkeypatch.setattr(opengl._Worker, "COMMAND", command)
+    renderer = phongref.prepare(make_scene(camera=Camera(width=16, height=16)), backend="pyrender")
+    renderer.timeout = 2.0
     with pytest.raises(BackendError, match=message):
-        opengl.render_opengl(make_scene(camera=Camera(width=16, height=16)), timeout=2.0)
+        renderer.render()
     monkeypatch.undo()
     img = phongref.render(make_scene(camera=Camera(width=16, height=16)), backend="pyrender")  # a fresh worker
     assert img.max() > 0

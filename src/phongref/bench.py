@@ -50,23 +50,11 @@ def _triangles(scene: Scene) -> int:
 
 
 def _renderer(scene: Scene, backend: str):
-    """An object with ``render() -> image`` for one prepared backend, and whether it reports its own time."""
-    if backend == "raster":
-        from .raster.pipeline import RasterRenderer
+    """``render() -> image`` of one prepared backend, and its own frame time where it reports one."""
+    from .backends import prepare
 
-        r = RasterRenderer(scene)
-        return (lambda: r.render()[0]), None
-    if backend == "pyrender":
-        from .references.opengl import OpenGLRenderer
-
-        r = OpenGLRenderer(scene)
-        return r.render, (lambda: r.last_seconds)
-    if backend == "mitsuba":
-        from .references.mitsuba import MitsubaRenderer
-
-        r = MitsubaRenderer(scene)
-        return r.render, None
-    raise ValueError(f"backend {backend!r} has no benchmark renderer")
+    r = prepare(scene, backend=backend)
+    return r.render, ((lambda: r.last_seconds) if hasattr(r, "last_seconds") else None)
 
 
 def time_frames(scene: Scene, backend: str, *, runs: int = 5):
@@ -188,12 +176,13 @@ def memory_probe(*, size: int = 4096, ssaa: int = 2, subdivisions: int = 8) -> d
     The visibility buffer costs 8 bytes per sample and fragments are processed in
     chunks of 2²³, so the peak is bounded by the sample count, not by triangles × pixels.
     """
-    from .raster.pipeline import render_raster
+    from .backends import prepare
 
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     scene = sphere_scene(subdivisions, size, ssaa=ssaa)
     t = time.perf_counter()
-    image, info = render_raster(scene)
+    with prepare(scene) as renderer:
+        image, info = renderer.render(), renderer.info
     seconds = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {"size": size, "ssaa": ssaa, "samples": (size * ssaa) ** 2, "triangles": info["triangles"],

@@ -6,20 +6,23 @@ Right-handed world, the camera looks down its −z axis; clip space is OpenGL's
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .scene import Camera
+if TYPE_CHECKING:  # the scene model imports the shading table, which uses this module
+    from .scene import Camera
 
 __all__ = ["view_matrix", "projection_matrix", "view_direction"]
 
 
-def view_direction(camera: Camera) -> np.ndarray:
+def view_direction(camera: "Camera") -> np.ndarray:
     """Unit vector from the eye towards the target, [3] float64."""
     d = np.subtract(camera.target, camera.eye)
     return d / np.linalg.norm(d)
 
 
-def view_matrix(camera: Camera) -> np.ndarray:
+def view_matrix(camera: "Camera") -> np.ndarray:
     """World → eye space (gluLookAt)."""
     f = view_direction(camera)
     s = np.cross(f, camera.up)
@@ -31,7 +34,7 @@ def view_matrix(camera: Camera) -> np.ndarray:
     return M
 
 
-def projection_matrix(camera: Camera) -> np.ndarray:
+def projection_matrix(camera: "Camera") -> np.ndarray:
     """Eye → clip space: gluPerspective (``fov_y`` full vertical angle) or glOrtho."""
     n, f = camera.near, camera.far
     P = np.zeros((4, 4))

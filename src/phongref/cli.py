@@ -13,8 +13,37 @@ import click
 from . import __version__
 from .errors import PlatformError, SceneError
 
-SHADINGS = click.Choice(["flat", "gouraud", "phong"])
+class _LiveChoice(click.Choice):
+    """A choice read from a registry when used (a backend registered later is offered too)."""
+
+    def __init__(self, names):
+        self._names = names
+        super().__init__([])
+
+    @property
+    def choices(self):
+        return tuple(self._names())
+
+    @choices.setter
+    def choices(self, value):
+        pass
+
+
+def _backend_names():
+    from .backends import BACKENDS
+
+    return list(BACKENDS)
+
+
+def _shading_names():
+    from .shade import SHADING_MODES
+
+    return list(SHADING_MODES)
+
+
+SHADINGS = _LiveChoice(_shading_names)
 PRECISIONS = click.Choice(["single", "double"])
+BACKEND_CHOICE = _LiveChoice(_backend_names)
 
 
 class _Group(click.Group):
@@ -41,17 +70,15 @@ def main():
 @click.option("--shading", type=SHADINGS, help="Override [render].shading.")
 @click.option("--ssaa", type=click.IntRange(1, 16), help="Override [render].ssaa (k×k samples per pixel).")
 @click.option("--precision", type=PRECISIONS, help="Override [render].precision.")
-@click.option("--backend", type=click.Choice(["raster", "pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth"]),
-              default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
+@click.option("--backend", type=BACKEND_CHOICE, default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
 @click.option("--srgb", is_flag=True, help="Encode the PNG with the sRGB curve (default: linear values).")
 def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
     """Render SCENE_FILE (TOML) to a PNG."""
-    from . import load_scene, render as render_scene
+    from . import render as render_scene
     from .imageio import save_exr, save_png
 
-    scene = load_scene(scene_file)
-    image = render_scene(scene, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
+    image = render_scene(scene_file, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
     save_png(image, output, srgb=srgb)
     if exr:
         save_exr(image, exr)
@@ -79,29 +106,20 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import write_json, write_report
-    from .validate import DEFAULT_SUITE, load_suite, run_case
+    from .validate import DEFAULT_SUITE, load_suite, run_suite
 
     cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
     if not cases:
         raise click.UsageError(f"no case matches {only!r}" if only else "the suite has no cases")
     t0 = time.perf_counter()
-    results = []
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
         task = bar.add_task("validating", total=len(cases))
-        if jobs == 1:
-            for case in cases:
-                bar.update(task, description=case.id)
-                results.append(run_case(case, keep_images=True))
-                bar.advance(task)
-        else:
-            from concurrent.futures import ProcessPoolExecutor
-            import multiprocessing as mp
 
-            with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
-                for result in pool.map(_run_one, cases):
-                    results.append(result)
-                    bar.advance(task)
+        def progress(i, case):
+            bar.update(task, description=case.id, completed=i)
+
+        results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
     stress_data = None
     if stress or (stress is None and only is None):
         from .stress import run_stress
@@ -181,8 +199,3 @@ def bench(quick, out_dir, json_file, budget, runs):
     click.echo(f"memory: {m['size']}² ssaa {m['ssaa']}, {m['triangles']} triangles: peak RSS {m['peak_rss_mib']:.0f} MiB")
     click.echo(f"report: {index}")
 
-
-def _run_one(case):
-    from .validate import run_case
-
-    return run_case(case, keep_images=True)

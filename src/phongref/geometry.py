@@ -3,12 +3,14 @@
 :func:`requirements` decides, from the scene alone, which terms, light kinds and
 attributes the shading needs; :func:`assemble` then loads and transforms only
 those (vertex normals are not even computed for flat shading, or for a scene
-whose only term is ambient).
+whose only term is ambient). :class:`DeviceGeometry` is that geometry as Dr.Jit
+arrays; :func:`geometry_key` names what it depends on, so prepared renderers can
+reuse it across frames (a camera, light or material change keeps it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,8 @@ from .meshes import Mesh, generate, load_mesh_file, validate_mesh
 from .normals import face_normals, vertex_normals
 from .scene import Material, Scene
 
-__all__ = ["Needs", "Geometry", "requirements", "assemble", "object_mesh"]
+__all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
+           "geometry_key", "scene_materials"]
 
 
 @dataclass(frozen=True)
@@ -70,8 +73,10 @@ def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     positions = any(
         (d or s) and L.kind == "point" for (d, s), L in zip(per_light, scene.lights)
     ) or (scene.camera.projection == "perspective" and any(s for _, s in per_light))
+    from .shade import SHADING_MODES
+
     return Needs(ambient, per_light, normals, positions,
-                 vertex_normals=normals and shading in ("gouraud", "phong"))
+                 vertex_normals=normals and SHADING_MODES[shading].vertex_normals)
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +90,8 @@ class Geometry:
     normals : ndarray, [n, 3] float64 or None
         Unit vertex normals (zero where none exists); None when not needed.
     face_object : ndarray, [m] int32
+        Index into ``scene.objects`` per triangle.
+    face_material : ndarray, [m] int32
         Index into ``materials`` per triangle.
     materials : tuple of Material
     """
@@ -93,28 +100,56 @@ class Geometry:
     faces: np.ndarray
     normals: np.ndarray | None
     face_object: np.ndarray
+    face_material: np.ndarray
     materials: tuple[Material, ...]
 
 
+def scene_materials(scene: Scene) -> tuple[Material, ...]:
+    """The materials a frame of ``scene`` shades with, indexed by :attr:`Geometry.face_material`."""
+    return tuple(o.material for o in scene.objects)
+
+
 _CACHE: dict = {}
+
+
+def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
+    """What an object's mesh depends on: the generator table, the file and its modification
+    time, or the identity of a :class:`Mesh` built in Python."""
+    if isinstance(obj.mesh, Mesh):
+        return ("mesh", id(obj.mesh))
+    if isinstance(obj.mesh, dict):
+        return ("gen", repr(sorted(obj.mesh.items())))
+    path = Path(obj.mesh)
+    path = path if path.is_absolute() else Path(base_dir) / path
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
+    return ("file", str(path), stamp)
+
+
+#: SceneObject fields that never change the geometry (materials are per frame).
+_NOT_GEOMETRY = ("mesh", "material", "name", "where")
+
+
+def geometry_key(scene: Scene) -> tuple:
+    """Everything :func:`assemble` reads from ``scene`` but the needs: per object its mesh key,
+    transform and normal options. Equal keys give equal geometry."""
+    return tuple(
+        (mesh_key(o, scene.base_dir, f"objects[{i}]"),
+         tuple((f.name, getattr(o, f.name)) for f in fields(o) if f.name not in _NOT_GEOMETRY))
+        for i, o in enumerate(scene.objects))
 
 
 def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
     """The validated mesh of one scene object, in object space (cached per file/generator)."""
     if isinstance(obj.mesh, Mesh):
         return validate_mesh(obj.mesh, f"{where}.mesh")
-    if isinstance(obj.mesh, dict):
-        key = ("gen", repr(sorted(obj.mesh.items())))
+    key = mesh_key(obj, base_dir, where)
+    if key[0] == "gen":
         make = lambda: generate(obj.mesh, f"{where}.mesh")  # noqa: E731
     else:
-        path = Path(obj.mesh)
-        path = path if path.is_absolute() else Path(base_dir) / path
-        try:
-            stamp = path.stat().st_mtime_ns
-        except OSError:
-            raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
-        key = ("file", str(path), stamp)
-        make = lambda: load_mesh_file(path, f"{where}.mesh")  # noqa: E731
+        make = lambda: load_mesh_file(Path(key[1]), f"{where}.mesh")  # noqa: E731
     if key not in _CACHE:
         if len(_CACHE) > 64:
             _CACHE.clear()
@@ -171,5 +206,53 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
         vertices=np.concatenate(Vs), faces=np.concatenate(Fs),
         normals=np.concatenate(Ns) if Ns else None,
         face_object=np.concatenate(objs),
-        materials=tuple(o.material for o in scene.objects),
+        face_material=np.concatenate(objs),
+        materials=scene_materials(scene),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class DeviceGeometry:
+    """:class:`Geometry` as Dr.Jit arrays of one :class:`~phongref.backend.Types` (only the needed attributes).
+
+    ``vertices`` Array3 [n]; ``faces`` 3 × UInt32 [m]; ``normals`` Array3 [n] or None;
+    ``face_material`` UInt32 [m] and ``vertex_material`` UInt32 [n] (None with one material);
+    ``materials`` the frame's materials (replaced per frame with :meth:`with_materials`).
+    """
+
+    vertices: object
+    faces: tuple
+    normals: object | None
+    face_material: object | None
+    vertex_material: object | None
+    materials: tuple
+
+    @classmethod
+    def upload(cls, T, geo: Geometry) -> "DeviceGeometry":
+        dtype = np.float64 if T.double else np.float32
+        V = np.ascontiguousarray(geo.vertices.astype(dtype))
+        several = len(geo.materials) > 1
+        vertex_material = None
+        if several:
+            vm = np.zeros(len(geo.vertices), dtype=np.uint32)
+            for k in range(3):
+                vm[geo.faces[:, k]] = geo.face_material
+            vertex_material = T.UInt32(vm)
+        normals = None
+        if geo.normals is not None:
+            normals = T.Array3(*(np.ascontiguousarray(geo.normals[:, k].astype(dtype)) for k in range(3)))
+        return cls(
+            vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
+            faces=tuple(T.UInt32(np.ascontiguousarray(geo.faces[:, k].astype(np.uint32))) for k in range(3)),
+            normals=normals,
+            face_material=T.UInt32(geo.face_material.astype(np.uint32)) if several else None,
+            vertex_material=vertex_material,
+            materials=geo.materials,
+        )
+
+    def with_materials(self, materials: tuple) -> "DeviceGeometry":
+        """The same device arrays shaded with other materials (one per :attr:`Geometry.materials` slot)."""
+        if len(materials) != len(self.materials):
+            raise SceneError("materials", f"{len(materials)} materials",
+                             f"expected {len(self.materials)}, one per material slot of the prepared geometry")
+        return self if materials == self.materials else replace(self, materials=tuple(materials))

@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import SceneError
 
-__all__ = ["Mesh", "validate_mesh", "load_mesh_file", "generate", "GENERATORS"]
+__all__ = ["Mesh", "validate_mesh", "load_mesh_file", "generate", "generator_defaults", "GENERATORS"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,6 +292,15 @@ GENERATORS = {
     "triangle": (_triangle, {"vertices": ("any", None, None)}),
     "implicit": (_implicit, {"surface": ("any", None, None), "resolution": ("int", 8, 256)}),
 }
+
+
+def generator_defaults(name: str) -> dict:
+    """A generator's default parameters (from its own signature: one owner for each default)."""
+    import inspect
+
+    func = GENERATORS[name][0]
+    return {k: p.default for k, p in inspect.signature(func).parameters.items()
+            if p.default is not inspect.Parameter.empty}
 
 
 def generate(table: dict, where: str = "mesh") -> Mesh:

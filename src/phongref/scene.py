@@ -18,6 +18,10 @@ from typing import Any
 import numpy as np
 
 from .errors import SceneError
+from .shade import SHADING_MODES
+
+#: The shading modes, owned by the model module's table.
+SHADINGS = tuple(SHADING_MODES)
 
 __all__ = [
     "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
@@ -32,7 +36,6 @@ MAX_SIDE = 16384
 #: Largest magnitude of any number in a scene (products of two stay far from overflow).
 MAX_MAGNITUDE = 1e18
 
-SHADINGS = ("flat", "gouraud", "phong")
 SPECULARS = ("phong", "blinn")
 INTERPOLATIONS = ("perspective", "affine")
 PRECISIONS = ("single", "double")
@@ -327,6 +330,31 @@ class Scene:
                 f"{samples} samples exceed the memory bound of {MAX_SAMPLES} samples "
                 f"(and {MAX_SIDE} per side); lower the resolution or the SSAA factor",
             )
+
+    def changed(self, *, camera: Camera | None = None, lights=None, materials=None, **render) -> "Scene":
+        """A copy with a per-frame change: another camera, lights, materials (one per object) or
+        ``[render]`` fields (what :meth:`phongref.Renderer.render` takes)."""
+        scene = self
+        if camera is not None:
+            if not isinstance(camera, Camera):
+                raise SceneError("camera", camera, "expected a Camera")
+            scene = replace(scene, camera=camera)
+        if lights is not None:
+            if isinstance(lights, Light):
+                lights = (lights,)
+            scene = replace(scene, lights=tuple(lights))
+        if materials is not None:
+            if isinstance(materials, Material):
+                materials = (materials,)
+            materials = tuple(materials)
+            if len(materials) != len(scene.objects):
+                raise SceneError("materials", f"{len(materials)} materials",
+                                 f"expected one per object ({len(scene.objects)})")
+            for i, m in enumerate(materials):
+                if not isinstance(m, Material):
+                    raise SceneError(f"materials[{i}]", m, "expected a Material")
+            scene = replace(scene, objects=tuple(replace(o, material=m) for o, m in zip(scene.objects, materials)))
+        return scene.with_render(**render)
 
     def with_render(self, **overrides) -> "Scene":
         """A copy with some render settings replaced (``None`` values are ignored)."""

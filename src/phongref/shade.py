@@ -17,16 +17,20 @@ with the interpolated normal renormalized.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
 
 import drjit as dr
 import numpy as np
 
 from .backend import Types
 from .camera import view_direction
-from .geometry import Geometry, Needs
-from .scene import Scene
 
-__all__ = ["Lighting", "DeviceGeometry", "evaluate", "shade_surface", "normalize_safe", "vec3"]
+if TYPE_CHECKING:  # the scene model imports this module for its table of modes
+    from .geometry import DeviceGeometry, Needs
+    from .scene import Scene
+
+__all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
+           "interpolate", "material_fields", "normalize_safe", "vec3"]
 
 
 def vec3(T: Types, v):
@@ -44,8 +48,8 @@ def normalize_safe(T: Types, v):
 class Lighting:
     """Everything the model needs besides the surface: lights, viewer, options."""
 
-    scene: Scene
-    needs: Needs
+    scene: "Scene"
+    needs: "Needs"
 
     @property
     def specular(self) -> str:
@@ -61,50 +65,21 @@ class Lighting:
 
 
 @dataclass
-class DeviceGeometry:
-    """:class:`~phongref.geometry.Geometry` as Dr.Jit arrays (only the needed attributes)."""
+class MaterialFields:
+    """Ra, Rd, Rs (Array3) and α (a Python float for one material, else a Float) per lane."""
 
-    vertices: object
-    faces: tuple
-    normals: object | None
-    face_object: object | None
-    vertex_object: object | None
-    materials: tuple
-
-    @classmethod
-    def upload(cls, T: Types, geo: Geometry) -> "DeviceGeometry":
-        dtype = np.float64 if T.double else np.float32
-        V = np.ascontiguousarray(geo.vertices.astype(dtype))
-        several = len(geo.materials) > 1
-        vertex_object = None
-        if several:
-            vo = np.zeros(len(geo.vertices), dtype=np.uint32)
-            for k in range(3):
-                vo[geo.faces[:, k]] = geo.face_object
-            vertex_object = T.UInt32(vo)
-        return cls(
-            vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
-            faces=tuple(T.UInt32(np.ascontiguousarray(geo.faces[:, k].astype(np.uint32))) for k in range(3)),
-            normals=None if geo.normals is None else T.Array3(*(np.ascontiguousarray(geo.normals[:, k].astype(dtype)) for k in range(3))),
-            face_object=T.UInt32(geo.face_object.astype(np.uint32)) if several else None,
-            vertex_object=vertex_object,
-            materials=geo.materials,
-        )
-
-
-@dataclass
-class _Fields:
     ambient: object
     diffuse: object
     specular: object
-    shininess: object  # a Python float (one material) or a Float
+    shininess: object
 
 
-def _material(T: Types, materials, obj):
-    """Material coefficients: literals for one material, gathered per lane for several."""
-    if obj is None:
+def material_fields(T: Types, materials, index) -> MaterialFields:
+    """Material coefficients: literals for one material (``index`` None), gathered per lane by ``index``."""
+    if index is None:
         m = materials[0]
-        return _Fields(vec3(T, m.ambient), vec3(T, m.diffuse), vec3(T, m.specular), float(m.shininess))
+        return MaterialFields(vec3(T, m.ambient), vec3(T, m.diffuse), vec3(T, m.specular), float(m.shininess))
+    obj = index
 
     def field(name):
         arr = np.array([getattr(m, name) for m in materials], dtype=np.float64)
@@ -112,7 +87,7 @@ def _material(T: Types, materials, obj):
             return dr.gather(T.Float, T.Float(arr), obj)
         return dr.gather(T.Array3, T.Array3(arr[:, 0], arr[:, 1], arr[:, 2]), obj)
 
-    return _Fields(field("ambient"), field("diffuse"), field("specular"), field("shininess"))
+    return MaterialFields(field("ambient"), field("diffuse"), field("specular"), field("shininess"))
 
 
 def _pow(T: Types, x, alpha):
@@ -125,7 +100,7 @@ def _pow(T: Types, x, alpha):
     return dr.select(alpha == 0, 1.0, powered)
 
 
-def evaluate(T: Types, ctx: Lighting, p, n, mat: _Fields):
+def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
     """The model at surface points ``p`` (Array3 or None) with unit normals ``n`` (Array3 or None)."""
     scene, needs = ctx.scene, ctx.needs
     colour = T.Array3(0.0)
@@ -163,39 +138,92 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: _Fields):
     return colour
 
 
-def _gather3(T: Types, arr, idx):
-    return dr.gather(T.Array3, arr, idx)
+def interpolate(T: Types, attr, faces, surface):
+    """Barycentric interpolation of per-vertex data at visible samples (nvdiffrast's ``interpolate``).
+
+    Parameters
+    ----------
+    attr : Array3, [n]
+        One value per vertex.
+    faces : tuple of 3 UInt32, [m]
+        The index buffer ``attr`` is indexed by.
+    surface : Surface
+        ``tri`` UInt32 [K] (triangle per sample) and ``bary`` 3 × Float [K] (weights of its vertices).
+
+    Returns
+    -------
+    Array3, [K]
+    """
+    out = None
+    for f, b in zip(faces, surface.bary):
+        term = dr.gather(type(attr), attr, dr.gather(T.UInt32, f, surface.tri)) * b
+        out = term if out is None else out + term
+    return out
 
 
-def shade_surface(T: Types, dg: DeviceGeometry, ctx: Lighting, tri, bary, *, mode: str, renormalize: bool = True):
-    """Colour of each visible sample (triangle ``tri`` [K], weights ``bary`` 3 × [K]).
+def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+    # once per polygon: at the centroid, with the CCW face normal
+    needs = ctx.needs
+    p0, p1, p2 = (dr.gather(T.Array3, dg.vertices, f) for f in dg.faces)
+    n = normalize_safe(T, dr.cross(p1 - p0, p2 - p0)) if needs.normals else None
+    c = (p0 + p1 + p2) * (1.0 / 3.0) if needs.positions else None
+    per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material))
+    return dr.gather(T.Array3, per_tri, surface.tri)
+
+
+def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+    # once per vertex, colours interpolated
+    needs = ctx.needs
+    per_vertex = evaluate(T, ctx, dg.vertices if needs.positions else None, dg.normals if needs.normals else None,
+                          material_fields(T, dg.materials, dg.vertex_material))
+    return interpolate(T, per_vertex, dg.faces, surface)
+
+
+def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+    # once per sample: position and normal interpolated, the normal renormalized
+    needs = ctx.needs
+    p = interpolate(T, dg.vertices, dg.faces, surface) if needs.positions else None
+    n = None
+    if needs.normals:
+        n = interpolate(T, dg.normals, dg.faces, surface)
+        if renormalize:
+            n = normalize_safe(T, n)
+    mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, surface.tri)
+    return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat))
+
+
+@dataclass(frozen=True)
+class ShadingMode:
+    """One shading approach: where the model is evaluated and what is interpolated.
+
+    ``evaluated``: ``"face"`` (once per triangle, at its centroid with its face normal),
+    ``"vertex"`` (once per vertex) or ``"fragment"`` (once per sample). ``interpolates``:
+    what the rasterizer interpolates to the samples. ``vertex_normals``: whether it reads
+    vertex normals. ``glsl``: the stem of its shader pair in ``phongref/shaders``.
+    ``shade(T, dg, ctx, surface, renormalize)``: the colour of each visible sample.
+    """
+
+    name: str
+    evaluated: str
+    interpolates: tuple
+    vertex_normals: bool
+    glsl: str
+    shade: Callable
+
+
+#: The three shading approaches of the seed. Adding a mode: a row here, its function, its GLSL pair.
+SHADING_MODES = {m.name: m for m in (
+    ShadingMode("flat", "face", (), False, "flat", _flat),
+    ShadingMode("gouraud", "vertex", ("colour",), True, "gouraud", _gouraud),
+    ShadingMode("phong", "fragment", ("position", "normal"), True, "phong", _phong),
+)}
+
+
+def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True):
+    """Colour of each visible sample of ``surface`` (``tri`` [K], ``bary`` 3 × [K]) in shading ``mode``.
 
     Returns
     -------
     Array3, [K] working precision
     """
-    needs = ctx.needs
-    F = dg.faces
-    if mode == "flat":
-        # once per polygon: at the centroid, with the CCW face normal
-        p0, p1, p2 = (_gather3(T, dg.vertices, f) for f in F)
-        n = normalize_safe(T, dr.cross(p1 - p0, p2 - p0)) if needs.normals else None
-        c = (p0 + p1 + p2) * (1.0 / 3.0) if needs.positions else None
-        per_tri = evaluate(T, ctx, c, n, _material(T, dg.materials, dg.face_object))
-        return _gather3(T, per_tri, tri)
-    idx = [dr.gather(T.UInt32, f, tri) for f in F]
-    if mode == "gouraud":
-        per_vertex = evaluate(T, ctx, dg.vertices if needs.positions else None,
-                              dg.normals if needs.normals else None,
-                              _material(T, dg.materials, dg.vertex_object))
-        return sum((_gather3(T, per_vertex, i) * b for i, b in zip(idx, bary)), T.Array3(0.0))
-    # phong: interpolate position and normal, renormalize, evaluate per fragment
-    p = n = None
-    if needs.positions:
-        p = sum((_gather3(T, dg.vertices, i) * b for i, b in zip(idx, bary)), T.Array3(0.0))
-    if needs.normals:
-        n = sum((_gather3(T, dg.normals, i) * b for i, b in zip(idx, bary)), T.Array3(0.0))
-        if renormalize:
-            n = normalize_safe(T, n)
-    obj = None if dg.face_object is None else dr.gather(T.UInt32, dg.face_object, tri)
-    return evaluate(T, ctx, p, n, _material(T, dg.materials, obj))
+    return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize)

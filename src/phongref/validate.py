@@ -28,7 +28,6 @@ DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.tom
 MIN_COVERAGE = 0.005
 MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
 MAXIMA = ("flip", "max_abs", "mean_abs")
-REFERENCES = ("pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth", "raster")
 
 
 @dataclass
@@ -134,9 +133,11 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]
             for key in ("name", "scene"):
                 if key not in c:
                     raise SceneError(f"{where}.{key}", None, "every case needs a name and a scene")
+            from .backends import BACKENDS
+
             for ref in c.get("references", []):
-                if ref not in REFERENCES:
-                    raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(REFERENCES))
+                if ref not in BACKENDS:
+                    raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(BACKENDS))
             sweep = c.get("sweep")
             variants = [(c["name"], {}, None)]
             if sweep:
@@ -255,11 +256,34 @@ def _boundary(mask: np.ndarray) -> np.ndarray:
     return diff
 
 
-def run_suite(cases, *, raster_overrides: dict | None = None, keep_images: bool = True, progress=None):
-    """Run every case (in order); ``progress(i, case)`` is called before each."""
+def _run_one(args):
+    case, raster_overrides, keep_images = args
+    return run_case(case, raster_overrides=raster_overrides, keep_images=keep_images)
+
+
+def run_suite(cases, *, jobs: int = 1, raster_overrides: dict | None = None, keep_images: bool = True,
+              progress=None) -> list[CaseResult]:
+    """Run every case; results in the order of ``cases``.
+
+    ``jobs > 1`` runs whole cases in that many worker processes. ``progress(i, case)`` is
+    called as each case starts (sequentially) or finishes (with workers).
+    """
+    cases = list(cases)
+    if jobs <= 1:
+        results = []
+        for i, case in enumerate(cases):
+            if progress is not None:
+                progress(i, case)
+            results.append(run_case(case, raster_overrides=raster_overrides, keep_images=keep_images))
+        return results
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
     results = []
-    for i, case in enumerate(cases):
-        if progress is not None:
-            progress(i, case)
-        results.append(run_case(case, raster_overrides=raster_overrides, keep_images=keep_images))
+    with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
+        work = [(c, raster_overrides, keep_images) for c in cases]
+        for i, result in enumerate(pool.map(_run_one, work)):
+            if progress is not None:
+                progress(i, cases[i])
+            results.append(result)
     return results

@@ -22,7 +22,7 @@ import drjit as dr
 from ..backend import Types
 from .coverage import Spans, fragments
 
-__all__ = ["visibility", "EMPTY", "DEFAULT_CHUNK"]
+__all__ = ["visibility", "chunks", "EMPTY", "DEFAULT_CHUNK"]
 
 #: Primitive id of a pixel no fragment covers.
 EMPTY = 0xFFFFFFFF
@@ -30,7 +30,8 @@ EMPTY = 0xFFFFFFFF
 DEFAULT_CHUNK = 1 << 23
 
 
-def _chunks(total: int, chunk: int):
+def chunks(total: int, chunk: int):
+    """``(f0, f1)`` ranges of at most ``chunk`` fragment candidates covering ``[0, total)``."""
     for f0 in range(0, total, chunk):
         yield f0, min(total, f0 + chunk)
 
@@ -58,7 +59,7 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
         return dr.full(T.UInt32, EMPTY, n_pixels)
     if not T.double:
         vis = dr.full(T.UInt64, 0xFFFFFFFFFFFFFFFF, n_pixels)
-        for f0, f1 in _chunks(sp.total, chunk):
+        for f0, f1 in chunks(sp.total, chunk):
             pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
             bits = _key_bits(T, depth, depth_mode)
             key = (T.UInt64(bits) << 32) | T.UInt64(prim)
@@ -66,13 +67,13 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
             dr.eval(vis)
         return dr.select(vis == 0xFFFFFFFFFFFFFFFF, T.UInt32(EMPTY), T.UInt32(vis & 0xFFFFFFFF))
     nearest = dr.full(T.UInt64, 0xFFFFFFFFFFFFFFFF, n_pixels)
-    for f0, f1 in _chunks(sp.total, chunk):
+    for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         dr.scatter_reduce(dr.ReduceOp.Min, nearest, bits, pix, active=active)
         dr.eval(nearest)
     vis = dr.full(T.UInt32, EMPTY, n_pixels)
-    for f0, f1 in _chunks(sp.total, chunk):
+    for f0, f1 in chunks(sp.total, chunk):
         pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)

@@ -11,17 +11,18 @@ import drjit as dr
 import numpy as np
 
 from ..backend import Types, default_device, types
+from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
-from ..geometry import assemble, requirements
+from ..geometry import DeviceGeometry, assemble, geometry_key, requirements, scene_materials
 from ..scene import Scene
-from ..shade import DeviceGeometry, Lighting, shade_surface
+from ..shade import Lighting, shade_surface
 from .clip import clip_near
 from .coverage import fragments, spans, to_screen
-from .depth import DEFAULT_CHUNK, _chunks, visibility
+from .depth import DEFAULT_CHUNK, chunks, visibility
 from .interpolate import barycentrics
 from .vertex import to_clip
 
-__all__ = ["RasterRenderer", "render_raster", "rasterize", "coverage_counts", "box_filter", "resolve"]
+__all__ = ["RasterRenderer", "rasterize", "coverage_counts", "box_filter", "resolve"]
 
 
 def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK):
@@ -87,43 +88,47 @@ def resolve(T: Types, scene: Scene, pixel, colour):
     return np.asarray(out, dtype=np.float32).reshape(cam.height, cam.width, 3)
 
 
-class RasterRenderer:
-    """The rasterizer prepared for one scene: geometry assembled and uploaded once.
+class RasterRenderer(Renderer):
+    """The rasterizer prepared for one scene (:func:`phongref.prepare` with ``backend="raster"``).
 
-    ``render()`` runs the whole pipeline and reads the image back to numpy; call it
-    again for another frame of the same scene (the benchmark's warm frame).
+    Device geometry is kept per geometry key and precision (at most :data:`KEEP` of them):
+    a camera, light or material change reuses it; a change that needs vertex normals it was
+    prepared without (flat → Phong, say) uploads it again with them.
     """
 
-    def __init__(self, scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK):
-        self.scene, self.chunk = scene, chunk
-        self.T = types(device or default_device(), scene.render.precision)
-        self.needs = requirements(scene)
-        self.dg = DeviceGeometry.upload(self.T, assemble(scene, self.needs))
-        self.ctx = Lighting(scene, self.needs)
+    #: Device geometries a renderer keeps (the scene's, and a few per-frame variants).
+    KEEP = 4
 
-    def render(self):
-        """Returns (image [H, W, 3] float32, info dict)."""
-        T, scene = self.T, self.scene
-        surface, stats = rasterize(T, scene, self.dg, chunk=self.chunk)
+    def __init__(self, scene: Scene, *, device: str, backend, chunk: int = DEFAULT_CHUNK):
+        super().__init__(scene, device=device, backend=backend)
+        self.chunk = chunk
+        self._geometry: dict = {}
+        self._device_geometry(scene, requirements(scene))
+
+    def _device_geometry(self, scene: Scene, needs) -> DeviceGeometry:
+        key = (geometry_key(scene), scene.render.precision)
+        dg = self._geometry.get(key)
+        if dg is None or (needs.vertex_normals and dg.normals is None):
+            if len(self._geometry) >= self.KEEP:
+                self._geometry.pop(next(iter(self._geometry)))
+            T = types(self.device, scene.render.precision)
+            dg = self._geometry[key] = DeviceGeometry.upload(T, assemble(scene, needs))
+        return dg.with_materials(scene_materials(scene))
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        T = types(self.device, scene.render.precision)
+        needs = requirements(scene)
+        dg = self._device_geometry(scene, needs)
+        surface, stats = rasterize(T, scene, dg, chunk=self.chunk)
         colour = None
         if stats["covered"]:
-            colour = shade_surface(T, self.dg, self.ctx, surface.tri, surface.bary, mode=scene.render.shading,
+            colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
                                    renormalize=scene.render.renormalize)
-        return resolve(T, scene, surface.pixel, colour), {"needs": self.needs.describe(), **stats}
+        self._info = {"needs": needs.describe(), **stats}
+        return resolve(T, scene, surface.pixel, colour)
 
-
-def render_raster(scene: Scene, *, device: str | None = None, chunk: int = DEFAULT_CHUNK):
-    """Render ``scene`` with the Dr.Jit rasterizer.
-
-    Returns
-    -------
-    image : ndarray, [height, width, 3] float32
-        Linear colour; each sample clamped to [0, 1] before the box filter
-        unless ``render.clamp`` is false.
-    info : dict
-        What was computed (``needs``) and primitive / fragment counts.
-    """
-    return RasterRenderer(scene, device=device, chunk=chunk).render()
+    def close(self) -> None:
+        self._geometry.clear()
 
 
 def coverage_counts(scene: Scene, *, device: str | None = None):
@@ -141,7 +146,7 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     screen = to_screen(T, clip_near(T, clip, dg.faces), W, H)
     sp = spans(T, screen, cull="none")
     front, back = dr.zeros(T.UInt32, W * H), dr.zeros(T.UInt32, W * H)
-    for f0, f1 in _chunks(sp.total, DEFAULT_CHUNK):
+    for f0, f1 in chunks(sp.total, DEFAULT_CHUNK):
         pix, _, _, active, sign = fragments(T, sp, W, f0, f1)
         dr.scatter_reduce(dr.ReduceOp.Add, front, T.UInt32(1), pix, active=active & (sign < 0))
         dr.scatter_reduce(dr.ReduceOp.Add, back, T.UInt32(1), pix, active=active & (sign > 0))

@@ -1,15 +1,16 @@
-"""Independent references: OpenGL (pyrender/OSMesa) and Mitsuba 3.
+"""Independent references: OpenGL (pyrender/OSMesa), Mitsuba 3 and the exact surface.
 
-``phongref.render(scene, backend="pyrender" | "mitsuba" | "mitsuba-bsdf")``
-returns the same kind of image as ``backend="raster"``: [H, W, 3] float32,
-linear colour, pixel-centre sampling, k×k SSAA box-filtered.
+Each is a backend of :data:`phongref.backends.BACKENDS`;
+``phongref.render(scene, backend="pyrender" | "mitsuba" | ...)`` returns the same
+kind of image as ``backend="raster"``: [H, W, 3] float32, linear colour,
+pixel-centre sampling, k×k SSAA box-filtered.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["box_filter", "split_objects", "coverage_scene", "coverage_mask"]
+__all__ = ["box_filter", "split_materials", "coverage_scene", "coverage_mask"]
 
 
 def box_filter(image: np.ndarray, k: int) -> np.ndarray:
@@ -20,15 +21,18 @@ def box_filter(image: np.ndarray, k: int) -> np.ndarray:
     return image.reshape(H, k, W, k, -1).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
 
 
-def split_objects(geo):
-    """Per object of a :class:`~phongref.geometry.Geometry`: (vertices, local faces, normals or None)."""
+def split_materials(geo):
+    """Per material slot of a :class:`~phongref.geometry.Geometry` with faces:
+    (slot, (vertices, local faces, normals or None))."""
     out = []
     for i in range(len(geo.materials)):
-        F = geo.faces[geo.face_object == i]
+        F = geo.faces[geo.face_material == i]
+        if not len(F):
+            continue
         used = np.unique(F)
         remap = np.full(len(geo.vertices), -1, dtype=np.int64)
         remap[used] = np.arange(len(used))
-        out.append((geo.vertices[used], remap[F], None if geo.normals is None else geo.normals[used]))
+        out.append((i, (geo.vertices[used], remap[F], None if geo.normals is None else geo.normals[used])))
     return out
 
 
@@ -53,7 +57,7 @@ def coverage_scene(scene):
 
 def coverage_mask(scene, backend: str):
     """[H, W] bool: the pixel centres ``backend`` covers (see :func:`coverage_scene`)."""
-    from .. import render
+    from ..backends import get_backend, render
 
-    name = "pyrender" if backend == "pyrender-seed" else backend
+    name = get_backend(backend).coverage or backend
     return render(coverage_scene(scene), backend=name)[..., 0] > 0.5

@@ -21,28 +21,31 @@ import drjit as dr
 import numpy as np
 
 from ..backend import default_device, types
-from ..errors import SceneError
-from ..geometry import assemble, requirements
+from ..backends import Renderer
+from ..geometry import DeviceGeometry, assemble, geometry_key, requirements, scene_materials
+from ..raster.interpolate import Surface
 from ..scene import Scene
-from ..shade import DeviceGeometry, Lighting, evaluate, shade_surface, _material
+from ..shade import SHADING_MODES, Lighting, evaluate, interpolate, material_fields, shade_surface
 from . import box_filter
 
-__all__ = ["MitsubaRenderer", "render_mitsuba", "mitsuba_module"]
+__all__ = ["MitsubaRenderer", "mitsuba_module", "mesh_from_arrays", "sensor_dict", "pixel_rays", "finish_image"]
 
 _MAX_BACKFACE_SKIPS = 8
 
 
-def mitsuba_module():
-    """Mitsuba with its variant chosen once: ``cuda_ad_rgb`` on a GPU device, else ``llvm_ad_rgb``."""
+def mitsuba_module(device: str | None = None):
+    """Mitsuba with the variant of ``device``: ``cuda_ad_rgb`` on "cuda", else ``llvm_ad_rgb``."""
     import mitsuba as mi
 
-    if mi.variant() not in ("llvm_ad_rgb", "cuda_ad_rgb"):
-        types(default_device(), "single")  # runs the libLLVM check first
-        mi.set_variant("cuda_ad_rgb" if default_device() == "cuda" else "llvm_ad_rgb")
+    device = device or default_device()
+    want = "cuda_ad_rgb" if device == "cuda" else "llvm_ad_rgb"
+    if mi.variant() != want:
+        types(device, "single")  # runs the libLLVM (or CUDA) check first
+        mi.set_variant(want)
     return mi
 
 
-def _mesh(mi, vertices, faces, normals, bsdf: dict | None = None):
+def mesh_from_arrays(mi, vertices, faces, normals, bsdf: dict | None = None):
     """An in-memory Mitsuba mesh (with ``bsdf``, a plugin dict, if given: meshes take it at construction)."""
     props = mi.Properties()
     if bsdf is not None:
@@ -57,7 +60,8 @@ def _mesh(mi, vertices, faces, normals, bsdf: dict | None = None):
     return mesh
 
 
-def _sensor(mi, scene: Scene, width: int, height: int) -> dict:
+def sensor_dict(mi, scene: Scene, width: int, height: int) -> dict:
+    """The Mitsuba sensor (plugin dict) of the scene's camera at ``width`` × ``height`` samples."""
     cam = scene.camera
     to_world = mi.ScalarTransform4f().look_at(origin=list(cam.eye), target=list(cam.target), up=list(cam.up))
     film = {"type": "hdrfilm", "width": width, "height": height, "rfilter": {"type": "box"},
@@ -71,7 +75,8 @@ def _sensor(mi, scene: Scene, width: int, height: int) -> dict:
             "to_world": to_world @ mi.ScalarTransform4f().scale([s, s, 1.0]), "film": film}
 
 
-def _pixel_rays(mi, sensor, width: int, height: int):
+def pixel_rays(mi, sensor, width: int, height: int):
+    """One ray through each sample centre, row-major from the top row."""
     idx = dr.arange(mi.UInt32, width * height)
     y = idx // width
     x = idx - y * width
@@ -80,7 +85,8 @@ def _pixel_rays(mi, sensor, width: int, height: int):
     return ray
 
 
-def _finish(mi, scene: Scene, colour, hit, width: int, height: int) -> np.ndarray:
+def finish_image(mi, scene: Scene, colour, hit, width: int, height: int) -> np.ndarray:
+    """Background where nothing was hit, clamp, SSAA box filter → [H, W, 3] float32."""
     bg = scene.render.background
     dr.eval(colour, hit)  # one kernel for the three channels
     out = []
@@ -92,30 +98,49 @@ def _finish(mi, scene: Scene, colour, hit, width: int, height: int) -> np.ndarra
     return box_filter(np.stack(out, axis=-1), scene.render.ssaa)
 
 
-class MitsubaRenderer:
-    """The ray-cast reference prepared for one scene: Mitsuba scene (BVH) and sensor built once."""
+class MitsubaRenderer(Renderer):
+    """The ray-cast reference prepared for one scene: Mitsuba scene (BVH) built once per geometry.
 
-    def __init__(self, scene: Scene):
-        if scene.render.interpolation == "affine":
-            raise SceneError("render.interpolation", "affine",
-                             "a ray caster interpolates in world space (perspective-correct) only")
-        self.mi = mi = mitsuba_module()
-        self.T = types(default_device(), "single", ad=True)
-        self.scene = scene
-        r, cam, k = scene.render, scene.camera, scene.render.ssaa
-        self.W, self.H = cam.width * k, cam.height * k
-        self.needs = requirements(scene)
-        geo = assemble(scene, replace(self.needs, vertex_normals=self.needs.vertex_normals or r.shading == "phong"))
-        self.mscene = mi.load_dict({"type": "scene", "mesh": _mesh(mi, geo.vertices, geo.faces, geo.normals)})
-        self.sensor = mi.load_dict(_sensor(mi, scene, self.W, self.H))
-        self.dg = DeviceGeometry.upload(self.T, geo)
-        self.ctx = Lighting(scene, self.needs)
+    A camera or SSAA change builds a new sensor only; lights and materials are per frame.
+    """
 
-    def render(self) -> np.ndarray:
-        mi, T, r, needs, dg = self.mi, self.T, self.scene.render, self.needs, self.dg
+    def __init__(self, scene: Scene, *, device: str, backend):
+        super().__init__(scene, device=device, backend=backend)
+        self.mi = mitsuba_module(device)
+        self.T = types(device, "single", ad=True)
+        self._prepared: dict = {}
+        self._sensors: dict = {}
+        self._geometry(scene, requirements(scene))
+
+    def _geometry(self, scene: Scene, needs):
+        """(Mitsuba scene, DeviceGeometry); fragment-evaluated modes need Mitsuba's shading normals."""
+        normals = needs.vertex_normals or SHADING_MODES[scene.render.shading].evaluated == "fragment"
+        key = geometry_key(scene)
+        got = self._prepared.get(key)
+        if got is None or (normals and got[1].normals is None):
+            geo = assemble(scene, replace(needs, vertex_normals=normals))
+            mesh = mesh_from_arrays(self.mi, geo.vertices, geo.faces, geo.normals)
+            self._prepared.clear()
+            got = self._prepared[key] = (self.mi.load_dict({"type": "scene", "mesh": mesh}),
+                                         DeviceGeometry.upload(self.T, geo))
+        return got[0], got[1].with_materials(scene_materials(scene))
+
+    def _sensor(self, scene: Scene, width: int, height: int):
+        key = (scene.camera, width, height)
+        if key not in self._sensors:
+            self._sensors.clear()
+            self._sensors[key] = self.mi.load_dict(sensor_dict(self.mi, scene, width, height))
+        return self._sensors[key]
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        mi, T, r = self.mi, self.T, scene.render
+        needs = requirements(scene)
+        mscene, dg = self._geometry(scene, needs)
+        W, H = scene.camera.width * r.ssaa, scene.camera.height * r.ssaa
+        ctx = Lighting(scene, needs)
         # ---- visibility by ray tracing (skipping back faces where the rasterizer culls them) ----
-        ray = _pixel_rays(mi, self.sensor, self.W, self.H)
-        pi = self.mscene.ray_intersect_preliminary(ray)
+        ray = pixel_rays(mi, self._sensor(scene, W, H), W, H)
+        pi = mscene.ray_intersect_preliminary(ray)
         if r.cull == "back":
             for _ in range(_MAX_BACKFACE_SKIPS):
                 si = pi.compute_surface_interaction(ray)
@@ -123,32 +148,26 @@ class MitsubaRenderer:
                 if not dr.any(back):
                     break
                 ray = dr.select(back, si.spawn_ray(ray.d), ray)
-                pi = dr.select(back, self.mscene.ray_intersect_preliminary(ray, active=back), pi)
+                pi = dr.select(back, mscene.ray_intersect_preliminary(ray, active=back), pi)
         si = pi.compute_surface_interaction(ray)
         hit = si.is_valid()
         # ---- shading ----
         tri = T.UInt32(dr.select(hit, pi.prim_index, 0))
         u, v = T.Float(pi.prim_uv.x), T.Float(pi.prim_uv.y)
-        if r.shading == "phong":
+        surface = Surface(pixel=None, tri=tri, bary=[1.0 - u - v, u, v])
+        if SHADING_MODES[r.shading].evaluated == "fragment":
+            # Mitsuba's own hit point and interpolated shading normal
             n = T.Array3(si.sh_frame.n)
             if not r.renormalize:  # Mitsuba normalizes sh_frame.n; the raw interpolation is from prim_uv
-                idx = [dr.gather(T.UInt32, f, tri) for f in dg.faces]
-                n = sum((dr.gather(T.Array3, dg.normals, i) * b for i, b in zip(idx, (1 - u - v, u, v))),
-                        T.Array3(0.0))
-            obj = None if dg.face_object is None else dr.gather(T.UInt32, dg.face_object, tri)
-            colour = evaluate(T, self.ctx, T.Array3(si.p) if needs.positions else None,
-                              n if needs.normals else None, _material(T, dg.materials, obj))
+                n = interpolate(T, dg.normals, dg.faces, surface)
+            mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, tri)
+            colour = evaluate(T, ctx, T.Array3(si.p) if needs.positions else None,
+                              n if needs.normals else None, material_fields(T, dg.materials, mat))
         else:
-            colour = shade_surface(T, dg, self.ctx, tri, [1.0 - u - v, u, v], mode=r.shading)
-        return _finish(mi, self.scene, colour, T.Bool(hit), self.W, self.H)
+            colour = shade_surface(T, dg, ctx, surface, mode=r.shading)
+        self._info = {"needs": needs.describe(), "samples": W * H}
+        return finish_image(mi, scene, colour, T.Bool(hit), W, H)
 
-
-def render_mitsuba(scene: Scene) -> np.ndarray:
-    """Ray-cast evaluation of the model with Mitsuba 3 (see the module docstring).
-
-    Returns
-    -------
-    ndarray, [height, width, 3] float32
-    """
-    return MitsubaRenderer(scene).render()
-
+    def close(self) -> None:
+        self._prepared.clear()
+        self._sensors.clear()

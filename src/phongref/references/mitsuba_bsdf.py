@@ -32,16 +32,16 @@ from __future__ import annotations
 import drjit as dr
 import numpy as np
 
+from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, requirements
+from ..geometry import assemble, geometry_key, requirements
 from ..normals import face_normals
 from ..scene import Scene
-from .mitsuba import _finish, _mesh, _pixel_rays, _sensor, mitsuba_module
+from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
 
-__all__ = ["render_mitsuba_bsdf", "check_supported"]
+__all__ = ["MitsubaBsdfRenderer", "check_supported"]
 
-_CURRENT: dict = {}
-_REGISTERED = False
+_REGISTERED: set = set()
 
 
 def check_supported(scene: Scene) -> None:
@@ -49,18 +49,13 @@ def check_supported(scene: Scene) -> None:
     r = scene.render
     if len(scene.objects) != 1:
         raise SceneError("objects", f"{len(scene.objects)} objects", "mitsuba-bsdf represents one convex object only")
-    for i, L in enumerate(scene.lights):
-        if L.kind != "directional":
-            raise SceneError(f"lights[{i}].kind", L.kind, "mitsuba-bsdf represents directional lights only")
     needs = requirements(scene)
     specular = any(s for _, s in needs.lights)
     if needs.ambient and specular:
         raise SceneError("objects[0].material", "ambient and specular",
                          "mitsuba-bsdf cannot show both (its sky would be reflected by the specular lobe)")
-    if r.shading == "gouraud" or (r.shading == "flat" and specular):
+    if r.shading == "flat" and specular:
         raise SceneError("render.shading", r.shading, "mitsuba-bsdf shades per fragment: use phong (or flat without a specular term)")
-    if r.interpolation != "perspective":
-        raise SceneError("render.interpolation", r.interpolation, "a ray tracer interpolates perspective-correctly only")
     m = scene.objects[0].material
     Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
     if needs.ambient and np.any((Ra > 0) & (Rd <= 0)):
@@ -84,21 +79,23 @@ def _specular_ratio(scene: Scene) -> np.ndarray:
 
 
 def _register(mi) -> None:
-    global _REGISTERED
-    if _REGISTERED:
+    if mi.variant() in _REGISTERED:
         return
 
     class PhongBSDF(mi.BSDF):
-        """Rd/π + Rs·q·spec/π (phongref's model under irradiance π·Ld), cosine-weighted."""
+        """Rd/π + Rs·q·spec/π (phongref's model under irradiance π·Ld), cosine-weighted.
+
+        Plugin properties: ``rd``, ``rs`` (colours; ``rs`` already times q), ``alpha``,
+        ``blinn`` and ``guard`` (booleans).
+        """
 
         def __init__(self, props):
             mi.BSDF.__init__(self, props)
-            p = _CURRENT
-            self.rd = mi.Color3f(*map(float, p["rd"]))
-            self.rs = mi.Color3f(*map(float, p["rs"] * p["q"]))
-            self.alpha = float(p["alpha"])
-            self.blinn = p["blinn"]
-            self.guard = p["guard"]
+            self.rd = mi.Color3f(*(float(c) for c in props["rd"]))
+            self.rs = mi.Color3f(*(float(c) for c in props["rs"]))
+            self.alpha = float(props["alpha"])
+            self.blinn = bool(props["blinn"])
+            self.guard = bool(props["guard"])
             flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
             self.m_components = [flags]
             self.m_flags = flags
@@ -144,7 +141,7 @@ def _register(mi) -> None:
             return "PhongBSDF[phongref]"
 
     mi.register_bsdf("phongref_phong", lambda props: PhongBSDF(props))
-    _REGISTERED = True
+    _REGISTERED.add(mi.variant())
 
 
 def _convex(V: np.ndarray, F: np.ndarray) -> bool:
@@ -163,57 +160,76 @@ def _pass(mi, mesh, emitter: dict, rays, *, emitter_samples: int, bsdf_samples: 
     return colour, scene
 
 
-def render_mitsuba_bsdf(scene: Scene) -> np.ndarray:
-    """Render with Mitsuba's own BSDFs, emitters and integrator (see the module docstring).
+class MitsubaBsdfRenderer(Renderer):
+    """Mitsuba's own BSDFs, emitters and integrator (see the module docstring).
 
-    Returns
-    -------
-    ndarray, [height, width, 3] float32
+    The assembled mesh is kept per geometry; each frame builds its passes (one Mitsuba scene
+    per delta light, as the emitters are part of a Mitsuba scene).
     """
-    check_supported(scene)
-    mi = mitsuba_module()
-    r, cam, k = scene.render, scene.camera, scene.render.ssaa
-    W, H = cam.width * k, cam.height * k
-    needs = requirements(scene)
-    geo = assemble(scene, requirements(scene, shading="phong"))
-    if not _convex(geo.vertices, geo.faces):
-        raise SceneError("objects[0].mesh", scene.objects[0].mesh if isinstance(scene.objects[0].mesh, (str, dict))
-                         else "Mesh", "mitsuba-bsdf represents convex objects only (no shadows, open sky)")
-    V, F, N = geo.vertices, geo.faces, geo.normals
-    if r.shading == "flat":  # face normals: unshared vertices
-        N = np.repeat(face_normals(V, F), 3, axis=0)
-        V, F = V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)
-    m = scene.objects[0].material
-    specular = any(s for _, s in needs.lights)
-    if specular:
-        _register(mi)
-        _CURRENT.update(rd=np.asarray(m.diffuse), rs=np.asarray(m.specular), q=_specular_ratio(scene),
-                        alpha=m.shininess, blinn=r.specular == "blinn", guard=r.highlight_guard)
-        bsdf = {"type": "phongref_phong"}
-    diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
-    if not specular:
-        bsdf = diffuse
-    sensor = mi.load_dict(_sensor(mi, scene, W, H))
-    rays = _pixel_rays(mi, sensor, W, H)
-    total = mi.Color3f(0.0)
-    mscene = None
-    for L in scene.lights:
-        if not np.any(np.asarray(L.diffuse) * np.asarray(m.diffuse) > 0) and not specular:
-            continue
-        emitter = {"type": "directional", "direction": [float(c) for c in L.direction],
-                   "irradiance": {"type": "rgb", "value": [float(np.pi * c) for c in L.diffuse]}}
-        colour, mscene = _pass(mi, _mesh(mi, V, F, N, bsdf), emitter, rays, emitter_samples=1, bsdf_samples=0)
-        total += colour
-    if needs.ambient:
-        La = np.sum([L.ambient for L in scene.lights], axis=0)
-        Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
-        radiance = np.divide(Ra * La, Rd, out=np.zeros(3), where=Rd > 0)
-        emitter = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in radiance]}}
-        # rays that miss the object see the sky: _finish keeps hits only and puts the background elsewhere
-        colour, mscene = _pass(mi, _mesh(mi, V, F, N, diffuse), emitter, rays, emitter_samples=0, bsdf_samples=1)
-        total += colour
-    if mscene is None:  # no term to light: only the coverage is left to find
-        mscene = mi.load_dict({"type": "scene", "mesh": _mesh(mi, V, F, N, diffuse)})
-    hit = mscene.ray_intersect_preliminary(rays).is_valid()
-    return _finish(mi, scene, total, hit, W, H)
 
+    def __init__(self, scene: Scene, *, device: str, backend):
+        super().__init__(scene, device=device, backend=backend)
+        self.mi = mitsuba_module(device)
+        self._geo: dict = {}
+
+    def _arrays(self, scene: Scene):
+        needs = requirements(scene, shading="phong")
+        key = (geometry_key(scene), scene.render.shading == "flat", needs.vertex_normals)
+        if key not in self._geo:
+            geo = assemble(scene, needs)
+            if not _convex(geo.vertices, geo.faces):
+                mesh = scene.objects[0].mesh
+                raise SceneError("objects[0].mesh", mesh if isinstance(mesh, (str, dict)) else "Mesh",
+                                 "mitsuba-bsdf represents convex objects only (no shadows, open sky)")
+            V, F, N = geo.vertices, geo.faces, geo.normals
+            if scene.render.shading == "flat":  # face normals: unshared vertices
+                N = np.repeat(face_normals(V, F), 3, axis=0)
+                V, F = V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)
+            self._geo.clear()
+            self._geo[key] = (V, F, N)
+        return self._geo[key]
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        mi = self.mi
+        r, cam, k = scene.render, scene.camera, scene.render.ssaa
+        W, H = cam.width * k, cam.height * k
+        needs = requirements(scene)
+        V, F, N = self._arrays(scene)
+        m = scene.objects[0].material
+        specular = any(s for _, s in needs.lights)
+        diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
+        bsdf = diffuse
+        if specular:
+            _register(mi)
+            bsdf = {"type": "phongref_phong", "rd": mi.ScalarColor3f(*map(float, m.diffuse)),
+                    "rs": mi.ScalarColor3f(*map(float, np.asarray(m.specular) * _specular_ratio(scene))),
+                    "alpha": float(m.shininess), "blinn": r.specular == "blinn", "guard": r.highlight_guard}
+        sensor = mi.load_dict(sensor_dict(mi, scene, W, H))
+        rays = pixel_rays(mi, sensor, W, H)
+        total = mi.Color3f(0.0)
+        mscene = None
+        for L in scene.lights:
+            if not np.any(np.asarray(L.diffuse) * np.asarray(m.diffuse) > 0) and not specular:
+                continue
+            emitter = {"type": "directional", "direction": [float(c) for c in L.direction],
+                       "irradiance": {"type": "rgb", "value": [float(np.pi * c) for c in L.diffuse]}}
+            colour, mscene = _pass(mi, mesh_from_arrays(mi, V, F, N, bsdf), emitter, rays,
+                                   emitter_samples=1, bsdf_samples=0)
+            total += colour
+        if needs.ambient:
+            La = np.sum([L.ambient for L in scene.lights], axis=0)
+            Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
+            radiance = np.divide(Ra * La, Rd, out=np.zeros(3), where=Rd > 0)
+            emitter = {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in radiance]}}
+            # rays that miss the object see the sky: finish_image keeps hits only, the background elsewhere
+            colour, mscene = _pass(mi, mesh_from_arrays(mi, V, F, N, diffuse), emitter, rays,
+                                   emitter_samples=0, bsdf_samples=1)
+            total += colour
+        if mscene is None:  # no term to light: only the coverage is left to find
+            mscene = mi.load_dict({"type": "scene", "mesh": mesh_from_arrays(mi, V, F, N, diffuse)})
+        hit = mscene.ray_intersect_preliminary(rays).is_valid()
+        self._info = {"needs": needs.describe(), "samples": W * H}
+        return finish_image(mi, scene, total, hit, W, H)
+
+    def close(self) -> None:
+        self._geo.clear()

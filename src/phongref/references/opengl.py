@@ -5,14 +5,17 @@ OSMesa has one sample per pixel, so SSAA renders k× larger and box-filters with
 the same filter. OpenGL writes 8-bit colour, so every sample is clamped to
 [0, 1] and quantized (``render.clamp = false`` cannot be honoured here).
 
-Rendering happens in a worker process that keeps its renderer across frames: a
-driver crash or hang becomes a :class:`~phongref.errors.BackendError` for that
-case, and the next call starts a fresh worker.
+Rendering happens in a worker process (:mod:`phongref.references.gl_worker`)
+that keeps its renderer and the prepared meshes across frames: a camera, light
+or material change sends only the frame's uniforms. A driver crash or hang
+becomes a :class:`~phongref.errors.BackendError` for that frame, and the next
+call starts a fresh worker (and sends the meshes again).
 """
 
 from __future__ import annotations
 
 import atexit
+import itertools
 import pickle
 import select
 import subprocess
@@ -22,31 +25,33 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..backends import Renderer
 from ..camera import projection_matrix, view_direction, view_matrix
 from ..errors import BackendError, SceneError
-from ..geometry import assemble, requirements
+from ..geometry import assemble, geometry_key, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Light, Material, Scene
-from . import box_filter, split_objects
+from ..shade import SHADING_MODES
+from . import box_filter, split_materials
 
-__all__ = ["OpenGLRenderer", "render_opengl", "seed_equivalent", "MAX_LIGHTS", "close"]
+__all__ = ["OpenGLRenderer", "SeedRenderer", "seed_equivalent", "check_limits", "check_seed", "MAX_LIGHTS", "close"]
 
 MAX_LIGHTS = 8  # model.glsl
 
 
 class _Worker:
-    """``python -m phongref.references._gl_worker`` with pickles over its stdin/stdout."""
+    """``python -m phongref.references.gl_worker`` with pickles over its stdin/stdout."""
 
     #: The worker's command line (tests point it at a crashing or hanging stand-in).
-    COMMAND = ("-m", "phongref.references._gl_worker")
+    COMMAND = ("-m", "phongref.references.gl_worker")
 
     def __init__(self):
-        from ._gl_worker import _Pipe
+        from .gl_worker import Pipe
 
         self.log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty driver cannot block the worker
         self.proc = subprocess.Popen([sys.executable, *self.COMMAND],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log)
-        self.pipe = _Pipe(self.proc.stdout, self.proc.stdin)
+        self.pipe = Pipe(self.proc.stdout, self.proc.stdin)
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -122,16 +127,12 @@ def _light_uniforms(lights) -> dict:
     return u
 
 
-def _payload(scene: Scene, seed: bool) -> dict:
-    r, cam, k = scene.render, scene.camera, scene.render.ssaa
-    needs = requirements(scene)
-    if r.shading != "flat":  # the GL shaders always take a normal attribute
-        needs = replace(needs, vertex_normals=True)
-    geo = assemble(scene, needs)
+def _mesh_objects(geo, flat: bool) -> list[dict]:
+    """One GL primitive per material slot: positions, normals, faces (and, for flat shading, one
+    vertex per corner carrying the face normal and the centroid in ``tangents``)."""
     objects = []
-    for i, (V, F, N) in enumerate(split_objects(geo)):
-        if r.shading == "flat":
-            # one vertex per corner carrying the face normal and the centroid (in `tangents`)
+    for slot, (V, F, N) in split_materials(geo):
+        if flat:
             fn = face_normals(V, F)
             centroid = V[F].mean(axis=1)
             obj = {"positions": _f32(V[F].reshape(-1, 3)), "normals": _f32(np.repeat(fn, 3, axis=0)),
@@ -139,12 +140,22 @@ def _payload(scene: Scene, seed: bool) -> dict:
                    "faces": np.arange(3 * len(F), dtype=np.uint32).reshape(-1, 3)}
         else:
             obj = {"positions": _f32(V), "normals": _f32(N), "faces": F.astype(np.uint32)}
-        obj["material"] = _material_uniforms(geo.materials[i])
-        if seed:
-            m, L = scene.objects[i].material, scene.lights[0]
-            obj["material"].update(seed_cr=_f32([*m.diffuse, 1.0]), seed_cl=_f32([*L.diffuse, 1.0]),
-                                   seed_light_position=_f32(L.position))
+        obj["material"] = slot
         objects.append(obj)
+    return objects
+
+
+def _frame_payload(scene: Scene, seed: bool) -> dict:
+    """Everything of a frame but the meshes (see :mod:`phongref.references.gl_worker`)."""
+    r, cam, k = scene.render, scene.camera, scene.render.ssaa
+    materials = []
+    for m in scene_materials(scene):
+        u = _material_uniforms(m)
+        if seed:
+            L = scene.lights[0]
+            u.update(seed_cr=_f32([*m.diffuse, 1.0]), seed_cl=_f32([*L.diffuse, 1.0]),
+                     seed_light_position=_f32(L.position))
+        materials.append(u)
     defines = {"INTERP": "noperspective" if r.interpolation == "affine" else "smooth"}
     for flag, on in (("BLINN", r.specular == "blinn"), ("ORTHO", cam.projection == "orthographic"),
                      ("GUARD", r.highlight_guard), ("NO_RENORMALIZE", not r.renormalize)):
@@ -156,69 +167,96 @@ def _payload(scene: Scene, seed: bool) -> dict:
         "width": cam.width * k, "height": cam.height * k,
         "projection": projection_matrix(cam), "camera_pose": np.linalg.inv(view_matrix(cam)),
         "background": np.clip(_f32(r.background), 0, 1), "cull": r.cull,
-        "shader": ("seed_" if seed else "") + r.shading, "defines": defines, "uniforms": uniforms,
-        "objects": objects,
+        "shader": ("seed_" if seed else "") + SHADING_MODES[r.shading].glsl, "defines": defines,
+        "uniforms": uniforms, "materials": materials,
     }
 
 
-class OpenGLRenderer:
+def check_limits(scene: Scene) -> None:
+    """What the OpenGL reference cannot represent beyond the registry's options."""
+    if len(scene.lights) > MAX_LIGHTS:
+        raise SceneError("lights", f"{len(scene.lights)} lights",
+                         f"backend 'pyrender' takes at most {MAX_LIGHTS} (model.glsl)")
+    if not scene.render.clamp:
+        raise SceneError("render.clamp", False, "backend 'pyrender' writes an 8-bit framebuffer: it always clamps")
+
+
+_ids = itertools.count()
+
+
+class OpenGLRenderer(Renderer):
     """The OpenGL reference prepared for one scene: the worker keeps its meshes between frames.
 
-    ``render()`` returns the image; ``last_seconds`` is the worker's own time for that
-    frame (draw and ``glReadPixels``), without the pipe transfer.
+    ``last_seconds`` is the worker's own time for the last frame (draw and ``glReadPixels``),
+    without the pipe transfer.
     """
 
-    _count = 0
+    seed = False
+    #: Mesh layouts a renderer keeps (flat shading needs its own per-corner layout).
+    KEEP = 4
 
-    def __init__(self, scene: Scene, *, seed: bool = False, timeout: float = 120.0):
-        if seed:
-            _check_seed(scene)
-        OpenGLRenderer._count += 1
-        self.scene, self.timeout = scene, timeout
-        self.key = f"{id(self)}-{OpenGLRenderer._count}"
-        self.payload = {**_payload(scene, seed), "key": self.key}
-        self.sent = False
+    def __init__(self, scene: Scene, *, device: str, backend, timeout: float = 120.0):
+        super().__init__(scene, device=device, backend=backend)
+        self.timeout = timeout
         self.last_seconds = None
+        self._meshes: dict = {}  # (geometry key, flat) -> (wire key, objects)
+        self._sent: set = set()  # wire keys the current worker holds
+        self._worker = None
+        self._objects(scene, requirements(scene))
 
-    def render(self) -> np.ndarray:
+    def _objects(self, scene: Scene, needs):
+        flat = SHADING_MODES[scene.render.shading].evaluated == "face"
+        key = (geometry_key(scene), flat)
+        if key not in self._meshes:
+            if len(self._meshes) >= self.KEEP:
+                self._meshes.pop(next(iter(self._meshes)))
+            # the GL shaders always take a normal attribute
+            geo = assemble(scene, replace(needs, vertex_normals=not flat))
+            self._meshes[key] = (f"gl-{next(_ids)}", _mesh_objects(geo, flat))
+        return self._meshes[key]
+
+    def _frame(self, scene: Scene) -> np.ndarray:
         global _worker
         if _worker is None or not _worker.alive():
-            _worker, self.sent = _Worker(), False
-        message = {"repeat": True, "key": self.key} if self.sent else self.payload
+            _worker = _Worker()
+        if self._worker is not _worker:
+            self._worker, self._sent = _worker, set()
+        wire, objects = self._objects(scene, requirements(scene))
+        message = {"key": wire, "frame": _frame_payload(scene, self.seed)}
+        if wire not in self._sent:
+            message["objects"] = objects
         try:
             image, self.last_seconds = _worker.render(message, self.timeout)
         except BackendError:
             close()
             raise
-        self.sent = True
-        return box_filter(image.astype(np.float32) / 255.0, self.scene.render.ssaa)
+        self._sent.add(wire)
+        self._info = {"primitives": len(objects), "meshes_sent": "objects" in message}
+        return box_filter(image.astype(np.float32) / 255.0, scene.render.ssaa)
+
+    def close(self) -> None:
+        """Forget this renderer's meshes in the worker (the worker itself is shared; see :func:`close`)."""
+        if self._worker is not None and self._worker is _worker and _worker.alive():
+            for wire in self._sent:
+                try:
+                    _worker.render({"drop": wire}, self.timeout)
+                except BackendError:
+                    break
+        self._sent, self._worker = set(), None
 
 
-def render_opengl(scene: Scene, *, seed: bool = False, timeout: float = 120.0) -> np.ndarray:
-    """Render ``scene`` with pyrender/OSMesa and phongref's GLSL (or the seed's own shaders).
+class SeedRenderer(OpenGLRenderer):
+    """The seed's own two shaders (Gouraud vertex shader, Phong pixel shader: one point light,
+    p = 16, ca = 0.2, Blinn half vector, no n·l guard); compare with :func:`seed_equivalent`
+    rendered by phongref."""
 
-    Parameters
-    ----------
-    seed : bool
-        Use the seed's two shaders (Gouraud vertex shader, Phong pixel shader:
-        one point light, p = 16, ca = 0.2, Blinn half vector, no n·l guard);
-        compare with :func:`seed_equivalent` rendered by phongref.
-
-    Returns
-    -------
-    ndarray, [height, width, 3] float32 in [0, 1] (8-bit values / 255, box-filtered).
-    """
-    return OpenGLRenderer(scene, seed=seed, timeout=timeout).render()
+    seed = True
 
 
-def _check_seed(scene: Scene) -> None:
-    if scene.render.shading not in ("gouraud", "phong"):
-        raise SceneError("render.shading", scene.render.shading,
-                         "the seed's shaders are a Gouraud vertex shader and a Phong pixel shader")
-    if len(scene.lights) != 1 or scene.lights[0].kind != "point":
+def check_seed(scene: Scene) -> None:
+    """The seed's shaders take exactly one point light (the registry checks its kind, modes and projection)."""
+    if len(scene.lights) != 1:
         raise SceneError("lights", f"{len(scene.lights)} lights", "the seed's shaders use one point light")
-    if scene.camera.projection != "perspective":
-        raise SceneError("camera.projection", scene.camera.projection, "the seed's shaders assume a perspective eye")
 
 
 def seed_equivalent(scene: Scene) -> Scene:
@@ -228,7 +266,9 @@ def seed_equivalent(scene: Scene) -> Scene:
     ca = 0.2: that is Ra = Rd = cr, La = 0.2, Ld = Ls = cl, Rs = 1, α = 16, Blinn,
     no n·l guard on the highlight, and (pixel shader) no renormalization.
     """
-    _check_seed(scene)
+    from ..backends import BACKENDS
+
+    BACKENDS["pyrender-seed"].check(scene)
     L = scene.lights[0]
     light = Light(kind="point", position=L.position, ambient=(0.2, 0.2, 0.2), diffuse=L.diffuse, specular=L.diffuse)
     objects = tuple(

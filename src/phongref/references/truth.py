@@ -18,16 +18,30 @@ from dataclasses import replace
 import drjit as dr
 import numpy as np
 
-from ..backend import default_device, types
+from ..backend import types
+from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import requirements
+from ..meshes import generator_defaults
 from ..scene import Scene
-from ..shade import Lighting, _material, evaluate
-from .mitsuba import _finish, _pixel_rays, _sensor, mitsuba_module
+from ..shade import Lighting, evaluate, material_fields
+from .mitsuba import finish_image, mitsuba_module, pixel_rays, sensor_dict
 
-__all__ = ["render_truth", "SPHERES"]
+__all__ = ["TruthRenderer", "check_supported", "SPHERES"]
 
 SPHERES = ("icosphere", "uv_sphere")
+
+
+def _is_torus(scene: Scene) -> bool:
+    return (len(scene.objects) == 1 and isinstance(scene.objects[0].mesh, dict)
+            and scene.objects[0].mesh.get("generator") == "torus")
+
+
+def check_supported(scene: Scene) -> None:
+    """Raise SceneError unless every object has an exact surface here (spheres, or one torus)."""
+    if not _is_torus(scene):
+        for i, o in enumerate(scene.objects):
+            _sphere_of(o, f"objects[{i}]")
 
 
 def _sphere_of(obj, where: str):
@@ -38,7 +52,8 @@ def _sphere_of(obj, where: str):
     s = np.asarray(obj.transform.scale)
     if not np.allclose(s, s[0]) or s[0] <= 0:
         raise SceneError(f"{where}.transform.scale", obj.transform.scale, "ground truth needs a uniform positive scale")
-    return np.asarray(obj.transform.translate, float), float(mesh.get("radius", 1.0)) * float(s[0])
+    radius = mesh.get("radius", generator_defaults(mesh["generator"])["radius"])
+    return np.asarray(obj.transform.translate, float), float(radius) * float(s[0])
 
 
 def _phong_lighting(scene: Scene):
@@ -50,8 +65,8 @@ def _phong_lighting(scene: Scene):
 
 def _torus_hits(o: np.ndarray, d: np.ndarray, obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest ray–torus hits: (hit [K] bool, point [K, 3], unit normal [K, 3]) in world space."""
-    mesh = obj.mesh
-    R, r = float(mesh.get("major", 1.0)), float(mesh.get("minor", 0.35))
+    params = {**generator_defaults("torus"), **obj.mesh}  # the generator's own radii
+    R, r = float(params["major"]), float(params["minor"])
     M = obj.transform.matrix()
     Minv = np.linalg.inv(M)
     oo = o @ Minv[:3, :3].T + Minv[:3, 3]
@@ -86,51 +101,66 @@ def _torus_hits(o: np.ndarray, d: np.ndarray, obj) -> tuple[np.ndarray, np.ndarr
     return hit, o + tt[:, None] * d, n
 
 
-def _render_torus(scene: Scene, obj) -> np.ndarray:
-    mi = mitsuba_module()
-    cam, k = scene.camera, scene.render.ssaa
-    W, H = cam.width * k, cam.height * k
-    sensor = mi.load_dict(_sensor(mi, scene, W, H))
-    rays = _pixel_rays(mi, sensor, W, H)
-    o = np.asarray(rays.o, dtype=np.float64).reshape(3, -1).T
-    d = np.asarray(rays.d, dtype=np.float64).reshape(3, -1).T
-    hit, p, n = _torus_hits(o, d, obj)
-    T = types(default_device(), "double")
-    ctx, needs = _phong_lighting(scene)
-    as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
-    colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
-                      _material(T, (obj.material,), None))
-    return _finish(mi, scene, colour, T.Bool(hit), W, H)
+class TruthRenderer(Renderer):
+    """Per-sample Phong shading of the exact spheres (or the one torus) of a scene.
 
+    Nothing to prepare but Mitsuba's sphere shapes, rebuilt when the objects change.
+    """
 
-def render_truth(scene: Scene) -> np.ndarray:
-    """Per-pixel Phong shading of the exact spheres (or the one torus) of ``scene``, [H, W, 3] float32."""
-    if len(scene.objects) == 1 and isinstance(scene.objects[0].mesh, dict) \
-            and scene.objects[0].mesh.get("generator") == "torus":
-        return _render_torus(scene, scene.objects[0])
-    mi = mitsuba_module()
-    T = types(default_device(), "single", ad=True)
-    spheres = [_sphere_of(o, f"objects[{i}]") for i, o in enumerate(scene.objects)]
-    shapes = {f"s{i}": {"type": "sphere", "center": c.tolist(), "radius": r} for i, (c, r) in enumerate(spheres)}
-    mscene = mi.load_dict({"type": "scene", **shapes})
-    cam, k = scene.camera, scene.render.ssaa
-    W, H = cam.width * k, cam.height * k
-    sensor = mi.load_dict(_sensor(mi, scene, W, H))
-    si = mscene.ray_intersect(_pixel_rays(mi, sensor, W, H))
-    hit = si.is_valid()
-    # which sphere: the nearest centre at distance r from the hit point
-    p = T.Array3(si.p)
-    obj = T.UInt32(0)
-    if len(spheres) > 1:
-        best = T.Float(np.inf)
-        for i, (c, rad) in enumerate(spheres):
-            d = dr.abs(dr.norm(p - T.Array3(*map(float, c))) - rad)
-            obj = dr.select(d < best, T.UInt32(i), obj)
-            best = dr.minimum(best, d)
-    centre = dr.gather(T.Array3, T.Array3(*(np.array([c[j] for c, _ in spheres]) for j in range(3))), obj)
-    n = dr.normalize(p - centre)
-    ctx, needs = _phong_lighting(scene)
-    mats = tuple(o.material for o in scene.objects)
-    colour = evaluate(T, ctx, p if needs.positions else None, n if needs.normals else None,
-                      _material(T, mats, obj if len(mats) > 1 else None))
-    return _finish(mi, scene, colour, T.Bool(hit), W, H)
+    def __init__(self, scene: Scene, *, device: str, backend):
+        super().__init__(scene, device=device, backend=backend)
+        self.mi = mitsuba_module(device)
+        self._spheres: dict = {}
+
+    def _rays(self, scene: Scene):
+        cam, k = scene.camera, scene.render.ssaa
+        W, H = cam.width * k, cam.height * k
+        sensor = self.mi.load_dict(sensor_dict(self.mi, scene, W, H))
+        return pixel_rays(self.mi, sensor, W, H), W, H
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        return self._torus(scene, scene.objects[0]) if _is_torus(scene) else self._sphere_frame(scene)
+
+    def _torus(self, scene: Scene, obj) -> np.ndarray:
+        rays, W, H = self._rays(scene)
+        o = np.asarray(rays.o, dtype=np.float64).reshape(3, -1).T
+        d = np.asarray(rays.d, dtype=np.float64).reshape(3, -1).T
+        hit, p, n = _torus_hits(o, d, obj)
+        T = types(self.device, "double")
+        ctx, needs = _phong_lighting(scene)
+        as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
+        colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
+                          material_fields(T, (obj.material,), None))
+        return finish_image(self.mi, scene, colour, T.Bool(hit), W, H)
+
+    def _sphere_frame(self, scene: Scene) -> np.ndarray:
+        mi = self.mi
+        T = types(self.device, "single", ad=True)
+        spheres = [_sphere_of(o, f"objects[{i}]") for i, o in enumerate(scene.objects)]
+        key = tuple((tuple(c), r) for c, r in spheres)
+        if key not in self._spheres:
+            self._spheres.clear()
+            shapes = {f"s{i}": {"type": "sphere", "center": c.tolist(), "radius": r} for i, (c, r) in enumerate(spheres)}
+            self._spheres[key] = mi.load_dict({"type": "scene", **shapes})
+        rays, W, H = self._rays(scene)
+        si = self._spheres[key].ray_intersect(rays)
+        hit = si.is_valid()
+        # which sphere: the nearest centre at distance r from the hit point
+        p = T.Array3(si.p)
+        obj = T.UInt32(0)
+        if len(spheres) > 1:
+            best = T.Float(np.inf)
+            for i, (c, rad) in enumerate(spheres):
+                d = dr.abs(dr.norm(p - T.Array3(*map(float, c))) - rad)
+                obj = dr.select(d < best, T.UInt32(i), obj)
+                best = dr.minimum(best, d)
+        centre = dr.gather(T.Array3, T.Array3(*(np.array([c[j] for c, _ in spheres]) for j in range(3))), obj)
+        n = dr.normalize(p - centre)
+        ctx, needs = _phong_lighting(scene)
+        mats = tuple(o.material for o in scene.objects)
+        colour = evaluate(T, ctx, p if needs.positions else None, n if needs.normals else None,
+                          material_fields(T, mats, obj if len(mats) > 1 else None))
+        return finish_image(mi, scene, colour, T.Bool(hit), W, H)
+
+    def close(self) -> None:
+        self._spheres.clear()

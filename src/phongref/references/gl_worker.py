@@ -1,8 +1,16 @@
 """The OpenGL worker process: pyrender on Mesa OSMesa running phongref's GLSL.
 
 Runs in a child process (see :mod:`phongref.references.opengl`): it receives
-plain numpy payloads over a pipe, keeps one ``OffscreenRenderer`` per image size,
-and answers ``("ok", uint8 image)`` or ``("error", message)``. It imports no Dr.Jit.
+plain numpy messages over a :class:`Pipe`, keeps one ``OffscreenRenderer`` per
+image size and a few scenes' meshes (GL buffers) by key, and answers
+``("ok", (uint8 image, seconds))`` or ``("error", message)``. It imports no Dr.Jit.
+
+Messages: ``{"key", "frame", "objects"?}`` renders a frame of the meshes stored
+under ``key`` (sent with ``objects`` the first time): ``frame`` holds everything
+that may change per frame — image size, camera, background, culling, the shader
+pair and its defines, light uniforms and each material slot's uniforms — so a
+camera, light or material change never re-sends a mesh. ``{"drop": key}`` forgets
+a scene; ``None`` ends the worker.
 """
 
 from __future__ import annotations
@@ -13,7 +21,13 @@ import sys
 import tempfile
 import time
 import traceback
+from collections import OrderedDict
 from importlib import resources
+
+__all__ = ["Pipe", "main", "KEEP_SCENES"]
+
+#: Scenes (meshes) the worker keeps at once.
+KEEP_SCENES = 8
 
 
 def _prepare_shader_dir() -> str:
@@ -29,7 +43,7 @@ def _prepare_shader_dir() -> str:
     return out
 
 
-class _Pipe:
+class Pipe:
     """Length-prefixed pickles over two file objects (the protocol with the parent)."""
 
     def __init__(self, rfile, wfile):
@@ -58,28 +72,28 @@ def _serve(conn) -> None:
     from pyrender.shader_program import ShaderProgramCache
 
     shader_dir = _prepare_shader_dir()
-    state = {"renderer": None, "size": None, "payload": None}
+    state = {"renderer": None, "size": None, "frame": None, "materials": {}}
+    scenes: OrderedDict = OrderedDict()  # key -> (pyrender.Scene, camera node, [(primitive, material slot)])
 
     class Cache(ShaderProgramCache):
-        """Every mesh program pyrender asks for becomes the current mode's shader pair."""
+        """Every mesh program pyrender asks for becomes the current frame's shader pair."""
 
         def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
-            p = state["payload"]
+            f = state["frame"]
             ours = dict(defines or {})
-            ours.update(p["defines"])
-            return super().get_program(p["shader"] + ".vert", p["shader"] + ".frag", defines=ours)
+            ours.update(f["defines"])
+            return super().get_program(f["shader"] + ".vert", f["shader"] + ".frag", defines=ours)
 
     class Camera(pyrender.camera.Camera):
-        def __init__(self, P):
+        def __init__(self):
             super().__init__(znear=0.01, zfar=100.0)
-            self._P = P
+            self._P = np.eye(4)
 
         def get_projection_matrix(self, width=None, height=None):
             return self._P
 
     def set_uniforms(program, material):
-        p = state["payload"]
-        for name, value in p["uniforms"].items():
+        for name, value in state["frame"]["uniforms"].items():
             program.set_uniform(name, value)
         for name, value in material.items():
             program.set_uniform(name, value)
@@ -100,36 +114,50 @@ def _serve(conn) -> None:
             state["renderer"], state["size"] = r, (width, height)
         return state["renderer"]
 
+    def build(objects):
+        scene = pyrender.Scene(bg_color=np.zeros(4), ambient_light=np.zeros(3))
+        prims = []
+        for obj in objects:
+            prim = pyrender.Primitive(positions=obj["positions"], normals=obj["normals"],
+                                      tangents=obj.get("tangents"), indices=obj["faces"], mode=4)
+            prims.append((prim, obj["material"]))
+            scene.add(pyrender.Mesh([prim]))
+        node = scene.add(Camera())
+        return scene, node, prims
+
     while True:
         try:
-            payload = conn.recv()
+            message = conn.recv()
         except EOFError:
             return
-        if payload is None:
+        if message is None:
             return
         try:
-            if payload.get("repeat"):  # another frame of the cached scene (benchmarks)
-                if state.get("key") != payload["key"]:
-                    raise RuntimeError("no cached scene for this key")
-                payload = state["payload"]
-            else:
-                state["payload"], state["key"] = payload, payload.get("key")
-                scene = pyrender.Scene(bg_color=np.append(payload["background"], 1.0), ambient_light=np.zeros(3))
-                state["materials"] = {}
-                for obj in payload["objects"]:
-                    prim = pyrender.Primitive(positions=obj["positions"], normals=obj["normals"],
-                                              tangents=obj.get("tangents"), indices=obj["faces"], mode=4)
-                    state["materials"][id(prim)] = obj["material"]
-                    scene.add(pyrender.Mesh([prim]))
-                scene.add(Camera(payload["projection"]), pose=payload["camera_pose"])
-                state["scene"] = scene
-            r = renderer_for(payload["width"], payload["height"])
-            flags = pyrender.RenderFlags.SKIP_CULL_FACES if payload["cull"] == "none" else pyrender.RenderFlags.NONE
+            if "drop" in message:
+                scenes.pop(message["drop"], None)
+                conn.send(("ok", None))
+                continue
+            key = message["key"]
+            if "objects" in message:
+                scenes[key] = build(message["objects"])
+                while len(scenes) > KEEP_SCENES:
+                    scenes.popitem(last=False)
+            if key not in scenes:
+                raise RuntimeError(f"no meshes stored under key {key!r}")
+            scenes.move_to_end(key)
+            scene, node, prims = scenes[key]
+            f = state["frame"] = message["frame"]
+            state["materials"] = {id(prim): f["materials"][slot] for prim, slot in prims}
+            node.camera._P = f["projection"]
+            scene.set_pose(node, f["camera_pose"])
+            scene.bg_color = np.append(f["background"], 1.0)
+            r = renderer_for(f["width"], f["height"])
+            flags = pyrender.RenderFlags.SKIP_CULL_FACES if f["cull"] == "none" else pyrender.RenderFlags.NONE
             t0 = time.perf_counter()
-            color, _ = r.render(state["scene"], flags=flags)  # includes glReadPixels into numpy
+            color, _ = r.render(scene, flags=flags)  # includes glReadPixels into numpy
             seconds = time.perf_counter() - t0
             conn.send(("ok", (np.ascontiguousarray(color[..., :3]), seconds)))
-        except Exception:  # reported to the parent as this case's error
+        except Exception:  # reported to the parent as this frame's error
             conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
 
 
@@ -137,7 +165,7 @@ def main() -> None:
     # the protocol gets its own copy of stdout; anything a library prints goes to stderr
     out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
-    _serve(_Pipe(sys.stdin.buffer, out))
+    _serve(Pipe(sys.stdin.buffer, out))
 
 
 if __name__ == "__main__":

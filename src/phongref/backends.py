@@ -1,0 +1,281 @@
+"""One registry of backends, one renderer protocol, and the public ``prepare`` / ``render``.
+
+Every renderer phongref has — the rasterizer and each reference — is a row of
+:data:`BACKENDS`: its name, the class that prepares a scene for it (imported
+only when the backend is first used) and what it supports (devices, shading
+modes, light kinds, interpolation, precision, projection, plus a function for
+limits beyond those). :meth:`Backend.check` refuses anything else up front with
+one :class:`~phongref.errors.SceneError` naming the backend and what it supports.
+Adding a backend is one module with a :class:`Renderer` subclass and one
+:func:`register` call.
+
+A :class:`Renderer` is a scene prepared for one backend: geometry assembled and
+uploaded (device arrays, BVH, GL buffers) once. ``render(**changes)`` renders a
+frame with a per-frame change (camera, lights, materials, ``[render]`` fields);
+what the change does not touch stays prepared, what it touches is prepared
+again, and the result always equals a fresh render of the changed scene.
+
+:func:`render` is ``prepare(...).render()`` through a small bounded cache keyed on
+what the geometry depends on (:func:`phongref.geometry.geometry_key`), so calling
+it again on an unchanged scene costs about a prepared frame.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import INTERPOLATIONS, LIGHT_KINDS, PRECISIONS, PROJECTIONS, SHADINGS, Scene, load_scene
+
+__all__ = ["Backend", "Renderer", "BACKENDS", "register", "get_backend", "prepare", "render", "render_with_info",
+           "clear_cache", "CACHE_SIZE"]
+
+#: Prepared renderers kept by :func:`render` (least recently used ones are closed).
+CACHE_SIZE = 4
+
+
+def _names(values) -> str:
+    return ", ".join(repr(v) for v in values)
+
+
+def _resolve(path: str):
+    """``"module:attribute"`` relative to the ``phongref`` package (an absolute module works too)."""
+    module, _, attr = path.partition(":")
+    mod = importlib.import_module(module if not module.startswith(".") else "phongref" + module)
+    return getattr(mod, attr)
+
+
+@dataclass(frozen=True)
+class Backend:
+    """One renderer: how to prepare it and what it supports.
+
+    ``factory`` and ``limits`` are ``"module:attribute"`` paths (``".raster.pipeline:RasterRenderer"``)
+    imported on first use, so a backend's libraries load only when it is used. ``limits(scene)``
+    raises :class:`SceneError` for what the backend cannot represent beyond the listed options.
+    ``coverage`` names another backend that draws the same coverage mask (default: itself).
+    ``devices[0]`` is the default device, unless ``$PHONGREF_DEVICE`` names another listed one.
+    """
+
+    name: str
+    factory: str
+    description: str
+    devices: tuple[str, ...]
+    shadings: tuple[str, ...] = SHADINGS
+    light_kinds: tuple[str, ...] = LIGHT_KINDS
+    interpolations: tuple[str, ...] = INTERPOLATIONS
+    precisions: tuple[str, ...] = PRECISIONS
+    projections: tuple[str, ...] = PROJECTIONS
+    limits: str | None = None
+    #: The backend whose coverage mask stands for this one's (same triangles, other shaders).
+    coverage: str | None = None
+
+    def device(self, device: str | None) -> str:
+        """The device a call runs on: ``device``, else ``$PHONGREF_DEVICE`` if supported, else the first listed."""
+        from .backend import default_device
+
+        if device is None:
+            env = default_device()
+            return env if env in self.devices else self.devices[0]
+        if device not in self.devices:
+            raise SceneError("device", device, f"backend {self.name!r} supports devices {_names(self.devices)}")
+        return device
+
+    def check(self, scene: Scene, device: str | None = None) -> None:
+        """Raise :class:`SceneError` unless this backend can render ``scene`` on ``device``."""
+        if device is not None and device not in self.devices:
+            raise SceneError("device", device, f"backend {self.name!r} supports devices {_names(self.devices)}")
+        r = scene.render
+        for field, value, allowed in (("render.shading", r.shading, self.shadings),
+                                      ("render.interpolation", r.interpolation, self.interpolations),
+                                      ("render.precision", r.precision, self.precisions),
+                                      ("camera.projection", scene.camera.projection, self.projections)):
+            if value not in allowed:
+                raise SceneError(field, value, f"backend {self.name!r} supports {_names(allowed)}")
+        for i, light in enumerate(scene.lights):
+            if light.kind not in self.light_kinds:
+                raise SceneError(f"lights[{i}].kind", light.kind,
+                                 f"backend {self.name!r} supports {_names(self.light_kinds)} lights")
+        if self.limits:
+            _resolve(self.limits)(scene)
+
+    def create(self, scene: Scene, device: str) -> "Renderer":
+        return _resolve(self.factory)(scene, device=device, backend=self)
+
+
+#: name → :class:`Backend`; read by the CLI's choices, ``validate`` and ``bench``.
+BACKENDS: dict[str, Backend] = {}
+
+
+def register(backend: Backend) -> Backend:
+    """Add (or replace) a backend in :data:`BACKENDS`."""
+    BACKENDS[backend.name] = backend
+    return backend
+
+
+def get_backend(name: str) -> Backend:
+    if name not in BACKENDS:
+        raise SceneError("backend", name, "expected one of " + _names(BACKENDS))
+    return BACKENDS[name]
+
+
+for _b in (
+    Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda")),
+    Backend("pyrender", ".references.opengl:OpenGLRenderer",
+            "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
+            precisions=("single",), limits=".references.opengl:check_limits"),
+    Backend("pyrender-seed", ".references.opengl:SeedRenderer",
+            "OpenGL running the seed's own Gouraud and Phong shaders (one point light)", ("cpu",),
+            shadings=("gouraud", "phong"), light_kinds=("point",), precisions=("single",),
+            projections=("perspective",), limits=".references.opengl:check_seed", coverage="pyrender"),
+    Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
+            "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
+            interpolations=("perspective",), precisions=("single",)),
+    Backend("mitsuba-bsdf", ".references.mitsuba_bsdf:MitsubaBsdfRenderer",
+            "Mitsuba 3's own BSDFs, emitters and direct integrator", ("llvm", "cuda"),
+            shadings=("flat", "phong"), light_kinds=("directional",), interpolations=("perspective",),
+            precisions=("single",), limits=".references.mitsuba_bsdf:check_supported"),
+    Backend("truth", ".references.truth:TruthRenderer",
+            "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample", ("llvm", "cuda"),
+            precisions=("single",), limits=".references.truth:check_supported"),
+):
+    register(_b)
+
+
+class Renderer:
+    """A scene prepared for one backend (subclasses implement :meth:`_frame`).
+
+    Attributes
+    ----------
+    scene : Scene
+        The prepared scene; :meth:`render` with no changes renders it.
+    backend : Backend
+    device : str
+    """
+
+    def __init__(self, scene: Scene, *, device: str, backend: Backend):
+        self.scene, self.device, self.backend = scene, device, backend
+        self._info: dict = {}
+
+    def render(self, **changes) -> np.ndarray:
+        """A frame of the prepared scene with ``changes`` for this call only.
+
+        ``changes``: ``camera=Camera``, ``lights=(Light, ...)``, ``materials=(Material, ...)``
+        (one per object) and any ``[render]`` field (``shading=``, ``ssaa=``, ...).
+
+        Returns
+        -------
+        ndarray, [height, width, 3] float32
+            Linear colour, row 0 at the top.
+        """
+        return self.frame(self.scene.changed(**changes) if changes else self.scene)
+
+    def frame(self, scene: Scene) -> np.ndarray:
+        """Render ``scene``, reusing whatever of the prepared state it shares (geometry, BVH, buffers)."""
+        self.backend.check(scene, self.device)
+        return self._frame(scene)
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        raise NotImplementedError
+
+    @property
+    def info(self) -> dict:
+        """What was computed for the last frame: the scene's needs and counts (backend-specific)."""
+        return {"backend": self.backend.name, "device": self.device, **self._info}
+
+    def close(self) -> None:
+        """Release what the renderer holds (GL buffers and the worker, device arrays)."""
+
+    def __enter__(self) -> "Renderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _as_scene(scene) -> Scene:
+    if isinstance(scene, (str, Path)):
+        return load_scene(scene)
+    if not isinstance(scene, Scene):
+        raise SceneError("scene", type(scene).__name__, "expected a phongref.Scene or a scene file path")
+    return scene
+
+
+def prepare(scene, *, backend: str = "raster", device: str | None = None) -> Renderer:
+    """Prepare ``scene`` (a :class:`Scene` or a scene file path) for ``backend`` on ``device``.
+
+    Parameters
+    ----------
+    backend : str
+        A name in :data:`BACKENDS` (``raster``, ``pyrender``, ``pyrender-seed``, ``mitsuba``,
+        ``mitsuba-bsdf``, ``truth``; see docs/references.md).
+    device : str, optional
+        ``"llvm"`` (CPU) or ``"cuda"`` for the Dr.Jit and Mitsuba backends, ``"cpu"`` for OpenGL;
+        default ``$PHONGREF_DEVICE`` where the backend supports it.
+
+    Returns
+    -------
+    Renderer
+        Use ``renderer.render(**changes)``; ``with prepare(...) as r:`` closes it.
+    """
+    scene = _as_scene(scene)
+    spec = get_backend(backend)
+    device = spec.device(device)
+    spec.check(scene, device)
+    return spec.create(scene, device)
+
+
+_PREPARED: OrderedDict = OrderedDict()
+
+
+def clear_cache() -> None:
+    """Close and forget the renderers :func:`render` keeps."""
+    while _PREPARED:
+        _PREPARED.popitem(last=False)[1].close()
+
+
+def _cached(scene: Scene, backend: str, device: str | None) -> Renderer:
+    from .geometry import geometry_key
+
+    spec = get_backend(backend)
+    device = spec.device(device)
+    key = (backend, device, geometry_key(scene))
+    renderer = _PREPARED.get(key)
+    if renderer is None:
+        spec.check(scene, device)
+        renderer = _PREPARED[key] = spec.create(scene, device)
+        while len(_PREPARED) > CACHE_SIZE:
+            _PREPARED.popitem(last=False)[1].close()
+    _PREPARED.move_to_end(key)
+    return renderer
+
+
+def render_with_info(scene, *, backend: str = "raster", device: str | None = None, **render_fields):
+    """Like :func:`render`, and also return :attr:`Renderer.info` of the frame."""
+    scene = _as_scene(scene).with_render(**render_fields)
+    renderer = _cached(scene, backend, device)
+    return renderer.frame(scene), renderer.info
+
+
+def render(scene, *, backend: str = "raster", device: str | None = None, **render_fields) -> np.ndarray:
+    """Render a scene (a :class:`Scene` or a scene file path).
+
+    Parameters
+    ----------
+    backend : str
+        A name in :data:`BACKENDS` (see :func:`prepare`).
+    device : str, optional
+        See :func:`prepare`.
+    **render_fields
+        Override the scene's ``[render]`` values (``shading``, ``ssaa``, ``precision``, ...).
+
+    Returns
+    -------
+    ndarray, [height, width, 3] float32
+        Linear colour, row 0 at the top.
+    """
+    return render_with_info(scene, backend=backend, device=device, **render_fields)[0]
