@@ -10,6 +10,7 @@ import pytest
 import trimesh
 from click.testing import CliRunner
 
+import phongref
 from phongref import Camera, Light, Scene, SceneError, SceneObject
 from phongref.bench import fastest_within, pareto, sphere_scene, trade_study
 from phongref.cli import main
@@ -98,7 +99,7 @@ def test05_sphere_trade_is_bench_trade_study():
     """One code path: the same settings give the same rows, errors, front and budget answer."""
     bench_rows = trade_study(subdivisions=(1, 2), ssaa=(1, 2), precisions=("single",), backends=("raster",), size=64,
                              runs=1, surfaces=("sphere",))
-    result = trade(sphere_scene(2, 64), levels=2, ssaa=(1, 2), precisions=("single",), runs=1, budget="SSIM=0.95")
+    result = phongref.trade(sphere_scene(2, 64), levels=2, ssaa=(1, 2), precisions=("single",), runs=1, budget="SSIM=0.95")
     assert result.reference["kind"] == "truth" and not result.reference["self_reference"]
     ours = {key(r): r for r in result.rows}
     theirs = {key(r): r for r in bench_rows}

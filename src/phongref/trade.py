@@ -34,14 +34,13 @@ back to numpy, the first frame (preparation and JIT compilation) reported apart.
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from .errors import CheckError, SceneError
-from .meshes import GENERATORS, Mesh
+from .meshes import Mesh, generator_defaults
 from .metrics import LSB, compare, silhouette_band
 from .scene import PRECISIONS, SHADINGS, Scene, SceneObject
 
@@ -107,21 +106,12 @@ def _triangles(scene: Scene, objects) -> int:
     return sum(len(object_mesh(o, scene.base_dir, f"objects[{i}]").faces) for i, o in enumerate(objects))
 
 
-def _generator_params(table: dict) -> dict:
-    """A generator table's parameters with the generator's defaults filled in."""
-    name = table["generator"]
-    func = GENERATORS["cylinder" if name == "cone" else name][0]
-    defaults = {k: p.default for k, p in inspect.signature(func).parameters.items()
-                if p.default is not inspect.Parameter.empty}
-    return {**defaults, **{k: v for k, v in table.items() if k != "generator"}}
-
-
 def _coarser_table(table: dict, steps: int) -> tuple[dict, str] | None:
     """The generator table ``steps`` levels coarser and its label, or None where it is no coarser than ``steps − 1``."""
     rules = _COARSEN.get(table.get("generator"))
     if not rules:
         return None
-    params = _generator_params(table)
+    params = {**generator_defaults("cylinder" if table["generator"] == "cone" else table["generator"]), **table}
     out, changed = dict(table), False
     for key, how, lo in rules:
         value = int(params[key])
@@ -197,15 +187,12 @@ def levels_of(scene: Scene, n: int) -> tuple[Level, ...]:
 
 def has_truth(scene: Scene) -> bool:
     """Whether every object of ``scene`` has an exact surface ``backend="truth"`` renders."""
-    from .references.truth import SPHERES
+    from .references.truth import check_supported
 
-    objs = scene.objects
-    if len(objs) == 1 and isinstance(objs[0].mesh, dict) and objs[0].mesh.get("generator") == "torus":
-        return True
-    for o in objs:
-        s = np.asarray(o.transform.scale)
-        if not (isinstance(o.mesh, dict) and o.mesh.get("generator") in SPHERES and np.allclose(s, s[0]) and s[0] > 0):
-            return False
+    try:
+        check_supported(scene)
+    except SceneError:
+        return False
     return True
 
 
@@ -219,7 +206,7 @@ def _reference(scene: Scene, levels, reference: str, ssaa_max: int):
                          "and one torus); use 'best'")
     kind = "truth" if reference == "truth" or (reference == "auto" and truth) else "best"
     if kind == "truth":
-        ref_scene = scene.with_render(ssaa=ssaa_max)
+        ref_scene = scene.with_render(ssaa=ssaa_max, precision="single")  # truth solves in its own precision
         return kind, {"kind": "truth", "self_reference": False, "backend": "truth", "ssaa": ssaa_max,
                       "label": f"the exact smooth surface (ray-cast, per-pixel Phong), SSAA {ssaa_max}",
                       "note": "ground truth"}, \
