@@ -53,6 +53,13 @@ def test01_levels_of_generators_follow_their_own_parameters():
     cube = replace(sphere_scene(1, 32), objects=(SceneObject(mesh={"generator": "cube"}, normals="face"),))
     assert [lv.label for lv in levels_of(cube, 3)] == ["cube"]
     assert Level.of(sphere_scene(2, 32)).label == "subdivisions 2"
+    # objects refine together; one that cannot coarsen further stays at its coarsest
+    two = replace(cube, objects=(SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="analytic"),
+                                 SceneObject(mesh={"generator": "torus", "rows": 16, "cols": 32})))
+    levels = levels_of(two, 3)
+    assert [lv.objects[0].mesh["subdivisions"] for lv in levels] == [1, 0, 0]
+    assert [lv.objects[1].mesh["rows"] for lv in levels] == [16, 8, 4]
+    assert levels[2].label == "subdivisions 0; rows 4, cols 8" and levels[2].triangles == 20 + 2 * 4 * 8
 
 
 def test02_levels_of_a_mesh_file_are_decimations(tmp_path):

@@ -90,14 +90,13 @@ class Level:
     @classmethod
     def of(cls, scene: Scene) -> "Level":
         """The level a whole scene is (its objects as they are), labelled by its generators' parameters."""
-        return cls(_label(scene.objects), scene.objects, _triangles(scene, scene.objects))
+        names = [_coarser_table(o.mesh, 0)[1] if isinstance(o.mesh, dict) else "all faces" for o in scene.objects]
+        return cls(_label(names), scene.objects, _triangles(scene, scene.objects))
 
 
-def _label(objects) -> str:
-    """A generator object's refining parameters (``"subdivisions 3"``), ``"all faces"`` for a mesh."""
-    parts = [(_coarser_table(o.mesh, 0) or (None, o.mesh["generator"]))[1] if isinstance(o.mesh, dict)
-             else "all faces" for o in objects]
-    return "; ".join(dict.fromkeys(parts))
+def _label(names) -> str:
+    """A level's label from its objects' (``"subdivisions 3"``, ``"1/4 of the faces"``), each named once."""
+    return "; ".join(dict.fromkeys(names))
 
 
 def _triangles(scene: Scene, objects) -> int:
@@ -106,21 +105,20 @@ def _triangles(scene: Scene, objects) -> int:
     return sum(len(object_mesh(o, scene.base_dir, f"objects[{i}]").faces) for i, o in enumerate(objects))
 
 
-def _coarser_table(table: dict, steps: int) -> tuple[dict, str] | None:
-    """The generator table ``steps`` levels coarser and its label, or None where it is no coarser than ``steps − 1``."""
+def _coarser_table(table: dict, steps: int) -> tuple[dict, str, bool]:
+    """The generator table ``steps`` levels coarser (bounded below), its label, and whether it is
+    coarser than at ``steps − 1``; a generator with no refining parameter stays as it is."""
     rules = _COARSEN.get(table.get("generator"))
     if not rules:
-        return None
+        return table, table.get("generator", "mesh"), False
     params = {**generator_defaults("cylinder" if table["generator"] == "cone" else table["generator"]), **table}
     out, changed = dict(table), False
     for key, how, lo in rules:
         value = int(params[key])
         at = lambda k: max(value - k if how == "minus" else value // 2 ** k, lo)  # noqa: E731
-        changed |= steps > 0 and at(steps) != at(steps - 1)  # else this step repeats the level before
+        changed |= steps > 0 and at(steps) != at(steps - 1)
         out[key] = at(steps)
-    if steps and not changed:
-        return None
-    return out, ", ".join(f"{key} {out[key]}" for key, _, _ in rules)
+    return out, ", ".join(f"{key} {out[key]}" for key, _, _ in rules), changed
 
 
 def _transfer(values: np.ndarray | None, source: np.ndarray, target: np.ndarray) -> np.ndarray | None:
@@ -156,30 +154,26 @@ def levels_of(scene: Scene, n: int) -> tuple[Level, ...]:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 12:
         raise SceneError("levels", n, "expected a whole number of levels from 1 to 12")
     meshes = [object_mesh(o, scene.base_dir, f"objects[{i}]") for i, o in enumerate(scene.objects)]
-    levels = [Level(_label(scene.objects), scene.objects, sum(len(m.faces) for m in meshes))]
+    names = [_coarser_table(o.mesh, 0)[1] if isinstance(o.mesh, dict) else "all faces" for o in scene.objects]
+    levels = [Level(_label(names), scene.objects, sum(len(m.faces) for m in meshes))]
     for step in range(1, n):
-        objects, labels, changed = [], [], False
-        for obj, mesh in zip(scene.objects, meshes):
+        objects, changed = [], False
+        for j, (obj, mesh, before) in enumerate(zip(scene.objects, meshes, levels[-1].objects)):
             if isinstance(obj.mesh, dict):
-                coarse = _coarser_table(obj.mesh, step)
-                if coarse is None:
-                    objects.append(obj)
-                    continue
-                objects.append(replace(obj, mesh=coarse[0]))
-                labels.append(coarse[1])
-                changed = True
+                table, label, coarser = _coarser_table(obj.mesh, step)
+                coarse = replace(obj, mesh=table) if coarser else before
             else:
                 target = len(mesh.faces) // 2 ** step
-                if target < MIN_FACES:
-                    objects.append(obj)
-                    continue
-                objects.append(replace(obj, mesh=_decimate(mesh, target)))
-                labels.append(f"1/{2 ** step} of the faces")
-                changed = True
+                coarser = target >= MIN_FACES
+                coarse = replace(obj, mesh=_decimate(mesh, target)) if coarser else before
+                label = f"1/{2 ** step} of the faces"
+            objects.append(coarse)  # an object that cannot coarsen further stays at its coarsest
+            if coarser:
+                names[j], changed = label, True
         if not changed:
             break
         objects = tuple(objects)
-        levels.append(Level("; ".join(dict.fromkeys(labels)), objects, _triangles(scene, objects)))
+        levels.append(Level(_label(names), objects, _triangles(scene, objects)))
     return tuple(levels)
 
 
