@@ -99,7 +99,7 @@ def test03_material_change_and_shading_change_that_needs_new_attributes():
 
 
 def test04_pyrender_frames_do_not_resend_meshes():
-    scene = scene_for("pyrender")
+    scene = scene_for("pyrender", origin="world")
     with phongref.prepare(scene, backend="pyrender") as r:
         r.render()
         assert r.info["meshes_sent"]
@@ -107,6 +107,15 @@ def test04_pyrender_frames_do_not_resend_meshes():
             r.render(camera=camera, materials=(Material(diffuse=(0.2, 0.2, 0.8)),) * 2)
             assert not r.info["meshes_sent"]
         r.render(shading="flat")  # flat shading has its own per-corner layout: sent once
+        assert r.info["meshes_sent"]
+        r.render(shading="flat", lights=POINT * 2)
+        assert not r.info["meshes_sent"]
+        # camera-relative vertex buffers move with the eye: a camera change sends them again
+        r.render(origin="camera")
+        assert r.info["meshes_sent"]
+        r.render(origin="camera", lights=POINT * 2)
+        assert not r.info["meshes_sent"]
+        r.render(origin="camera", camera=next(orbit(scene.camera)))
         assert r.info["meshes_sent"]
 
 

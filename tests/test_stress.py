@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from phongref.stress import first_degraded, run_stress, study_depth, study_offset
+import phongref
+from phongref.metrics import compare, coverage_iou
+from phongref.references import coverage_mask
+from phongref.stress import OFFSET_SETTINGS, offset_scene, run_stress, study_depth, study_offset
 
 from test_scene import TOML
 
@@ -26,21 +30,25 @@ def test01_no_nan_or_inf_anywhere(stress):
 
 
 def test02_watertight_far_from_the_origin(stress):
-    """No coverage crack at any offset up to 1e7, in either precision (even where float32 geometry degrades)."""
+    """No coverage crack at any offset up to 1e8, in any setting (even where float32 world geometry degrades)."""
     rows = [r for r in stress["rows"] if r["study"] == "offset"]
-    assert max(r["value"] for r in rows) >= 1e7
+    assert max(r["value"] for r in rows) >= 1e8
+    assert {(r["precision"], r["origin"]) for r in rows} == set(OFFSET_SETTINGS)
     assert all(r["cracks"] == 0 for r in rows)
-    # the table's answer: single degrades somewhere in the range, double never
-    assert first_degraded(stress["rows"], "offset", "single") is not None
-    assert first_degraded(stress["rows"], "offset", "double") is None
-    # and up to the first degraded offset single still agrees within 1/255 almost everywhere
-    ok = [r for r in rows if r["precision"] == "single" and r["value"] < first_degraded(stress["rows"], "offset", "single")]
+    # the table's answer: single precision in world coordinates degrades in the range; camera-relative and
+    # double precision never do
+    breaks = {(b["precision"], b["origin"]): b["first_degraded"] for b in stress["breaks"] if b["study"] == "offset"}
+    assert breaks[("single", "world")] is not None
+    assert breaks[("single", "camera")] is None and breaks[("double", "world")] is None
+    # and up to the first degraded offset single world still agrees within 1/255 almost everywhere
+    ok = [r for r in rows if (r["precision"], r["origin"]) == ("single", "world")
+          and r["value"] < breaks[("single", "world")]]
     assert ok and all(r["within_1lsb"] >= 0.99 and r["doubles"] == 0 for r in ok)
 
 
 def test03_depth_modes_against_z_fighting():
     rows = study_depth(values=(1e3, 1e7), modes=("standard", "reversed", "linear"))
-    get = {(r["value"], r["precision"], r["depth"]): r["zfight"] for r in rows}
+    get = {(r.value, r.precision, r.depth): r.zfight for r in rows}
     assert get[(1e3, "single", "standard")] == 0.0
     assert get[(1e7, "single", "standard")] > 0.1       # standard window z fights in float32
     assert get[(1e7, "single", "reversed")] == 0.0      # reversed and linear depth do not
@@ -57,7 +65,7 @@ def test04_shading_extremes_agree_across_precisions(stress):
 @pytest.mark.slow
 def test05_exhaustive_offsets():
     rows = study_offset(values=tuple(10.0 ** k for k in np.arange(0, 7.5, 0.5)))
-    assert all(r["cracks"] == 0 and r["nan"] == 0 for r in rows)
+    assert all(r.cracks == 0 and r.nan == 0 for r in rows)
 
 
 # ---- bad input through the CLI: exit 2, one line naming the field -----------------------
@@ -106,3 +114,60 @@ def test06_bad_input_exits_2_with_one_line(tmp_path, name):
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1 and lines[0].startswith("phongref: error: ") and field in lines[0], lines
     assert "Traceback" not in proc.stderr
+
+
+# ---- camera-relative rendering (render.origin) -------------------------------------------
+
+@pytest.fixture(scope="module")
+def at_origin():
+    """The reference of the offset study: the scene at the origin in double precision, with its coverage."""
+    scene = offset_scene(0.0, size=128)
+    return {s: (phongref.render(scene, shading=s, precision="double"),
+                coverage_mask(scene.with_render(shading=s, precision="double"), "raster"))
+            for s in ("flat", "gouraud", "phong")}
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test06_camera_relative_single_precision_holds_far_from_the_origin(shading, at_origin):
+    ref, ref_mask = at_origin[shading]
+    for d in (1e5, 1e7):
+        scene = offset_scene(d, size=128).with_render(shading=shading, precision="single", origin="camera")
+        img = phongref.render(scene)
+        assert ref_mask.mean() > 0.1 and img.max() > 0.1
+        assert np.abs(img - ref).max() <= 2 / 255, (d, float(np.abs(img - ref).max()))
+        assert coverage_iou(coverage_mask(scene, "raster"), ref_mask) >= 0.999
+    world = offset_scene(1e7, size=128).with_render(shading=shading, precision="single", origin="world")
+    assert np.abs(phongref.render(world) - ref).max() > 2 / 255  # the problem the remedy removes
+
+
+@pytest.mark.parametrize("backend", ["pyrender", "mitsuba"])
+def test07_references_agree_far_from_the_origin_camera_relative(backend):
+    scene = offset_scene(1e6, size=96).with_render(origin="camera")
+    for shading in ("flat", "gouraud", "phong"):
+        s = scene.with_render(shading=shading)
+        m = compare(phongref.render(s), phongref.render(s, backend=backend),
+                    mask_test=coverage_mask(s, "raster"), mask_reference=coverage_mask(s, backend))
+        assert m["coverage"] > 0.1 and m["within_1lsb"] >= 0.999 and m["iou"] >= 0.999, (shading, m)
+
+
+def test08_a_camera_change_rebases_positions_only(monkeypatch):
+    """A prepared renderer re-bases its positions for a new eye without assembling the geometry again."""
+    import phongref.raster.pipeline as pipeline
+
+    calls = {"n": 0}
+    original = pipeline.assemble
+
+    def counting(*args, **kwargs):
+        calls["n"] += 1
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "assemble", counting)
+    scene = offset_scene(1e6, size=64)
+    with phongref.prepare(scene) as r:
+        assert calls["n"] == 1
+        for k in range(3):
+            eye = tuple(np.add(scene.camera.eye, (0.3 * k, 0.1 * k, 0.0)))
+            cam = replace(scene.camera, eye=eye)
+            frame = r.render(camera=cam)
+            assert frame.tobytes() == phongref.prepare(replace(scene, camera=cam)).render().tobytes()
+        assert calls["n"] == 1 + 3  # the fresh renderers assemble; the prepared one did not again

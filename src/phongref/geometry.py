@@ -21,7 +21,7 @@ from .normals import face_normals, vertex_normals
 from .scene import Material, Scene
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
-           "geometry_key", "scene_materials"]
+           "geometry_key", "scene_materials", "frame_origin", "relative_to"]
 
 
 @dataclass(frozen=True)
@@ -102,6 +102,26 @@ class Geometry:
     face_object: np.ndarray
     face_material: np.ndarray
     materials: tuple[Material, ...]
+
+
+def frame_origin(scene: Scene) -> tuple[float, float, float]:
+    """The point a frame is rendered relative to: the eye (``render.origin = "camera"``) or (0, 0, 0)."""
+    return tuple(scene.camera.eye) if scene.render.origin == "camera" else (0.0, 0.0, 0.0)
+
+
+def relative_to(scene: Scene, origin) -> Scene:
+    """``scene`` translated by −``origin`` in float64: the eye and target, point lights and object
+    translations (what the exact surfaces read); assembled vertices are moved with
+    ``Geometry.vertices - origin`` instead, so nothing is assembled again."""
+    o = np.asarray(origin, dtype=np.float64)
+    if not o.any():
+        return scene
+    move = lambda p: tuple(float(c) for c in np.asarray(p, dtype=np.float64) - o)  # noqa: E731
+    camera = replace(scene.camera, eye=move(scene.camera.eye), target=move(scene.camera.target))
+    lights = tuple(replace(L, position=move(L.position)) if L.kind == "point" else L for L in scene.lights)
+    objects = tuple(replace(obj, transform=replace(obj.transform, translate=move(obj.transform.translate)))
+                    for obj in scene.objects)
+    return replace(scene, camera=camera, lights=lights, objects=objects)
 
 
 def scene_materials(scene: Scene) -> tuple[Material, ...]:
@@ -228,9 +248,10 @@ class DeviceGeometry:
     materials: tuple
 
     @classmethod
-    def upload(cls, T, geo: Geometry) -> "DeviceGeometry":
+    def upload(cls, T, geo: Geometry, origin=(0.0, 0.0, 0.0)) -> "DeviceGeometry":
+        """Upload ``geo`` with its vertices relative to ``origin`` (subtracted in float64, then cast)."""
         dtype = np.float64 if T.double else np.float32
-        V = np.ascontiguousarray(geo.vertices.astype(dtype))
+        V = cls.positions(geo, origin, dtype)
         several = len(geo.materials) > 1
         vertex_material = None
         if several:
@@ -249,6 +270,17 @@ class DeviceGeometry:
             vertex_material=vertex_material,
             materials=geo.materials,
         )
+
+    @staticmethod
+    def positions(geo: Geometry, origin, dtype) -> np.ndarray:
+        o = np.asarray(origin, dtype=np.float64)
+        V = geo.vertices - o if o.any() else geo.vertices
+        return np.ascontiguousarray(V.astype(dtype))
+
+    def rebased(self, T, geo: Geometry, origin) -> "DeviceGeometry":
+        """The same device arrays with the vertices re-uploaded relative to another ``origin``."""
+        V = self.positions(geo, origin, np.float64 if T.double else np.float32)
+        return replace(self, vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]))
 
     def with_materials(self, materials: tuple) -> "DeviceGeometry":
         """The same device arrays shaded with other materials (one per :attr:`Geometry.materials` slot)."""

@@ -202,7 +202,9 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     if stress:
         table = {}
         for b in stress["breaks"]:
-            table.setdefault((b["study"], b["depth"]), {})[b["precision"]] = b["first_degraded"]
+            # offset rows split single precision by render.origin (world: the problem, camera: the remedy)
+            label = b["depth"] or (f"origin = {b['origin']}" if b.get("origin") else None)
+            table.setdefault((b["study"], label), {})[b["precision"]] = b["first_degraded"]
         stress_breaks = [{"study": k[0], "depth": k[1], "single": _g(v.get("single")), "double": _g(v.get("double"))}
                          for k, v in table.items()]
         stress = {**stress, "rows": [{**{"depth": None, "within_1lsb": None, "max_abs": None, "cracks": None,

@@ -44,6 +44,7 @@ LIGHT_KINDS = ("point", "directional")
 NORMALS = ("file", "face", "uniform", "area", "angle", "analytic")
 CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
+ORIGINS = ("camera", "world")
 
 
 # ---- field checks (each names the field and the value) ----------------------
@@ -150,7 +151,11 @@ class RenderSettings:
     framebuffer) and ``highlight_guard`` (spec = 0 where n·l ≤ 0; the seed's own
     shaders have no such guard, so their equivalent setting switches it off) and
     ``depth`` (the depth-test quantity: ``"standard"`` window z, ``"reversed"``
-    near/w with greater winning, ``"linear"`` eye depth w).
+    near/w with greater winning, ``"linear"`` eye depth w) and ``origin``
+    (``"camera"``: positions, lights and the eye are made relative to the eye in
+    float64 before anything is cast to the working precision, so single precision
+    only sees camera-scale numbers; ``"world"`` renders in world coordinates, which
+    shows what single precision loses far from the origin — docs/stability.md).
     """
 
     shading: str = "phong"
@@ -164,6 +169,7 @@ class RenderSettings:
     clamp: bool = True
     highlight_guard: bool = True
     depth: str = "standard"
+    origin: str = "camera"
 
     def __post_init__(self):
         p = "render"
@@ -179,6 +185,7 @@ class RenderSettings:
         set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
         set_(self, "highlight_guard", _bool(f"{p}.highlight_guard", self.highlight_guard))
         set_(self, "depth", _choice(f"{p}.depth", self.depth, DEPTHS))
+        set_(self, "origin", _choice(f"{p}.origin", self.origin, ORIGINS))
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,10 @@ Each study renders a family of scenes along one parameter in both precisions and
 measures against a float64 reference that is free of the extreme (the same scene
 at the origin, at unit scale, …). Every image is also counted for NaN and Inf.
 
-* ``offset``: a sphere translated far from the origin (camera and light with it):
-  agreement with the sphere at the origin, and coverage cracks / double hits.
+* ``offset``: a sphere translated far from the origin (camera and light with it),
+  1e0 … 1e8, in single precision with ``render.origin = "world"`` and ``"camera"`` and in
+  double precision (world): agreement with the sphere at the origin, coverage IoU, and
+  coverage cracks / double hits.
 * ``scale``: the whole scene scaled by 1e-6 … 1e6.
 * ``depth``: two parallel quads a relative gap of 1e-4 apart, near/far ratio 1e2 … 1e7:
   the fraction of pixels where the farther quad wins (z-fighting), per depth mode.
@@ -17,18 +19,51 @@ at the origin, at unit scale, …). Every image is also counted for NaN and Inf.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from .meshes import Mesh, generate
-from .metrics import LSB
+from .metrics import LSB, coverage_iou
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
-__all__ = ["run_stress", "first_degraded", "STUDIES"]
+__all__ = ["StressRow", "offset_scene", "run_stress", "first_degraded", "STUDIES", "OFFSET_SETTINGS"]
 
 PRECISIONS = ("single", "double")
 SPHERE = {"generator": "icosphere", "subdivisions": 3}
+#: (precision, render.origin) of the offset study: the problem, the remedy, and the exact baseline.
+OFFSET_SETTINGS = (("single", "world"), ("single", "camera"), ("double", "world"))
+
+
+@dataclass
+class StressRow:
+    """One image of the stress study: its study, parameter value, setting and what was measured."""
+
+    study: str
+    parameter: str
+    value: object
+    precision: str
+    nan: int
+    origin: str | None = None
+    depth: str | None = None
+    within_1lsb: float | None = None
+    max_abs: float | None = None
+    iou: float | None = None
+    cracks: int | None = None
+    doubles: int | None = None
+    zfight: float | None = None
+    covered: float | None = None
+
+    @property
+    def degraded(self) -> bool:
+        """Fewer than 99 % of pixels within 1/255, any crack, double hit, z-fighting pixel or NaN/Inf."""
+        return ((self.within_1lsb is not None and self.within_1lsb < 0.99) or bool(self.cracks)
+                or bool(self.doubles) or bool(self.zfight) or self.nan > 0)
+
+    def as_json(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
 def _render(scene: Scene, precision: str, **kw):
@@ -47,7 +82,7 @@ def _agree(image, reference) -> tuple[float, float]:
     return float(np.mean(err <= LSB + 1e-9)), float(err.max())
 
 
-def _sphere_scene(offset=0.0, scale=1.0, size=96) -> Scene:
+def offset_scene(offset=0.0, scale=1.0, size=96) -> Scene:
     o = np.array([offset, 0.0, 0.0])
     cam = Camera(eye=tuple(o + scale * np.array([0.0, 0.4, 3.2])), target=tuple(o), fov_y=45.0,
                  near=0.1 * scale, far=100.0 * scale, width=size, height=size)
@@ -57,19 +92,27 @@ def _sphere_scene(offset=0.0, scale=1.0, size=96) -> Scene:
     return Scene(camera=cam, lights=(light,), objects=(obj,))
 
 
-def _sweep(study: str, values, make_scene, measure=None) -> list[dict]:
-    """Render ``make_scene(v)`` in both precisions against the float64 sphere at the origin, unit scale."""
-    reference = _render(_sphere_scene(), "double")
+def _sweep(study: str, values, make_scene, settings, measure=None, size: int = 96) -> list[StressRow]:
+    """Render ``make_scene(v)`` in each (precision, origin) setting against the float64 sphere at
+    the origin, unit scale (``origin = None``: the scene's default)."""
+    from .references import coverage_mask
+
+    base = offset_scene(size=size)
+    reference = _render(base, "double")
+    ref_mask = coverage_mask(base.with_render(precision="double"), "raster")
     rows = []
     for v in values:
         scene = make_scene(v)
-        for p in PRECISIONS:
-            img = _render(scene, p)
+        for p, origin in settings:
+            s = scene.with_render(precision=p, origin=origin)
+            img = _render(s, p)
             within, err = _agree(img, reference)
-            row = {"study": study, "parameter": study, "value": v, "precision": p, "within_1lsb": within,
-                   "max_abs": err, "nan": _nan(img)}
+            row = StressRow(study=study, parameter=study, value=v, precision=p, origin=origin,
+                            within_1lsb=within, max_abs=err, nan=_nan(img),
+                            iou=coverage_iou(coverage_mask(s, "raster"), ref_mask))
             if measure:
-                row.update(measure(replace(scene, render=replace(scene.render, precision=p))))
+                for key, value in measure(s).items():
+                    setattr(row, key, value)
             rows.append(row)
     return rows
 
@@ -82,12 +125,14 @@ def _coverage_faults(scene: Scene) -> dict:
             "doubles": int(np.sum((front > 1) | (back > 1)))}
 
 
-def study_offset(values=(1e0, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7)) -> list[dict]:
-    return _sweep("offset", values, lambda v: _sphere_scene(offset=v), measure=_coverage_faults)
+def study_offset(values=(1e0, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8), *, settings=OFFSET_SETTINGS, size: int = 96):
+    """The sphere, its camera and light translated by each offset, in each (precision, origin) setting."""
+    return _sweep("offset", values, lambda v: offset_scene(offset=v, size=size), settings,
+                  measure=_coverage_faults, size=size)
 
 
-def study_scale(values=(1e-6, 1e-4, 1e-2, 1e0, 1e2, 1e4, 1e6)) -> list[dict]:
-    return _sweep("scale", values, lambda v: _sphere_scene(scale=v))
+def study_scale(values=(1e-6, 1e-4, 1e-2, 1e0, 1e2, 1e4, 1e6)) -> list[StressRow]:
+    return _sweep("scale", values, lambda v: offset_scene(scale=v), [(p, None) for p in PRECISIONS])
 
 
 def _quad(z: float, half: float) -> Mesh:
@@ -113,8 +158,8 @@ def study_depth(values=(1e2, 1e3, 1e4, 1e5, 1e6, 1e7), gap: float = 1e-4, modes=
             scene = Scene(camera=cam, lights=(lam,), objects=objs, render=RenderSettings(depth=mode))
             for p in PRECISIONS:
                 img = _render(scene, p)
-                rows.append({"study": "depth", "parameter": "near/far ratio", "value": ratio, "precision": p,
-                             "depth": mode, "zfight": float(np.mean(img[..., 2] > 0.5)), "nan": _nan(img)})
+                rows.append(StressRow(study="depth", parameter="near/far ratio", value=ratio, precision=p,
+                                      depth=mode, zfight=float(np.mean(img[..., 2] > 0.5)), nan=_nan(img)))
     return rows
 
 
@@ -148,8 +193,8 @@ def study_shading() -> list[dict]:
         for p in PRECISIONS:
             img = _render(scene, p)
             within, err = _agree(img, ref)
-            rows.append({"study": "shading", "parameter": "case", "value": name, "precision": p,
-                         "within_1lsb": within, "max_abs": err, "nan": _nan(img) + _nan(ref)})
+            rows.append(StressRow(study="shading", parameter="case", value=name, precision=p,
+                                  within_1lsb=within, max_abs=err, nan=_nan(img) + _nan(ref)))
     return rows
 
 
@@ -165,34 +210,34 @@ def study_geometry() -> list[dict]:
     mesh = Mesh(extra_v, np.vstack([F, needles, zero]), None, None, "degenerate")
     rows = []
     for normals in ("uniform", "area", "angle", "face"):
-        scene = replace(_sphere_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
+        scene = replace(offset_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
         ref = _render(scene, "double")
         for p in PRECISIONS:
             img = _render(scene, p)
             within, err = _agree(img, ref)
-            rows.append({"study": "geometry", "parameter": "degenerate triangles, normals", "value": normals,
-                         "precision": p, "within_1lsb": within, "max_abs": err, "nan": _nan(img)})
+            rows.append(StressRow(study="geometry", parameter="degenerate triangles, normals", value=normals,
+                                  precision=p, within_1lsb=within, max_abs=err, nan=_nan(img)))
     return rows
 
 
 def study_camera(large: int = 2048) -> list[dict]:
     rows = []
     for fov in (1e-3, 1.0, 60.0, 170.0, 179.9):
-        s = _sphere_scene()
+        s = offset_scene()
         dist = 1.0 / np.tan(np.radians(fov) / 2) * 1.2 + 1.5
         scene = replace(s, camera=replace(s.camera, fov_y=fov, eye=(0.0, 0.0, float(dist)), far=float(dist) * 10))
         ref = _render(scene, "double")
         for p in PRECISIONS:
             img = _render(scene, p)
             within, err = _agree(img, ref)
-            rows.append({"study": "camera", "parameter": "fov_y", "value": fov, "precision": p,
-                         "within_1lsb": within, "max_abs": err, "nan": _nan(img)})
+            rows.append(StressRow(study="camera", parameter="fov_y", value=fov, precision=p,
+                                  within_1lsb=within, max_abs=err, nan=_nan(img)))
     for size in (1, large):
-        scene = _sphere_scene(size=size)
+        scene = offset_scene(size=size)
         for p in PRECISIONS:
             img = _render(scene, p)
-            rows.append({"study": "camera", "parameter": "image size", "value": size, "precision": p,
-                         "nan": _nan(img), "covered": float(np.mean(img.max(-1) > 0))})
+            rows.append(StressRow(study="camera", parameter="image size", value=size, precision=p,
+                                  nan=_nan(img), covered=float(np.mean(img.max(-1) > 0))))
     return rows
 
 
@@ -200,35 +245,31 @@ STUDIES = {"offset": study_offset, "scale": study_scale, "depth": study_depth, "
            "geometry": study_geometry, "camera": study_camera}
 
 
-def first_degraded(rows: list[dict], study: str, precision: str, *, depth: str | None = None,
-                   within: float = 0.99) -> object:
-    """The first parameter value at which the result degrades (None if it never does).
-
-    Degraded: fewer than ``within`` of the pixels within 1/255 of the reference, any
-    coverage crack or double hit, any z-fighting pixel, or any NaN/Inf.
-    """
+def first_degraded(rows: list[StressRow], study: str, precision: str, *, depth: str | None = None,
+                   origin: str | None = None) -> object:
+    """The first parameter value at which the result degrades (None if it never does; see
+    :attr:`StressRow.degraded`)."""
     for r in rows:
-        if r["study"] != study or r["precision"] != precision or (depth and r.get("depth") != depth):
+        if r.study != study or r.precision != precision or (depth and r.depth != depth) \
+                or (origin and r.origin != origin):
             continue
-        bad = (r.get("within_1lsb", 1.0) < within or r.get("cracks", 0) > 0 or r.get("doubles", 0) > 0
-               or r.get("zfight", 0.0) > 0 or r["nan"] > 0)
-        if bad:
-            return r["value"]
+        if r.degraded:
+            return r.value
     return None
 
 
 def run_stress(*, quick: bool = False) -> dict:
-    """Every study; returns ``{"rows": [...], "nan_total": int, "images": int, "breaks": [...]}``."""
-    rows = []
+    """Every study; returns ``{"rows": [row dicts], "nan_total", "images", "breaks": [...]}``."""
+    rows: list[StressRow] = []
     for name, fn in STUDIES.items():
         rows += fn(large=1024) if (quick and name == "camera") else fn()
-    breaks = []
-    for study in ("offset", "scale"):
-        for p in PRECISIONS:
-            breaks.append({"study": study, "precision": p, "depth": None,
-                           "first_degraded": first_degraded(rows, study, p)})
+    breaks = [{"study": "offset", "precision": p, "origin": o, "depth": None,
+               "first_degraded": first_degraded(rows, "offset", p, origin=o)} for p, o in OFFSET_SETTINGS]
+    breaks += [{"study": "scale", "precision": p, "origin": None, "depth": None,
+                "first_degraded": first_degraded(rows, "scale", p)} for p in PRECISIONS]
     for mode in ("standard", "reversed", "linear"):
         for p in PRECISIONS:
-            breaks.append({"study": "depth", "precision": p, "depth": mode,
+            breaks.append({"study": "depth", "precision": p, "origin": None, "depth": mode,
                            "first_degraded": first_degraded(rows, "depth", p, depth=mode)})
-    return {"rows": rows, "nan_total": int(sum(r["nan"] for r in rows)), "images": len(rows), "breaks": breaks}
+    return {"rows": [r.as_json() for r in rows], "nan_total": int(sum(r.nan for r in rows)), "images": len(rows),
+            "breaks": breaks}

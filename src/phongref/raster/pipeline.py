@@ -13,7 +13,7 @@ import numpy as np
 from ..backend import Types, default_device, types
 from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
-from ..geometry import DeviceGeometry, assemble, geometry_key, requirements, scene_materials
+from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..scene import Scene
 from ..shade import Lighting, shade_surface
 from .clip import clip_near
@@ -93,7 +93,9 @@ class RasterRenderer(Renderer):
 
     Device geometry is kept per geometry key and precision (at most :data:`KEEP` of them):
     a camera, light or material change reuses it; a change that needs vertex normals it was
-    prepared without (flat → Phong, say) uploads it again with them.
+    prepared without (flat → Phong, say) uploads it again with them. With
+    ``render.origin = "camera"`` a camera change re-uploads the positions relative to the new
+    eye (float64 subtraction, then cast) and nothing else.
     """
 
     #: Device geometries a renderer keeps (the scene's, and a few per-frame variants).
@@ -103,22 +105,28 @@ class RasterRenderer(Renderer):
         super().__init__(scene, device=device, backend=backend)
         self.chunk = chunk
         self._geometry: dict = {}
-        self._device_geometry(scene, requirements(scene))
+        self._device_geometry(scene, requirements(scene), frame_origin(scene))
 
-    def _device_geometry(self, scene: Scene, needs) -> DeviceGeometry:
+    def _device_geometry(self, scene: Scene, needs, origin) -> DeviceGeometry:
         key = (geometry_key(scene), scene.render.precision)
-        dg = self._geometry.get(key)
-        if dg is None or (needs.vertex_normals and dg.normals is None):
+        T = types(self.device, scene.render.precision)
+        got = self._geometry.get(key)
+        if got is None or (needs.vertex_normals and got[1].normals is None):
             if len(self._geometry) >= self.KEEP:
                 self._geometry.pop(next(iter(self._geometry)))
-            T = types(self.device, scene.render.precision)
-            dg = self._geometry[key] = DeviceGeometry.upload(T, assemble(scene, needs))
-        return dg.with_materials(scene_materials(scene))
+            geo = assemble(scene, needs)
+            got = (geo, DeviceGeometry.upload(T, geo, origin), origin)
+        elif got[2] != origin:  # a new eye under origin = "camera": re-base the positions only
+            got = (got[0], got[1].rebased(T, got[0], origin), origin)
+        self._geometry[key] = got
+        return got[1].with_materials(scene_materials(scene))
 
     def _frame(self, scene: Scene) -> np.ndarray:
         T = types(self.device, scene.render.precision)
         needs = requirements(scene)
-        dg = self._device_geometry(scene, needs)
+        origin = frame_origin(scene)
+        dg = self._device_geometry(scene, needs, origin)
+        scene = relative_to(scene, origin)
         surface, stats = rasterize(T, scene, dg, chunk=self.chunk)
         colour = None
         if stats["covered"]:
@@ -139,7 +147,9 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     """
     T = types(device or default_device(), scene.render.precision)
     geo = assemble(scene, requirements(scene, shading="flat"))
-    dg = DeviceGeometry.upload(T, geo)
+    origin = frame_origin(scene)
+    dg = DeviceGeometry.upload(T, geo, origin)
+    scene = relative_to(scene, origin)
     cam = scene.camera
     W, H = cam.width, cam.height
     clip = to_clip(T, dg.vertices, projection_matrix(cam) @ view_matrix(cam))

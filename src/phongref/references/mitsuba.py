@@ -22,7 +22,7 @@ import numpy as np
 
 from ..backend import default_device, types
 from ..backends import Renderer
-from ..geometry import DeviceGeometry, assemble, geometry_key, requirements, scene_materials
+from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..raster.interpolate import Surface
 from ..scene import Scene
 from ..shade import SHADING_MODES, Lighting, evaluate, interpolate, material_fields, shade_surface
@@ -101,7 +101,9 @@ def finish_image(mi, scene: Scene, colour, hit, width: int, height: int) -> np.n
 class MitsubaRenderer(Renderer):
     """The ray-cast reference prepared for one scene: Mitsuba scene (BVH) built once per geometry.
 
-    A camera or SSAA change builds a new sensor only; lights and materials are per frame.
+    A camera or SSAA change builds a new sensor only; lights and materials are per frame. With
+    ``render.origin = "camera"`` the mesh is built relative to the eye, so a camera change
+    rebuilds it (and its BVH) from the kept world-space geometry.
     """
 
     def __init__(self, scene: Scene, *, device: str, backend):
@@ -116,13 +118,18 @@ class MitsubaRenderer(Renderer):
         """(Mitsuba scene, DeviceGeometry); fragment-evaluated modes need Mitsuba's shading normals."""
         normals = needs.vertex_normals or SHADING_MODES[scene.render.shading].evaluated == "fragment"
         key = geometry_key(scene)
+        origin = frame_origin(scene)
         got = self._prepared.get(key)
-        if got is None or (normals and got[1].normals is None):
+        if got is None or (normals and got[2].normals is None):
             geo = assemble(scene, replace(needs, vertex_normals=normals))
-            mesh = mesh_from_arrays(self.mi, geo.vertices, geo.faces, geo.normals)
             self._prepared.clear()
+            got = self._prepared[key] = (None, None, geo, None)
+        if got[3] != origin:
+            geo = got[2]
+            V = DeviceGeometry.positions(geo, origin, np.float64)
+            mesh = mesh_from_arrays(self.mi, V, geo.faces, geo.normals)
             got = self._prepared[key] = (self.mi.load_dict({"type": "scene", "mesh": mesh}),
-                                         DeviceGeometry.upload(self.T, geo))
+                                         DeviceGeometry.upload(self.T, geo, origin), geo, origin)
         return got[0], got[1].with_materials(scene_materials(scene))
 
     def _sensor(self, scene: Scene, width: int, height: int):
@@ -136,6 +143,7 @@ class MitsubaRenderer(Renderer):
         mi, T, r = self.mi, self.T, scene.render
         needs = requirements(scene)
         mscene, dg = self._geometry(scene, needs)
+        scene = relative_to(scene, frame_origin(scene))
         W, H = scene.camera.width * r.ssaa, scene.camera.height * r.ssaa
         ctx = Lighting(scene, needs)
         # ---- visibility by ray tracing (skipping back faces where the rasterizer culls them) ----

@@ -29,12 +29,14 @@ What it can represent, and refuses otherwise with a SceneError:
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import drjit as dr
 import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, geometry_key, requirements
+from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements
 from ..normals import face_normals
 from ..scene import Scene
 from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
@@ -174,9 +176,11 @@ class MitsubaBsdfRenderer(Renderer):
 
     def _arrays(self, scene: Scene):
         needs = requirements(scene, shading="phong")
-        key = (geometry_key(scene), scene.render.shading == "flat", needs.vertex_normals)
+        origin = frame_origin(scene)
+        key = (geometry_key(scene), scene.render.shading == "flat", needs.vertex_normals, origin)
         if key not in self._geo:
             geo = assemble(scene, needs)
+            geo = replace(geo, vertices=DeviceGeometry.positions(geo, origin, np.float64))
             if not _convex(geo.vertices, geo.faces):
                 mesh = scene.objects[0].mesh
                 raise SceneError("objects[0].mesh", mesh if isinstance(mesh, (str, dict)) else "Mesh",
@@ -195,6 +199,7 @@ class MitsubaBsdfRenderer(Renderer):
         W, H = cam.width * k, cam.height * k
         needs = requirements(scene)
         V, F, N = self._arrays(scene)
+        scene = relative_to(scene, frame_origin(scene))
         m = scene.objects[0].material
         specular = any(s for _, s in needs.lights)
         diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}

@@ -28,7 +28,7 @@ import numpy as np
 from ..backends import Renderer
 from ..camera import projection_matrix, view_direction, view_matrix
 from ..errors import BackendError, SceneError
-from ..geometry import assemble, geometry_key, requirements, scene_materials
+from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Light, Material, Scene
 from ..shade import SHADING_MODES
@@ -205,15 +205,23 @@ class OpenGLRenderer(Renderer):
         self._objects(scene, requirements(scene))
 
     def _objects(self, scene: Scene, needs):
+        """(wire key, GL mesh payload): vertex buffers relative to the frame's origin, so under
+        ``render.origin = "camera"`` a camera change sends the meshes again (from the kept geometry)."""
         flat = SHADING_MODES[scene.render.shading].evaluated == "face"
         key = (geometry_key(scene), flat)
-        if key not in self._meshes:
+        origin = frame_origin(scene)
+        got = self._meshes.get(key)
+        if got is None:
             if len(self._meshes) >= self.KEEP:
                 self._meshes.pop(next(iter(self._meshes)))
             # the GL shaders always take a normal attribute
-            geo = assemble(scene, replace(needs, vertex_normals=not flat))
-            self._meshes[key] = (f"gl-{next(_ids)}", _mesh_objects(geo, flat))
-        return self._meshes[key]
+            got = (assemble(scene, replace(needs, vertex_normals=not flat)), None, None, None)
+        if got[3] != origin:
+            geo = got[0]
+            moved = replace(geo, vertices=DeviceGeometry.positions(geo, origin, np.float64))
+            got = (geo, f"gl-{next(_ids)}", _mesh_objects(moved, flat), origin)
+        self._meshes[key] = got
+        return got[1], got[2]
 
     def _frame(self, scene: Scene) -> np.ndarray:
         global _worker
@@ -222,7 +230,7 @@ class OpenGLRenderer(Renderer):
         if self._worker is not _worker:
             self._worker, self._sent = _worker, set()
         wire, objects = self._objects(scene, requirements(scene))
-        message = {"key": wire, "frame": _frame_payload(scene, self.seed)}
+        message = {"key": wire, "frame": _frame_payload(relative_to(scene, frame_origin(scene)), self.seed)}
         if wire not in self._sent:
             message["objects"] = objects
         try:

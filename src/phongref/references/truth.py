@@ -21,7 +21,7 @@ import numpy as np
 from ..backend import types
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import requirements
+from ..geometry import frame_origin, relative_to, requirements
 from ..meshes import generator_defaults
 from ..scene import Scene
 from ..shade import Lighting, evaluate, material_fields
@@ -119,6 +119,7 @@ class TruthRenderer(Renderer):
         return pixel_rays(self.mi, sensor, W, H), W, H
 
     def _frame(self, scene: Scene) -> np.ndarray:
+        scene = relative_to(scene, frame_origin(scene))
         return self._torus(scene, scene.objects[0]) if _is_torus(scene) else self._sphere_frame(scene)
 
     def _torus(self, scene: Scene, obj) -> np.ndarray:
