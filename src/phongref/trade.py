@@ -50,7 +50,7 @@ __all__ = ["trade", "TradeResult", "Level", "levels_of", "has_truth", "sweep", "
 REFERENCES = ("auto", "truth", "best")
 #: Decimated levels down to ⅛ of the faces keep the silhouette (covered pixel count at SSAA 1)
 #: of the finest level within this relative change (``tests/test_trade.py`` checks it).
-SILHOUETTE_TOLERANCE = 0.03
+SILHOUETTE_TOLERANCE = 0.02
 #: The answer's re-measured SSIM, FLIP and max abs must equal the sweep's within this.
 CHECK_TOLERANCE = 1e-6
 #: Coarsest decimation target: no level below this many triangles.
