@@ -26,7 +26,8 @@ Errors per setting, against the reference image: SSIM, FLIP and max abs over the
 and apart for the silhouette — the pixels where the coverage of the setting and of the reference
 differ or either one's coverage has an edge (:func:`~phongref.metrics.silhouette_band`):
 ``max_abs_interior`` (everywhere else), ``max_abs_silhouette`` and ``silhouette_pixels`` (band
-pixels off by more than 1/255).
+pixels off by more than 1/255). The silhouette is the outline against the background: an
+occlusion edge inside the outline (a leg in front of a body) counts as interior.
 
 Time: as ``bench`` measures it — a prepared renderer, the median of ``runs`` warm frames read
 back to numpy, the first frame (preparation and JIT compilation) reported apart.
