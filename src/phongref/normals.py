@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "face_normals", "vertex_normals", "implicit_normals", "parametric_normals",
-    "angular_error", "WEIGHTINGS",
+    "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
+    "polygon_flat", "implicit_normals", "parametric_normals", "angular_error", "WEIGHTINGS",
 ]
 
 WEIGHTINGS = ("uniform", "area", "angle")
@@ -64,12 +64,67 @@ def _corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("mkc,mkc->mk", a, b))
 
 
-def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform") -> np.ndarray:
+def weld(V: np.ndarray) -> np.ndarray:
+    """Index of each vertex's position among the distinct positions (exact equality, −0 = +0).
+
+    Returns
+    -------
+    ndarray, [n] int64
+        Vertices with bit-for-bit equal coordinates (after parsing) share an index.
+    """
+    V = np.asarray(V, dtype=np.float64) + 0.0  # −0.0 + 0.0 = +0.0: one position
+    _, ids = np.unique(V, axis=0, return_inverse=True)
+    return ids.ravel().astype(np.int64)
+
+
+def _weights(V: np.ndarray, F: np.ndarray, weighting: str):
+    """Unit face normals [m, 3], doubled areas [m] and the per-corner weights [m, 3]."""
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting = {weighting!r}: expected one of {', '.join(WEIGHTINGS)}")
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    unit, double_area = _unit(np.cross(p1 - p0, p2 - p0))
+    if weighting == "uniform":
+        w = np.repeat((double_area > 0).astype(np.float64)[:, None], 3, axis=1)
+    elif weighting == "area":
+        w = np.repeat(0.5 * double_area[:, None], 3, axis=1)
+    else:
+        w = _corner_angles(V, F) * (double_area > 0)[:, None]
+    return unit, double_area, w
+
+
+def _average(keys: np.ndarray, count: int, unit: np.ndarray, double_area: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weighted sums of face normals per key (``keys`` [m, 3] gives each corner's key), normalized.
+
+    Fallbacks (finite, never NaN): a key whose weighted sum cancels (a knife edge,
+    ‖sum‖ ≤ 1e-12 × the summed weights) takes the unit normal of its largest face; a key no
+    non-degenerate face reaches gets the zero vector.
+    """
+    total = np.zeros((count, 3))
+    weight = np.zeros(count)
+    for k in range(3):  # fixed order: deterministic sums
+        np.add.at(total, keys[:, k], w[:, k, None] * unit)
+        np.add.at(weight, keys[:, k], w[:, k])
+    out, norm = _unit(total)
+    cancelled = (weight > 0) & (norm <= 1e-12 * np.maximum(weight, 1e-300))
+    if cancelled.any():
+        best = np.full(count, -1.0)
+        for k in range(3):
+            np.maximum.at(best, keys[:, k], double_area)
+        for k in range(3):
+            hit = cancelled[keys[:, k]] & (double_area == best[keys[:, k]]) & (double_area > 0)
+            out[keys[hit, k]] = unit[hit]
+    return out
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", weld_positions: bool = False) -> np.ndarray:
     """Vertex normals averaged from the incident faces.
 
     ``"uniform"`` is the seed's n = (n1 + … + nk) / ‖n1 + … + nk‖ over unit face
     normals; ``"area"`` weights each face normal by the face's area; ``"angle"``
-    by the corner angle at the vertex (Thürmer & Wüthrich 1998).
+    by the corner angle at the vertex (Thürmer & Wüthrich 1998). With
+    ``weld_positions`` the sum runs over every face that touches the vertex's
+    *position* (:func:`weld`), so vertices a file split (UV seams, duplicated
+    positions) get one normal; otherwise over the faces that index the vertex.
 
     Fallbacks (finite, never NaN): where the weighted sum cancels (a knife edge,
     ‖sum‖ ≤ 1e-12 × the summed weights) the vertex takes the unit normal of its
@@ -80,33 +135,152 @@ def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform") 
     -------
     ndarray, [n, 3] float64
     """
-    if weighting not in WEIGHTINGS:
-        raise ValueError(f"weighting = {weighting!r}: expected one of {', '.join(WEIGHTINGS)}")
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
+    unit, double_area, w = _weights(V, F, weighting)
+    if not weld_positions:
+        return _average(F, len(V), unit, double_area, w)
+    ids = weld(V)
+    return _average(ids[F], int(ids.max()) + 1, unit, double_area, w)[ids]
+
+
+def edge_angles(V: np.ndarray, F: np.ndarray, keys: np.ndarray | None = None):
+    """Edges shared by two faces and the angle between those faces' normals (0° when coplanar).
+
+    Parameters
+    ----------
+    keys : ndarray, [m, 3] int or None
+        The corners' vertex identities (welded ids; default ``F``).
+
+    Returns
+    -------
+    pairs : ndarray, [e, 2, 2] int64
+        Per shared edge, for its two faces: (face, corner of the edge's first vertex) and
+        (face, corner of its second), as ``[[f, k_a], [g, l_a]]`` then ``[[f, k_b], [g, l_b]]``.
+    angle : ndarray, [e] float64, degrees
+        An edge shared by more than two faces links each consecutive pair in a fixed order.
+    """
+    keys = np.asarray(F if keys is None else keys, dtype=np.int64)
+    m = len(keys)
+    face = np.repeat(np.arange(m), 3)
+    ka = np.tile(np.arange(3), m)
+    kb = (ka + 1) % 3
+    a, b = keys[face, ka], keys[face, kb]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    order = np.lexsort((face, hi, lo))
+    lo, hi, face, ka, kb, a = lo[order], hi[order], face[order], ka[order], kb[order], a[order]
+    same = (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1]) & (lo[1:] != hi[1:])
+    i = np.nonzero(same)[0]
+    j = i + 1
+    # corner of the edge's lower id in each face
+    f_lo = np.where(a[i] == lo[i], ka[i], kb[i])
+    f_hi = np.where(a[i] == lo[i], kb[i], ka[i])
+    g_lo = np.where(a[j] == lo[j], ka[j], kb[j])
+    g_hi = np.where(a[j] == lo[j], kb[j], ka[j])
+    pairs = np.stack([np.stack([np.stack([face[i], f_lo], -1), np.stack([face[j], g_lo], -1)], 1),
+                      np.stack([np.stack([face[i], f_hi], -1), np.stack([face[j], g_hi], -1)], 1)], 1)
+    n = face_normals(V, F)
+    n1, n2 = n[face[i]], n[face[j]]
+    angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(n1, n2), axis=1), np.einsum("ij,ij->i", n1, n2)))
+    return pairs, angle
+
+
+def corner_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "angle", weld_positions: bool = True,
+                   crease_deg: float | None = None) -> np.ndarray:
+    """Averaged normals per face corner, optionally split at crease edges.
+
+    Without ``crease_deg`` each corner gets its vertex's :func:`vertex_normals`. With it,
+    around each vertex (each position, with ``weld_positions``) the incident faces are
+    split into groups at edges whose angle (between the two faces' normals, 0° for
+    coplanar faces) is not below ``crease_deg``: faces joined through edges below it form
+    one group, and each group averages only its own faces (the edge-based rule of DCC
+    tools' auto-smooth). A cube with ``crease_deg = 30`` keeps its face normals; a finely
+    tessellated sphere, whose edges are all flatter, stays smooth.
+
+    Returns
+    -------
+    ndarray, [m, 3, 3] float64
+        The normal at corner k of face f is ``[f, k]``.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    keys = weld(V)[F] if weld_positions else F
+    if crease_deg is None:
+        return vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)[F]
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    unit, double_area, w = _weights(V, F, weighting)
+    pairs, angle = edge_angles(V, F, keys)
+    smooth = pairs[angle < crease_deg]               # [s, 2 (edge ends), 2 (faces), 2 (face, corner)]
+    nodes = smooth[..., 0] * 3 + smooth[..., 1]      # corner ids: [s, 2, 2]
+    src, dst = nodes[:, :, 0].ravel(), nodes[:, :, 1].ravel()
+    m3 = 3 * len(F)
+    graph = coo_matrix((np.ones(len(src)), (src, dst)), shape=(m3, m3))
+    _, group = connected_components(graph, directed=False)
+    group = group.reshape(-1, 3).astype(np.int64)
+    return _average(group, int(group.max()) + 1, unit, double_area, w)[group]
+
+
+def split_by_normals(V: np.ndarray, F: np.ndarray, Nc: np.ndarray):
+    """Vertices split so that each carries one normal: one vertex per distinct (vertex, corner normal).
+
+    Parameters
+    ----------
+    Nc : ndarray, [m, 3, 3] float
+        Normal per face corner (:func:`corner_normals`).
+
+    Returns
+    -------
+    source : ndarray, [n'] int64
+        The original vertex of each new vertex (positions are ``V[source]``).
+    faces : ndarray, [m, 3] int64
+    normals : ndarray, [n', 3] float64
+    """
+    F = np.asarray(F, dtype=np.int64)
+    flat = np.concatenate([F.reshape(-1, 1).view(np.float64), np.asarray(Nc, np.float64).reshape(-1, 3) + 0.0], axis=1)
+    _, first, inverse = np.unique(flat.view(np.void(flat.dtype.itemsize * 4)).ravel(),
+                                  return_index=True, return_inverse=True)
+    source = F.reshape(-1)[first]
+    return source, inverse.reshape(-1, 3).astype(np.int64), np.asarray(Nc, np.float64).reshape(-1, 3)[first]
+
+
+def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
+    """Per triangle, its source polygon's area centroid and unit Newell normal.
+
+    The Newell normal of a polygon is its vector area, the sum of its fan triangles' halved
+    cross products (exact for any polygon: the fan decomposition preserves the vector area).
+    The area centroid weights each triangle's centroid by its area signed along that normal
+    (exact for planar polygons, including non-convex ones). A polygon with zero vector area
+    gets the zero normal and the mean of its triangles' centroids.
+
+    Returns
+    -------
+    points, normals : ndarray, [m, 3] float64
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    polygon = np.asarray(polygon, dtype=np.int64)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    unit, double_area = _unit(np.cross(p1 - p0, p2 - p0))
-    if weighting == "uniform":
-        w = np.repeat((double_area > 0).astype(np.float64)[:, None], 3, axis=1)
-    elif weighting == "area":
-        w = np.repeat(0.5 * double_area[:, None], 3, axis=1)
-    else:
-        w = _corner_angles(V, F) * (double_area > 0)[:, None]
-    total = np.zeros_like(V)
-    weight = np.zeros(len(V))
-    for k in range(3):  # fixed order: deterministic sums
-        np.add.at(total, F[:, k], w[:, k, None] * unit)
-        np.add.at(weight, F[:, k], w[:, k])
-    out, norm = _unit(total)
-    cancelled = (weight > 0) & (norm <= 1e-12 * np.maximum(weight, 1e-300))
-    if cancelled.any():
-        best = np.full(len(V), -1.0)
-        for k in range(3):
-            np.maximum.at(best, F[:, k], double_area)
-        for k in range(3):
-            hit = cancelled[F[:, k]] & (double_area == best[F[:, k]]) & (double_area > 0)
-            out[F[hit, k]] = unit[hit]
-    return out
+    cross = 0.5 * np.cross(p1 - p0, p2 - p0)
+    centre = (p0 + p1 + p2) / 3.0
+    n_poly = int(polygon.max()) + 1
+    area_vec = np.zeros((n_poly, 3))
+    np.add.at(area_vec, polygon, cross)
+    n, norm = _unit(area_vec)
+    a = np.einsum("ij,ij->i", cross, n[polygon])
+    total = np.zeros(n_poly)
+    np.add.at(total, polygon, a)
+    acc = np.zeros((n_poly, 3))
+    np.add.at(acc, polygon, a[:, None] * centre)
+    count = np.bincount(polygon, minlength=n_poly).astype(np.float64)
+    mean = np.zeros((n_poly, 3))
+    np.add.at(mean, polygon, centre)
+    mean /= np.maximum(count, 1)[:, None]
+    ok = np.abs(total) > 0
+    points = mean.copy()
+    points[ok] = acc[ok] / total[ok, None]
+    return points[polygon], n[polygon]
 
 
 # ---- AD normals ------------------------------------------------------------------

@@ -38,7 +38,9 @@ INTERPOLATIONS = ("perspective", "affine")
 PRECISIONS = ("single", "double")
 PROJECTIONS = ("perspective", "orthographic")
 LIGHT_KINDS = ("point", "directional")
-NORMALS = ("file", "face", "uniform", "area", "angle", "analytic")
+NORMALS = ("auto", "file", "face", "uniform", "area", "angle", "analytic")
+ORIENTS = ("keep", "outward")
+FLAT_PER = ("triangle", "polygon")
 CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
 
@@ -67,6 +69,13 @@ def _vec3(path: str, value, *, nonneg=False) -> tuple[float, float, float]:
         raise SceneError(path, value, "expected a list of 3 numbers")
     out = tuple(check_number(f"{path}[{i}]", v, lo=0.0 if nonneg else None) for i, v in enumerate(value))
     return out  # type: ignore[return-value]
+
+
+def _colour(path: str, value) -> tuple[float, float, float]:
+    """An RGB colour ≥ 0: three numbers, or one number meaning grey (``0.2`` is ``[0.2, 0.2, 0.2]``)."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        value = (check_number(path, value, lo=0.0),) * 3
+    return _vec3(path, value, nonneg=True)
 
 
 def _choice(path: str, value, allowed) -> str:
@@ -182,8 +191,8 @@ class RenderSettings:
 class Light:
     """A point light (``position``) or a directional light (``direction`` it travels).
 
-    ``ambient``, ``diffuse`` and ``specular`` are La, Ld and Ls (linear RGB).
-    No distance attenuation.
+    ``ambient``, ``diffuse`` and ``specular`` are La, Ld and Ls (linear RGB; one number
+    means grey). No distance attenuation.
     """
 
     kind: str = "point"
@@ -209,12 +218,12 @@ class Light:
             if not np.linalg.norm(self.direction) > 0.0:
                 raise SceneError(f"{p}.direction", self.direction, "is the zero vector")
         for name in ("ambient", "diffuse", "specular"):
-            set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
+            set_(self, name, _colour(f"{p}.{name}", getattr(self, name)))
 
 
 @dataclass(frozen=True)
 class Material:
-    """Phong material: Ra, Rd, Rs (linear RGB) and the shininess exponent α ≥ 0."""
+    """Phong material: Ra, Rd, Rs (linear RGB; one number means grey) and the shininess exponent α ≥ 0."""
 
     ambient: tuple[float, float, float] = (0.1, 0.1, 0.1)
     diffuse: tuple[float, float, float] = (0.7, 0.7, 0.7)
@@ -226,7 +235,7 @@ class Material:
         p = self.where
         set_ = object.__setattr__
         for name in ("ambient", "diffuse", "specular"):
-            set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
+            set_(self, name, _colour(f"{p}.{name}", getattr(self, name)))
         set_(self, "shininess", check_number(f"{p}.shininess", self.shininess, lo=0.0))
 
 
@@ -272,28 +281,47 @@ class SceneObject:
     ``mesh`` is a path (relative to the scene file), a generator table such as
     ``{"generator": "icosphere", "subdivisions": 3}``, or a
     :class:`phongref.meshes.Mesh` built in Python.
+
+    ``material`` is a :class:`Material`, ``"file"`` (the mesh file's materials, an OBJ's
+    MTL) or None (the default: the file's materials where its OBJ names an MTL, else
+    ``Material()``). ``normals`` picks the vertex normals (``"auto"``: the file's where
+    every corner has one, else angle-weighted averages); ``weld`` averages over faces
+    sharing a position rather than a vertex index; ``crease_deg`` splits the averages at
+    edges at least that sharp (degrees, none by default); ``orient = "outward"`` repairs
+    inconsistent or inside-out winding on load; ``flat_per = "polygon"`` shades flat per
+    source polygon (its area centroid and Newell normal) instead of per triangle.
     """
 
     mesh: Any
-    normals: str = "file"
+    normals: str = "auto"
     transform: Transform = field(default_factory=Transform)
-    material: Material = field(default_factory=Material)
+    material: Material | str | None = None
     name: str = ""
+    weld: bool = True
+    crease_deg: float | None = None
+    orient: str = "keep"
+    flat_per: str = "triangle"
     where: str = field(default="object", compare=False, repr=False)
 
     def __post_init__(self):
         from .meshes import Mesh
 
         p = self.where
+        set_ = object.__setattr__
         if not isinstance(self.mesh, (str, dict, Mesh)) or (isinstance(self.mesh, str) and not self.mesh):
             raise SceneError(f"{p}.mesh", self.mesh, "expected a file path, a generator table or a Mesh")
-        object.__setattr__(self, "normals", _choice(f"{p}.normals", self.normals, NORMALS))
+        set_(self, "normals", _choice(f"{p}.normals", self.normals, NORMALS))
         if not isinstance(self.transform, Transform):
             raise SceneError(f"{p}.transform", self.transform, "expected a Transform")
-        if not isinstance(self.material, Material):
-            raise SceneError(f"{p}.material", self.material, "expected a Material")
+        if not (self.material is None or self.material == "file" or isinstance(self.material, Material)):
+            raise SceneError(f"{p}.material", self.material, "expected a Material (a table) or \"file\"")
         if not isinstance(self.name, str):
             raise SceneError(f"{p}.name", self.name, "expected a string")
+        set_(self, "weld", _bool(f"{p}.weld", self.weld))
+        if self.crease_deg is not None:
+            set_(self, "crease_deg", check_number(f"{p}.crease_deg", self.crease_deg, lo=0.0, hi=180.0, lo_open=True))
+        set_(self, "orient", _choice(f"{p}.orient", self.orient, ORIENTS))
+        set_(self, "flat_per", _choice(f"{p}.flat_per", self.flat_per, FLAT_PER))
 
 
 @dataclass(frozen=True)
@@ -358,6 +386,9 @@ def _known(path: str, table: dict, cls, extra=()) -> dict:
 def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str = "scene") -> Scene:
     """Build and validate a :class:`Scene` from a dictionary shaped like the TOML file.
 
+    Suspicious but renderable input (no lights, a missing MTL, inconsistent winding, ...)
+    gives one :class:`~phongref.SceneWarning` each (see :mod:`phongref.checks`).
+
     Raises
     ------
     SceneError
@@ -383,10 +414,12 @@ def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str
         t = _known(p, _table(p, t), SceneObject)
         if "mesh" not in t:
             raise SceneError(f"{p}.mesh", None, "every object needs a mesh")
-        mat = _known(f"{p}.material", _table(f"{p}.material", t.pop("material", {})), Material)
+        mat = t.pop("material", None)
+        if mat is not None and mat != "file":
+            mat = Material(**_known(f"{p}.material", _table(f"{p}.material", mat), Material), where=f"{p}.material")
         xf = _known(f"{p}.transform", _table(f"{p}.transform", t.pop("transform", {})), Transform)
         objects.append(SceneObject(
-            material=Material(**mat, where=f"{p}.material"),
+            material=mat,
             transform=Transform(**xf, where=f"{p}.transform"),
             where=p, **t,
         ))
@@ -394,8 +427,12 @@ def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str
     if not isinstance(scene_name, str):
         raise SceneError("name", scene_name, "expected a string")
     base = Path(base_dir) if base_dir is not None else Path.cwd()
-    return Scene(camera=camera, render=render, lights=tuple(lights), objects=tuple(objects),
-                 base_dir=base, name=scene_name)
+    scene = Scene(camera=camera, render=render, lights=tuple(lights), objects=tuple(objects),
+                  base_dir=base, name=scene_name)
+    from .checks import warn_scene  # loads the meshes: their warnings come with the scene
+
+    warn_scene(scene)
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:
