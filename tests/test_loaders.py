@@ -203,3 +203,29 @@ def test10_mesh_per_face_arrays_are_validated():
     with pytest.raises(SceneError) as info:
         validate_mesh(Mesh(V, np.array([[0, 1, 2]]), face_polygon=np.array([0, 0])))
     assert info.value.field == "mesh.face_polygon"
+
+
+def test11_scalar_colours_and_new_object_keys(tmp_path):
+    from phongref import Light, SceneObject
+    assert Material(ambient=0.2).ambient == (0.2, 0.2, 0.2)
+    assert Light(position=(0, 0, 1), diffuse=0.5, specular=1).specular == (1.0, 1.0, 1.0)
+    with pytest.warns(SceneWarning, match="has no materials; the default is used"):
+        scene = scene_from_dict({"lights": [{"position": [1, 1, 1], "ambient": 0.25}],
+                             "objects": [{"mesh": {"generator": "cube"}, "material": {"diffuse": 0.4},
+                                          "crease_deg": 30, "weld": False, "orient": "outward",
+                                          "flat_per": "polygon"},
+                                         {"mesh": {"generator": "cube"}, "material": "file"}]})
+    a, b = scene.objects
+    assert scene.lights[0].ambient == (0.25,) * 3 and a.material.diffuse == (0.4,) * 3
+    assert (a.normals, a.crease_deg, a.weld, a.orient, a.flat_per) == ("auto", 30.0, False, "outward", "polygon")
+    assert b.material == "file" and SceneObject(mesh="x.obj").material is None
+    for key, value in [("crease_deg", 0), ("crease_deg", 181), ("orient", "inward"), ("flat_per", "quad"),
+                       ("weld", 1), ("material", "mtl")]:
+        with pytest.raises(SceneError) as info:
+            scene_from_dict({"lights": [{"position": [1, 1, 1]}], "objects": [{"mesh": {"generator": "cube"}, key: value}]})
+        assert info.value.field == f"objects[0].{key}"
+    with pytest.raises(SceneError, match="are not averaged"):
+        SceneObject(mesh="x.obj", normals="file", crease_deg=30)
+    with pytest.raises(SceneError) as info:
+        Material(diffuse=-0.1)
+    assert info.value.field == "material.diffuse"

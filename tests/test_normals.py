@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from phongref.meshes import generate
-from phongref.normals import angular_error, face_normals, implicit_normals, parametric_normals, vertex_normals
+from phongref.meshes import Mesh, generate
+from phongref.normals import (angular_error, corner_normals, edge_angles, face_normals, implicit_normals, object_normals,
+                              parametric_normals, polygon_flat, split_by_normals, vertex_normals, weld)
 from phongref.surfaces import implicit_mesh, parametric_mesh
 
 RNG = np.random.default_rng(7)
@@ -172,3 +173,88 @@ def test10_parametric_and_implicit_meshes():
     assert np.all(np.einsum("ij,ij->i", fn, sphere.vertices[sphere.faces].mean(1)) > 0)
     gen = generate({"generator": "implicit", "surface": "torus", "resolution": 32})
     assert len(gen.faces) > 500 and gen.analytic is not None
+
+
+# ---- welding, creases, polygons --------------------------------------------------------
+
+def _seamed_sphere():
+    """An icosphere cut along a seam: faces with centroid x > 0 get their own copies of their vertices."""
+    tm = trimesh.creation.icosphere(subdivisions=3)
+    V, F = np.array(tm.vertices), np.array(tm.faces)
+    east = V[F].mean(axis=1)[:, 0] > 0
+    used = np.unique(F[east])
+    copy = np.full(len(V), -1)
+    copy[used] = len(V) + np.arange(len(used))
+    F2 = F.copy()
+    F2[east] = copy[F[east]]
+    V2 = np.vstack([V, V[used]])
+    return V, F, V2, F2, np.concatenate([np.arange(len(V)), used])
+
+
+@pytest.mark.parametrize("weighting", ["uniform", "area", "angle"])
+def test11_averaging_across_a_uv_seam_equals_the_welded_mesh(weighting):
+    V, F, V2, F2, source = _seamed_sphere()
+    # trimesh sees the seam (open as stored) and welds it shut (merge_vertices on process)
+    assert not trimesh.Trimesh(V2, F2, process=False).is_watertight and trimesh.Trimesh(V2, F2).is_watertight
+    welded = vertex_normals(V, F, weighting=weighting)[source]
+    assert np.array_equal(vertex_normals(V2, F2, weighting=weighting, weld_positions=True), welded)
+    seam = angular_error(vertex_normals(V2, F2, weighting=weighting), welded)
+    assert seam["max"] > 1.0  # without welding the seam copies see only their side's faces
+
+
+def test12_weld_is_exact_position_equality():
+    V = np.array([[0, 0, 0], [-0.0, 0, 0], [1e-300, 0, 0], [0, 0, 0]], float)
+    assert weld(V).tolist() == [0, 0, 1, 0]
+
+
+def test13_edge_angles_and_crease_groups_on_a_cube():
+    m = generate({"generator": "cube"})
+    pairs, angle = edge_angles(m.vertices, m.faces, weld(m.vertices)[m.faces])
+    assert len(angle) == 18  # 12 cube edges + 6 face diagonals
+    assert np.isclose(np.sort(angle), [0] * 6 + [90] * 12).all()
+    fn = face_normals(m.vertices, m.faces)
+    for crease in (30.0, 90.0):  # 90° edges are not below 90: creased
+        Nc = corner_normals(m.vertices, m.faces, weighting="area", crease_deg=crease)
+        assert np.array_equal(Nc, np.repeat(fn[:, None], 3, axis=1))
+    smooth = corner_normals(m.vertices, m.faces, weighting="area", crease_deg=91.0)
+    welded = vertex_normals(m.vertices, m.faces, weighting="area", weld_positions=True)
+    assert np.allclose(smooth, welded[m.faces], atol=1e-15) and not np.allclose(smooth, Nc)
+    source, F, N = split_by_normals(m.vertices, m.faces, Nc)
+    assert len(source) == 24 and np.array_equal(N[F], Nc)
+
+
+def test14_crease_keeps_a_smooth_sphere_smooth_and_a_welded_cube_creased():
+    s = generate({"generator": "icosphere", "subdivisions": 3})
+    for weighting in ("uniform", "angle"):
+        Nc = corner_normals(s.vertices, s.faces, weighting=weighting, crease_deg=30.0)
+        assert np.array_equal(Nc, vertex_normals(s.vertices, s.faces, weighting=weighting)[s.faces])
+    box = trimesh.creation.box()  # 8 shared corners: creases must split them
+    source, F, N = object_normals(Mesh(np.array(box.vertices), np.array(box.faces)), "angle", crease_deg=30.0)
+    assert len(source) == 24
+    assert np.allclose(N[F], face_normals(box.vertices, box.faces)[:, None], atol=1e-12)
+
+
+def test15_polygon_centroid_and_newell_normal():
+    # an L-shaped (non-convex) hexagon in the plane z = 1 − x·0 rotated: area 3, centroid (5/6, 5/6)
+    P = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
+    V = np.column_stack([P, np.ones(6)])
+    from phongref.meshes import triangulate
+    F, poly = triangulate(np.array([1, 2, 3, 4, 5, 0]), np.array([6]))  # fan from a convex corner
+    points, normals = polygon_flat(V, F, poly)
+    assert np.allclose(points, [5 / 6, 5 / 6, 1]) and np.allclose(normals, [0, 0, 1])
+    # a non-planar quad: the Newell normal is the normalized vector area
+    Q = np.array([[0, 0, 0], [1, 0, 0.2], [1, 1, 0], [0, 1, 0.2]], float)
+    F, poly = triangulate(np.arange(4), np.array([4]))
+    _, n = polygon_flat(Q, F, poly)
+    newell = sum(np.cross(Q[i], Q[(i + 1) % 4]) for i in range(4))
+    assert np.allclose(n, newell / np.linalg.norm(newell))
+
+
+def test16_auto_normals_with_and_without_file_normals():
+    s = generate({"generator": "icosphere", "subdivisions": 2})
+    with_file = Mesh(s.vertices, s.faces, s.analytic)
+    assert object_normals(with_file, "auto")[2] is with_file.normals
+    bare = Mesh(s.vertices, s.faces)
+    assert np.array_equal(object_normals(bare, "auto")[2], vertex_normals(s.vertices, s.faces, weighting="angle"))
+    # a crease angle asks for averages even where the file has normals
+    assert object_normals(with_file, "auto", crease_deg=30.0)[0] is not None

@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = [
     "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
-    "polygon_flat", "implicit_normals", "parametric_normals", "angular_error", "WEIGHTINGS",
+    "polygon_flat", "object_normals", "implicit_normals", "parametric_normals", "angular_error", "WEIGHTINGS",
 ]
 
 WEIGHTINGS = ("uniform", "area", "angle")
@@ -281,6 +281,43 @@ def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
     points = mean.copy()
     points[ok] = acc[ok] / total[ok, None]
     return points[polygon], n[polygon]
+
+
+def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: float | None = None,
+                   where: str = "object"):
+    """The vertex normals one object shades with, and the vertices they need.
+
+    ``mode`` is a ``normals`` option: ``"auto"`` (the file's normals when every corner has
+    one and no ``crease_deg`` is set, else ``"angle"``), ``"file"`` (falls back to
+    ``"angle"`` where the file has none: a warning at scene load), ``"face"`` (faceted:
+    every triangle its own three vertices), ``"analytic"``, or a weighting of
+    :func:`corner_normals`. Creases split vertices: one per distinct (vertex, normal).
+
+    Returns
+    -------
+    source : ndarray, [n'] int64 or None
+        The mesh vertex of each output vertex (None: the mesh's vertices as they are).
+    faces : ndarray, [m, 3] int64
+    normals : ndarray, [n', 3] float64
+    """
+    from .errors import SceneError
+
+    V, F = mesh.vertices, mesh.faces
+    if mode == "face":
+        return F.reshape(-1), np.arange(3 * len(F), dtype=np.int64).reshape(-1, 3), \
+            np.repeat(face_normals(V, F), 3, axis=0)
+    if mode == "analytic":
+        if mesh.analytic is None:
+            raise SceneError(f"{where}.normals", "analytic", f"the mesh {mesh.name!r} has no analytic normals "
+                             "(only generators know their exact surface); use 'auto'")
+        return None, F, mesh.analytic
+    if mode in ("auto", "file") and mesh.normals is not None and crease_deg is None:
+        return None, F, mesh.normals
+    weighting = "angle" if mode in ("auto", "file") else mode
+    if crease_deg is None:
+        return None, F, vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)
+    return split_by_normals(V, F, corner_normals(V, F, weighting=weighting, weld_positions=weld_positions,
+                                                  crease_deg=crease_deg))
 
 
 # ---- AD normals ------------------------------------------------------------------

@@ -320,6 +320,9 @@ class SceneObject:
         set_(self, "weld", _bool(f"{p}.weld", self.weld))
         if self.crease_deg is not None:
             set_(self, "crease_deg", check_number(f"{p}.crease_deg", self.crease_deg, lo=0.0, hi=180.0, lo_open=True))
+            if self.normals in ("file", "face", "analytic"):
+                raise SceneError(f"{p}.crease_deg", self.crease_deg, f"splits averaged normals; normals = "
+                                 f"{self.normals!r} are not averaged (use 'auto', 'uniform', 'area' or 'angle')")
         set_(self, "orient", _choice(f"{p}.orient", self.orient, ORIENTS))
         set_(self, "flat_per", _choice(f"{p}.flat_per", self.flat_per, FLAT_PER))
 
