@@ -14,17 +14,25 @@ weights are used); inconsistent or inside-out winding of a mesh kept as it is
 from __future__ import annotations
 
 import warnings
-import weakref
 
 from .errors import SceneWarning
 
 __all__ = ["scene_warnings", "warn_scene"]
 
-_CHECKED: "weakref.WeakValueDictionary[int, object]" = weakref.WeakValueDictionary()
+#: What the warnings of scenes already checked depended on (see :func:`_signature`).
+_CHECKED: set = set()
 
 
-def scene_warnings(scene) -> list[str]:
-    """The warnings ``scene`` deserves, one line each (loads its meshes, through the mesh cache)."""
+def _material_kind(material) -> str:
+    return "table" if material not in (None, "file") else str(material)
+
+
+def scene_warnings(scene, *, tables: bool = False) -> list[str]:
+    """The warnings ``scene`` deserves, one line each (loads its meshes, through the mesh cache).
+
+    ``tables``: the scene came from a file or dictionary, whose ``[objects.material]``
+    tables hide the mesh file's materials (a Material passed in Python is taken as meant).
+    """
     from .geometry import object_mesh
     from .meshes import resolve_materials, winding
 
@@ -35,7 +43,8 @@ def scene_warnings(scene) -> list[str]:
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
         out += [text for topic, text in mesh.notes if topic == "mesh"]
-        out += resolve_materials(mesh, obj.material, where)[2]
+        if tables or _material_kind(obj.material) != "table":
+            out += resolve_materials(mesh, obj.material, where)[2]
         if obj.normals in ("auto", "file"):
             out += [text for topic, text in mesh.notes if topic == "normals"]
         if obj.normals == "file" and mesh.normals is None and not any(t == "normals" for t, _ in mesh.notes):
@@ -52,10 +61,28 @@ def scene_warnings(scene) -> list[str]:
     return out
 
 
-def warn_scene(scene) -> None:
-    """Issue :func:`scene_warnings` as :class:`~phongref.SceneWarning`, once per scene object."""
-    if _CHECKED.get(id(scene)) is scene:
+def _signature(scene) -> tuple:
+    """What :func:`scene_warnings` reads: per object its mesh and options, and whether there are lights."""
+    from .geometry import object_mesh
+
+    return (bool(scene.lights), tuple(
+        (id(object_mesh(o, scene.base_dir, f"objects[{i}]")), o.normals, o.orient, _material_kind(o.material))
+        for i, o in enumerate(scene.objects)))
+
+
+def warn_scene(scene, *, loaded: bool = False) -> None:
+    """Issue :func:`scene_warnings` as :class:`~phongref.SceneWarning`.
+
+    ``loaded``: the scene was just read (:func:`~phongref.scene.scene_from_dict`): warn,
+    material tables included. Otherwise (a render) a scene whose meshes and options were
+    already checked — loaded, or rendered before, or a frame's change of camera, lights or
+    materials — is not checked again.
+    """
+    key = _signature(scene)
+    if key in _CHECKED and not loaded:
         return
-    for text in scene_warnings(scene):
+    for text in scene_warnings(scene, tables=loaded):
         warnings.warn(text, SceneWarning, stacklevel=3)
-    _CHECKED[id(scene)] = scene
+    if len(_CHECKED) > 4096:
+        _CHECKED.clear()
+    _CHECKED.add(key)

@@ -434,7 +434,7 @@ def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str
                   base_dir=base, name=scene_name)
     from .checks import warn_scene  # loads the meshes: their warnings come with the scene
 
-    warn_scene(scene)
+    warn_scene(scene, loaded=True)
     return scene
 
 
