@@ -1,4 +1,4 @@
-"""Meshes: generators' winding, files through trimesh (normals kept), and mesh validation."""
+"""Meshes: generators' winding, files (normals kept), and mesh validation."""
 
 from __future__ import annotations
 
@@ -46,11 +46,14 @@ def test03_files_round_trip(tmp_path, ext):
     assert (phongref.render(scene) > 0).any()
 
 
-def test04_file_normals_missing_is_a_clear_error(tmp_path):
+def test04_file_normals_missing_warn_and_fall_back_to_angle_weights(tmp_path):
     path = tmp_path / "m.stl"
-    trimesh.creation.box().export(path)
-    with pytest.raises(SceneError, match="stores no vertex normals") as info:
-        phongref.render(make_scene(objects=(SceneObject(mesh=str(path), normals="file"),)))
+    trimesh.creation.icosphere(subdivisions=1).export(path)
+    with pytest.warns(phongref.SceneWarning, match="stores no vertex normals; angle-weighted averages"):
+        img = phongref.render(make_scene(objects=(SceneObject(mesh=str(path), normals="file"),)))
+    assert np.array_equal(img, phongref.render(make_scene(objects=(SceneObject(mesh=str(path), normals="angle"),))))
+    with pytest.raises(SceneError, match="has no analytic normals") as info:
+        phongref.render(make_scene(objects=(SceneObject(mesh=str(path), normals="analytic"),)))
     assert info.value.field == "objects[0].normals"
 
 

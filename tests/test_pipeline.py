@@ -56,7 +56,7 @@ def test05_flat_does_not_compute_vertex_normals(monkeypatch):
     def forbidden(*a, **k):
         raise AssertionError("vertex normals were computed for flat shading")
 
-    monkeypatch.setattr(geometry, "vertex_normals", forbidden)
+    monkeypatch.setattr(geometry, "object_normals", forbidden)
     obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform")
     img, info = render_with_info(make_scene(objects=(obj,), shading="flat"))
     assert (img > 0).any() and not info["needs"]["vertex_normals"]

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError
-from .meshes import Mesh, generate, load_mesh_file, validate_mesh
-from .normals import face_normals, vertex_normals
+from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, validate_mesh
+from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
-           "geometry_key", "scene_materials"]
+           "geometry_key", "scene_materials", "object_materials"]
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ def _any_product(a, b) -> bool:
 def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     """The terms and attributes ``scene`` needs (see :class:`Needs`)."""
     shading = shading or scene.render.shading
-    materials = [o.material for o in scene.objects]
+    materials = scene_materials(scene)
     ambient = any(_any_product(m.ambient, L.ambient) for m in materials for L in scene.lights)
     per_light = tuple(
         (any(_any_product(m.diffuse, L.diffuse) for m in materials),
@@ -94,6 +94,10 @@ class Geometry:
     face_material : ndarray, [m] int32
         Index into ``materials`` per triangle.
     materials : tuple of Material
+    flat_points, flat_normals : ndarray, [m, 3] float64 or None
+        Where flat shading evaluates each triangle and with which unit normal, when some
+        object asks for ``flat_per = "polygon"`` (its polygon's area centroid and Newell
+        normal; other triangles their own centroid and face normal); None: per triangle.
     """
 
     vertices: np.ndarray
@@ -102,11 +106,35 @@ class Geometry:
     face_object: np.ndarray
     face_material: np.ndarray
     materials: tuple[Material, ...]
+    flat_points: np.ndarray | None = None
+    flat_normals: np.ndarray | None = None
+
+
+def object_materials(obj, base_dir: Path, where: str = "object"):
+    """One object's material slots and its faces' index into them.
+
+    A :class:`Material` is one slot; otherwise the mesh file's materials where it has any
+    (:func:`phongref.meshes.resolve_materials`), else the default ``Material()``.
+
+    Returns
+    -------
+    materials : tuple of Material
+    face_material : ndarray, [m] int64 or None (every face uses slot 0)
+    """
+    if isinstance(obj.material, Material):
+        return (obj.material,), None
+    if isinstance(obj.mesh, dict):  # generators have no materials
+        return (Material(where=f"{where}.material"),), None
+    mesh = obj.mesh if isinstance(obj.mesh, Mesh) else object_mesh(obj, base_dir, where)
+    materials, face_material, _ = resolve_materials(mesh, obj.material, where)
+    return materials, face_material
 
 
 def scene_materials(scene: Scene) -> tuple[Material, ...]:
-    """The materials a frame of ``scene`` shades with, indexed by :attr:`Geometry.face_material`."""
-    return tuple(o.material for o in scene.objects)
+    """The materials a frame of ``scene`` shades with, indexed by :attr:`Geometry.face_material`:
+    every object's slots (:func:`object_materials`), in object order."""
+    return tuple(m for i, o in enumerate(scene.objects)
+                 for m in object_materials(o, scene.base_dir, f"objects[{i}]")[0])
 
 
 _CACHE: dict = {}
@@ -134,10 +162,12 @@ _NOT_GEOMETRY = ("mesh", "material", "name", "where")
 
 def geometry_key(scene: Scene) -> tuple:
     """Everything :func:`assemble` reads from ``scene`` but the needs: per object its mesh key,
-    transform and normal options. Equal keys give equal geometry."""
+    transform, normal options and whether it uses its file's material slots. Equal keys give
+    equal geometry."""
     return tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"),
-         tuple((f.name, getattr(o, f.name)) for f in fields(o) if f.name not in _NOT_GEOMETRY))
+         tuple((f.name, getattr(o, f.name)) for f in fields(o) if f.name not in _NOT_GEOMETRY),
+         len(object_materials(o, scene.base_dir, f"objects[{i}]")[0]))
         for i, o in enumerate(scene.objects))
 
 
@@ -157,36 +187,43 @@ def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
     return _CACHE[key]
 
 
-def _object_normals(mesh: Mesh, mode: str, where: str) -> np.ndarray:
-    if mode == "file":
-        if mesh.normals is None:
-            raise SceneError(f"{where}.normals", "file", f"the mesh {mesh.name!r} stores no vertex normals; "
-                             "use 'uniform', 'area', 'angle', 'face' or 'analytic'")
-        return mesh.normals
-    if mode == "analytic":
-        if mesh.analytic is None:
-            raise SceneError(f"{where}.normals", "analytic", f"the mesh {mesh.name!r} has no analytic normals "
-                             "(only generators know their exact surface)")
-        return mesh.analytic
-    return vertex_normals(mesh.vertices, mesh.faces, weighting=mode)
+def _split_by_material(F: np.ndarray, face_material: np.ndarray):
+    """Vertices split so that each belongs to one material: (source vertex per new vertex, faces)."""
+    key = np.stack([F.reshape(-1), np.repeat(face_material, 3)], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return F.reshape(-1)[first], inverse.reshape(-1, 3).astype(np.int64)
 
 
 def assemble(scene: Scene, needs: Needs) -> Geometry:
-    """Load, transform and concatenate the scene's objects; compute normals only if ``needs`` says so."""
-    Vs, Fs, Ns, objs = [], [], [], []
-    offset = 0
+    """Load, transform and concatenate the scene's objects; compute normals only if ``needs`` says so.
+
+    Per object: ``orient = "outward"`` repairs the winding; vertex normals follow
+    ``normals``, ``weld`` and ``crease_deg`` (:func:`phongref.normals.object_normals`;
+    creases and faceted normals split vertices); a vertex shared by faces of different
+    materials is split, so that per-vertex (Gouraud) shading has one material per vertex.
+    """
+    from .checks import warn_scene
+
+    warn_scene(scene)
+    Vs, Fs, Ns, objs, mats, flats = [], [], [], [], [], []
+    offset = slot = 0
+    polygons = any(o.flat_per == "polygon" for o in scene.objects)
     for i, obj in enumerate(scene.objects):
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
+        if obj.orient == "outward":
+            mesh = orient_outward(mesh)
         V, F = mesh.vertices, mesh.faces
         N = None
-        if obj.normals == "face":
-            # faceted: every triangle gets its own three vertices carrying its face normal
-            if needs.vertex_normals:
-                N = np.repeat(face_normals(V, F), 3, axis=0)
-            V, F = V[F].reshape(-1, 3), np.arange(3 * len(F), dtype=np.int64).reshape(-1, 3)
-        elif needs.vertex_normals:
-            N = _object_normals(mesh, obj.normals, where)
+        if needs.vertex_normals:
+            source, F, N = object_normals(mesh, obj.normals, weld_positions=obj.weld, crease_deg=obj.crease_deg,
+                                          where=where)
+            if source is not None:
+                V = V[source]
+        materials, face_material = object_materials(obj, scene.base_dir, where)
+        if face_material is not None:
+            source, F = _split_by_material(F, face_material)
+            V, N = V[source], None if N is None else N[source]
         M = obj.transform.matrix()
         Vw = V @ M[:3, :3].T + M[:3, 3]
         if not np.isfinite(Vw).all():
@@ -198,16 +235,26 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
             Nw = N @ normal_matrix.T
             norm = np.linalg.norm(Nw, axis=1, keepdims=True)
             Ns.append(np.divide(Nw, norm, out=np.zeros_like(Nw), where=norm > 0))
+        if polygons:
+            # world space: the area centroid is affine-covariant, the vector area transforms as a normal
+            poly = mesh.face_polygon if obj.flat_per == "polygon" and mesh.face_polygon is not None \
+                else np.arange(len(F))
+            flats.append(polygon_flat(Vw, F, poly))
         Vs.append(Vw)
         Fs.append(F + offset)
         objs.append(np.full(len(F), i, dtype=np.int32))
+        mats.append(slot + (np.zeros(len(F), dtype=np.int32) if face_material is None
+                            else face_material.astype(np.int32)))
         offset += len(V)
+        slot += len(materials)
     return Geometry(
         vertices=np.concatenate(Vs), faces=np.concatenate(Fs),
         normals=np.concatenate(Ns) if Ns else None,
         face_object=np.concatenate(objs),
-        face_material=np.concatenate(objs),
+        face_material=np.concatenate(mats),
         materials=scene_materials(scene),
+        flat_points=np.concatenate([p for p, _ in flats]) if flats else None,
+        flat_normals=np.concatenate([n for _, n in flats]) if flats else None,
     )
 
 
@@ -217,7 +264,8 @@ class DeviceGeometry:
 
     ``vertices`` Array3 [n]; ``faces`` 3 × UInt32 [m]; ``normals`` Array3 [n] or None;
     ``face_material`` UInt32 [m] and ``vertex_material`` UInt32 [n] (None with one material);
-    ``materials`` the frame's materials (replaced per frame with :meth:`with_materials`).
+    ``materials`` the frame's materials (replaced per frame with :meth:`with_materials`);
+    ``flat_points``, ``flat_normals`` Array3 [m] or None (:attr:`Geometry.flat_points`).
     """
 
     vertices: object
@@ -226,6 +274,8 @@ class DeviceGeometry:
     face_material: object | None
     vertex_material: object | None
     materials: tuple
+    flat_points: object | None = None
+    flat_normals: object | None = None
 
     @classmethod
     def upload(cls, T, geo: Geometry) -> "DeviceGeometry":
@@ -238,9 +288,10 @@ class DeviceGeometry:
             for k in range(3):
                 vm[geo.faces[:, k]] = geo.face_material
             vertex_material = T.UInt32(vm)
-        normals = None
-        if geo.normals is not None:
-            normals = T.Array3(*(np.ascontiguousarray(geo.normals[:, k].astype(dtype)) for k in range(3)))
+        def array3(A):
+            return None if A is None else T.Array3(*(np.ascontiguousarray(A[:, k].astype(dtype)) for k in range(3)))
+
+        normals = array3(geo.normals)
         return cls(
             vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
             faces=tuple(T.UInt32(np.ascontiguousarray(geo.faces[:, k].astype(np.uint32))) for k in range(3)),
@@ -248,6 +299,8 @@ class DeviceGeometry:
             face_material=T.UInt32(geo.face_material.astype(np.uint32)) if several else None,
             vertex_material=vertex_material,
             materials=geo.materials,
+            flat_points=array3(geo.flat_points),
+            flat_normals=array3(geo.flat_normals),
         )
 
     def with_materials(self, materials: tuple) -> "DeviceGeometry":

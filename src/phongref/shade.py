@@ -9,7 +9,8 @@ Only what the scene needs is traced into the kernel: a term whose coefficient
 products are all zero, a light with nothing to add, positions where no light
 or viewer needs them — none of it is computed (see :mod:`phongref.geometry`).
 
-``flat`` evaluates once per triangle at its centroid with its CCW face normal,
+``flat`` evaluates once per triangle at its centroid with its CCW face normal (or, with
+``flat_per = "polygon"``, at its polygon's area centroid with its Newell normal),
 ``gouraud`` once per vertex (colours interpolated), ``phong`` once per pixel
 with the interpolated normal renormalized.
 """
@@ -164,9 +165,13 @@ def interpolate(T: Types, attr, faces, surface):
 def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
     # once per polygon: at the centroid, with the CCW face normal
     needs = ctx.needs
-    p0, p1, p2 = (dr.gather(T.Array3, dg.vertices, f) for f in dg.faces)
-    n = normalize_safe(T, dr.cross(p1 - p0, p2 - p0)) if needs.normals else None
-    c = (p0 + p1 + p2) * (1.0 / 3.0) if needs.positions else None
+    if dg.flat_points is not None:  # per source polygon: its area centroid and Newell normal
+        n = dg.flat_normals if needs.normals else None
+        c = dg.flat_points if needs.positions else None
+    else:
+        p0, p1, p2 = (dr.gather(T.Array3, dg.vertices, f) for f in dg.faces)
+        n = normalize_safe(T, dr.cross(p1 - p0, p2 - p0)) if needs.normals else None
+        c = (p0 + p1 + p2) * (1.0 / 3.0) if needs.positions else None
     per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material))
     return dr.gather(T.Array3, per_tri, surface.tri)
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, geometry_key, requirements
+from ..geometry import assemble, geometry_key, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Scene
 from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
@@ -56,7 +56,10 @@ def check_supported(scene: Scene) -> None:
                          "mitsuba-bsdf cannot show both (its sky would be reflected by the specular lobe)")
     if r.shading == "flat" and specular:
         raise SceneError("render.shading", r.shading, "mitsuba-bsdf shades per fragment: use phong (or flat without a specular term)")
-    m = scene.objects[0].material
+    materials = scene_materials(scene)
+    if len(materials) != 1:
+        raise SceneError("objects[0].material", f"{len(materials)} materials", "mitsuba-bsdf represents one material")
+    m = materials[0]
     Ra, Rd = np.asarray(m.ambient), np.asarray(m.diffuse)
     if needs.ambient and np.any((Ra > 0) & (Rd <= 0)):
         raise SceneError("objects[0].material.diffuse", m.diffuse, "mitsuba-bsdf needs Rd > 0 where Ra > 0")
@@ -182,8 +185,8 @@ class MitsubaBsdfRenderer(Renderer):
                 raise SceneError("objects[0].mesh", mesh if isinstance(mesh, (str, dict)) else "Mesh",
                                  "mitsuba-bsdf represents convex objects only (no shadows, open sky)")
             V, F, N = geo.vertices, geo.faces, geo.normals
-            if scene.render.shading == "flat":  # face normals: unshared vertices
-                N = np.repeat(face_normals(V, F), 3, axis=0)
+            if scene.render.shading == "flat":  # face (or polygon) normals: unshared vertices
+                N = np.repeat(face_normals(V, F) if geo.flat_normals is None else geo.flat_normals, 3, axis=0)
                 V, F = V[F].reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3)
             self._geo.clear()
             self._geo[key] = (V, F, N)
@@ -195,7 +198,7 @@ class MitsubaBsdfRenderer(Renderer):
         W, H = cam.width * k, cam.height * k
         needs = requirements(scene)
         V, F, N = self._arrays(scene)
-        m = scene.objects[0].material
+        m = scene_materials(scene)[0]
         specular = any(s for _, s in needs.lights)
         diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(c) for c in m.diffuse]}}
         bsdf = diffuse

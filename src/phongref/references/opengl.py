@@ -28,7 +28,7 @@ import numpy as np
 from ..backends import Renderer
 from ..camera import projection_matrix, view_direction, view_matrix
 from ..errors import BackendError, SceneError
-from ..geometry import assemble, geometry_key, requirements, scene_materials
+from ..geometry import assemble, geometry_key, object_materials, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Light, Material, Scene
 from ..shade import SHADING_MODES
@@ -133,8 +133,11 @@ def _mesh_objects(geo, flat: bool) -> list[dict]:
     objects = []
     for slot, (V, F, N) in split_materials(geo):
         if flat:
-            fn = face_normals(V, F)
-            centroid = V[F].mean(axis=1)
+            if geo.flat_points is None:
+                fn, centroid = face_normals(V, F), V[F].mean(axis=1)
+            else:  # flat_per = "polygon": the polygon's Newell normal and area centroid
+                mask = geo.face_material == slot
+                fn, centroid = geo.flat_normals[mask], geo.flat_points[mask]
             obj = {"positions": _f32(V[F].reshape(-1, 3)), "normals": _f32(np.repeat(fn, 3, axis=0)),
                    "tangents": _f32(np.repeat(np.c_[centroid, np.ones(len(F))], 3, axis=0)),
                    "faces": np.arange(3 * len(F), dtype=np.uint32).reshape(-1, 3)}
@@ -271,10 +274,16 @@ def seed_equivalent(scene: Scene) -> Scene:
     BACKENDS["pyrender-seed"].check(scene)
     L = scene.lights[0]
     light = Light(kind="point", position=L.position, ambient=(0.2, 0.2, 0.2), diffuse=L.diffuse, specular=L.diffuse)
+    colours = []
+    for i, o in enumerate(scene.objects):
+        materials = object_materials(o, scene.base_dir, f"objects[{i}]")[0]
+        if len(materials) != 1:
+            raise SceneError(f"objects[{i}].material", f"{len(materials)} materials from the file",
+                             "the seed's shaders take one colour per object")
+        colours.append(materials[0].diffuse)
     objects = tuple(
-        replace(o, material=Material(ambient=o.material.diffuse, diffuse=o.material.diffuse,
-                                     specular=(1.0, 1.0, 1.0), shininess=16.0))
-        for o in scene.objects
+        replace(o, material=Material(ambient=cr, diffuse=cr, specular=(1.0, 1.0, 1.0), shininess=16.0))
+        for o, cr in zip(scene.objects, colours)
     )
     render = replace(scene.render, specular="blinn", highlight_guard=False,
                      renormalize=scene.render.shading != "phong")

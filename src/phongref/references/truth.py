@@ -21,7 +21,7 @@ import numpy as np
 from ..backend import types
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import requirements
+from ..geometry import requirements, scene_materials
 from ..meshes import generator_defaults
 from ..scene import Scene
 from ..shade import Lighting, evaluate, material_fields
@@ -130,7 +130,7 @@ class TruthRenderer(Renderer):
         ctx, needs = _phong_lighting(scene)
         as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
         colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
-                          material_fields(T, (obj.material,), None))
+                          material_fields(T, scene_materials(scene)[:1], None))
         return finish_image(self.mi, scene, colour, T.Bool(hit), W, H)
 
     def _sphere_frame(self, scene: Scene) -> np.ndarray:
@@ -157,7 +157,7 @@ class TruthRenderer(Renderer):
         centre = dr.gather(T.Array3, T.Array3(*(np.array([c[j] for c, _ in spheres]) for j in range(3))), obj)
         n = dr.normalize(p - centre)
         ctx, needs = _phong_lighting(scene)
-        mats = tuple(o.material for o in scene.objects)
+        mats = scene_materials(scene)  # generators: one material per object
         colour = evaluate(T, ctx, p if needs.positions else None, n if needs.normals else None,
                           material_fields(T, mats, obj if len(mats) > 1 else None))
         return finish_image(mi, scene, colour, T.Bool(hit), W, H)
