@@ -229,3 +229,20 @@ def test11_scalar_colours_and_new_object_keys(tmp_path):
     with pytest.raises(SceneError) as info:
         Material(diffuse=-0.1)
     assert info.value.field == "material.diffuse"
+
+
+def test12_cli_prints_each_warning_once_on_one_line(tmp_path):
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    tm = trimesh.creation.icosphere(subdivisions=1)
+    _obj(tmp_path / "inv.obj", np.array(tm.faces)[:, ::-1], tm.vertices)
+    (tmp_path / "s.toml").write_text('[camera]\nwidth = 16\nheight = 16\n[[objects]]\nmesh = "inv.obj"\n'
+                                     '[[objects]]\nmesh = "inv.obj"\n[objects.transform]\ntranslate = [3, 0, 0]\n')
+    result = CliRunner().invoke(main, ["render", str(tmp_path / "s.toml"), "-o", str(tmp_path / "o.png")])
+    assert result.exit_code == 0, result.output
+    lines = [ln for ln in result.stderr.splitlines() if ln]
+    assert len(lines) == 3, lines  # no lights; objects[0] and objects[1] inside out
+    assert all(ln.startswith("phongref: warning: ") for ln in lines)
+    assert "no lights" in lines[0] and "objects[0]: the closed mesh 'inv' is inside out" in lines[1]

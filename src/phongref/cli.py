@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .errors import PlatformError, SceneError
+from .errors import PlatformError, SceneError, SceneWarning
 
 class _LiveChoice(click.Choice):
     """A choice read from a registry when used (a backend registered later is offered too)."""
@@ -47,14 +47,31 @@ BACKEND_CHOICE = _LiveChoice(_backend_names)
 
 
 class _Group(click.Group):
-    """Turn library errors into one line on stderr and exit status 2."""
+    """Turn library errors into one line on stderr and exit status 2; print each scene warning
+    once, on one line."""
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except (SceneError, PlatformError) as exc:
-            click.echo(f"phongref: error: {exc}", err=True)
-            sys.exit(2)
+        import warnings
+
+        seen = set()
+
+        def show(message, category, *args, **kwargs):
+            if issubclass(category, SceneWarning):
+                if str(message) not in seen:
+                    seen.add(str(message))
+                    click.echo(f"phongref: warning: {message}", err=True)
+            else:
+                default_show(message, category, *args, **kwargs)
+
+        default_show = warnings.showwarning
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", SceneWarning)
+            warnings.showwarning = show
+            try:
+                return super().invoke(ctx)
+            except (SceneError, PlatformError) as exc:
+                click.echo(f"phongref: error: {exc}", err=True)
+                sys.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
