@@ -82,7 +82,8 @@ def test03_auto_normals_follow_the_file(tmp_path):
     assert not np.array_equal(a, phongref.render(make_scene(objects=(SceneObject(mesh=str(tmp_path / "with.obj")),))))
 
 
-def test04_flat_per_polygon_is_one_colour_at_the_area_centroid(tmp_path):
+@pytest.mark.parametrize("backend, tol", [("raster", 2e-6), ("mitsuba", 2e-6), ("pyrender", 0.5 / 255 + 1e-6)])
+def test04_flat_per_polygon_is_one_colour_at_the_area_centroid(tmp_path, backend, tol):
     # one planar quad (two fan triangles) lit by a near point light: per triangle, two colours
     (tmp_path / "q.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")
     light = Light(kind="point", position=(-0.6, 0.8, 0.7), ambient=0.1, diffuse=0.9, specular=0.5)
@@ -91,7 +92,8 @@ def test04_flat_per_polygon_is_one_colour_at_the_area_centroid(tmp_path):
     cols = {}
     for per in ("triangle", "polygon"):
         obj = SceneObject(mesh=str(tmp_path / "q.obj"), flat_per=per, material=mat)
-        img = phongref.render(make_scene(objects=(obj,), lights=(light,), camera=camera, shading="flat"))
+        img = phongref.render(make_scene(objects=(obj,), lights=(light,), camera=camera, shading="flat"),
+                              backend=backend)
         px = img.reshape(-1, 3)
         cols[per] = np.unique(px[px.max(axis=1) > 0], axis=0)
     assert len(cols["triangle"]) == 2 and len(cols["polygon"]) == 1
@@ -100,7 +102,7 @@ def test04_flat_per_polygon_is_one_colour_at_the_area_centroid(tmp_path):
     assert np.allclose(points, 0) and np.allclose(normals, [0, 0, 1])
     expected = model(points[0], normals[0], eye=np.array([0, 0, 3.0]), lights=[light], material=mat,
                      viewer_dir=np.array([0, 0, -1.0]))[0]
-    assert np.abs(cols["polygon"][0] - expected).max() < 2e-6
+    assert np.abs(cols["polygon"][0] - expected).max() <= tol
 
 
 def test05_inside_out_sphere_warns_and_outward_fixes_the_render(tmp_path):
