@@ -21,7 +21,7 @@ from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
-           "geometry_key", "scene_materials", "object_materials"]
+           "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,26 @@ def object_materials(obj, base_dir: Path, where: str = "object"):
     mesh = obj.mesh if isinstance(obj.mesh, Mesh) else object_mesh(obj, base_dir, where)
     materials, face_material, _ = resolve_materials(mesh, obj.material, where)
     return materials, face_material
+
+
+def frame_origin(scene: Scene) -> tuple[float, float, float]:
+    """The point a frame is rendered relative to: the eye (``render.origin = "camera"``) or (0, 0, 0)."""
+    return tuple(scene.camera.eye) if scene.render.origin == "camera" else (0.0, 0.0, 0.0)
+
+
+def relative_to(scene: Scene, origin) -> Scene:
+    """``scene`` translated by −``origin`` in float64: the eye and target, point lights and object
+    translations (what the exact surfaces read); assembled vertices are moved with
+    ``Geometry.vertices - origin`` instead, so nothing is assembled again."""
+    o = np.asarray(origin, dtype=np.float64)
+    if not o.any():
+        return scene
+    move = lambda p: tuple(float(c) for c in np.asarray(p, dtype=np.float64) - o)  # noqa: E731
+    camera = replace(scene.camera, eye=move(scene.camera.eye), target=move(scene.camera.target))
+    lights = tuple(replace(L, position=move(L.position)) if L.kind == "point" else L for L in scene.lights)
+    objects = tuple(replace(obj, transform=replace(obj.transform, translate=move(obj.transform.translate)))
+                    for obj in scene.objects)
+    return replace(scene, camera=camera, lights=lights, objects=objects)
 
 
 def scene_materials(scene: Scene) -> tuple[Material, ...]:
@@ -278,9 +298,10 @@ class DeviceGeometry:
     flat_normals: object | None = None
 
     @classmethod
-    def upload(cls, T, geo: Geometry) -> "DeviceGeometry":
+    def upload(cls, T, geo: Geometry, origin=(0.0, 0.0, 0.0)) -> "DeviceGeometry":
+        """Upload ``geo`` with its vertices relative to ``origin`` (subtracted in float64, then cast)."""
         dtype = np.float64 if T.double else np.float32
-        V = np.ascontiguousarray(geo.vertices.astype(dtype))
+        V = cls.positions(geo, origin, dtype)
         several = len(geo.materials) > 1
         vertex_material = None
         if several:
@@ -299,9 +320,27 @@ class DeviceGeometry:
             face_material=T.UInt32(geo.face_material.astype(np.uint32)) if several else None,
             vertex_material=vertex_material,
             materials=geo.materials,
-            flat_points=array3(geo.flat_points),
+            flat_points=array3(cls.positions(geo, origin, dtype, "flat_points")),
             flat_normals=array3(geo.flat_normals),
         )
+
+    @staticmethod
+    def positions(geo: Geometry, origin, dtype, what: str = "vertices") -> np.ndarray | None:
+        """``geo.vertices`` (or another point array, ``what``) relative to ``origin``, in ``dtype``."""
+        P = getattr(geo, what)
+        if P is None:
+            return None
+        o = np.asarray(origin, dtype=np.float64)
+        P = P - o if o.any() else P
+        return np.ascontiguousarray(P.astype(dtype))
+
+    def rebased(self, T, geo: Geometry, origin) -> "DeviceGeometry":
+        """The same device arrays with the vertices (and flat points) re-uploaded relative to another ``origin``."""
+        dtype = np.float64 if T.double else np.float32
+        V = self.positions(geo, origin, dtype)
+        F = self.positions(geo, origin, dtype, "flat_points")
+        return replace(self, vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
+                       flat_points=None if F is None else T.Array3(F[:, 0], F[:, 1], F[:, 2]))
 
     def with_materials(self, materials: tuple) -> "DeviceGeometry":
         """The same device arrays shaded with other materials (one per :attr:`Geometry.materials` slot)."""
