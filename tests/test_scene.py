@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -187,7 +188,9 @@ def test06_malformed_dictionaries_load_or_raise_value_error(mutations):
         except (KeyError, IndexError, TypeError):  # an earlier mutation removed the parent
             continue
     try:
-        scene = scene_from_dict(data)
+        with warnings.catch_warnings():  # a suspicious but valid scene (no lights, ...) warns: also fine here
+            warnings.simplefilter("ignore", phongref.SceneWarning)
+            scene = scene_from_dict(data)
     except ValueError:
         return
     assert isinstance(scene, phongref.Scene)
