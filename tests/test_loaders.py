@@ -246,3 +246,14 @@ def test12_cli_prints_each_warning_once_on_one_line(tmp_path):
     assert len(lines) == 3, lines  # no lights; objects[0] and objects[1] inside out
     assert all(ln.startswith("phongref: warning: ") for ln in lines)
     assert "no lights" in lines[0] and "objects[0]: the closed mesh 'inv' is inside out" in lines[1]
+
+
+def test13_normals_at_only_some_corners_warn_once(tmp_path):
+    text = "".join(f"v {x} {y} {z}\n" for x, y, z in CUBE_V) + "vn 0 0 1\n"
+    text += "f 1//1 2//1 4//1 3//1\n" + "".join("f " + " ".join(str(i + 1) for i in f) + "\n" for f in CUBE_Q[1:])
+    (tmp_path / "p.obj").write_text(text)
+    mesh = load_mesh_file(tmp_path / "p.obj")
+    assert mesh.normals is None and len(mesh.faces) == 12
+    with pytest.warns(SceneWarning, match="have no normal in the file; averaged normals") as record:
+        scene_from_dict({"lights": [{"position": [2, 2, 2]}], "objects": [{"mesh": "p.obj"}]}, base_dir=tmp_path)
+    assert len(record) == 1

@@ -115,3 +115,22 @@ def test05_inside_out_sphere_warns_and_outward_fixes_the_render(tmp_path):
     fixed = phongref.render(make_scene(objects=(SceneObject(mesh=str(tmp_path / "inv.obj"), orient="outward"),)))
     assert not np.allclose(kept, good, atol=0.05)
     assert np.abs(fixed - good).max() < 1e-5 and (good > 0).any()
+
+
+def test06_a_python_scene_warns_at_its_first_render_only():
+    import warnings
+
+    from phongref.meshes import Mesh
+
+    tm = trimesh.creation.icosphere(subdivisions=2)
+    F = np.array(tm.faces)
+    F[:7] = F[:7, ::-1]
+    scene = make_scene(objects=(SceneObject(mesh=Mesh(np.array(tm.vertices), F), normals="angle"),))
+    with pytest.warns(SceneWarning, match="7 of 320 faces of the mesh 'mesh' disagree"):
+        renderer = phongref.prepare(scene)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        renderer.render(lights=(SUN,))
+        renderer.render(shading="flat")
+        phongref.render(scene)
+    renderer.close()

@@ -34,7 +34,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     tables hide the mesh file's materials (a Material passed in Python is taken as meant).
     """
     from .geometry import object_mesh
-    from .meshes import resolve_materials, winding
+    from .meshes import resolve_materials
 
     out = []
     if not scene.lights:
@@ -51,7 +51,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
             out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
                        "angle-weighted averages are used (normals = 'auto' says so without a warning)")
         if obj.orient == "keep":
-            w = winding(mesh)
+            w = _winding(obj, scene.base_dir, where, mesh)
             if w.disagree:
                 out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "
                            "with the majority orientation (orient = 'outward' repairs it)")
@@ -63,11 +63,27 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
 
 def _signature(scene) -> tuple:
     """What :func:`scene_warnings` reads: per object its mesh and options, and whether there are lights."""
-    from .geometry import object_mesh
+    from .geometry import mesh_key
 
     return (bool(scene.lights), tuple(
-        (id(object_mesh(o, scene.base_dir, f"objects[{i}]")), o.normals, o.orient, _material_kind(o.material))
+        (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
+
+
+#: mesh key -> Winding (a mesh's winding is measured once).
+_WINDING: dict = {}
+
+
+def _winding(obj, base_dir, where, mesh):
+    from .geometry import mesh_key
+    from .meshes import winding
+
+    key = mesh_key(obj, base_dir, where)
+    if key not in _WINDING:
+        if len(_WINDING) > 256:
+            _WINDING.clear()
+        _WINDING[key] = winding(mesh)
+    return _WINDING[key]
 
 
 def warn_scene(scene, *, loaded: bool = False) -> None:
