@@ -207,6 +207,9 @@ def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
     return _CACHE[key]
 
 
+_ORIENTED: dict = {}  # mesh key -> the mesh with outward winding
+
+
 def _split_by_material(F: np.ndarray, face_material: np.ndarray):
     """Vertices split so that each belongs to one material: (source vertex per new vertex, faces)."""
     key = np.stack([F.reshape(-1), np.repeat(face_material, 3)], axis=1)
@@ -232,7 +235,12 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
         if obj.orient == "outward":
-            mesh = orient_outward(mesh)
+            key = mesh_key(obj, scene.base_dir, where)
+            if key not in _ORIENTED:  # trimesh's traversal: once per mesh
+                if len(_ORIENTED) > 16:
+                    _ORIENTED.clear()
+                _ORIENTED[key] = orient_outward(mesh)
+            mesh = _ORIENTED[key]
         V, F = mesh.vertices, mesh.faces
         N = None
         if needs.vertex_normals:
