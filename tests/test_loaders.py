@@ -211,10 +211,10 @@ def test11_scalar_colours_and_new_object_keys(tmp_path):
     assert Light(position=(0, 0, 1), diffuse=0.5, specular=1).specular == (1.0, 1.0, 1.0)
     with pytest.warns(SceneWarning, match="has no materials; the default is used"):
         scene = scene_from_dict({"lights": [{"position": [1, 1, 1], "ambient": 0.25}],
-                             "objects": [{"mesh": {"generator": "cube"}, "material": {"diffuse": 0.4},
-                                          "crease_deg": 30, "weld": False, "orient": "outward",
-                                          "flat_per": "polygon"},
-                                         {"mesh": {"generator": "cube"}, "material": "file"}]})
+                                 "objects": [{"mesh": {"generator": "cube"}, "material": {"diffuse": 0.4},
+                                              "crease_deg": 30, "weld": False, "orient": "outward",
+                                              "flat_per": "polygon"},
+                                             {"mesh": {"generator": "cube"}, "material": "file"}]})
     a, b = scene.objects
     assert scene.lights[0].ambient == (0.25,) * 3 and a.material.diffuse == (0.4,) * 3
     assert (a.normals, a.crease_deg, a.weld, a.orient, a.flat_per) == ("auto", 30.0, False, "outward", "polygon")

@@ -317,6 +317,7 @@ class DeviceGeometry:
             for k in range(3):
                 vm[geo.faces[:, k]] = geo.face_material
             vertex_material = T.UInt32(vm)
+
         def array3(A):
             return None if A is None else T.Array3(*(np.ascontiguousarray(A[:, k].astype(dtype)) for k in range(3)))
 
