@@ -50,9 +50,7 @@ def test01_two_materials_each_face_equals_its_own_model(shading, backend, tol):
     err = np.abs(img[covered, None, :] - expected[None]).max(axis=2)     # [pixels, 3 faces]
     face = err.argmin(axis=1)
     assert np.bincount(face, minlength=3).min() > 100                     # all three faces seen
-    inside = err.min(axis=1) <= tol
-    # every pixel but the silhouette/edge pixels where pyrender's fill rule may pick the other face
-    assert inside.mean() > (0.97 if backend == "pyrender" else 0.999), err.min(axis=1).max()
+    assert (err.min(axis=1) <= tol).all(), err.min(axis=1).max()  # every covered pixel: its face's model
 
 
 def test02_missing_mtl_renders_the_default_material(tmp_path):
