@@ -1,0 +1,104 @@
+"""Scene warnings: suspicious but renderable input, as :class:`~phongref.SceneWarning`.
+
+:func:`scene_warnings` lists them (pure); :func:`warn_scene` issues each with
+:func:`warnings.warn`. :func:`~phongref.scene.load_scene` and
+:func:`~phongref.scene.scene_from_dict` warn when they build a scene; a scene built in
+Python warns at its first render (a scene already checked is not checked again). What is
+warned about: no lights; a mesh file's notes (missing MTL, texture maps, other ``illum``
+values, corners without normals, faces with fewer than three corners); a material table
+that hides the file's materials; ``normals = "file"`` on a mesh that stores none (angle
+weights are used); inconsistent or inside-out winding of a mesh kept as it is
+(``orient = "keep"``).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+from .errors import SceneWarning
+
+__all__ = ["scene_warnings", "warn_scene"]
+
+#: What the warnings of scenes already checked depended on (see :func:`_signature`).
+_CHECKED: set = set()
+
+
+def _material_kind(material) -> str:
+    return "table" if material not in (None, "file") else str(material)
+
+
+def scene_warnings(scene, *, tables: bool = False) -> list[str]:
+    """The warnings ``scene`` deserves, one line each (loads its meshes, through the mesh cache).
+
+    ``tables``: the scene came from a file or dictionary, whose ``[objects.material]``
+    tables hide the mesh file's materials (a Material passed in Python is taken as meant).
+    """
+    from .geometry import object_mesh
+    from .meshes import resolve_materials
+
+    out = []
+    if not scene.lights:
+        out.append("the scene has no lights: every object renders black (only the background shows)")
+    for i, obj in enumerate(scene.objects):
+        where = f"objects[{i}]"
+        mesh = object_mesh(obj, scene.base_dir, where)
+        out += [text for topic, text in mesh.notes if topic == "mesh"]
+        if tables or _material_kind(obj.material) != "table":
+            out += resolve_materials(mesh, obj.material, where)[2]
+        if obj.normals in ("auto", "file"):
+            out += [text for topic, text in mesh.notes if topic == "normals"]
+        if obj.normals == "file" and mesh.normals is None and not any(t == "normals" for t, _ in mesh.notes):
+            out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
+                       "angle-weighted averages are used (normals = 'auto' says so without a warning)")
+        if obj.orient == "keep":
+            w = _winding(obj, scene.base_dir, where, mesh)
+            if w.disagree:
+                out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "
+                           "with the majority orientation (orient = 'outward' repairs it)")
+            elif w.inside_out:
+                out.append(f"{where}: the closed mesh {mesh.name!r} is inside out (signed volume {w.volume:.4g}); "
+                           "orient = 'outward' repairs it")
+    return out
+
+
+def _signature(scene) -> tuple:
+    """What :func:`scene_warnings` reads: per object its mesh and options, and whether there are lights."""
+    from .geometry import mesh_key
+
+    return (bool(scene.lights), tuple(
+        (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
+        for i, o in enumerate(scene.objects)))
+
+
+#: mesh key -> Winding (a mesh's winding is measured once).
+_WINDING: dict = {}
+
+
+def _winding(obj, base_dir, where, mesh):
+    from .geometry import mesh_key
+    from .meshes import winding
+
+    key = mesh_key(obj, base_dir, where)
+    if key not in _WINDING:
+        if len(_WINDING) > 256:
+            _WINDING.clear()
+        _WINDING[key] = winding(mesh)
+    return _WINDING[key]
+
+
+def warn_scene(scene, *, loaded: bool = False) -> None:
+    """Issue :func:`scene_warnings` as :class:`~phongref.SceneWarning`.
+
+    ``loaded``: the scene was just read (:func:`~phongref.scene.scene_from_dict`): warn,
+    material tables included. Otherwise (a render) a scene whose meshes and options were
+    already checked — loaded, or rendered before, or a frame's change of camera, lights or
+    materials — is not checked again.
+    """
+    key = _signature(scene)
+    if key in _CHECKED and not loaded:
+        return
+    for text in scene_warnings(scene, tables=loaded):
+        warnings.warn(text, SceneWarning, stacklevel=3)
+    if len(_CHECKED) > 4096:
+        _CHECKED.clear()
+    _CHECKED.add(key)
