@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,13 +12,14 @@ import trimesh
 from click.testing import CliRunner
 
 import phongref
-from phongref import Camera, Light, Scene, SceneError, SceneObject
+from phongref import Camera, Light, Scene, SceneError, SceneObject, load_scene
 from phongref.bench import fastest_within, pareto, sphere_scene, trade_study
 from phongref.cli import main
 from phongref.meshes import load_mesh_file
 from phongref.references import coverage_mask
 from phongref.trade import SILHOUETTE_TOLERANCE, Level, front_steps, has_truth, levels_of, trade
 
+COW = Path(__file__).resolve().parents[1] / "validation" / "scenes" / "real_cow.toml"
 SETTING = ("backend", "shading", "triangles", "ssaa", "precision")
 ERRORS = ("ssim", "flip", "max_abs", "max_abs_interior", "max_abs_silhouette", "silhouette_pixels")
 
@@ -35,6 +37,12 @@ def mesh_scene(path, size: int = 64, normals: str = "angle") -> Scene:
     return Scene(camera=Camera(eye=(0.5, 1.0, 4.5), fov_y=45.0, width=size, height=size),
                  lights=(Light(kind="point", position=(3.0, 4.0, 6.0), ambient=(0.15, 0.15, 0.15)),),
                  objects=(SceneObject(mesh=str(path), normals=normals),), name="blob")
+
+
+def cow(size: int) -> Scene:
+    """The real mesh (validation/meshes/cow.obj, 5 804 triangles, no file normals) at ``size``²."""
+    scene = load_scene(COW)
+    return replace(scene, camera=replace(scene.camera, width=size, height=size))
 
 
 def key(row):
@@ -121,20 +129,22 @@ def test05_sphere_trade_is_bench_trade_study():
     # the errors are real: Phong on the finer level beats flat on the coarser, and the answer meets the budget
     assert ours[("raster", "phong", 320, 2, "single")]["flip"] < ours[("raster", "flat", 80, 2, "single")]["flip"]
     assert result.answer["ssim"] >= 0.95 and result.check["matched"]
+    # a convex outline: on Phong rows the polygonal silhouette, not the interior, holds max abs
+    assert all(r["max_abs_silhouette"] > r["max_abs_interior"] for r in result.rows if r["shading"] == "phong")
 
 
 @pytest.fixture(scope="module")
-def mesh_trade(tmp_path_factory):
-    path = blob_file(tmp_path_factory.mktemp("trade") / "blob.ply")
-    scene = mesh_scene(path)
-    probe = trade(scene, levels=3, shadings=("flat", "phong"), ssaa=(1, 2), precisions=("single", "double"), runs=1)
+def mesh_trade():
+    scene = cow(64)
+    sweep = dict(levels=3, shadings=("flat", "phong"), ssaa=(1, 2), precisions=("single", "double"), runs=1)
+    probe = trade(scene, **sweep)
     bound = float(np.median([r["ssim"] for r in probe.rows]))  # a budget some settings meet and some do not
-    return path, scene, bound, trade(scene, levels=3, shadings=("flat", "phong"), ssaa=(1, 2),
-                                     precisions=("single", "double"), runs=1, budget=("ssim", bound))
+    return scene, bound, trade(scene, budget=("ssim", bound), **sweep)
 
 
-def test06_mesh_trade_front_and_answer(mesh_trade):
-    _, _, bound, result = mesh_trade
+def test06_real_mesh_trade_front_and_answer(mesh_trade):
+    """validation/meshes/cow.obj against the self-reference: the front, the answer, the check."""
+    _, bound, result = mesh_trade
     rows = result.rows
     assert result.reference["kind"] == "best" and result.reference["self_reference"]
     assert result.reference["note"] == "self-reference, not ground truth" and len(rows) == 2 * 3 * 2 * 2
@@ -153,44 +163,32 @@ def test06_mesh_trade_front_and_answer(mesh_trade):
     assert not any(r["ms"] < answer["ms"] and r["ssim"] >= bound for r in rows)  # no faster row meets it
     assert any(r["ssim"] < bound for r in rows)
     assert result.check["matched"] and result.check["max_difference"] <= result.check["tolerance"]
-    # the silhouette dominates max abs on the coarse levels; the interior is counted apart
-    coarse = [r for r in rows if r["level"] == 2 and r["shading"] == "phong"]
-    assert all(r["max_abs_silhouette"] > r["max_abs_interior"] for r in coarse)
+    # the silhouette is counted apart from the interior; together they are the whole image
+    assert all(r["max_abs"] == max(r["max_abs_interior"], r["max_abs_silhouette"]) for r in rows)
+    assert all(r["silhouette_pixels"] > 0 for r in rows if r["level"] == 2)
     assert len(result.steps) == len(result.front) and result.steps[-1] is None
 
 
-def test07_decimated_levels_keep_the_silhouette_area(tmp_path):
-    """Down to 1/8 of the faces the covered pixel count stays within SILHOUETTE_TOLERANCE of the finest level."""
-    scene = mesh_scene(blob_file(tmp_path / "blob.ply", subdivisions=4), size=96)
+def test07_decimated_levels_keep_the_silhouette_area():
+    """Down to 1/8 of the faces the real mesh's covered pixel count stays within SILHOUETTE_TOLERANCE."""
+    scene = cow(96)
     levels = levels_of(scene, 4)
     assert [lv.label for lv in levels[1:]] == ["1/2 of the faces", "1/4 of the faces", "1/8 of the faces"]
     areas = [coverage_mask(replace(scene, objects=lv.objects), "raster").sum() for lv in levels]
-    assert areas[0] > 0.15 * 96 * 96
+    assert areas[0] > 0.1 * 96 * 96
     for area in areas[1:]:
         assert abs(area / areas[0] - 1) <= SILHOUETTE_TOLERANCE
-    # the tolerance can fail: decimation far below 1/8 (to 20 triangles) does change the silhouette
-    coarse = levels_of(replace(scene, objects=(SceneObject(mesh=levels[3].objects[0].mesh, normals="angle"),)), 6)[-1]
+    # the tolerance can fail: decimation far below 1/8 (to about 45 triangles) does change the silhouette
+    coarse = levels_of(replace(scene, objects=(replace(scene.objects[0], mesh=levels[3].objects[0].mesh),)), 5)[-1]
     assert coarse.triangles < 100
     assert abs(coverage_mask(replace(scene, objects=coarse.objects), "raster").sum() / areas[0] - 1) > SILHOUETTE_TOLERANCE
 
 
-def test08_cli_trade_writes_report_and_json(mesh_trade, tmp_path):
-    path, _, _, _ = mesh_trade
-    (tmp_path / "blob.toml").write_text(f'''[camera]
-eye = [0.5, 1.0, 4.5]
-fov_y = 45.0
-width = 48
-height = 48
-[[lights]]
-kind = "point"
-position = [3.0, 4.0, 6.0]
-ambient = [0.15, 0.15, 0.15]
-[[objects]]
-mesh = "{path.as_posix()}"
-normals = "angle"
-''')
+def test08_cli_trade_writes_report_and_json(tmp_path):
+    text = COW.read_text().replace("width = 160", "width = 48").replace("height = 160", "height = 48")
+    (tmp_path / "cow.toml").write_text(text.replace("../meshes/cow.obj", (COW.parents[1] / "meshes" / "cow.obj").as_posix()))
     out, js = tmp_path / "out", tmp_path / "t.json"
-    args = ["trade", str(tmp_path / "blob.toml"), "--levels", "2", "--shadings", "flat,phong", "--ssaa", "1",
+    args = ["trade", str(tmp_path / "cow.toml"), "--levels", "2", "--shadings", "flat,phong", "--ssaa", "1",
             "--precisions", "single", "--runs", "1", "--budget", "FLIP=0.5", "--out", str(out), "--json", str(js)]
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output

@@ -122,25 +122,32 @@ def _coarser_table(table: dict, steps: int) -> tuple[dict, str, bool]:
     return out, ", ".join(f"{key} {out[key]}" for key, _, _ in rules), changed
 
 
-def _transfer(values: np.ndarray | None, source: np.ndarray, target: np.ndarray) -> np.ndarray | None:
-    """Per target vertex, the value of the nearest source vertex (file or analytic normals)."""
-    if values is None:
-        return None
+def _nearest(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Per target point, the index of the nearest source point."""
     from scipy.spatial import cKDTree
 
-    _, nearest = cKDTree(source).query(target)
-    return values[nearest]
+    return cKDTree(source).query(target)[1]
 
 
 def _decimate(mesh: Mesh, faces: int) -> Mesh:
-    """Quadric decimation of ``mesh`` to about ``faces`` triangles (trimesh + fast-simplification)."""
+    """Quadric decimation of ``mesh`` to about ``faces`` triangles (trimesh + fast-simplification).
+
+    What the mesh carries per vertex (file or analytic normals) comes from the nearest original
+    vertex; per face (the file's material) from the original face with the nearest centroid.
+    """
     import trimesh
 
     tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
     small = tm.simplify_quadric_decimation(face_count=faces)
     V = np.asarray(small.vertices, dtype=np.float64)
-    return Mesh(V, np.asarray(small.faces, dtype=np.int64), _transfer(mesh.normals, mesh.vertices, V),
-                _transfer(mesh.analytic, mesh.vertices, V), f"{mesh.name}@{faces}")
+    F = np.asarray(small.faces, dtype=np.int64)
+    near = _nearest(mesh.vertices, V)
+    face_material = None
+    if mesh.face_material is not None:
+        face_material = mesh.face_material[_nearest(mesh.vertices[mesh.faces].mean(1), V[F].mean(1))]
+    return Mesh(V, F, normals=None if mesh.normals is None else mesh.normals[near],
+                analytic=None if mesh.analytic is None else mesh.analytic[near], name=f"{mesh.name}@{faces}",
+                materials=mesh.materials, face_material=face_material, mtl=mesh.mtl)
 
 
 def levels_of(scene: Scene, n: int) -> tuple[Level, ...]:
