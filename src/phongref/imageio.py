@@ -1,46 +1,162 @@
-"""Writing images: PNG (8-bit, clamped) and OpenEXR (linear float)."""
+"""Reading and writing images: PNG (8/16-bit, tagged), OpenEXR (linear float) and ``.npy``.
+
+Every image phongref hands around is linear RGB float32 ``[H, W, 3]``. Files carry
+their encoding:
+
+- phongref's PNGs are sRGB-encoded by default and say so (an ``sRGB`` chunk and the
+  matching ``gAMA``); ``encoding="linear"`` writes linear values and tags them with
+  ``gAMA`` = 1.0. EXR and ``.npy`` are always linear.
+- :func:`read_image` with ``encoding="auto"`` honours a PNG's ``sRGB`` chunk (sRGB),
+  else its ``gAMA`` chunk (1.0: linear; any other value g: the power 1/g) and
+  reads an untagged PNG as sRGB — what nearly every renderer writes. ``"linear"`` and
+  ``"srgb"`` override the file's tags. Alpha is ignored (never composited).
+
+An encoding is ``"linear"``, ``"srgb"`` or ``"gamma G"`` (stored = linear^(1/G)).
+"""
 
 from __future__ import annotations
 
+import math
+import struct
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import SceneError
 
-__all__ = ["to_uint8", "save_png", "save_exr", "srgb_encode"]
+__all__ = ["to_uint8", "save_png", "save_exr", "save_npy", "srgb_encode", "srgb_decode", "encode", "decode",
+           "quantize", "check_encoding", "LoadedImage", "read_image", "load_image", "from_array", "ENCODINGS",
+           "png_tags"]
 
+#: What ``encoding=`` accepts when reading (``auto`` reads the file's tags).
+ENCODINGS = ("auto", "linear", "srgb")
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+# ---- transfer functions ------------------------------------------------------------
 
 def srgb_encode(image: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function on linear values in [0, 1]."""
+    """The sRGB transfer function (IEC 61966-2-1) on linear values, clamped to [0, 1]."""
     x = np.clip(image, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
 
 
+def srgb_decode(stored: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`srgb_encode`: sRGB-encoded values in [0, 1] → linear."""
+    x = np.clip(stored, 0.0, 1.0)
+    return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4))
+
+
+def check_encoding(encoding: str, where: str = "encoding") -> str:
+    """``encoding`` if it names a transfer function (linear, srgb, ``gamma G``), else SceneError."""
+    if encoding in ("linear", "srgb"):
+        return encoding
+    if isinstance(encoding, str) and encoding.startswith("gamma "):
+        try:
+            g = float(encoding[6:])
+        except ValueError:
+            g = float("nan")
+        if math.isfinite(g) and 0.1 <= g <= 10.0:
+            return encoding
+    raise SceneError(where, encoding, "expected 'linear', 'srgb' or 'gamma G' with 0.1 <= G <= 10")
+
+
+def encode(linear: np.ndarray, encoding: str) -> np.ndarray:
+    """Linear values → stored values in [0, 1] under ``encoding`` (clamped first)."""
+    check_encoding(encoding)
+    x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
+    if encoding == "linear":
+        return x
+    if encoding == "srgb":
+        return srgb_encode(x)
+    return np.power(x, 1.0 / float(encoding[6:]))
+
+
+def decode(stored: np.ndarray, encoding: str) -> np.ndarray:
+    """Stored values in [0, 1] → linear, under ``encoding``."""
+    check_encoding(encoding)
+    x = np.clip(np.asarray(stored, dtype=np.float64), 0.0, 1.0)
+    if encoding == "linear":
+        return x
+    if encoding == "srgb":
+        return srgb_decode(x)
+    return np.power(x, float(encoding[6:]))
+
+
+def quantize(stored: np.ndarray, bits: int) -> np.ndarray:
+    """Integer codes ``round((2^bits − 1) · clamp(x))`` as float64 (what an 8- or 16-bit file holds)."""
+    top = (1 << bits) - 1
+    return np.round(np.clip(stored, 0.0, 1.0) * top)
+
+
 def to_uint8(image: np.ndarray, *, srgb: bool = False) -> np.ndarray:
     """[H, W, 3] float → uint8, clamped to [0, 1] and rounded to nearest (linear unless ``srgb``)."""
-    x = srgb_encode(image) if srgb else np.clip(image, 0.0, 1.0)
-    return np.round(x * 255.0).astype(np.uint8)
+    return quantize(encode(image, "srgb" if srgb else "linear"), 8).astype(np.uint8)
 
 
-def save_png(image: np.ndarray, path: str | Path, *, srgb: bool = False) -> Path:
-    from PIL import Image
+# ---- writing ------------------------------------------------------------------------
 
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+
+def _tag_chunks(encoding: str) -> bytes:
+    if encoding == "srgb":  # the sRGB chunk (perceptual intent) and the gAMA its spec asks to accompany it
+        return _chunk(b"sRGB", b"\x00") + _chunk(b"gAMA", struct.pack(">I", 45455))
+    # gAMA stores the encoding exponent: stored = linear^(gAMA/100000)
+    g = 1.0 if encoding == "linear" else float(encoding[6:])
+    return _chunk(b"gAMA", struct.pack(">I", round(100000 / g)))
+
+
+def save_png(image: np.ndarray, path: str | Path, *, encoding: str | None = None, bits: int = 8,
+             srgb: bool | None = None) -> Path:
+    """Write [H, W, 3] linear float as an RGB PNG, encoded and tagged.
+
+    Parameters
+    ----------
+    encoding : str
+        ``"srgb"`` (default: sRGB curve, ``sRGB`` + ``gAMA`` chunks), ``"linear"`` (the values
+        as they are, ``gAMA`` = 1.0) or ``"gamma G"`` (a pure power, ``gAMA`` = 1/G).
+    bits : int
+        8 or 16 bits per channel. Values are clamped to [0, 1] and rounded to nearest.
+    srgb : bool, optional
+        Shorthand for ``encoding="srgb"`` / ``"linear"``.
+    """
+    if encoding is None:
+        encoding = "linear" if srgb is False else "srgb"
+    check_encoding(encoding)
+    if bits not in (8, 16):
+        raise SceneError("bits", bits, "a PNG is written with 8 or 16 bits per channel")
+    img = np.asarray(image)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise SceneError("image", f"shape {img.shape}", "expected [H, W, 3]")
+    codes = quantize(encode(img, encoding), bits).astype(">u1" if bits == 8 else ">u2")
+    H, W = codes.shape[:2]
+    rows = np.concatenate([np.zeros((H, 1), dtype=np.uint8), codes.reshape(H, -1).view(np.uint8)], axis=1)
+    data = (_PNG_SIGNATURE + _chunk(b"IHDR", struct.pack(">IIBBBBB", W, H, bits, 2, 0, 0, 0)) + _tag_chunks(encoding)
+            + _chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)) + _chunk(b"IEND", b""))
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        Image.fromarray(to_uint8(image, srgb=srgb)).save(path)
-    except (OSError, ValueError) as exc:
+        path.write_bytes(data)
+    except OSError as exc:
         raise SceneError("output", str(path), f"cannot be written ({exc})") from None
     return path
 
 
-def save_exr(image: np.ndarray, path: str | Path) -> Path:
-    """Write linear float32 RGB as OpenEXR (through Mitsuba's Bitmap)."""
+def _mitsuba():
     import mitsuba as mi
 
     if mi.variant() is None:
         mi.set_variant("scalar_rgb")
+    return mi
+
+
+def save_exr(image: np.ndarray, path: str | Path) -> Path:
+    """Write linear float32 RGB as OpenEXR (through Mitsuba's Bitmap)."""
+    mi = _mitsuba()
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -48,3 +164,162 @@ def save_exr(image: np.ndarray, path: str | Path) -> Path:
     except (OSError, RuntimeError) as exc:
         raise SceneError("output", str(path), f"cannot be written ({exc})") from None
     return path
+
+
+def save_npy(image: np.ndarray, path: str | Path) -> Path:
+    """Write linear float32 [H, W, 3] as a numpy ``.npy`` file."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.save(path, np.ascontiguousarray(image, dtype=np.float32))
+    except OSError as exc:
+        raise SceneError("output", str(path), f"cannot be written ({exc})") from None
+    return path
+
+
+# ---- reading ------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class LoadedImage:
+    """An image as read: linear pixels, and what the file stored.
+
+    Attributes
+    ----------
+    pixels : ndarray, [H, W, 3] float32
+        Linear colour (decoded).
+    stored : ndarray, [H, W, 3] float64
+        The values as stored, in [0, 1] (integer codes / (2^bits − 1) for PNG).
+    encoding : str
+        The transfer function used to decode (``"linear"``, ``"srgb"``, ``"gamma G"``).
+    bits : int or None
+        8 or 16 for an integer file, None for float data (EXR, ``.npy``, arrays).
+    source : str
+        The file name, or ``"<array>"``.
+    """
+
+    pixels: np.ndarray
+    stored: np.ndarray
+    encoding: str
+    bits: int | None
+    source: str
+
+    def decoded_as(self, encoding: str) -> "LoadedImage":
+        """The same stored values decoded with another transfer function."""
+        lin = decode(self.stored, encoding).astype(np.float32)
+        return LoadedImage(lin, self.stored, encoding, self.bits, self.source)
+
+    def transformed(self, fn) -> "LoadedImage":
+        """``fn`` (an index rearrangement: flip, channel order) applied to stored and pixels alike."""
+        return LoadedImage(np.ascontiguousarray(fn(self.pixels)), np.ascontiguousarray(fn(self.stored)),
+                           self.encoding, self.bits, self.source)
+
+
+def from_array(image, *, encoding: str = "linear", bits: int | None = None, source: str = "<array>") -> LoadedImage:
+    """An in-memory image: ``image`` holds stored values under ``encoding`` (default: linear float)."""
+    a = np.asarray(image)
+    if a.ndim != 3 or a.shape[2] not in (3, 4) or not np.issubdtype(a.dtype, np.number):
+        raise SceneError("image", f"shape {a.shape}, dtype {a.dtype}", "expected an [H, W, 3] numeric array")
+    a = a[..., :3].astype(np.float64)
+    if not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise SceneError(f"image[{bad[0]}, {bad[1]}]", a[tuple(bad)], "pixels must be finite (no NaN or Inf)")
+    stored = np.clip(a, 0.0, 1.0)
+    return LoadedImage(decode(stored, encoding).astype(np.float32), stored, check_encoding(encoding), bits, source)
+
+
+def png_tags(data: bytes) -> dict:
+    """The colour tags of PNG bytes: ``bits``, ``srgb`` (bool), ``gamma`` (gAMA/100000 or None), ``iccp`` (bool)."""
+    if not data.startswith(_PNG_SIGNATURE):
+        raise ValueError("not a PNG file")
+    tags = {"bits": None, "srgb": False, "gamma": None, "iccp": False}
+    pos = len(_PNG_SIGNATURE)
+    while pos + 8 <= len(data):
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + length]
+        if kind == b"IHDR" and len(body) >= 9:
+            tags["bits"] = body[8]
+        elif kind == b"sRGB":
+            tags["srgb"] = True
+        elif kind == b"gAMA" and len(body) == 4:
+            g = struct.unpack(">I", body)[0]
+            tags["gamma"] = g / 100000 if g else None
+        elif kind == b"iCCP":
+            tags["iccp"] = True
+        elif kind in (b"IDAT", b"IEND"):  # colour tags must precede the image data
+            break
+        pos += 12 + length
+    return tags
+
+
+def _png_encoding(tags: dict) -> str:
+    if tags["srgb"]:
+        return "srgb"
+    g = tags["gamma"]
+    if g is None:
+        return "srgb"  # untagged: what nearly every renderer writes
+    if abs(g - 1.0) < 1e-3:
+        return "linear"
+    return f"gamma {1.0 / g:.4g}"
+
+
+def _read_png(path: Path, data: bytes, encoding: str) -> LoadedImage:
+    tags = png_tags(data)
+    if tags["bits"] == 16:
+        import png  # pypng: Pillow reads 16-bit RGB only as 8 bits
+
+        w, h, rows, info = png.Reader(bytes=data).asDirect()
+        a = np.vstack([np.asarray(r, dtype=np.uint16) for r in rows]).reshape(h, w, info["planes"])
+        top = 65535.0
+    else:
+        import io
+
+        from PIL import Image
+
+        with Image.open(io.BytesIO(data)) as im:
+            im = im.convert("RGBA" if "A" in im.mode or "transparency" in im.info else "RGB")
+            a = np.asarray(im)
+        top = 255.0
+    if a.shape[2] in (1, 2):  # grey (+ alpha)
+        a = np.repeat(a[..., :1], 3, axis=2)
+    stored = a[..., :3].astype(np.float64) / top
+    enc = _png_encoding(tags) if encoding == "auto" else encoding
+    return LoadedImage(decode(stored, enc).astype(np.float32), stored, enc, 16 if top > 255 else 8, path.name)
+
+
+def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
+    """Read a PNG, EXR or ``.npy`` image (see the module docstring for ``encoding``).
+
+    Raises
+    ------
+    SceneError
+        A missing or unreadable file, an unknown format or encoding, a non-RGB array, NaN/Inf pixels.
+    """
+    path = Path(path)
+    if encoding not in ENCODINGS:
+        raise SceneError("encoding", encoding, "expected one of " + ", ".join(repr(e) for e in ENCODINGS))
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".png":
+            return _read_png(path, path.read_bytes(), encoding)
+        if suffix == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        elif suffix == ".exr":
+            mi = _mitsuba()
+            bmp = mi.Bitmap(str(path))
+            arr = np.asarray(bmp.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False))
+        else:
+            raise SceneError("image", str(path), "unknown image format; expected .png, .exr or .npy")
+    except SceneError:
+        raise
+    except (OSError, ValueError, RuntimeError, EOFError, SyntaxError) as exc:
+        raise SceneError("image", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
+    return from_array(arr, encoding="linear" if encoding == "auto" else encoding, source=path.name)
+
+
+def load_image(path: str | Path, *, encoding: str = "auto") -> np.ndarray:
+    """Read an image file as linear float32 ``[H, W, 3]`` (PNG 8/16-bit RGB/RGBA, EXR, ``.npy``).
+
+    ``encoding``: ``"auto"`` (the PNG's ``sRGB``/``gAMA`` tags; untagged PNG = sRGB; EXR and
+    ``.npy`` linear), ``"linear"`` or ``"srgb"``. Alpha is ignored.
+    """
+    return read_image(path, encoding=encoding).pixels
