@@ -20,7 +20,7 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
+__all__ = ["Case", "CaseResult", "load_suite", "case_scene", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -45,6 +45,9 @@ class Case:
     reason: str
     group: str
     variant: object = None
+    #: Thresholds for another renderer's image (``validate --candidates``); empty: the defaults
+    #: of :data:`phongref.comparison.DEFAULT_THRESHOLDS`.
+    candidate_threshold: dict = field(default_factory=dict)
 
     @property
     def id(self) -> str:
@@ -80,6 +83,10 @@ class CaseResult:
     triangles: int | None = None
     seconds: float = 0.0
     images: dict = field(default_factory=dict)
+    #: What the tested image is called in the report (default: phongref and the shading mode).
+    label: str | None = None
+    #: Diagnosis entries (:meth:`phongref.comparison.Diagnosis.as_json`) of a candidate image.
+    diagnosis: list = field(default_factory=list)
 
     def as_json(self) -> dict:
         """Every field but the images, with infinities spelled for JSON."""
@@ -151,7 +158,7 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]
                                     reference=ref, overrides={**c.get("overrides", {}), **extra},
                                     reference_overrides=dict(c.get("reference_overrides", {})),
                                     threshold=threshold, reason=c.get("reason", ""), group=c["name"],
-                                    variant=variant)
+                                    variant=variant, candidate_threshold=dict(c.get("candidate_threshold", {})))
                         if only is None or fnmatch.fnmatch(case.id, only) or fnmatch.fnmatch(case.name, only):
                             cases.append(case)
     return cases
@@ -178,6 +185,11 @@ def _scene(case: Case, extra: dict):
             raise SceneError(f"override {path}", value, f"does not fit the scene {case.scene_file.name}") from None
     data.setdefault("render", {})["shading"] = case.shading
     return scene_from_dict(data, base_dir=case.scene_file.parent, name=case.scene_file.stem)
+
+
+def case_scene(case: Case, *, reference: bool = False):
+    """The scene of ``case`` (with the case's ``reference_overrides`` when ``reference``)."""
+    return _scene(case, case.reference_overrides if reference else {})
 
 
 # ---- running and judging ---------------------------------------------------------------
