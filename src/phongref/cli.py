@@ -186,3 +186,68 @@ def _run_one(case):
     from .validate import run_case
 
     return run_case(case, keep_images=True)
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
+              show_default=True, help="The backend that renders the reference.")
+@click.option("--encoding", type=click.Choice(["auto", "linear", "srgb"]), default="auto", show_default=True,
+              help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
+@click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
+              help="Override a threshold (default ssim=0.99 and iou=0.99); repeatable.")
+@click.option("--diagnose", is_flag=True, help="Try the known convention mistakes and rank them.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Write the HTML report here (a failing comparison is diagnosed in it).")
+@click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file):
+    """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
+
+    Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input.
+    """
+    import json
+    import time
+
+    from . import load_scene
+    from .comparison import compare_image, thresholds_with
+
+    t0 = time.perf_counter()
+    scene = load_scene(scene_file)
+    c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
+                      diagnose=diagnose, encoding=encoding)
+    if out_dir is not None and not c.passed:
+        c = c.with_diagnosis(scene)
+    m = c.metrics
+    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
+               + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb", "iou")))
+    for d in c.diagnosis:
+        click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
+                   f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
+                   f"{100 * d.explained:.1f} % of the squared difference)")
+    if c.diagnosed and not c.diagnosis:
+        click.echo("  diagnosis: no known mistake explains a difference")
+    if json_file:
+        json_file.parent.mkdir(parents=True, exist_ok=True)
+        json_file.write_text(json.dumps(c.as_json(), indent=1))
+    if out_dir is not None:
+        from .report import write_report
+
+        index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
+                             out_dir, seconds=time.perf_counter() - t0, normal_rows=[])
+        click.echo(f"report: {index}")
+    click.echo("PASS" if c.passed else "FAIL: " + "; ".join(c.failures))
+    sys.exit(0 if c.passed else 1)
+
+
+@main.command("export-suite")
+@click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--only", metavar="PATTERN", help="Export only cases whose id or name matches this glob.")
+def export_suite(out_dir, suites, only):
+    """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
+    from .export import export_suite as export
+
+    progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
+    index = export(out_dir, suites or None, only=only, progress=progress)
+    click.echo(f"wrote {index}")

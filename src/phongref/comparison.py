@@ -36,7 +36,7 @@ from .metrics import LSB, compare
 from .scene import Scene
 
 __all__ = ["compare_image", "diagnose_image", "measure", "Comparison", "Diagnosis", "DEFAULT_THRESHOLDS", "DIAGNOSES",
-           "REFERENCES", "METRICS", "parse_threshold", "MIN_EXPLAINED"]
+           "REFERENCES", "METRICS", "parse_threshold", "thresholds_with", "MIN_EXPLAINED"]
 
 #: Thresholds for a renderer that is not phongref: structure, and coverage (other fill rules
 #: legitimately differ at silhouettes, so not every pixel must match).
@@ -82,6 +82,16 @@ def parse_threshold(text: str) -> tuple[str, float]:
     if not math.isfinite(v):
         raise SceneError(f"threshold {metric}", value, "must be finite")
     return metric, v
+
+
+def thresholds_with(overrides) -> dict:
+    """:data:`DEFAULT_THRESHOLDS` updated by ``overrides`` (``"METRIC=VALUE"`` texts or a dict)."""
+    out = dict(DEFAULT_THRESHOLDS)
+    if isinstance(overrides, dict):
+        out.update(_check_thresholds(overrides))
+    else:
+        out.update(parse_threshold(t) for t in overrides)
+    return out
 
 
 def _check_thresholds(thresholds) -> dict:
@@ -152,11 +162,8 @@ class Diagnosis:
     detail: str = ""
 
     def as_json(self) -> dict:
-        d = {"causes": list(self.causes), "metrics": _json_metrics(self.metrics), "explains": self.explains,
-             "explained": round(self.explained, 6)}
-        if self.detail:
-            d["detail"] = self.detail
-        return d
+        return {"causes": list(self.causes), "metrics": _json_metrics(self.metrics), "explains": self.explains,
+                "explained": round(self.explained, 6), "detail": self.detail}
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,10 +194,36 @@ class Comparison:
     failures: tuple[str, ...]
     diagnosis: tuple[Diagnosis, ...] = ()
     maps: dict = field(default_factory=dict, repr=False)
+    candidate: LoadedImage | None = field(default=None, repr=False)
+    diagnosed: bool = False
 
     @property
     def passed(self) -> bool:
         return not self.failures
+
+    def with_diagnosis(self, scene: Scene) -> "Comparison":
+        """This comparison with its diagnosis (:func:`diagnose_image`) filled in."""
+        if self.diagnosed:
+            return self
+        entries = diagnose_image(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds)
+        return replace(self, diagnosis=entries, diagnosed=True)
+
+    def case_result(self, *, shading: str, seconds: float = 0.0):
+        """A :class:`~phongref.validate.CaseResult` for the HTML report, the candidate labelled by its file name."""
+        from .validate import CaseResult
+
+        m = self.metrics
+        r = CaseResult(id=f"{self.scene}/{shading}/{self.reference}", name=self.scene, group="compare",
+                       scene=self.scene, shading=shading, reference=self.reference, threshold=self.thresholds,
+                       reason=f"{self.image} (read as {self.encoding}) against phongref's {self.reference} reference, "
+                              "under the thresholds for a renderer that is not phongref.",
+                       passed=self.passed, failures=list(self.failures), seconds=seconds, label=self.image,
+                       diagnosis=[d.as_json() for d in self.diagnosis],
+                       images={"test": self.maps["candidate"], "reference": self.maps["reference"],
+                               "error": self.maps["error"], "ssim": self.maps["ssim"]})
+        for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
+            setattr(r, k, m.get(k))
+        return r
 
     def as_json(self) -> dict:
         return {"scene": self.scene, "image": self.image, "reference": self.reference, "encoding": self.encoding,
@@ -453,4 +486,4 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     maps = {"candidate": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     return Comparison(scene=name or scene.name, image=cand.source, reference=reference, encoding=cand.encoding, bits=cand.bits,
                       metrics={k: v for k, v in m.items() if not k.endswith("_map")}, thresholds=thresholds,
-                      failures=failures, diagnosis=entries, maps=maps)
+                      failures=failures, diagnosis=entries, maps=maps, candidate=cand, diagnosed=diagnose)

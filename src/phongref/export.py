@@ -279,7 +279,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     t0 = time.perf_counter()
     path = candidate_file(candidates, case)
     if path is None:
-        result.failures = [f"missing: {Path(candidates) / case.name / (case.shading + '.png')}"]
+        result.error = f"missing: {Path(candidates) / case.name / (case.shading + '.png')}"
+        result.failures = [result.error]
         result.label = "missing"
         result.seconds = time.perf_counter() - t0
         return result

@@ -140,6 +140,8 @@ def _plot_mach(results, out: Path):
 
 
 def _plot_normals(rows, out: Path):
+    if not rows:  # a report without the normal study (compare, validate --candidates)
+        return None
     plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
         for w in ("uniform", "area", "angle"):
@@ -197,7 +199,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         if path is not None:
             plots.append({"title": title, "file": f"img/{path.name}"})
     orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
-              for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+              for s in ("sphere", "torus") for w in ("uniform", "area", "angle")] if normal_rows else []
     stress_breaks = []
     if stress:
         table = {}
