@@ -65,7 +65,7 @@ DIAGNOSES = {
 }
 #: An entry is listed when its correction removes at least this fraction of the squared difference.
 MIN_EXPLAINED = 0.25
-#: Pairs are formed from this many of the best single causes.
+#: Besides the best single cause with every other, pairs are formed among this many best singles.
 PAIR_POOL = 4
 
 
@@ -253,14 +253,23 @@ class _Fix:
     candidate: Callable[[LoadedImage], LoadedImage] | None = None
     scene: Callable[[Scene], Scene] | None = None
 
+    @property
+    def scene_key(self) -> tuple:
+        """Names the reference this fix renders (image-space parts share their partner's render)."""
+        return self.causes + (self.detail,) if self.scene is not None and self.candidate is None else self._key
+
+    _key: tuple = ()
+
     def __add__(self, other: "_Fix") -> "_Fix":
         def chain(f, g):
             if f is None or g is None:
                 return f or g
             return lambda x: g(f(x))
 
+        key = tuple(k for f in (self, other) if f.scene is not None for k in f.scene_key)
         return _Fix(self.causes + other.causes, "; ".join(d for d in (self.detail, other.detail) if d),
-                    self.touches | other.touches, chain(self.candidate, other.candidate), chain(self.scene, other.scene))
+                    self.touches | other.touches, chain(self.candidate, other.candidate), chain(self.scene, other.scene),
+                    key)
 
 
 def _render_changes(**changes) -> Callable[[Scene], Scene]:
@@ -380,7 +389,8 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     Returns
     -------
     tuple of Diagnosis
-        Single causes, then pairs formed from the :data:`PAIR_POOL` best singles; an entry is
+        Single causes, then pairs: the best single with each other, and the :data:`PAIR_POOL`
+        best singles among themselves; an entry is
         listed when it removes at least :data:`MIN_EXPLAINED` of the squared difference, a pair
         only when it also halves what its best member leaves. Best first: entries that explain
         (the corrected comparison meets the thresholds) before those that do not, then by the
@@ -400,7 +410,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         cand = fix.candidate(candidate) if fix.candidate else candidate
         ref = reference
         if fix.scene is not None:
-            key = (fix.causes, fix.detail)
+            key = fix.scene_key
             if key not in renders:
                 renders[key] = render(fix.scene(scene))
             ref = renders[key]
@@ -415,14 +425,15 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
             best[cause] = t
     singles = sorted(best.values(), key=lambda t: t.mse)
     tries = [t for t in singles if t.explained >= MIN_EXPLAINED]
-    pool = [t for t in singles if t.explained > 0][:PAIR_POOL]
-    for i, a in enumerate(pool):
-        for b in pool[i + 1:]:
-            if a.fix.touches & b.fix.touches:
-                continue
-            t = attempt(a.fix + b.fix)
-            if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
-                tries.append(t)
+    # pairs: the best single with every other, and the next best among themselves
+    pairs = [(singles[0], b) for b in singles[1:]] if singles else []
+    pairs += [(a, b) for i, a in enumerate(singles[1:PAIR_POOL]) for b in singles[i + 2:PAIR_POOL]]
+    for a, b in pairs:
+        if a.fix.touches & b.fix.touches:
+            continue
+        t = attempt(a.fix + b.fix)
+        if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
+            tries.append(t)
     entries = []
     for t in tries:
         m = measure(t.candidate, t.reference, scene.render.background)

@@ -1,0 +1,305 @@
+"""Image I/O, `phongref compare` and the diagnosis of convention mistakes (issue: check your own renderer)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject, render
+from phongref.cli import main
+from phongref.comparison import DEFAULT_THRESHOLDS, DIAGNOSES, compare_image, parse_threshold, thresholds_with
+from phongref.imageio import (decode, encode, from_array, load_image, png_tags, read_image, save_exr, save_npy,
+                              save_png, srgb_decode, srgb_encode, to_uint8)
+from phongref.meshes import Mesh
+from phongref.normals import vertex_normals
+
+#: A phongref-made candidate is exact up to its file's quantization: hold it to every pixel.
+STRICT = {**DEFAULT_THRESHOLDS, "within_1lsb": 0.99}
+
+SCENE_TOML = """
+[camera]
+eye = [0.0, 0.3, 3.0]
+fov_y = 45.0
+width = 64
+height = 64
+[render]
+shading = "phong"
+[[lights]]
+kind = "point"
+position = [1.5, 2.5, 1.0]
+ambient = [0.3, 0.3, 0.3]
+diffuse = [0.9, 0.85, 0.8]
+[[objects]]
+mesh = { generator = "icosphere", subdivisions = 1 }
+normals = "angle"
+[objects.material]
+ambient = [0.2, 0.1, 0.05]
+diffuse = [0.8, 0.4, 0.2]
+specular = [0.6, 0.6, 0.6]
+shininess = 12.0
+"""
+
+
+def make(*, normals="angle", light=(1.5, 2.5, 1.0), mesh=None, **render_settings) -> Scene:
+    """The scene of SCENE_TOML in Python, with changes: coloured (so channel order shows), coarse, 64²."""
+    obj = SceneObject(mesh=mesh or {"generator": "icosphere", "subdivisions": 1}, normals=normals,
+                      material=Material(ambient=(0.2, 0.1, 0.05), diffuse=(0.8, 0.4, 0.2), specular=(0.6, 0.6, 0.6),
+                                        shininess=12.0))
+    L = Light(kind="point", position=light, ambient=(0.3, 0.3, 0.3), diffuse=(0.9, 0.85, 0.8))
+    return Scene(camera=Camera(eye=(0.0, 0.3, 3.0), width=64, height=64, fov_y=45.0),
+                 render=RenderSettings(**render_settings), lights=(L,), objects=(obj,))
+
+
+def untagged_png(path, stored: np.ndarray):
+    """What most renderers write: 8-bit values with no colour tag (Pillow adds none)."""
+    from PIL import Image
+
+    Image.fromarray(np.round(np.clip(stored, 0, 1) * 255).astype(np.uint8)).save(path)
+    return path
+
+
+# ---- image I/O ----------------------------------------------------------------------------
+
+def test01_transfer_functions_closed_form():
+    assert srgb_encode(np.array(0.0031308)) == pytest.approx(0.04045, abs=1e-5)
+    assert srgb_encode(np.array(1.0)) == pytest.approx(1.0)
+    assert srgb_decode(np.array(0.5)) == pytest.approx(((0.5 + 0.055) / 1.055) ** 2.4)
+    x = np.linspace(0, 1, 101)
+    np.testing.assert_allclose(srgb_decode(srgb_encode(x)), x, atol=1e-12)
+    np.testing.assert_allclose(encode(x, "gamma 2.2"), x ** (1 / 2.2))
+    np.testing.assert_allclose(decode(encode(x, "gamma 2.2"), "gamma 2.2"), x, atol=1e-12)
+    assert to_uint8(np.full((1, 1, 3), 0.5))[0, 0, 0] == 128
+    assert to_uint8(np.full((1, 1, 3), 0.5), srgb=True)[0, 0, 0] == 188
+
+
+@pytest.mark.parametrize("encoding", ["srgb", "linear", "gamma 1.8"])
+@pytest.mark.parametrize("bits", [8, 16])
+def test02_png_is_tagged_and_reads_back(tmp_path, encoding, bits):
+    x = np.random.default_rng(1).random((5, 7, 3)).astype(np.float32)
+    p = save_png(x, tmp_path / "x.png", encoding=encoding, bits=bits)
+    tags = png_tags(p.read_bytes())
+    assert tags["bits"] == bits and tags["srgb"] == (encoding == "srgb")
+    assert tags["gamma"] == pytest.approx({"srgb": 0.45455, "linear": 1.0, "gamma 1.8": 1 / 1.8}[encoding], abs=1e-5)
+    img = read_image(p)
+    assert img.encoding == encoding and img.bits == bits and img.pixels.shape == (5, 7, 3)
+    # half a code of the stored values, as linear values (the sRGB curve is steepest at 1)
+    step = 0.5 / ((1 << bits) - 1) * (2.5 if encoding != "linear" else 1.0)
+    assert np.abs(img.pixels - x).max() <= step
+
+
+def test03_untagged_png_is_srgb_alpha_ignored_grey_expanded(tmp_path):
+    from PIL import Image
+
+    x = np.random.default_rng(2).random((4, 6, 3))
+    codes = np.round(srgb_encode(x) * 255).astype(np.uint8)
+    Image.fromarray(np.dstack([codes, np.full((4, 6), 9, np.uint8)])).save(tmp_path / "rgba.png")
+    img = read_image(tmp_path / "rgba.png")
+    assert img.encoding == "srgb" and img.bits == 8
+    np.testing.assert_allclose(img.pixels, srgb_decode(codes / 255.0), atol=1e-6)
+    # --encoding linear overrides the tags: the stored values as they are
+    np.testing.assert_allclose(load_image(tmp_path / "rgba.png", encoding="linear"), codes / 255.0, atol=1e-6)
+    Image.fromarray(codes[..., 0]).save(tmp_path / "grey.png")
+    grey = load_image(tmp_path / "grey.png")
+    assert grey.shape == (4, 6, 3) and np.all(grey[..., 0] == grey[..., 2])
+
+
+def test04_exr_and_npy_are_linear(tmp_path):
+    x = np.random.default_rng(3).random((6, 5, 3)).astype(np.float32)
+    np.testing.assert_array_equal(load_image(save_exr(x, tmp_path / "x.exr")), x)
+    np.testing.assert_array_equal(load_image(save_npy(x, tmp_path / "x.npy")), x)
+    assert read_image(tmp_path / "x.exr").bits is None
+
+
+def test05_bad_images_name_the_problem(tmp_path):
+    with pytest.raises(SceneError, match="cannot be read"):
+        load_image(tmp_path / "none.png")
+    (tmp_path / "x.jpg").write_bytes(b"x")
+    with pytest.raises(SceneError, match="unknown image format"):
+        load_image(tmp_path / "x.jpg")
+    np.save(tmp_path / "nan.npy", np.full((2, 2, 3), np.nan, np.float32))
+    with pytest.raises(SceneError, match="finite"):
+        load_image(tmp_path / "nan.npy")
+    np.save(tmp_path / "flat.npy", np.zeros((2, 2), np.float32))
+    with pytest.raises(SceneError, match=r"\[H, W, 3\]"):
+        load_image(tmp_path / "flat.npy")
+    with pytest.raises(SceneError, match="encoding"):
+        load_image(tmp_path / "flat.npy", encoding="rec709")
+
+
+# ---- compare ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    p = tmp_path_factory.mktemp("scene") / "ball.toml"
+    p.write_text(SCENE_TOML)
+    return p
+
+
+def test06_phongref_render_in_every_format_passes_compare(tmp_path, scene_file):
+    from phongref import load_scene
+
+    img = render(load_scene(scene_file))
+    files = [save_png(img, tmp_path / "srgb.png"), save_png(img, tmp_path / "linear.png", encoding="linear"),
+             save_png(img, tmp_path / "srgb16.png", bits=16), save_exr(img, tmp_path / "x.exr"),
+             save_npy(img, tmp_path / "x.npy")]
+    for f in files:
+        out = CliRunner().invoke(main, ["compare", str(scene_file), str(f), "--json", str(tmp_path / "c.json")])
+        assert out.exit_code == 0, (f.name, out.output)
+        data = json.loads((tmp_path / "c.json").read_text())
+        assert set(data) >= {"scene", "image", "reference", "encoding", "metrics", "thresholds", "passed", "diagnosis"}
+        assert set(data["metrics"]) == {"ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou"}
+        assert data["passed"] and data["image"] == f.name
+        # an exact renderer scores 100 % within one code of its own encoding
+        assert data["metrics"]["within_1lsb"] == 1.0 and data["metrics"]["iou"] == 1.0
+
+
+def test07_srgb_png_read_as_linear_fails_and_is_named(tmp_path, scene_file):
+    from phongref import load_scene
+
+    p = save_png(render(load_scene(scene_file)), tmp_path / "c.png")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(p), "--encoding", "linear", "--diagnose",
+                                    "--json", str(tmp_path / "c.json")])
+    assert out.exit_code == 1, out.output
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert data["encoding"] == "linear" and not data["passed"] and data["metrics"]["ssim"] < 0.99
+    first = data["diagnosis"][0]
+    assert first["causes"] == ["srgb_vs_linear"] and first["explains"]
+
+
+def test08_bad_input_exits_2_with_one_line(tmp_path, scene_file):
+    small = save_png(np.zeros((32, 64, 3)), tmp_path / "small.png")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(small)])
+    assert out.exit_code == 2 and "64×32" in out.output and "64×64" in out.output
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(small), "--threshold", "ssim"])
+    assert out.exit_code == 2 and "METRIC=VALUE" in out.output
+    with pytest.raises(SceneError, match="reference"):
+        compare_image(make(), np.zeros((64, 64, 3)), reference="blender")
+    assert parse_threshold("flip=0.05") == ("flip", 0.05)
+    assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99}
+
+
+def test09_blank_candidate_never_passes():
+    c = compare_image(make(), np.zeros((64, 64, 3)), thresholds={"ssim": 0.0})
+    assert not c.passed and any("blank" in f for f in c.failures)
+
+
+def test10_report_labels_the_candidate_and_shows_the_diagnosis(tmp_path, scene_file):
+    from phongref import load_scene
+
+    p = save_png(render(load_scene(scene_file))[::-1], tmp_path / "upside-down.png")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(p), "--out", str(tmp_path / "rep")])
+    assert out.exit_code == 1 and "flipped_vertically: explains" in out.output
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert "upside-down.png" in html and "flipped_vertically" in html
+    results = json.loads((tmp_path / "rep" / "results.json").read_text())
+    assert results["cases"][0]["label"] == "upside-down.png"
+    assert results["cases"][0]["diagnosis"][0]["causes"] == ["flipped_vertically"]
+
+
+# ---- the diagnosis: each mistake, made by phongref, is named first -----------------------------
+
+def _objects(scene, **changes):
+    return replace(scene, objects=tuple(replace(o, **changes) for o in scene.objects))
+
+
+def _inverted_normals(scene):
+    """The candidate's normals point inwards: its vertex normals negated (the seed's cross product)."""
+    from phongref.geometry import object_mesh
+
+    m = object_mesh(scene.objects[0], scene.base_dir, "objects[0]")
+    N = -vertex_normals(m.vertices, m.faces, weighting="angle")
+    return _objects(scene, mesh=Mesh(m.vertices, m.faces, N, None, "inverted"), normals="file")
+
+
+# id → (the scene asked for, what the candidate rendered instead, how the candidate stored it)
+IMAGE_SPACE = {
+    "srgb_vs_linear": (make(), None, lambda p, img: untagged_png(p, img)),
+    "gamma_2_2": (make(), None, lambda p, img: untagged_png(p, encode(img, "gamma 2.2"))),
+    "flipped_vertically": (make(), None, lambda p, img: save_png(img[::-1], p)),
+    "bgr_order": (make(), None, lambda p, img: save_png(img[..., ::-1], p)),
+}
+MODEL = {
+    "blinn_vs_phong": (make(), lambda s: s.with_render(specular="blinn")),
+    "phong_vs_blinn": (make(specular="blinn"), lambda s: s.with_render(specular="phong")),
+    "missing_highlight_guard": (make(light=(0.0, 3.0, -2.0)), lambda s: s.with_render(highlight_guard=False)),
+    "not_renormalized": (make(), lambda s: s.with_render(renormalize=False)),
+    "gouraud_for_phong": (make(), lambda s: s.with_render(shading="gouraud")),
+    "phong_for_gouraud": (make(shading="gouraud"), lambda s: s.with_render(shading="phong")),
+    "inverted_normals": (make(), _inverted_normals),
+    "other_normal_weighting": (make(mesh={"generator": "torus", "rows": 6, "cols": 10}),
+                               lambda s: _objects(s, normals="uniform")),
+}
+
+
+@pytest.mark.parametrize("cause", sorted(IMAGE_SPACE))
+def test11_image_space_mistake_is_named_first(tmp_path, cause):
+    scene, _, store = IMAGE_SPACE[cause]
+    path = store(tmp_path / "c.png", render(scene))
+    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
+    assert not c.passed
+    assert c.diagnosis[0].causes == (cause,) and c.diagnosis[0].explains, c.diagnosis
+
+
+@pytest.mark.parametrize("cause", sorted(MODEL))
+def test12_model_mistake_is_named_first(tmp_path, cause):
+    scene, mistake = MODEL[cause]
+    path = save_png(render(mistake(scene)), tmp_path / "c.png")
+    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
+    assert not c.passed
+    assert c.diagnosis[0].causes == (cause,) and c.diagnosis[0].explains, c.diagnosis
+
+
+def test13_pair_srgb_and_blinn_is_named_first(tmp_path):
+    scene = make()
+    path = untagged_png(tmp_path / "c.png", render(scene.with_render(specular="blinn")))
+    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
+    assert not c.passed
+    assert set(c.diagnosis[0].causes) == {"srgb_vs_linear", "blinn_vs_phong"} and c.diagnosis[0].explains
+    assert not any(d.explains for d in c.diagnosis if len(d.causes) == 1)
+
+
+def test14_pair_flip_and_bgr(tmp_path):
+    scene = make()
+    path = save_png(render(scene)[::-1, :, ::-1], tmp_path / "c.png")
+    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
+    assert set(c.diagnosis[0].causes) == {"flipped_vertically", "bgr_order"} and c.diagnosis[0].explains
+
+
+@pytest.mark.parametrize("store", ["srgb", "linear", "float"])
+def test15_correct_candidate_has_nothing_to_explain(tmp_path, store):
+    scene = make()
+    img = render(scene)
+    cand = img if store == "float" else save_png(img, tmp_path / "c.png", encoding=store)
+    c = compare_image(scene, cand, thresholds=STRICT, diagnose=True)
+    assert c.passed and c.diagnosis == ()
+
+
+def test16_the_seeds_shaders_are_blinn_without_the_guard():
+    """The seed's Gouraud vertex shader on a scene asking for Phong specular with the guard.
+
+    Its constants (ca = 0.2, p = 16, cr for ambient and diffuse, cl for diffuse and specular)
+    are written into the scene, so only the conventions it really changes remain.
+    """
+    cr, cl = (0.7, 0.35, 0.2), (0.9, 0.85, 0.8)
+    scene = Scene(camera=Camera(width=64, height=64, fov_y=45.0),
+                  render=RenderSettings(shading="gouraud", specular="phong", highlight_guard=True),
+                  lights=(Light(kind="point", position=(0.0, 3.0, -2.0), ambient=(0.2,) * 3, diffuse=cl, specular=cl),),
+                  objects=(SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                                       material=Material(ambient=cr, diffuse=cr, specular=(1.0,) * 3, shininess=16.0)),))
+    seed = render(scene, backend="pyrender-seed")
+    c = compare_image(scene, from_array(seed, bits=8), diagnose=True)
+    assert not c.passed
+    first = c.diagnosis[0]
+    assert set(first.causes) == {"blinn_vs_phong", "missing_highlight_guard"} and first.explains, c.diagnosis
+    assert not any(d.explains for d in c.diagnosis[1:] if len(d.causes) == 1)
+
+
+def test17_vocabulary_is_the_issues():
+    assert set(DIAGNOSES) == {
+        "srgb_vs_linear", "gamma_2_2", "flipped_vertically", "bgr_order", "half_pixel_offset", "blinn_vs_phong",
+        "phong_vs_blinn", "missing_highlight_guard", "not_renormalized", "gouraud_for_phong", "phong_for_gouraud",
+        "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting"}
