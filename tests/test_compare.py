@@ -232,6 +232,10 @@ MODEL = {
     "inverted_normals": (make(), _inverted_normals),
     "other_normal_weighting": (make(mesh={"generator": "torus", "rows": 6, "cols": 10}),
                                lambda s: _objects(s, normals="uniform")),
+    "half_pixel_offset": (make(), lambda s: s.with_render(pixel_offset=0.0)),
+    "flat_at_vertex": (make(shading="flat"), lambda s: s.with_render(flat_at="last")),
+    "inverse_square_falloff": (make(), lambda s: replace(s, lights=tuple(replace(L, falloff="inverse_square")
+                                                                          for L in s.lights))),
 }
 
 
@@ -303,3 +307,7 @@ def test17_vocabulary_is_the_issues():
         "srgb_vs_linear", "gamma_2_2", "flipped_vertically", "bgr_order", "half_pixel_offset", "blinn_vs_phong",
         "phong_vs_blinn", "missing_highlight_guard", "not_renormalized", "gouraud_for_phong", "phong_for_gouraud",
         "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting"}
+
+
+def test18_every_id_has_an_injection_test():
+    assert set(IMAGE_SPACE) | set(MODEL) == set(DIAGNOSES)

@@ -288,6 +288,12 @@ def _normals_needed(scene: Scene) -> bool:
     return requirements(scene).normals
 
 
+def _positions_needed(scene: Scene) -> bool:
+    from .geometry import requirements
+
+    return requirements(scene).positions
+
+
 def _with_objects(scene: Scene, fn) -> Scene:
     return replace(scene, objects=tuple(fn(i, o) for i, o in enumerate(scene.objects)))
 
@@ -319,7 +325,7 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
     add("flipped_vertically", {"rows"}, candidate=lambda c: c.transformed(lambda a: a[::-1]))
     add("bgr_order", {"channels"}, candidate=lambda c: c.transformed(lambda a: a[..., ::-1]))
     # ---- the model ----
-    if getattr(r, "pixel_offset", None) == 0.5:
+    if r.pixel_offset == 0.5:
         add("half_pixel_offset", {"pixel_offset"}, scene=_render_changes(pixel_offset=0.0))
     normals = _normals_needed(scene)
     if normals and _specular_needed(scene):
@@ -335,7 +341,7 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
         add("gouraud_for_phong", {"shading"}, scene=_render_changes(shading="gouraud"))
     if r.shading == "gouraud":
         add("phong_for_gouraud", {"shading"}, scene=_render_changes(shading="phong"))
-    if r.shading == "flat" and getattr(r, "flat_at", None) == "centroid":
+    if r.shading == "flat" and r.flat_at == "centroid" and _positions_needed(scene):
         for corner in ("first", "last"):
             add("flat_at_vertex", {"flat_at"}, corner, scene=_render_changes(flat_at=corner))
     if normals:
@@ -343,7 +349,7 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
                    if r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle")}
         if winding:
             add("inverted_normals", {"normals", "cull"}, scene=lambda s, w=frozenset(winding): _inverted(s, set(w)))
-    if normals and any(L.kind == "point" and getattr(L, "falloff", None) == "none" for L in scene.lights):
+    if normals and any(L.kind == "point" and L.falloff == "none" for L in scene.lights):
         def falloff(s):
             return replace(s, lights=tuple(replace(L, falloff="inverse_square") if L.kind == "point" else L
                                            for L in s.lights))

@@ -156,7 +156,7 @@ def _mtl_text(materials) -> str:
 
 def _conventions(scene: Scene) -> dict:
     r = scene.render
-    offset = getattr(r, "pixel_offset", 0.5)
+    offset = r.pixel_offset
     return {
         "pixel_centre": f"pixel (i, j) is sampled at window coordinates (i + {offset:g}, j + {offset:g})",
         "pixel_offset": offset,
@@ -181,15 +181,20 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
     from .camera import projection_matrix, view_matrix
     from .geometry import assemble, requirements
     from .imageio import save_exr, save_png
-    from .references import split_objects
 
     folder.mkdir(parents=True, exist_ok=True)
     needs = replace(requirements(scene), vertex_normals=True)  # the pack always carries normals
     geo = assemble(scene, needs)
     meshes = []
-    for i, (V, F, N) in enumerate(split_objects(geo)):
+    for i in range(len(scene.objects)):
+        F = geo.faces[geo.face_object == i]
+        used = np.unique(F)
+        local = np.full(len(geo.vertices), -1, dtype=np.int64)
+        local[used] = np.arange(len(used))
+        slot = int(geo.face_material[geo.face_object == i][0])
         name = f"object-{i}.obj"
-        (folder / name).write_text(_obj_text(V, F, N, f"material-{i}"), encoding="utf-8")
+        text = _obj_text(geo.vertices[used], local[F], geo.normals[used], f"material-{slot}")
+        (folder / name).write_text(text, encoding="utf-8")
         meshes.append(name)
     (folder / "materials.mtl").write_text(_mtl_text(geo.materials), encoding="utf-8")
     (folder / "scene.toml").write_text(scene_toml(scene, meshes), encoding="utf-8")
@@ -202,8 +207,8 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
         "camera": _plain(cam), "render": _plain(scene.render), "conventions": _conventions(scene),
         "lights": [_plain(L) for L in scene.lights],
         "materials": [_plain(m) for m in geo.materials],
-        "objects": [{"mesh": m, "material": i, "triangles": int(np.sum(geo.face_object == i))}
-                    for i, m in enumerate(meshes)],
+        "objects": [{"mesh": m, "material": int(geo.face_material[geo.face_object == i][0]),
+                     "triangles": int(np.sum(geo.face_object == i))} for i, m in enumerate(meshes)],
     }
     (folder / "scene.json").write_text(json.dumps(info, indent=1), encoding="utf-8")
     image = render(scene) if reference is None else reference

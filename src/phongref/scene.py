@@ -44,6 +44,9 @@ LIGHT_KINDS = ("point", "directional")
 NORMALS = ("file", "face", "uniform", "area", "angle", "analytic")
 CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
+FLAT_AT = ("centroid", "first", "last")
+PIXEL_OFFSETS = (0.5, 0.0)
+FALLOFFS = ("none", "inverse_square")
 
 
 # ---- field checks (each names the field and the value) ----------------------
@@ -150,7 +153,12 @@ class RenderSettings:
     framebuffer) and ``highlight_guard`` (spec = 0 where n·l ≤ 0; the seed's own
     shaders have no such guard, so their equivalent setting switches it off) and
     ``depth`` (the depth-test quantity: ``"standard"`` window z, ``"reversed"``
-    near/w with greater winning, ``"linear"`` eye depth w).
+    near/w with greater winning, ``"linear"`` eye depth w). Two conventions other renderers
+    choose differently, modelled so that their images can be explained (``phongref compare
+    --diagnose``): ``flat_at`` (where flat shading evaluates the model: ``"centroid"``, or the
+    triangle's ``"first"`` / ``"last"`` vertex, always with the face normal) and
+    ``pixel_offset`` (where a sample lies in its pixel: ``0.5`` its centre, ``0.0`` its
+    top-left corner).
     """
 
     shading: str = "phong"
@@ -164,6 +172,8 @@ class RenderSettings:
     clamp: bool = True
     highlight_guard: bool = True
     depth: str = "standard"
+    flat_at: str = "centroid"
+    pixel_offset: float = 0.5
 
     def __post_init__(self):
         p = "render"
@@ -179,6 +189,11 @@ class RenderSettings:
         set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
         set_(self, "highlight_guard", _bool(f"{p}.highlight_guard", self.highlight_guard))
         set_(self, "depth", _choice(f"{p}.depth", self.depth, DEPTHS))
+        set_(self, "flat_at", _choice(f"{p}.flat_at", self.flat_at, FLAT_AT))
+        offset = check_number(f"{p}.pixel_offset", self.pixel_offset)
+        if offset not in PIXEL_OFFSETS:
+            raise SceneError(f"{p}.pixel_offset", self.pixel_offset, "expected 0.5 (pixel centres) or 0.0 (corners)")
+        set_(self, "pixel_offset", offset)
 
 
 @dataclass(frozen=True)
@@ -186,7 +201,9 @@ class Light:
     """A point light (``position``) or a directional light (``direction`` it travels).
 
     ``ambient``, ``diffuse`` and ``specular`` are La, Ld and Ls (linear RGB).
-    No distance attenuation.
+    ``falloff``: ``"none"`` (no distance attenuation, the default) or, for a point light,
+    ``"inverse_square"`` (its diffuse and specular terms scaled by 1/d², d the distance from
+    the light to the surface point; the ambient term is not).
     """
 
     kind: str = "point"
@@ -195,6 +212,7 @@ class Light:
     ambient: tuple[float, float, float] = (0.0, 0.0, 0.0)
     diffuse: tuple[float, float, float] = (1.0, 1.0, 1.0)
     specular: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    falloff: str = "none"
     where: str = field(default="light", compare=False, repr=False)
 
     def __post_init__(self):
@@ -213,6 +231,9 @@ class Light:
                 raise SceneError(f"{p}.direction", self.direction, "is the zero vector")
         for name in ("ambient", "diffuse", "specular"):
             set_(self, name, _vec3(f"{p}.{name}", getattr(self, name), nonneg=True))
+        set_(self, "falloff", _choice(f"{p}.falloff", self.falloff, FALLOFFS))
+        if self.falloff != "none" and self.kind != "point":
+            raise SceneError(f"{p}.falloff", self.falloff, "only a point light has a distance to fall off with")
 
 
 @dataclass(frozen=True)

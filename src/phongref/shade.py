@@ -3,7 +3,9 @@
     I = Ra·ΣLa + Σ_lights [ Rd·Ld·max(0, n·l) + Rs·Ls·spec ]
     spec = max(0, v·r)^α, r = 2(n·l)n − l        ("phong")
          = max(0, n·h)^α, h = normalize(l + v)    ("blinn")
-    spec = 0 where n·l ≤ 0;  x^0 = 1;  no attenuation, no shadows, linear colour.
+    spec = 0 where n·l ≤ 0;  x^0 = 1;  no shadows, linear colour;
+    no attenuation unless a point light asks for ``falloff = "inverse_square"``
+    (its diffuse and specular terms · 1/d²).
 
 Only what the scene needs is traced into the kernel: a term whose coefficient
 products are all zero, a light with nothing to add, positions where no light
@@ -118,14 +120,20 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
     for light, (want_d, want_s) in zip(scene.lights, needs.lights):
         if not (want_d or want_s):
             continue
+        att = None
         if light.kind == "point":
-            l = normalize_safe(T, vec3(T, light.position) - p)
+            to_light = vec3(T, light.position) - p
+            l = normalize_safe(T, to_light)
+            if light.falloff == "inverse_square":  # 1/d², and 0 (not Inf) at the light itself
+                d2 = dr.dot(to_light, to_light)
+                att = dr.select(d2 > 0, 1.0 / dr.select(d2 > 0, d2, 1.0), 0.0)
         else:
             d = np.asarray(light.direction, dtype=np.float64)
             l = vec3(T, -d / np.linalg.norm(d))
         ndl = dr.dot(n, l)
         if want_d:
-            colour += mat.diffuse * vec3(T, light.diffuse) * dr.maximum(ndl, 0.0)
+            d = dr.maximum(ndl, 0.0)
+            colour += mat.diffuse * vec3(T, light.diffuse) * (d if att is None else d * att)
         if want_s:
             if ctx.specular == "phong":
                 x = dr.dot(v, 2.0 * ndl * n - l)
@@ -134,6 +142,8 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
             s = _pow(T, x, mat.shininess)
             if ctx.highlight_guard:
                 s = dr.select(ndl > 0, s, 0.0)
+            if att is not None:
+                s = s * att
             colour += mat.specular * vec3(T, light.specular) * s
     return colour
 
@@ -162,11 +172,14 @@ def interpolate(T: Types, attr, faces, surface):
 
 
 def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
-    # once per polygon: at the centroid, with the CCW face normal
+    # once per polygon: at the centroid (or the corner render.flat_at names), with the CCW face normal
     needs = ctx.needs
     p0, p1, p2 = (dr.gather(T.Array3, dg.vertices, f) for f in dg.faces)
     n = normalize_safe(T, dr.cross(p1 - p0, p2 - p0)) if needs.normals else None
-    c = (p0 + p1 + p2) * (1.0 / 3.0) if needs.positions else None
+    c = None
+    if needs.positions:
+        at = ctx.scene.render.flat_at
+        c = p0 if at == "first" else p2 if at == "last" else (p0 + p1 + p2) * (1.0 / 3.0)
     per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material))
     return dr.gather(T.Array3, per_tri, surface.tri)
 

@@ -74,16 +74,23 @@ class Spans:
     w: list | None = None
 
 
-def to_screen(T: Types, prims: Prims, width: int, height: int) -> Screen:
-    """Perspective divide and viewport: pixel centres at (i + 0.5, j + 0.5), row 0 at the top."""
+def to_screen(T: Types, prims: Prims, width: int, height: int, *, pixel_offset: float = 0.5) -> Screen:
+    """Perspective divide and viewport: pixel centres at (i + 0.5, j + 0.5), row 0 at the top.
+
+    ``pixel_offset = 0.0`` (``render.pixel_offset``) samples each pixel at its top-left corner
+    (i, j) instead: the window positions move by half a pixel, and every later stage still
+    samples at i + 0.5 (one place where the sample positions are formed).
+    """
     xs, ys, zs, ws = [], [], [], []
+    shift = 0.5 - pixel_offset
     if prims.count == 0:
         empty = T.Float()
         return Screen([empty] * 3, [empty] * 3, [empty] * 3, [empty] * 3, empty, width, height)
     for cx, cy, cz, cw in prims.clip:
         inv_w = 1.0 / cw  # clipping guarantees w > 0
-        xs.append((cx * inv_w * 0.5 + 0.5) * width)
-        ys.append((0.5 - cy * inv_w * 0.5) * height)
+        x, y = (cx * inv_w * 0.5 + 0.5) * width, (0.5 - cy * inv_w * 0.5) * height
+        xs.append(x + shift if shift else x)
+        ys.append(y + shift if shift else y)
         zs.append(cz * inv_w)
         ws.append(cw)
     area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])

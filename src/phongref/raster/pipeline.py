@@ -38,7 +38,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
     prims = clip_near(T, clip, dg.faces)
-    screen = to_screen(T, prims, W, H)
+    screen = to_screen(T, prims, W, H, pixel_offset=scene.render.pixel_offset)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
     vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)

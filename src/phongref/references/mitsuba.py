@@ -75,12 +75,12 @@ def sensor_dict(mi, scene: Scene, width: int, height: int) -> dict:
             "to_world": to_world @ mi.ScalarTransform4f().scale([s, s, 1.0]), "film": film}
 
 
-def pixel_rays(mi, sensor, width: int, height: int):
-    """One ray through each sample centre, row-major from the top row."""
+def pixel_rays(mi, sensor, width: int, height: int, offset: float = 0.5):
+    """One ray through each sample centre (``offset`` 0.0: its top-left corner), row-major from the top row."""
     idx = dr.arange(mi.UInt32, width * height)
     y = idx // width
     x = idx - y * width
-    pos = mi.Point2f((mi.Float(x) + 0.5) / width, (mi.Float(y) + 0.5) / height)
+    pos = mi.Point2f((mi.Float(x) + offset) / width, (mi.Float(y) + offset) / height)
     ray, _ = sensor.sample_ray(time=0.0, sample1=0.0, sample2=pos, sample3=mi.Point2f(0.5, 0.5))
     return ray
 
@@ -139,7 +139,7 @@ class MitsubaRenderer(Renderer):
         W, H = scene.camera.width * r.ssaa, scene.camera.height * r.ssaa
         ctx = Lighting(scene, needs)
         # ---- visibility by ray tracing (skipping back faces where the rasterizer culls them) ----
-        ray = pixel_rays(mi, self._sensor(scene, W, H), W, H)
+        ray = pixel_rays(mi, self._sensor(scene, W, H), W, H, r.pixel_offset)
         pi = mscene.ray_intersect_preliminary(ray)
         if r.cull == "back":
             for _ in range(_MAX_BACKFACE_SKIPS):

@@ -205,7 +205,7 @@ class MitsubaBsdfRenderer(Renderer):
                     "rs": mi.ScalarColor3f(*map(float, np.asarray(m.specular) * _specular_ratio(scene))),
                     "alpha": float(m.shininess), "blinn": r.specular == "blinn", "guard": r.highlight_guard}
         sensor = mi.load_dict(sensor_dict(mi, scene, W, H))
-        rays = pixel_rays(mi, sensor, W, H)
+        rays = pixel_rays(mi, sensor, W, H, scene.render.pixel_offset)
         total = mi.Color3f(0.0)
         mscene = None
         for L in scene.lights:

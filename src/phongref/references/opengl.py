@@ -124,17 +124,21 @@ def _light_uniforms(lights) -> dict:
         u[f"light_ambient[{i}]"] = _f32(L.ambient)
         u[f"light_diffuse[{i}]"] = _f32(L.diffuse)
         u[f"light_specular[{i}]"] = _f32(L.specular)
+    if any(L.falloff != "none" for L in lights):  # model.glsl's FALLOFF: only when a light asks
+        for i, L in enumerate(lights):
+            u[f"light_falloff[{i}]"] = 1.0 if L.falloff == "inverse_square" else 0.0
     return u
 
 
-def _mesh_objects(geo, flat: bool) -> list[dict]:
+def _mesh_objects(geo, flat: bool, flat_at: str = "centroid") -> list[dict]:
     """One GL primitive per material slot: positions, normals, faces (and, for flat shading, one
-    vertex per corner carrying the face normal and the centroid in ``tangents``)."""
+    vertex per corner carrying the face normal and the centroid — or the corner ``flat_at``
+    names — in ``tangents``)."""
     objects = []
     for slot, (V, F, N) in split_materials(geo):
         if flat:
             fn = face_normals(V, F)
-            centroid = V[F].mean(axis=1)
+            centroid = V[F[:, 0]] if flat_at == "first" else V[F[:, 2]] if flat_at == "last" else V[F].mean(axis=1)
             obj = {"positions": _f32(V[F].reshape(-1, 3)), "normals": _f32(np.repeat(fn, 3, axis=0)),
                    "tangents": _f32(np.repeat(np.c_[centroid, np.ones(len(F))], 3, axis=0)),
                    "faces": np.arange(3 * len(F), dtype=np.uint32).reshape(-1, 3)}
@@ -143,6 +147,21 @@ def _mesh_objects(geo, flat: bool) -> list[dict]:
         obj["material"] = slot
         objects.append(obj)
     return objects
+
+
+def _sample_shift(P: np.ndarray, offset: float, width: int, height: int) -> np.ndarray:
+    """``P`` moved so that GL's pixel-centre samples land where ``render.pixel_offset`` puts them.
+
+    Sampling at (i + offset) equals sampling the image moved by 0.5 − offset samples at the
+    centres: right in x, down in y (row 0 at the top), i.e. NDC x + 2s/W, y − 2s/H.
+    """
+    s = 0.5 - offset
+    if not s:
+        return P
+    P = P.copy()
+    P[0] += (2 * s / width) * P[3]
+    P[1] -= (2 * s / height) * P[3]
+    return P
 
 
 def _frame_payload(scene: Scene, seed: bool) -> dict:
@@ -158,14 +177,16 @@ def _frame_payload(scene: Scene, seed: bool) -> dict:
         materials.append(u)
     defines = {"INTERP": "noperspective" if r.interpolation == "affine" else "smooth"}
     for flag, on in (("BLINN", r.specular == "blinn"), ("ORTHO", cam.projection == "orthographic"),
-                     ("GUARD", r.highlight_guard), ("NO_RENORMALIZE", not r.renormalize)):
+                     ("GUARD", r.highlight_guard), ("NO_RENORMALIZE", not r.renormalize),
+                     ("FALLOFF", any(L.falloff != "none" for L in scene.lights))):
         if on:
             defines[flag] = 1
     uniforms = _light_uniforms(scene.lights)
     uniforms["view_to_viewer"] = _f32(-view_direction(cam))
     return {
         "width": cam.width * k, "height": cam.height * k,
-        "projection": projection_matrix(cam), "camera_pose": np.linalg.inv(view_matrix(cam)),
+        "projection": _sample_shift(projection_matrix(cam), r.pixel_offset, cam.width * k, cam.height * k),
+        "camera_pose": np.linalg.inv(view_matrix(cam)),
         "background": np.clip(_f32(r.background), 0, 1), "cull": r.cull,
         "shader": ("seed_" if seed else "") + SHADING_MODES[r.shading].glsl, "defines": defines,
         "uniforms": uniforms, "materials": materials,
@@ -206,13 +227,14 @@ class OpenGLRenderer(Renderer):
 
     def _objects(self, scene: Scene, needs):
         flat = SHADING_MODES[scene.render.shading].evaluated == "face"
-        key = (geometry_key(scene), flat)
+        at = scene.render.flat_at if flat else None
+        key = (geometry_key(scene), flat, at)
         if key not in self._meshes:
             if len(self._meshes) >= self.KEEP:
                 self._meshes.pop(next(iter(self._meshes)))
             # the GL shaders always take a normal attribute
             geo = assemble(scene, replace(needs, vertex_normals=not flat))
-            self._meshes[key] = (f"gl-{next(_ids)}", _mesh_objects(geo, flat))
+            self._meshes[key] = (f"gl-{next(_ids)}", _mesh_objects(geo, flat, at))
         return self._meshes[key]
 
     def _frame(self, scene: Scene) -> np.ndarray:
@@ -257,6 +279,8 @@ def check_seed(scene: Scene) -> None:
     """The seed's shaders take exactly one point light (the registry checks its kind, modes and projection)."""
     if len(scene.lights) != 1:
         raise SceneError("lights", f"{len(scene.lights)} lights", "the seed's shaders use one point light")
+    if scene.lights[0].falloff != "none":
+        raise SceneError("lights[0].falloff", scene.lights[0].falloff, "the seed's shaders have no distance falloff")
 
 
 def seed_equivalent(scene: Scene) -> Scene:

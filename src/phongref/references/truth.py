@@ -116,7 +116,7 @@ class TruthRenderer(Renderer):
         cam, k = scene.camera, scene.render.ssaa
         W, H = cam.width * k, cam.height * k
         sensor = self.mi.load_dict(sensor_dict(self.mi, scene, W, H))
-        return pixel_rays(self.mi, sensor, W, H), W, H
+        return pixel_rays(self.mi, sensor, W, H, scene.render.pixel_offset), W, H
 
     def _frame(self, scene: Scene) -> np.ndarray:
         return self._torus(scene, scene.objects[0]) if _is_torus(scene) else self._sphere_frame(scene)

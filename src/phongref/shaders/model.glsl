@@ -1,5 +1,6 @@
 // The Phong reflection model, as in docs/conventions.md. Included after the #version line.
-// Defines: BLINN (n·h instead of v·r), ORTHO (viewer at infinity), GUARD (spec = 0 where n·l <= 0).
+// Defines: BLINN (n·h instead of v·r), ORTHO (viewer at infinity), GUARD (spec = 0 where n·l <= 0),
+// FALLOFF (point lights with light_falloff[i] = 1 scale diffuse and specular by 1/d²).
 #define MAX_LIGHTS 8
 uniform vec3 cam_pos;                // set by pyrender
 uniform vec3 view_to_viewer;         // ORTHO: unit vector towards the viewer
@@ -8,6 +9,9 @@ uniform vec4 light_vec[MAX_LIGHTS];  // w = 1: point light position; w = 0: unit
 uniform vec3 light_ambient[MAX_LIGHTS];
 uniform vec3 light_diffuse[MAX_LIGHTS];
 uniform vec3 light_specular[MAX_LIGHTS];
+#ifdef FALLOFF
+uniform float light_falloff[MAX_LIGHTS];  // 1: inverse-square falloff, 0: none
+#endif
 uniform vec3 mat_ambient;
 uniform vec3 mat_diffuse;
 uniform vec3 mat_specular;
@@ -28,8 +32,16 @@ vec3 phong_model(vec3 p, vec3 n) {
     for (int i = 0; i < n_lights; ++i) {
         c += mat_ambient * light_ambient[i];
         vec3 l = light_vec[i].w > 0.5 ? safe_normalize(light_vec[i].xyz - p) : light_vec[i].xyz;
+        float att = 1.0;
+#ifdef FALLOFF
+        if (light_falloff[i] > 0.5) {
+            vec3 d = light_vec[i].xyz - p;
+            float d2 = dot(d, d);
+            att = d2 > 0.0 ? 1.0 / d2 : 0.0;
+        }
+#endif
         float ndl = dot(n, l);
-        c += mat_diffuse * light_diffuse[i] * max(ndl, 0.0);
+        c += mat_diffuse * light_diffuse[i] * max(ndl, 0.0) * att;
 #ifdef BLINN
         float x = dot(n, safe_normalize(l + v));
 #else
@@ -39,7 +51,7 @@ vec3 phong_model(vec3 p, vec3 n) {
 #ifdef GUARD
         if (ndl <= 0.0) s = 0.0;
 #endif
-        c += mat_specular * light_specular[i] * s;
+        c += mat_specular * light_specular[i] * s * att;
     }
     return c;
 }
