@@ -66,20 +66,20 @@ def main():
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="PNG file to write (8-bit, clamped).")
+              help="PNG file to write (8-bit, clamped; sRGB-encoded and tagged unless --linear).")
 @click.option("--shading", type=SHADINGS, help="Override [render].shading.")
 @click.option("--ssaa", type=click.IntRange(1, 16), help="Override [render].ssaa (k×k samples per pixel).")
 @click.option("--precision", type=PRECISIONS, help="Override [render].precision.")
 @click.option("--backend", type=BACKEND_CHOICE, default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
-@click.option("--srgb", is_flag=True, help="Encode the PNG with the sRGB curve (default: linear values).")
-def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
+@click.option("--linear", is_flag=True, help="Write linear values into the PNG (tagged gAMA 1.0) instead of sRGB.")
+def render(scene_file, output, shading, ssaa, precision, backend, exr, linear):
     """Render SCENE_FILE (TOML) to a PNG."""
     from . import render as render_scene
     from .imageio import save_exr, save_png
 
     image = render_scene(scene_file, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
-    save_png(image, output, srgb=srgb)
+    save_png(image, output, encoding="linear" if linear else "srgb")
     if exr:
         save_exr(image, exr)
     click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
@@ -96,7 +96,10 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
 @click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
-def validate(suites, out_dir, json_file, jobs, only, stress):
+@click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
+              help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
+                   "agreement case's references instead of phongref's own render (see export-suite).")
+def validate(suites, out_dir, json_file, jobs, only, stress, candidates):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
     Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
@@ -119,14 +122,21 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
         def progress(i, case):
             bar.update(task, description=case.id, completed=i)
 
-        results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
+        if candidates is not None:
+            from .export import run_candidates
+
+            results = run_candidates(cases, candidates, progress=progress)
+        else:
+            results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
     stress_data = None
-    if stress or (stress is None and only is None):
+    if candidates is None and (stress or (stress is None and only is None)):
         from .stress import run_stress
 
         stress_data = run_stress(quick=True)
     seconds = time.perf_counter() - t0
-    index = write_report(results, out_dir, seconds=seconds, stress=stress_data)
+    # the normal-vector study belongs to phongref's own validation, not to another renderer's images
+    index = write_report(results, out_dir, seconds=seconds, stress=stress_data,
+                         **({"normal_rows": []} if candidates is not None else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     failed = [r for r in results if not r.passed]

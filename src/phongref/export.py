@@ -317,8 +317,11 @@ def run_candidates(cases, candidates: str | Path, *, encoding: str = "auto", kee
     candidates = Path(candidates)
     if not candidates.is_dir():
         raise SceneError("--candidates", str(candidates), "no such folder")
+    cases = agreement_cases(cases)
+    if not cases:
+        raise SceneError("--only", "", "no agreement case (one that must match its references) to check")
     results = []
-    for i, case in enumerate(agreement_cases(cases)):
+    for i, case in enumerate(cases):
         if progress is not None:
             progress(i, case)
         results.append(run_candidate(case, candidates, encoding=encoding, keep_images=keep_images))
