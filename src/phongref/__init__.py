@@ -13,7 +13,9 @@ Dr.Jit rasterizer and checked against independent references.
 from __future__ import annotations
 
 from .backends import BACKENDS, Backend, Renderer, prepare, register, render, render_with_info
+from .comparison import Comparison, compare_image
 from .errors import BackendError, PlatformError, SceneError, SceneWarning
+from .imageio import load_image
 from .meshes import Mesh
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
 
@@ -22,5 +24,6 @@ __version__ = "0.1.0"
 __all__ = [
     "render", "render_with_info", "prepare", "Renderer", "Backend", "BACKENDS", "register", "load_scene",
     "scene_from_dict", "Scene", "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Mesh",
-    "SceneError", "SceneWarning", "PlatformError", "BackendError", "__version__",
+    "SceneError", "SceneWarning", "PlatformError", "BackendError", "compare_image", "Comparison", "load_image",
+    "__version__",
 ]
