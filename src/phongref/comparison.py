@@ -213,7 +213,8 @@ class Comparison:
         from .validate import CaseResult
 
         m = self.metrics
-        r = CaseResult(id=f"{self.scene}/{shading}/{self.reference}", name=self.scene, group="compare",
+        name = Path(self.scene).stem
+        r = CaseResult(id=f"{name}/{shading}/{self.reference}", name=name, group="compare",
                        scene=self.scene, shading=shading, reference=self.reference, threshold=self.thresholds,
                        reason=f"{self.image} (read as {self.encoding}) against phongref's {self.reference} reference, "
                               "under the thresholds for a renderer that is not phongref.",
@@ -252,13 +253,8 @@ class _Fix:
     touches: frozenset
     candidate: Callable[[LoadedImage], LoadedImage] | None = None
     scene: Callable[[Scene], Scene] | None = None
-
-    @property
-    def scene_key(self) -> tuple:
-        """Names the reference this fix renders (image-space parts share their partner's render)."""
-        return self.causes + (self.detail,) if self.scene is not None and self.candidate is None else self._key
-
-    _key: tuple = ()
+    #: Names the reference render of the model part (a pair with an image-space part shares it).
+    render_key: tuple = ()
 
     def __add__(self, other: "_Fix") -> "_Fix":
         def chain(f, g):
@@ -266,10 +262,9 @@ class _Fix:
                 return f or g
             return lambda x: g(f(x))
 
-        key = tuple(k for f in (self, other) if f.scene is not None for k in f.scene_key)
         return _Fix(self.causes + other.causes, "; ".join(d for d in (self.detail, other.detail) if d),
                     self.touches | other.touches, chain(self.candidate, other.candidate), chain(self.scene, other.scene),
-                    key)
+                    self.render_key + other.render_key)
 
 
 def _render_changes(**changes) -> Callable[[Scene], Scene]:
@@ -316,7 +311,11 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
     """Every applicable correction for ``scene`` and ``candidate`` (several variants for some causes)."""
     r = scene.render
     out = []
-    add = lambda cause, touches, detail="", **kw: out.append(_Fix((cause,), detail, frozenset(touches), **kw))  # noqa: E731
+
+    def add(cause, touches, detail="", **kw):
+        key = (cause, detail) if "scene" in kw else ()
+        out.append(_Fix((cause,), detail, frozenset(touches), render_key=key, **kw))
+
     # ---- image space ----
     other = "srgb" if candidate.encoding == "linear" else "linear"
     add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c: c.decoded_as(other))
@@ -377,7 +376,7 @@ class _Try:
 
 
 def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thresholds: dict | None = None,
-             render: Callable[[Scene], np.ndarray] | None = None) -> tuple[Diagnosis, ...]:
+                   render: Callable[[Scene], np.ndarray] | None = None) -> tuple[Diagnosis, ...]:
     """Try each known mistake (:data:`DIAGNOSES`) and rank the tries by how much of the difference they explain.
 
     Parameters
@@ -396,9 +395,9 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     -------
     tuple of Diagnosis
         Single causes, then pairs: the best single with each other, and the :data:`PAIR_POOL`
-        best singles among themselves; an entry is
-        listed when it removes at least :data:`MIN_EXPLAINED` of the squared difference, a pair
-        only when it also halves what its best member leaves. Best first: entries that explain
+        best singles among themselves. An entry is listed when it removes at least
+        :data:`MIN_EXPLAINED` of the squared difference, a pair only when it also halves what
+        its best member leaves. Best first: entries that explain
         (the corrected comparison meets the thresholds) before those that do not, then by the
         squared difference that remains.
     """
@@ -416,7 +415,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         cand = fix.candidate(candidate) if fix.candidate else candidate
         ref = reference
         if fix.scene is not None:
-            key = fix.scene_key
+            key = fix.render_key
             if key not in renders:
                 renders[key] = render(fix.scene(scene))
             ref = renders[key]
