@@ -47,6 +47,7 @@ DEPTHS = ("standard", "reversed", "linear")
 FLAT_AT = ("centroid", "first", "last")
 PIXEL_OFFSETS = (0.5, 0.0)
 FALLOFFS = ("none", "inverse_square")
+ORIGINS = ("camera", "world")
 
 
 # ---- field checks (each names the field and the value) ----------------------
@@ -153,9 +154,13 @@ class RenderSettings:
     framebuffer) and ``highlight_guard`` (spec = 0 where n·l ≤ 0; the seed's own
     shaders have no such guard, so their equivalent setting switches it off) and
     ``depth`` (the depth-test quantity: ``"standard"`` window z, ``"reversed"``
-    near/w with greater winning, ``"linear"`` eye depth w). Two conventions other renderers
-    choose differently, modelled so that their images can be explained (``phongref compare
-    --diagnose``): ``flat_at`` (where flat shading evaluates the model: ``"centroid"``, or the
+    near/w with greater winning, ``"linear"`` eye depth w) and ``origin``
+    (``"camera"``: positions, lights and the eye are made relative to the eye in
+    float64 before anything is cast to the working precision, so single precision
+    only sees camera-scale numbers; ``"world"`` renders in world coordinates, which
+    shows what single precision loses far from the origin — docs/stability.md).
+    Two conventions other renderers choose differently, modelled so that their images can
+    be explained (``phongref compare --diagnose``): ``flat_at`` (where flat shading evaluates the model: ``"centroid"``, or the
     triangle's ``"first"`` / ``"last"`` vertex, always with the face normal) and
     ``pixel_offset`` (where a sample lies in its pixel: ``0.5`` its centre, ``0.0`` its
     top-left corner).
@@ -174,6 +179,7 @@ class RenderSettings:
     depth: str = "standard"
     flat_at: str = "centroid"
     pixel_offset: float = 0.5
+    origin: str = "camera"
 
     def __post_init__(self):
         p = "render"
@@ -194,6 +200,7 @@ class RenderSettings:
         if offset not in PIXEL_OFFSETS:
             raise SceneError(f"{p}.pixel_offset", self.pixel_offset, "expected 0.5 (pixel centres) or 0.0 (corners)")
         set_(self, "pixel_offset", offset)
+        set_(self, "origin", _choice(f"{p}.origin", self.origin, ORIGINS))
 
 
 @dataclass(frozen=True)
