@@ -102,6 +102,8 @@ def test03_untagged_png_is_srgb_alpha_ignored_grey_expanded(tmp_path):
     np.testing.assert_allclose(img.pixels, srgb_decode(codes / 255.0), atol=1e-6)
     # --encoding linear overrides the tags: the stored values as they are
     np.testing.assert_allclose(load_image(tmp_path / "rgba.png", encoding="linear"), codes / 255.0, atol=1e-6)
+    raw = png_tags(save_png(codes / 255.0, tmp_path / "raw.png", encoding="linear", tagged=False).read_bytes())
+    assert not raw["srgb"] and raw["gamma"] is None and read_image(tmp_path / "raw.png").encoding == "srgb"
     Image.fromarray(codes[..., 0]).save(tmp_path / "grey.png")
     grey = load_image(tmp_path / "grey.png")
     assert grey.shape == (4, 6, 3) and np.all(grey[..., 0] == grey[..., 2])

@@ -111,7 +111,7 @@ def _tag_chunks(encoding: str) -> bytes:
 
 
 def save_png(image: np.ndarray, path: str | Path, *, encoding: str | None = None, bits: int = 8,
-             srgb: bool | None = None) -> Path:
+             srgb: bool | None = None, tagged: bool = True) -> Path:
     """Write [H, W, 3] linear float as an RGB PNG, encoded and tagged.
 
     Parameters
@@ -123,6 +123,9 @@ def save_png(image: np.ndarray, path: str | Path, *, encoding: str | None = None
         8 or 16 bits per channel. Values are clamped to [0, 1] and rounded to nearest.
     srgb : bool, optional
         Shorthand for ``encoding="srgb"`` / ``"linear"``.
+    tagged : bool
+        Write the colour chunks (default). ``False`` writes the stored values untagged, for
+        pictures meant to be shown as stored (the report's views of linear values, colour maps).
     """
     if encoding is None:
         encoding = "linear" if srgb is False else "srgb"
@@ -135,7 +138,7 @@ def save_png(image: np.ndarray, path: str | Path, *, encoding: str | None = None
     codes = quantize(encode(img, encoding), bits).astype(">u1" if bits == 8 else ">u2")
     H, W = codes.shape[:2]
     rows = np.concatenate([np.zeros((H, 1), dtype=np.uint8), codes.reshape(H, -1).view(np.uint8)], axis=1)
-    data = (_PNG_SIGNATURE + _chunk(b"IHDR", struct.pack(">IIBBBBB", W, H, bits, 2, 0, 0, 0)) + _tag_chunks(encoding)
+    data = (_PNG_SIGNATURE + _chunk(b"IHDR", struct.pack(">IIBBBBB", W, H, bits, 2, 0, 0, 0)) + (_tag_chunks(encoding) if tagged else b"")
             + _chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)) + _chunk(b"IEND", b""))
     path = Path(path)
     try:

@@ -73,10 +73,10 @@ def _save_case_images(r, img_dir: Path) -> dict:
         return {}
     stem = _anchor(r.id)
     files = {
-        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear"),
-        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear"),
-        "error": save_png(_colormap(r.images["error"], 0.0, 8 / 255, "magma"), img_dir / f"{stem}-err.png", encoding="linear"),
-        "ssim": save_png(_colormap(r.images["ssim"], 0.0, 1.0, "viridis"), img_dir / f"{stem}-ssim.png", encoding="linear"),
+        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear", tagged=False),
+        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear", tagged=False),
+        "error": save_png(_colormap(r.images["error"], 0.0, 8 / 255, "magma"), img_dir / f"{stem}-err.png", encoding="linear", tagged=False),
+        "ssim": save_png(_colormap(r.images["ssim"], 0.0, 1.0, "viridis"), img_dir / f"{stem}-ssim.png", encoding="linear", tagged=False),
     }
     return {k: f"img/{v.name}" for k, v in files.items()}
 

@@ -132,8 +132,8 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
             l = vec3(T, -d / np.linalg.norm(d))
         ndl = dr.dot(n, l)
         if want_d:
-            d = dr.maximum(ndl, 0.0)
-            colour += mat.diffuse * vec3(T, light.diffuse) * (d if att is None else d * att)
+            lambert = dr.maximum(ndl, 0.0)
+            colour += mat.diffuse * vec3(T, light.diffuse) * (lambert if att is None else lambert * att)
         if want_s:
             if ctx.specular == "phong":
                 x = dr.dot(v, 2.0 * ndl * n - l)
