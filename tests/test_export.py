@@ -127,21 +127,19 @@ def test07_exported_references_pass_validate_candidates_and_a_flip_fails_exactly
     assert len(data["cases"]) == 6 and all(c["passed"] for c in data["cases"])
     assert all(c["label"].startswith("cube/") and c["threshold"] == DEFAULT_THRESHOLDS for c in data["cases"])
     assert "cube/gouraud.png" in (tmp_path / "r" / "index.html").read_text()
-    # one candidate upside down: exactly that case fails, against every reference
+    # one candidate upside down and one missing: exactly those cases fail, against every reference
     img = load_image(cands / "cube" / "gouraud.png")
     save_png(img[::-1], cands / "cube" / "gouraud.png")
-    res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--out", str(tmp_path / "r")])
-    assert res.exit_code == 1
-    data = json.loads((tmp_path / "r" / "results.json").read_text())
-    assert {c["id"] for c in data["cases"] if not c["passed"]} == {"cube/gouraud/pyrender", "cube/gouraud/mitsuba"}
-    # a missing candidate is reported as missing and fails
     (cands / "cube" / "flat.png").unlink()
     res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--json",
                                     str(tmp_path / "r.json"), "--out", str(tmp_path / "r")])
     assert res.exit_code == 1
     data = json.loads((tmp_path / "r.json").read_text())
-    missing = [c for c in data["cases"] if c["error"] and c["error"].startswith("missing")]
-    assert {c["id"] for c in missing} == {"cube/flat/pyrender", "cube/flat/mitsuba"}
+    failed = {c["id"]: c for c in data["cases"] if not c["passed"]}
+    assert set(failed) == {"cube/gouraud/pyrender", "cube/gouraud/mitsuba", "cube/flat/pyrender", "cube/flat/mitsuba"}
+    assert all(failed[f"cube/gouraud/{r}"]["error"] is None and failed[f"cube/gouraud/{r}"]["ssim"] < 0.99
+               for r in ("pyrender", "mitsuba"))
+    assert all(failed[f"cube/flat/{r}"]["error"].startswith("missing") for r in ("pyrender", "mitsuba"))
 
 
 @pytest.mark.slow
