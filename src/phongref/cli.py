@@ -98,7 +98,8 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, linear):
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 @click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
               help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
-                   "agreement case's references instead of phongref's own render (see export-suite).")
+                   "agreement case's references instead of phongref's own render (see export-suite; "
+                   "runs in this process, without --jobs and the stress study).")
 def validate(suites, out_dir, json_file, jobs, only, stress, candidates):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
