@@ -83,20 +83,20 @@ def main():
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="PNG file to write (8-bit, clamped).")
+              help="PNG file to write (8-bit, clamped; sRGB-encoded and tagged unless --linear).")
 @click.option("--shading", type=SHADINGS, help="Override [render].shading.")
 @click.option("--ssaa", type=click.IntRange(1, 16), help="Override [render].ssaa (k×k samples per pixel).")
 @click.option("--precision", type=PRECISIONS, help="Override [render].precision.")
 @click.option("--backend", type=BACKEND_CHOICE, default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
-@click.option("--srgb", is_flag=True, help="Encode the PNG with the sRGB curve (default: linear values).")
-def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
+@click.option("--linear", is_flag=True, help="Write linear values into the PNG (tagged gAMA 1.0) instead of sRGB.")
+def render(scene_file, output, shading, ssaa, precision, backend, exr, linear):
     """Render SCENE_FILE (TOML) to a PNG."""
     from . import render as render_scene
     from .imageio import save_exr, save_png
 
     image = render_scene(scene_file, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
-    save_png(image, output, srgb=srgb)
+    save_png(image, output, encoding="linear" if linear else "srgb")
     if exr:
         save_exr(image, exr)
     click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
@@ -113,7 +113,11 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
 @click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
-def validate(suites, out_dir, json_file, jobs, only, stress):
+@click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
+              help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
+                   "agreement case's references instead of phongref's own render (see export-suite; "
+                   "runs in this process, without --jobs and the stress study).")
+def validate(suites, out_dir, json_file, jobs, only, stress, candidates):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
     Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
@@ -136,14 +140,21 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
         def progress(i, case):
             bar.update(task, description=case.id, completed=i)
 
-        results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
+        if candidates is not None:
+            from .export import run_candidates
+
+            results = run_candidates(cases, candidates, progress=progress)
+        else:
+            results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
     stress_data = None
-    if stress or (stress is None and only is None):
+    if candidates is None and (stress or (stress is None and only is None)):
         from .stress import run_stress
 
         stress_data = run_stress(quick=True)
     seconds = time.perf_counter() - t0
-    index = write_report(results, out_dir, seconds=seconds, stress=stress_data)
+    # the normal-vector study belongs to phongref's own validation, not to another renderer's images
+    index = write_report(results, out_dir, seconds=seconds, stress=stress_data,
+                         **({"normal_rows": []} if candidates is not None else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     failed = [r for r in results if not r.passed]
@@ -292,3 +303,68 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps({**result.as_json(), "machine": info}, indent=1))
     click.echo(f"report: {index}")
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
+              show_default=True, help="The backend that renders the reference.")
+@click.option("--encoding", type=click.Choice(["auto", "linear", "srgb"]), default="auto", show_default=True,
+              help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
+@click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
+              help="Override a threshold (default ssim=0.99 and iou=0.99); repeatable.")
+@click.option("--diagnose", is_flag=True, help="Try the known convention mistakes and rank them.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Write the HTML report here (a failing comparison is diagnosed in it).")
+@click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file):
+    """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
+
+    Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input.
+    """
+    import json
+    import time
+
+    from . import load_scene
+    from .comparison import compare_image, thresholds_with
+
+    t0 = time.perf_counter()
+    scene = load_scene(scene_file)
+    c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
+                      diagnose=diagnose, encoding=encoding)
+    if out_dir is not None and not c.passed:
+        c = c.with_diagnosis(scene)
+    m = c.metrics
+    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
+               + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb", "iou")))
+    for d in c.diagnosis:
+        click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
+                   f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
+                   f"{100 * d.explained:.1f} % of the squared difference)")
+    if c.diagnosed and not c.diagnosis:
+        click.echo("  diagnosis: no known mistake explains a difference")
+    if json_file:
+        json_file.parent.mkdir(parents=True, exist_ok=True)
+        json_file.write_text(json.dumps(c.as_json(), indent=1))
+    if out_dir is not None:
+        from .report import write_report
+
+        index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
+                             out_dir, seconds=time.perf_counter() - t0, normal_rows=[])
+        click.echo(f"report: {index}")
+    click.echo("PASS" if c.passed else "FAIL: " + "; ".join(c.failures))
+    sys.exit(0 if c.passed else 1)
+
+
+@main.command("export-suite")
+@click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--only", metavar="PATTERN", help="Export only cases whose id or name matches this glob.")
+def export_suite(out_dir, suites, only):
+    """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
+    from .export import export_suite as export
+
+    progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
+    index = export(out_dir, suites or None, only=only, progress=progress)
+    click.echo(f"wrote {index}")

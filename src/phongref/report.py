@@ -73,10 +73,10 @@ def _save_case_images(r, img_dir: Path) -> dict:
         return {}
     stem = _anchor(r.id)
     files = {
-        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png"),
-        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png"),
-        "error": save_png(_colormap(r.images["error"], 0.0, 8 / 255, "magma"), img_dir / f"{stem}-err.png"),
-        "ssim": save_png(_colormap(r.images["ssim"], 0.0, 1.0, "viridis"), img_dir / f"{stem}-ssim.png"),
+        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear", tagged=False),
+        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear", tagged=False),
+        "error": save_png(_colormap(r.images["error"], 0.0, 8 / 255, "magma"), img_dir / f"{stem}-err.png", encoding="linear", tagged=False),
+        "ssim": save_png(_colormap(r.images["ssim"], 0.0, 1.0, "viridis"), img_dir / f"{stem}-ssim.png", encoding="linear", tagged=False),
     }
     return {k: f"img/{v.name}" for k, v in files.items()}
 
@@ -140,6 +140,8 @@ def _plot_mach(results, out: Path):
 
 
 def _plot_normals(rows, out: Path):
+    if not rows:  # a report without the normal study (compare, validate --candidates)
+        return None
     plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
         for w in ("uniform", "area", "angle"):
@@ -197,7 +199,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         if path is not None:
             plots.append({"title": title, "file": f"img/{path.name}"})
     orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
-              for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+              for s in ("sphere", "torus") for w in ("uniform", "area", "angle")] if normal_rows else []
     stress_breaks = []
     if stress:
         table = {}
