@@ -24,13 +24,14 @@ counts as uncovered in both.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .errors import SceneError
+from .errors import SceneError, SceneWarning
 from .imageio import LoadedImage, encode, from_array, quantize, read_image
 from .metrics import LSB, compare
 from .scene import Scene
@@ -417,7 +418,11 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         if fix.scene is not None:
             key = fix.render_key
             if key not in renders:
-                renders[key] = render(fix.scene(scene))
+                # the alternatives are phongref's own constructions (an inverted winding, say): what
+                # they would warn about is the mistake being tried, not the user's input
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", SceneWarning)
+                    renders[key] = render(fix.scene(scene))
             ref = renders[key]
         mse = _mse(cand.pixels, ref)
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)

@@ -123,7 +123,8 @@ def _plain(obj, skip=("where",)) -> dict:
 
 
 def scene_toml(scene: Scene, meshes: list[str]) -> str:
-    """``scene`` as a TOML scene file whose objects are the files ``meshes`` (world space, ``normals = "file"``)."""
+    """``scene`` as a TOML scene file whose objects are the files ``meshes`` (world space, ``normals = "file"``,
+    ``material = "file"``: the MTL beside them)."""
     lines = [f"# {scene.name}: written by phongref export-suite", f"name = {_toml_value(scene.name)}", "", "[camera]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in _plain(scene.camera).items()]
     lines += ["", "[render]"] + [f"{k} = {_toml_value(v)}" for k, v in _plain(scene.render).items()]
@@ -133,7 +134,8 @@ def scene_toml(scene: Scene, meshes: list[str]) -> str:
         lines += ["", "[[objects]]", f"mesh = {_toml_value(mesh)}", 'normals = "file"']
         if o.name:
             lines.append(f"name = {_toml_value(o.name)}")
-        lines += ["[objects.material]"] + [f"{k} = {_toml_value(v)}" for k, v in _plain(o.material).items()]
+        # the OBJ's MTL holds the material at full precision: read from the file, as other renderers do
+        lines += ['material = "file"', "# " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in _plain(o.material).items())]
     return "\n".join(lines) + "\n"
 
 

@@ -164,7 +164,8 @@ def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
     """What an object's mesh depends on: the generator table, the file and its modification
     time, or the identity of a :class:`Mesh` built in Python."""
     if isinstance(obj.mesh, Mesh):
-        return ("mesh", id(obj.mesh))
+        # the object itself (hashed by identity): a key that holds it cannot outlive it and be reused
+        return ("mesh", obj.mesh)
     if isinstance(obj.mesh, dict):
         return ("gen", repr(sorted(obj.mesh.items())))
     path = Path(obj.mesh)
