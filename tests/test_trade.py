@@ -108,6 +108,9 @@ def test04_bad_input_names_the_field(tmp_path):
         with pytest.raises(SceneError) as err:
             trade(scene, runs=1, **kwargs)
         assert err.value.field == field
+    away = replace(scene, camera=replace(scene.camera, eye=(0.0, 0.0, 9.0), target=(0.0, 0.0, 20.0)))
+    with pytest.raises(SceneError, match="covers no pixel"):  # blank never passes
+        trade(away, runs=1, levels=1, shadings=("flat",), ssaa=(1,), precisions=("single",))
 
 
 def test05_sphere_trade_is_bench_trade_study():

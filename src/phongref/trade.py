@@ -270,7 +270,12 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
         triangles, covered fraction and silhouette area change against the finest level;
         ``context``: what :func:`check_answer` needs (reference image and masks).
     """
+    import warnings
+
+    from . import render
+    from .errors import SceneWarning
     from .references import coverage_mask
+    from .validate import MIN_COVERAGE
 
     shadings = _choices("shadings", shadings, SHADINGS)
     precisions = _choices("precisions", precisions, PRECISIONS)
@@ -280,12 +285,15 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
     if not levels:
         raise SceneError("levels", levels, "sweep at least one level")
     kind, ref_info, ref_scene, ref_backend = _reference(scene, levels, reference, max(ssaa))
-    from . import render
-
     if progress:
         progress(f"reference: {ref_info['label']}")
-    ref_image = render(ref_scene, backend=ref_backend)
     ref_mask = coverage_mask(ref_scene, ref_backend)
+    if not ref_mask.any():  # a blank reference would let every setting "meet" every budget
+        raise SceneError("camera", scene.camera.eye, "the reference covers no pixel: nothing in view to measure")
+    if ref_mask.mean() < MIN_COVERAGE:
+        warnings.warn(f"the scene covers {ref_mask.mean():.2%} of the pixels: errors measure very little",
+                      SceneWarning, stacklevel=2)
+    ref_image = render(ref_scene, backend=ref_backend)
     masks = {}
 
     def level_scene(i: int) -> Scene:
