@@ -1,21 +1,36 @@
 """The HTML error report and the results JSON, rendered from :class:`~phongref.validate.CaseResult` data.
 
-A self-contained folder: ``index.html``, ``results.json`` and PNGs in
-``img/``; it opens from disk with no server. Text from scene and suite files
-reaches the page only through Jinja's autoescaping.
+A self-contained folder: ``index.html``, ``results.json``, PNGs and per-case
+inspection data (``.js``, loaded when a pixel is clicked) in ``img/``; it opens
+from disk with no server. Text from scene and suite files reaches the page only
+through Jinja's autoescaping.
+
+The page: a summary first (counts per reference × shading, failing cases listed
+first), the figures the suite's cases feed (``figure = "..."`` in the suite, see
+:data:`FIGURES`), then the cases grouped by kind (agreement, demonstration,
+accuracy), each card with its thresholds beside the measured values, then the
+stress study, collapsed. Every card carries ``data-case="<case>/<shading>/<reference>"``
+and ``data-status="pass|fail|missing"``; the search input and status toggles
+filter on them.
 """
 
 from __future__ import annotations
 
+import base64
 import json
 import re
 from pathlib import Path
 
 import numpy as np
 
-from .imageio import save_png
+from .imageio import save_png, srgb_encode
 
-__all__ = ["write_report", "write_json", "figure", "save_plot"]
+__all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
+           "INSPECT_BUDGET_BYTES"]
+
+#: The default report's whole folder must stay below this (index, images, inspection data).
+INSPECT_BUDGET_BYTES = 30 * 1024 * 1024
+METRICS = (("ssim", 4), ("psnr", 1), ("flip", 4), ("max_abs", 4), ("mean_abs", 4), ("within_1lsb", 4), ("iou", 4))
 
 
 def _fmt(value, digits: int) -> str:
@@ -30,6 +45,18 @@ def _g(value) -> str:
     return "—" if value is None else (f"{value:g}" if isinstance(value, float) else str(value))
 
 
+def natural_key(text: str):
+    """Sort key that orders embedded numbers by value: ``torus-8`` before ``torus-16``."""
+    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", str(text)) if t]
+
+
+def status(r) -> str:
+    """``pass``, ``fail`` (measured, a threshold missed) or ``missing`` (nothing measured: the case errored)."""
+    if r.passed:
+        return "pass"
+    return "missing" if r.error and r.ssim is None else "fail"
+
+
 def _colormap(values: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray:
     from matplotlib import colormaps
 
@@ -37,20 +64,46 @@ def _colormap(values: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray
     return colormaps[name](x)[..., :3].astype(np.float32)
 
 
+def _gradient(name: str, stops: int = 11) -> str:
+    """A CSS linear-gradient of a matplotlib colormap (the colour bars)."""
+    from matplotlib import colormaps
+
+    cols = colormaps[name](np.linspace(0, 1, stops))[:, :3]
+    return "linear-gradient(to right, " + ", ".join(
+        "rgb({},{},{}) {:.0f}%".format(*(int(round(255 * c)) for c in col), 100 * i / (stops - 1))
+        for i, col in enumerate(cols)) + ")"
+
+
 def _anchor(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "-", text)
 
 
-def _threshold_text(th: dict) -> str:
+def _bound_text(metric: str, bound) -> str:
     from .validate import MINIMA
 
-    parts = []
-    for metric, bound in th.items():
-        if isinstance(bound, dict):
-            parts += [f"{metric} {'≥' if d == 'min' else '≤'} {b:g}" for d, b in bound.items()]
-        else:
-            parts.append(f"{metric} {'≥' if metric in MINIMA else '≤'} {bound:g}")
-    return ", ".join(parts) or "none"
+    if isinstance(bound, dict):
+        return ", ".join(f"{'≥' if d == 'min' else '≤'} {b:g}" for d, b in bound.items())
+    return f"{'≥' if metric in MINIMA else '≤'} {bound:g}"
+
+
+def _threshold_text(th: dict) -> str:
+    return ", ".join(f"{m} {_bound_text(m, b)}" for m, b in th.items()) or "none"
+
+
+def _metric_rows(r) -> list[dict]:
+    """Each metric's measured value beside its threshold (if the case has one) and whether it holds."""
+    from .validate import judge
+
+    rows = []
+    for metric, digits in METRICS:
+        value = getattr(r, metric)
+        bound = r.threshold.get(metric)
+        held = None
+        if bound is not None and value is not None:
+            held = not judge({metric: value}, {metric: bound})
+        rows.append({"metric": metric, "value": _fmt(value, digits), "bound": "" if bound is None else _bound_text(metric, bound),
+                     "held": held})
+    return rows
 
 
 def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
@@ -68,17 +121,65 @@ def _summary(results, seconds: float) -> dict:
             "errors": sum(bool(r.error) for r in results), "seconds": seconds}
 
 
+def _grid(results) -> dict:
+    """Counts per reference × shading: ``{"shadings": [...], "rows": [{reference, cells: [{passed, total}]}]}``."""
+    shadings = [s for s in ("flat", "gouraud", "phong") if any(r.shading == s for r in results)]
+    refs = sorted({r.reference for r in results}, key=natural_key)
+    rows = []
+    for ref in refs:
+        cells = []
+        for s in shadings:
+            rs = [r for r in results if r.reference == ref and r.shading == s]
+            cells.append({"passed": sum(r.passed for r in rs), "total": len(rs)})
+        rows.append({"reference": ref, "cells": cells})
+    return {"shadings": shadings, "rows": rows}
+
+
 def _save_case_images(r, img_dir: Path) -> dict:
     if not r.images:
         return {}
     stem = _anchor(r.id)
+    err = np.asarray(r.images["error"], float)
+    scale = max(float(err.max()), 1.0 / 255.0)  # the data's own range (at least one 8-bit step)
     files = {
         "test": save_png(r.images["test"], img_dir / f"{stem}-test.png"),
         "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png"),
-        "error": save_png(_colormap(r.images["error"], 0.0, 8 / 255, "magma"), img_dir / f"{stem}-err.png"),
-        "ssim": save_png(_colormap(r.images["ssim"], 0.0, 1.0, "viridis"), img_dir / f"{stem}-ssim.png"),
+        "error": save_png(_colormap(err, 0.0, scale, "magma"), img_dir / f"{stem}-err.png"),
     }
-    return {k: f"img/{v.name}" for k, v in files.items()}
+    if "flip" in r.images:
+        files["flip"] = save_png(_colormap(r.images["flip"], 0.0, 1.0, "magma"), img_dir / f"{stem}-flip.png")
+    out = {k: f"img/{v.name}" for k, v in files.items()}
+    out["error_scale"] = scale
+    h, w = np.asarray(r.images["test"]).shape[:2]
+    out.update(width=w, height=h, zoom=max(1, 384 // max(w, h)))
+    if "inspect" in r.images:
+        out["inspect"] = f"img/{_write_inspection(r, img_dir / f'{stem}-inspect.js').name}"
+    return out
+
+
+def _b64(a: np.ndarray, dtype) -> str:
+    return base64.b64encode(np.ascontiguousarray(a, dtype=dtype).tobytes()).decode("ascii")
+
+
+def _write_inspection(r, path: Path) -> Path:
+    """The per-pixel inspection of one case as a script that hands its data to the page.
+
+    ``r.images["inspect"]`` is what :func:`phongref.inspect.inspect_image` returns: covered
+    pixel indices and, per named quantity, a float array [K, c]. Reference and phongref values
+    go along for every pixel (float32), so a click shows both and their difference.
+    """
+    data = r.images["inspect"]
+    names = list(data["columns"])
+    cols = [np.asarray(data["columns"][n], np.float32).reshape(len(data["pixel"]), -1) for n in names]
+    values = np.concatenate(cols, axis=1) if cols else np.zeros((len(data["pixel"]), 0), np.float32)
+    payload = {
+        "case": r.id, "width": int(data["width"]), "height": int(data["height"]),
+        "columns": [[n, int(c.shape[1])] for n, c in zip(names, cols)],
+        "pixels": _b64(data["pixel"], np.uint32), "values": _b64(values, np.float32),
+        "test": _b64(r.images["test"], np.float32), "reference": _b64(r.images["reference"], np.float32),
+    }
+    path.write_text("phongrefInspection(" + json.dumps(payload) + ");\n", encoding="utf-8")
+    return path
 
 
 # ---- plots ----------------------------------------------------------------------------
@@ -108,23 +209,26 @@ def save_plot(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, 
     return out
 
 
-def _plot_accuracy(results, out: Path):
-    rows = [r for r in results if r.group.endswith("-accuracy") and r.ssim is not None and r.triangles]
+COLOURS = {"flat": "tab:blue", "gouraud": "tab:orange", "phong": "tab:green"}
+
+
+def _plot_accuracy(rows, out: Path):
+    rows = [r for r in rows if r.ssim is not None and r.triangles]
     if not rows:
         return None
     plt, fig, ax = figure()
-    for group, style in (("sphere-accuracy", "o-"), ("torus-accuracy", "s--")):
-        for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
+    for group, style in zip(sorted({r.group for r in rows}, key=natural_key), ("o-", "s--", "^-.", "d:")):
+        for shading, colour in COLOURS.items():
             pts = sorted((r.triangles, 1 - r.ssim) for r in rows if r.group == group and r.shading == shading)
             if pts:
                 x, y = zip(*pts)
-                ax.loglog(x, np.maximum(y, 1e-6), style, color=colour, label=f"{group.split('-')[0]} {shading}")
+                ax.loglog(x, np.maximum(y, 1e-6), style, color=colour, label=f"{group} {shading}")
     return save_plot(plt, fig, ax, out, xlabel="triangles", ylabel="1 − SSIM against the exact surface",
-                 title="Error against the smooth surface as tessellation refines", legend={"fontsize": 8})
+                     title="Error against the smooth surface as tessellation refines", legend={"fontsize": 8})
 
 
-def _plot_mach(results, out: Path):
-    rows = [r for r in results if r.group == "mach-bands" and r.images]
+def _plot_mach(rows, out: Path):
+    rows = sorted((r for r in rows if r.images), key=lambda r: natural_key(r.id))
     if not rows:
         return None
     plt, fig, ax = figure()
@@ -132,11 +236,74 @@ def _plot_mach(results, out: Path):
     for r in rows:
         img = r.images["test"]
         row = img.shape[0] // 2
-        ax.plot(img[row].mean(axis=-1), label=r.shading)
+        ax.plot(img[row].mean(axis=-1), color=COLOURS.get(r.shading), label=r.shading)
         truth = r.images["reference"][row].mean(axis=-1)
-    ax.plot(truth, "k--", label="exact sphere (truth)")
+    ax.plot(truth, "k--", label=f"{rows[-1].reference} (reference)")
     return save_plot(plt, fig, ax, out, xlabel="pixel column (middle row)", ylabel="intensity (mean of RGB, linear)",
-                 title="Mach bands: a coarse sphere's scanline per mode")
+                     title="Mach bands: a coarse sphere's scanline per mode")
+
+
+def _plot_renormalize(rows, out: Path):
+    rows = [r for r in rows if r.images]
+    if not rows:
+        return None
+    r = rows[0]
+    plt, fig, axes = figure((12, 3.3), ncols=3)
+    test, ref = np.clip(r.images["test"], 0, 1), np.clip(r.images["reference"], 0, 1)
+    row = test.shape[0] // 2
+    axes[0].imshow(test, interpolation="nearest")
+    axes[0].set_title("interpolated normal, not renormalized")
+    axes[1].imshow(ref, interpolation="nearest")
+    axes[1].set_title("renormalized")
+    for ax in axes[:2]:
+        ax.axhline(row, color="w", lw=0.5, alpha=0.6)
+        ax.axis("off")
+    axes[2].plot(test[row].mean(-1), label="not renormalized")
+    axes[2].plot(ref[row].mean(-1), "k--", label="renormalized")
+    axes[2].set_xlabel("pixel column (middle row)")
+    axes[2].set_ylabel("intensity (mean of RGB)")
+    axes[2].legend(fontsize=8)
+    axes[2].grid(True, alpha=0.3)
+    fig.suptitle(f"Must renormalize ({r.name}, {r.triangles} triangles, {r.shading})")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _comparison_grid(rows, out: Path):
+    """The seed's comparison: flat / Gouraud / Phong, and the smooth surface."""
+    by_name = {}
+    for r in rows:
+        if r.images:
+            by_name.setdefault(r.name, {})[r.shading] = r
+    # the coarsest complete variant: where the three modes differ most
+    complete = sorted((n for n in by_name if len(by_name[n]) == 3), key=lambda n: (by_name[n]["phong"].triangles or 0,
+                                                                                     natural_key(n)))
+    if not complete:
+        return None
+    shots = by_name[complete[0]]
+    plt, fig, axes = figure((12, 3.3), ncols=4)
+    panels = [(s, shots[s].images["test"]) for s in ("flat", "gouraud", "phong")]
+    panels.append((shots["phong"].reference, shots["phong"].images["reference"]))
+    for ax, (title, img) in zip(axes, panels):
+        ax.imshow(np.clip(img, 0, 1), interpolation="nearest")
+        ax.set_title(title)
+        ax.axis("off")
+    fig.suptitle(f"Comparison ({complete[0]}, {shots['phong'].triangles} triangles)")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+#: The figures a suite case may feed (``figure = "<name>"``): name → (title, plot function of its results).
+FIGURES = {
+    "comparison": ("Comparison of the three modes", _comparison_grid),
+    "accuracy": ("Error vs tessellation per mode", _plot_accuracy),
+    "mach-bands": ("Mach band scanline", _plot_mach),
+    "must-renormalize": ("Must renormalize", _plot_renormalize),
+}
 
 
 def _plot_normals(rows, out: Path):
@@ -149,26 +316,31 @@ def _plot_normals(rows, out: Path):
                 x, y = zip(*pts)
                 ax.loglog(x, y, style, label=f"{surface} / {w}")
     return save_plot(plt, fig, ax, out, xlabel="triangles", ylabel="mean angular error of vertex normals (degrees)",
-                 title="Averaged vertex normals against the analytic normals", legend={"fontsize": 8})
+                     title="Averaged vertex normals against the analytic normals", legend={"fontsize": 8})
 
 
-def _comparison_grid(results, out: Path):
-    """The seed's comparison: flat / Gouraud / Phong, and the smooth surface."""
-    rows = {r.shading: r for r in results if r.name == "sphere-accuracy-2" and r.images}
-    if len(rows) < 3:
-        return None
-    plt, fig, axes = figure((12, 3.3), ncols=4)
-    panels = [(s, rows[s].images["test"]) for s in ("flat", "gouraud", "phong")]
-    panels.append(("exact sphere", rows["phong"].images["reference"]))
-    for ax, (title, img) in zip(axes, panels):
-        ax.imshow(np.clip(img, 0, 1), interpolation="nearest")
-        ax.set_title(title)
-        ax.axis("off")
-    fig.suptitle("Comparison (icosphere, 320 triangles)")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+def _stress_view(stress: dict | None):
+    if not stress:
+        return None, [], ""
+    table = {}
+    for b in stress["breaks"]:
+        table.setdefault((b["study"], b["depth"]), {})[b["precision"]] = b["first_degraded"]
+    breaks = [{"study": k[0], "depth": k[1], "single": _g(v.get("single")), "double": _g(v.get("double"))}
+              for k, v in table.items()]
+    rows = [{**{"depth": None, "within_1lsb": None, "max_abs": None, "cracks": None, "doubles": None, "zfight": None},
+             **(r if isinstance(r, dict) else vars(r))} for r in stress["rows"]]
+    degraded = [f"{b['study']}{'/' + b['depth'] if b['depth'] else ''} single at {b['single']}" for b in breaks
+                if b["single"] != "—"]
+    line = (f"{stress['nan_total']} NaN/Inf pixels in {stress['images']} stress images; "
+            + ("single precision degrades: " + "; ".join(degraded) if degraded else "no study degrades in the range tried")
+            + ("; double: " + "; ".join(f"{b['study']} at {b['double']}" for b in breaks if b["double"] != "—")
+               if any(b["double"] != "—" for b in breaks) else "; double never degrades"))
+    return {**stress, "rows": rows}, breaks, line
+
+
+def _srgb_table() -> str:
+    """The sRGB curve at the 256 8-bit codes: an SVG transfer table for the page's sRGB view."""
+    return " ".join(f"{v:.5f}" for v in srgb_encode(np.arange(256) / 255.0))
 
 
 def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None) -> Path:
@@ -177,41 +349,43 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
 
     from . import __version__
     from .studies import convergence_order, normal_error_study
+    from .validate import KINDS
 
     out_dir = Path(out_dir)
     img_dir = out_dir / "img"
     img_dir.mkdir(parents=True, exist_ok=True)
-    ordered = sorted(results, key=lambda r: (r.passed, r.error is None, r.id))
+    order = {"fail": 0, "missing": 1, "pass": 2}
+    ordered = sorted(results, key=lambda r: (order[status(r)], natural_key(r.id)))
     view = []
     for r in ordered:
         v = dict(vars(r))
-        v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold))
+        v.pop("images")
+        v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
+                 status=status(r), metrics=_metric_rows(r))
         view.append(v)
+    kinds = [{"kind": k, "cases": [v for v in view if v["kind"] == k]} for k in KINDS]
+    kinds = [k for k in kinds if k["cases"]]
     normal_rows = normal_error_study() if normal_rows is None else normal_rows
     plots = []
-    for title, fn, arg in (("Comparison of the three modes", _comparison_grid, results),
-                           ("Error vs tessellation per mode", _plot_accuracy, results),
-                           ("Mach band scanline", _plot_mach, results),
-                           ("Normal error vs tessellation", _plot_normals, normal_rows)):
-        path = fn(arg, img_dir / (_anchor(title.lower()) + ".png"))
+    for name, (title, fn) in FIGURES.items():
+        rows = [r for r in results if name in r.figures]
+        path = fn(rows, img_dir / f"figure-{name}.png") if rows else None
         if path is not None:
-            plots.append({"title": title, "file": f"img/{path.name}"})
+            plots.append({"title": title, "file": f"img/{path.name}", "figure": name,
+                          "cases": sorted({r.group for r in rows}, key=natural_key)})
+    path = _plot_normals(normal_rows, img_dir / "figure-normals.png")
+    plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals", "cases": []})
     orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
               for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
-    stress_breaks = []
-    if stress:
-        table = {}
-        for b in stress["breaks"]:
-            table.setdefault((b["study"], b["depth"]), {})[b["precision"]] = b["first_degraded"]
-        stress_breaks = [{"study": k[0], "depth": k[1], "single": _g(v.get("single")), "double": _g(v.get("double"))}
-                         for k, v in table.items()]
-        stress = {**stress, "rows": [{**{"depth": None, "within_1lsb": None, "max_abs": None, "cracks": None,
-                                         "doubles": None, "zfight": None}, **r} for r in stress["rows"]]}
+    stress_v, stress_breaks, stress_line = _stress_view(stress)
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(
-        results=view, summary=_summary(results, seconds), plots=plots, normal_orders=orders,
-        version=__version__, fmt=_fmt, stress=stress, stress_breaks=stress_breaks)
+        results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
+        counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
+        summary=_summary(results, seconds), plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
+        stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
+        magma=_gradient("magma"))
     index = out_dir / "index.html"
     index.write_text(html, encoding="utf-8")
     write_json(results, out_dir / "results.json", seconds=seconds, stress=stress)

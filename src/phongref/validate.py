@@ -20,7 +20,8 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
+__all__ = ["Case", "CaseResult", "load_suite", "select", "run_case", "run_suite", "judge", "set_path", "DEFAULT_SUITE",
+           "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -29,6 +30,15 @@ MIN_COVERAGE = 0.005
 MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
 MAXIMA = ("flip", "max_abs", "mean_abs")
 REFERENCES = ("pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth", "raster")
+#: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
+#: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
+KINDS = ("agreement", "demonstration", "accuracy")
+#: The keys a ``[[cases]]`` table (and ``[defaults]``) may have; anything else is an error that lists them.
+CASE_KEYS = ("name", "scene", "kind", "figure", "sweep", "overrides", "reference_overrides", "shadings", "references",
+             "threshold", "thresholds", "reason")
+SUITE_KEYS = ("defaults", "cases")
+SWEEP_KEYS = ("path", "values", "labels")
+SHADINGS = ("flat", "gouraud", "phong")
 
 
 @dataclass
@@ -45,6 +55,8 @@ class Case:
     reason: str
     group: str
     variant: object = None
+    kind: str = "agreement"
+    figures: tuple = ()
 
     @property
     def id(self) -> str:
@@ -64,6 +76,8 @@ class CaseResult:
     threshold: dict
     reason: str
     variant: object = None
+    kind: str = "agreement"
+    figures: tuple = ()
     passed: bool = False
     failures: list = field(default_factory=list)
     error: str | None = None
@@ -92,16 +106,38 @@ class CaseResult:
 
 # ---- suite files -------------------------------------------------------------------
 
-def _set_path(data: dict, path: str, value) -> None:
+def set_path(data: dict, path: str, value) -> None:
+    """Set ``value`` at a dotted ``path`` of nested TOML data (``"objects.0.mesh.subdivisions"``).
+
+    Integers index lists; missing tables are created. Raises ``KeyError``, ``IndexError``,
+    ``ValueError`` or ``TypeError`` where the path does not fit the data (callers name the field).
+    """
     keys = path.split(".")
+    if not path or any(k == "" for k in keys):
+        raise ValueError(f"empty key in {path!r}")
     node = data
     for k in keys[:-1]:
-        node = node[int(k)] if isinstance(node, list) else node.setdefault(k, {})
+        if isinstance(node, list):
+            node = node[int(k)]
+        elif isinstance(node, dict):
+            node = node.setdefault(k, {})
+        else:
+            raise TypeError(f"{k!r} is inside a value, not a table")
     last = keys[-1]
     if isinstance(node, list):
         node[int(last)] = value
-    else:
+    elif isinstance(node, dict):
         node[last] = value
+    else:
+        raise TypeError(f"{last!r} is inside a value, not a table")
+
+
+def parse_value(text: str):
+    """A command-line value as TOML would read it (``false``, ``2``, ``[0.0, 1.0]``, ``"face"``); bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
 
 
 def _suite_files(paths) -> list[Path]:
@@ -119,42 +155,108 @@ def _suite_files(paths) -> list[Path]:
     return out
 
 
-def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]:
-    """Expand suite files into cases (sweeps × shadings × references), optionally filtered by a glob."""
+def _strict(table, where: str, allowed) -> None:
+    if not isinstance(table, dict):
+        raise SceneError(where, table, "expected a table")
+    for key in table:
+        if key not in allowed:
+            raise SceneError(f"{where}.{key}", table[key], "unknown key; allowed: " + ", ".join(allowed))
+
+
+def _patterns(only) -> list[str] | None:
+    """``only`` as a list of globs: a string, or several; comma lists split (``"a*,b*"``)."""
+    if only is None:
+        return None
+    items = [only] if isinstance(only, str) else list(only)
+    out = [p.strip() for item in items for p in str(item).split(",") if p.strip()]
+    return out or None
+
+
+def select(cases, only) -> list[Case]:
+    """The cases whose id or name matches any of the globs in ``only`` (the union; ``None`` keeps all)."""
+    pats = _patterns(only)
+    if pats is None:
+        return list(cases)
+    return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
+
+
+def _check_case(c: dict, where: str) -> None:
+    from .report import FIGURES
+
+    for key in ("name", "scene"):
+        if key not in c:
+            raise SceneError(f"{where}.{key}", None, "every case needs a name and a scene")
+    if c.get("kind", "agreement") not in KINDS:
+        raise SceneError(f"{where}.kind", c["kind"], "expected one of " + ", ".join(KINDS))
+    for name in _figures(c):
+        if name not in FIGURES:
+            raise SceneError(f"{where}.figure", name, "expected one of " + ", ".join(FIGURES))
+    for ref in c.get("references", []):
+        if ref not in REFERENCES:
+            raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(REFERENCES))
+    for shading in c.get("shadings", []):
+        if shading not in SHADINGS:
+            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(SHADINGS))
+    for shading in c.get("thresholds", {}):
+        if shading not in SHADINGS:
+            raise SceneError(f"{where}.thresholds.{shading}", c["thresholds"][shading],
+                             "per-mode thresholds are keyed by " + ", ".join(SHADINGS))
+    for metric, bound in {**c.get("threshold", {}),
+                          **{k: v for t in c.get("thresholds", {}).values() for k, v in t.items()}}.items():
+        if metric not in MINIMA + MAXIMA:
+            raise SceneError(f"{where}.threshold.{metric}", bound, "expected one of " + ", ".join(MINIMA + MAXIMA))
+    if "sweep" in c:
+        sweep = c["sweep"]
+        _strict(sweep, f"{where}.sweep", SWEEP_KEYS)
+        if "path" not in sweep or not sweep.get("values"):
+            raise SceneError(f"{where}.sweep", sweep, "a sweep needs a path and a non-empty list of values")
+        if "labels" in sweep and len(sweep["labels"]) != len(sweep["values"]):
+            raise SceneError(f"{where}.sweep.labels", sweep["labels"], "one label per value")
+
+
+def _figures(c: dict) -> tuple:
+    """The suite's ``figure`` key: one name or a list of names."""
+    f = c.get("figure", ())
+    return (f,) if isinstance(f, str) else tuple(f)
+
+
+def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
+    """Expand suite files into cases (sweeps × shadings × references).
+
+    The parser is strict: unknown keys are a :class:`SceneError` naming the allowed ones.
+    ``only`` keeps the cases whose id or name matches any of its globs (a string, a list, or
+    comma-separated lists: the union).
+    """
     cases = []
     for path in _suite_files(paths):
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise SceneError("suite", str(path), f"cannot be read ({exc})") from None
+        _strict(data, path.name, SUITE_KEYS)
         defaults = data.get("defaults", {})
+        _strict(defaults, f"{path.name}: defaults", CASE_KEYS)
         for i, entry in enumerate(data.get("cases", [])):
             where = f"{path.name}: cases[{i}]"
+            _strict(entry, where, CASE_KEYS)
             c = {**defaults, **entry}
-            for key in ("name", "scene"):
-                if key not in c:
-                    raise SceneError(f"{where}.{key}", None, "every case needs a name and a scene")
-            for ref in c.get("references", []):
-                if ref not in REFERENCES:
-                    raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(REFERENCES))
+            _check_case(c, where)
             sweep = c.get("sweep")
             variants = [(c["name"], {}, None)]
             if sweep:
                 labels = sweep.get("labels") or [_label(v) for v in sweep["values"]]
                 variants = [(f"{c['name']}-{lab}", {sweep["path"]: v}, lab) for v, lab in zip(sweep["values"], labels)]
             for name, extra, variant in variants:
-                for shading in c.get("shadings", ["flat", "gouraud", "phong"]):
+                for shading in c.get("shadings", list(SHADINGS)):
                     threshold = dict(c.get("threshold", {}))
                     threshold.update(c.get("thresholds", {}).get(shading, {}))
                     for ref in c.get("references", []):
-                        case = Case(name=name, scene_file=(path.parent / c["scene"]).resolve(), shading=shading,
-                                    reference=ref, overrides={**c.get("overrides", {}), **extra},
-                                    reference_overrides=dict(c.get("reference_overrides", {})),
-                                    threshold=threshold, reason=c.get("reason", ""), group=c["name"],
-                                    variant=variant)
-                        if only is None or fnmatch.fnmatch(case.id, only) or fnmatch.fnmatch(case.name, only):
-                            cases.append(case)
-    return cases
+                        cases.append(Case(name=name, scene_file=(path.parent / c["scene"]).resolve(), shading=shading,
+                                          reference=ref, overrides={**c.get("overrides", {}), **extra},
+                                          reference_overrides=dict(c.get("reference_overrides", {})),
+                                          threshold=threshold, reason=c.get("reason", ""), group=c["name"],
+                                          variant=variant, kind=c.get("kind", "agreement"), figures=_figures(c)))
+    return select(cases, only)
 
 
 def _label(v) -> str:
@@ -173,7 +275,7 @@ def _scene(case: Case, extra: dict):
     data = copy.deepcopy(data)
     for path, value in {**case.overrides, **extra}.items():
         try:
-            _set_path(data, path, copy.deepcopy(value))
+            set_path(data, path, copy.deepcopy(value))
         except (KeyError, IndexError, ValueError, TypeError):
             raise SceneError(f"override {path}", value, f"does not fit the scene {case.scene_file.name}") from None
     data.setdefault("render", {})["shading"] = case.shading
@@ -222,7 +324,7 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
 
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
                         shading=case.shading, reference=case.reference, threshold=case.threshold,
-                        reason=case.reason, variant=case.variant)
+                        reason=case.reason, variant=case.variant, kind=case.kind, figures=case.figures)
     t0 = time.perf_counter()
     try:
         test, ref, test_scene, ref_scene = _render_pair(case, raster_overrides or {})
@@ -239,7 +341,8 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         result.failures = judge(m, case.threshold)
         result.passed = not result.failures
         if keep_images:
-            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
+            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
+                             "flip": m["flip_map"]}
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]
