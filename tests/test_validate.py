@@ -100,5 +100,5 @@ def test06_report_opens_in_headless_chromium(tmp_path):
     assert ok, proc.stderr[-2000:]
     loaded, total = map(int, ok.groups())
     assert total >= 4 * len(results) and loaded == total
-    rows = re.findall(r'<tr class="row" data-id="([^"]+)"', dom)
+    rows = re.findall(r'<div class="card" id="[^"]*" data-case="([^"]+)"', dom)
     assert sorted(rows) == sorted(r.id for r in results)

@@ -373,10 +373,13 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         if path is not None:
             plots.append({"title": title, "file": f"img/{path.name}", "figure": name,
                           "cases": sorted({r.group for r in rows}, key=natural_key)})
-    path = _plot_normals(normal_rows, img_dir / "figure-normals.png")
-    plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals", "cases": []})
-    orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
-              for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+    orders = []
+    if normal_rows:
+        path = _plot_normals(normal_rows, img_dir / "figure-normals.png")
+        plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals",
+                      "cases": []})
+        orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
+                  for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)

@@ -1,0 +1,184 @@
+"""The report: natural order, the strict suite format, and the page driven in headless Chromium.
+
+The browser is Debian's ``chromium`` (installed by ``make test``), driven by Playwright; no
+browser is downloaded.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from phongref import SceneError
+from phongref.report import FIGURES, natural_key, write_report
+from phongref.validate import CASE_KEYS, DEFAULT_SUITE, KINDS, load_suite, run_suite
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", "--no-first-run"]
+SCENES = DEFAULT_SUITE.parent / "scenes"
+
+
+def test01_natural_sort():
+    names = ["torus-32/phong/truth", "torus-8/phong/truth", "torus-16/phong/truth", "sphere-10", "sphere-9"]
+    assert sorted(names, key=natural_key) == ["sphere-9", "sphere-10", "torus-8/phong/truth", "torus-16/phong/truth",
+                                              "torus-32/phong/truth"]
+
+
+def _suite(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "suite.toml"
+    path.write_text(text.replace("SCENES", SCENES.as_posix()))
+    return path
+
+
+def test02_suite_parser_is_strict(tmp_path):
+    """A misspelt key is an error naming the allowed keys, not a silent default."""
+    bad = _suite(tmp_path, '[[cases]]\nname = "c"\nscene = "SCENES/cube.toml"\nreferenes = ["mitsuba"]\n')
+    with pytest.raises(SceneError) as e:
+        load_suite([bad])
+    assert "referenes" in str(e.value) and all(k in str(e.value) for k in CASE_KEYS)
+    for line, field in (('kind = "demo"', "kind"), ('figure = "nope"', "figure"), ('shadings = ["toon"]', "shadings"),
+                        ('threshold = { simm = 0.9 }', "threshold.simm"), ('sweep = { path = "a", valus = [1] }', "sweep.valus")):
+        path = _suite(tmp_path, f'[[cases]]\nname = "c"\nscene = "SCENES/cube.toml"\nreferences = ["mitsuba"]\n{line}\n')
+        with pytest.raises(SceneError, match=field.replace(".", r"\.")):
+            load_suite([path])
+    with pytest.raises(SceneError, match="defaults.shading"):
+        load_suite([_suite(tmp_path, '[defaults]\nshading = ["flat"]\n')])
+
+
+def test03_default_suite_declares_kinds_and_figures():
+    cases = load_suite()
+    assert {c.kind for c in cases} == set(KINDS)
+    fed = {f for c in cases for f in c.figures}
+    assert fed == set(FIGURES), fed  # every figure is fed by the suite, by declaration (not by case name)
+    renorm = [c for c in cases if "must-renormalize" in c.figures]
+    assert renorm and all(c.kind == "demonstration" and c.shading == "phong" for c in renorm)
+
+
+def test04_only_is_a_union_of_globs_and_comma_lists():
+    a, b = load_suite(only="cube/*"), load_suite(only="blinn/*")
+    assert a and b
+    union = {c.id for c in a} | {c.id for c in b}
+    assert {c.id for c in load_suite(only=["cube/*", "blinn/*"])} == union
+    assert {c.id for c in load_suite(only="cube/*,blinn/*")} == union
+    assert load_suite(only=["no-such-case*"]) == []
+
+
+REPORT_SUITE = """
+[[cases]]
+name = "cube-ok"
+scene = "SCENES/cube.toml"
+shadings = ["flat"]
+references = ["mitsuba"]
+threshold = { within_1lsb = 0.999 }
+reason = "agrees"
+
+[[cases]]
+name = "cube-impossible"
+scene = "SCENES/cube.toml"
+shadings = ["flat"]
+references = ["mitsuba"]
+threshold = { ssim = { min = 1.5 } }
+reason = "an impossible threshold"
+
+[[cases]]
+name = "renorm"
+kind = "demonstration"
+figure = "must-renormalize"
+scene = "SCENES/sphere.toml"
+overrides = { "objects.0.mesh.subdivisions" = 1, "render.renormalize" = false }
+reference_overrides = { "render.renormalize" = true }
+shadings = ["phong"]
+references = ["raster"]
+threshold = { max_abs = { min = 0.05 } }
+reason = "must differ"
+"""
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    results = run_suite(load_suite([_suite(tmp, REPORT_SUITE)]), keep_images=True)
+    assert [r.passed for r in results] == [True, False, True], [(r.id, r.failures) for r in results]
+    return write_report(results, tmp / "out", seconds=1.0, normal_rows=[]), results
+
+
+@pytest.fixture(scope="module")
+def page(report):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian chromium is installed by `make test`")
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        pg = browser.new_page(viewport={"width": 1400, "height": 1000})
+        pg.errors = []
+        pg.on("console", lambda m: pg.errors.append(m.text) if m.type == "error" else None)
+        pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+        pg.goto(report[0].as_uri())
+        pg.wait_for_function("document.body.hasAttribute('data-images-ok')")
+        yield pg
+        browser.close()
+
+
+def test05_report_loads_without_errors(page, report):
+    loaded, total = map(int, page.get_attribute("body", "data-images-ok").split("/"))
+    assert total >= 3 * len(report[1]) and loaded == total
+    cases = page.eval_on_selector_all(".card", "cs => cs.map(c => c.dataset.case)")
+    assert sorted(cases) == sorted(r.id for r in report[1])
+    assert page.errors == []
+
+
+def test06_failing_case_is_listed_first(page):
+    assert page.eval_on_selector("#failures li", "li => li.dataset.case") == "cube-impossible/flat/mitsuba"
+    first = page.eval_on_selector(".card", "c => [c.dataset.case, c.dataset.status]")
+    assert first == ["cube-impossible/flat/mitsuba", "fail"]
+    # the threshold is shown beside the measured value, marked as missed
+    row = page.locator(".card").first.locator("table.metrics tr", has_text="ssim")
+    assert "≥ 1.5" in row.inner_text() and row.locator("td.bad").count() == 1
+
+
+def test07_search_and_status_toggles_filter_the_cards(page):
+    def visible():
+        return page.eval_on_selector_all(".card", "cs => cs.filter(c => c.offsetParent !== null).map(c => c.dataset.case)")
+
+    page.fill("#filter", "cube-ok")
+    assert visible() == ["cube-ok/flat/mitsuba"]
+    page.fill("#filter", "flat mitsuba")
+    assert sorted(visible()) == ["cube-impossible/flat/mitsuba", "cube-ok/flat/mitsuba"]
+    page.fill("#filter", "")
+    page.uncheck(".status-toggle[value=pass]")
+    assert visible() == ["cube-impossible/flat/mitsuba"]
+    page.check(".status-toggle[value=pass]")
+    assert len(visible()) == 3
+    assert page.errors == []
+
+
+def test08_flip_changes_the_shown_image(page):
+    card = page.locator('.card[data-case="renorm/phong/raster"]')
+    img = card.locator("img.flip")
+    img.scroll_into_view_if_needed()
+    page.mouse.move(0, 0)
+    before = img.screenshot()
+    img.hover()
+    page.wait_for_function("document.querySelector('.card[data-case=\"renorm/phong/raster\"] img.flip').complete")
+    assert img.get_attribute("data-showing") == "reference"
+    after = img.screenshot()
+    assert before != after
+    page.mouse.move(0, 0)
+    assert img.get_attribute("data-showing") == "phongref"
+
+
+def test09_srgb_view_and_zoom(page):
+    img = page.locator(".card img.flip").first
+    w = img.evaluate("i => i.width")
+    assert w == img.evaluate("i => i.naturalWidth") * int(img.evaluate("i => i.closest('.imgs').dataset.zoom"))
+    page.select_option("#zoom", "4")
+    assert img.evaluate("i => i.width") == 4 * img.evaluate("i => i.naturalWidth")
+    page.select_option("#zoom", "auto")
+    page.check("input[name=view][value=srgb]")
+    assert "url" in img.evaluate("i => getComputedStyle(i).filter")
+    page.check("input[name=view][value=linear]")
+    assert img.evaluate("i => getComputedStyle(i).filter") == "none"
+    assert page.errors == []
