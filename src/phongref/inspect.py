@@ -1,0 +1,228 @@
+"""Per-pixel inspection: the Phong model's terms at a pixel, from the code that shades the image.
+
+:func:`inspect` rasterizes the scene (one sample per pixel, at its centre), takes the visible
+triangle and its barycentric weights at the pixel, and runs the shading stage
+(:func:`phongref.shade.shade_surface`) on that sample with a ``terms`` record: the Dr.Jit arrays
+the model computes on its way to the colour are handed back, not computed a second time.
+Nothing the scene does not need is computed (a term the scene leaves out is ``None``).
+
+What a term means depends on where the shading mode evaluates the model
+(:data:`phongref.shade.SHADING_MODES`):
+
+* ``flat`` (``"face"``): once per triangle, at its centroid with its face normal —
+  ``position`` is the centroid, ``normal`` the face normal;
+* ``gouraud`` (``"vertex"``): at the triangle's three vertices — ``normal``, ``view`` and each
+  light's ``l``, ``n_dot_l``, ``r``/``h`` are lists of three (vertex 0, 1, 2); ``ambient``,
+  ``diffuse`` and ``specular`` are interpolated with the barycentrics, as the colour is;
+* ``phong`` (``"fragment"``): at the pixel — the interpolated position and normal
+  (renormalized unless ``render.renormalize`` is false).
+
+:func:`inspect_image` does the same for every covered pixel at once (the report embeds it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import Scene
+
+__all__ = ["inspect", "inspect_image", "triangle_ids"]
+
+
+def _load(scene):
+    if isinstance(scene, Scene):
+        return scene
+    from .scene import load_scene
+
+    return load_scene(scene)
+
+
+def _run(scene: Scene, pixels, *, device: str | None):
+    """Shade the samples of ``pixels`` (linear indices, or None: every covered pixel).
+
+    Returns (mode, surface as numpy, colour [K, 3], terms as numpy, clamp flag).
+    """
+    import drjit as dr
+
+    from .backend import default_device, types
+    from .geometry import DeviceGeometry, assemble, requirements
+    from .raster.interpolate import Surface
+    from .raster.pipeline import rasterize
+    from .shade import SHADING_MODES, Lighting, shade_surface
+
+    scene = scene.with_render(ssaa=1)
+    T = types(device or default_device(), scene.render.precision)
+    needs = requirements(scene)
+    dg = DeviceGeometry.upload(T, assemble(scene, needs))
+    surface, stats = rasterize(T, scene, dg)
+    covered = np.asarray(surface.pixel, dtype=np.int64)
+    if pixels is None:
+        lanes = np.arange(len(covered))
+    else:
+        where = {int(p): i for i, p in enumerate(covered)}
+        lanes = np.array([where[p] for p in pixels if p in where], dtype=np.int64)
+    mode = SHADING_MODES[scene.render.shading]
+    if len(lanes) == 0:
+        return mode, None, None, None, needs
+    idx = T.UInt32(lanes.astype(np.uint32))
+    sub = Surface(pixel=dr.gather(T.UInt32, surface.pixel, idx), tri=dr.gather(T.UInt32, surface.tri, idx),
+                  bary=[dr.gather(T.Float, b, idx) for b in surface.bary])
+    terms: dict = {}
+    colour = shade_surface(T, dg, Lighting(scene, needs), sub, mode=scene.render.shading,
+                           renormalize=scene.render.renormalize, terms=terms)
+    dr.eval(colour)
+    return mode, (sub, dg, T), colour, terms, needs
+
+
+def triangle_ids(scene, *, device: str | None = None) -> np.ndarray:
+    """The visible triangle at each pixel centre: [H, W] int64, −1 where nothing is hit."""
+    from .backend import default_device, types
+    from .geometry import DeviceGeometry, assemble, requirements
+    from .raster.pipeline import rasterize
+
+    scene = _load(scene).with_render(ssaa=1)
+    T = types(device or default_device(), scene.render.precision)
+    dg = DeviceGeometry.upload(T, assemble(scene, requirements(scene, shading="flat")))
+    surface, _ = rasterize(T, scene, dg)
+    cam = scene.camera
+    out = np.full(cam.width * cam.height, -1, dtype=np.int64)
+    out[np.asarray(surface.pixel, dtype=np.int64)] = np.asarray(surface.tri, dtype=np.int64)
+    return out.reshape(cam.height, cam.width)
+
+
+def _np(a, width: int) -> np.ndarray:
+    """A Dr.Jit Float or Array3 as numpy [K] or [K, 3] float64."""
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape[0] == 3:
+        arr = arr.T
+    return np.broadcast_to(arr, (width,) + arr.shape[1:]) if arr.ndim == 2 else np.broadcast_to(arr, (width,))
+
+
+def _columns(mode, ctx, colour, terms) -> dict:
+    """Every term at the inspected samples: name -> numpy [K, c] (vertex-evaluated geometry: [K, 3·c])."""
+    import drjit as dr
+
+    from .shade import interpolate
+
+    sub, dg, T = ctx
+    K = dr.width(sub.tri)
+
+    def sample(a):
+        """A term's value at the samples: gathered (face), interpolated (vertex) or as is."""
+        if a is None:
+            return None
+        if mode.evaluated == "face":
+            a = dr.gather(type(a), a, sub.tri) if dr.width(a) > 1 else a
+        elif mode.evaluated == "vertex" and dr.width(a) > 1:
+            a = interpolate(T, a, dg.faces, sub)
+        return _np(a, K).reshape(K, -1)
+
+    def corners(a):
+        """Per-vertex geometry at the three corners of each sample's triangle: [K, 3·c]."""
+        if a is None:
+            return None
+        if mode.evaluated != "vertex":
+            return sample(a)
+        if dr.width(a) == 1:
+            one = _np(a, K).reshape(K, -1)
+            return np.concatenate([one] * 3, axis=1)
+        parts = [_np(dr.gather(type(a), a, dr.gather(T.UInt32, f, sub.tri)), K).reshape(K, -1) for f in dg.faces]
+        return np.concatenate(parts, axis=1)
+
+    cols = {"triangle": np.asarray(sub.tri, dtype=np.float64).reshape(K, 1),
+            "barycentrics": np.stack([np.asarray(b, dtype=np.float64) for b in sub.bary], axis=1),
+            "position": sample(terms.get("position")) if mode.evaluated != "vertex" else
+            _np(interpolate(T, dg.vertices, dg.faces, sub), K).reshape(K, -1),
+            "normal": corners(terms.get("normal")), "view": corners(terms.get("view"))}
+    for i, rec in enumerate(terms.get("lights", [])):
+        for name in ("l", "n_dot_l", "r", "h"):
+            if name in rec:
+                cols[f"light{i}.{name}"] = corners(rec[name])
+        for name in ("ambient", "diffuse", "specular"):
+            cols[f"light{i}.{name}"] = sample(rec.get(name))
+    cols["colour"] = _np(colour, K).reshape(K, 3)
+    return {k: v for k, v in cols.items() if v is not None}
+
+
+def inspect_image(scene, *, device: str | None = None) -> dict:
+    """Every covered pixel's terms: ``{"width", "height", "pixel": [K] uint32, "columns": {name: [K, c] float}}``.
+
+    The same columns as :func:`inspect`'s dict, flattened (``light0.diffuse``, ...); the
+    report embeds them for failing and demonstration cases.
+    """
+    scene = _load(scene)
+    mode, ctx, colour, terms, _ = _run(scene, None, device=device)
+    cam = scene.camera
+    if ctx is None:
+        return {"width": cam.width, "height": cam.height, "pixel": np.zeros(0, np.uint32), "columns": {}}
+    import drjit as dr  # noqa: F401  (arrays below are Dr.Jit)
+
+    return {"width": cam.width, "height": cam.height, "pixel": np.asarray(ctx[0].pixel, dtype=np.uint32),
+            "columns": _columns(mode, ctx, colour, terms)}
+
+
+def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | None = None) -> dict:
+    """The model's terms at pixel (``x``, ``y``) (column, row; row 0 at the top).
+
+    Parameters
+    ----------
+    scene : Scene or path to a scene file
+    x, y : int
+        The pixel; it is inspected at its centre, one sample (``render.ssaa`` is taken as 1).
+    backend : str
+        ``"raster"``: phongref's own shading stage (the references shade in their own code).
+
+    Returns
+    -------
+    dict
+        ``pixel`` (x, y), ``shading``, ``evaluated_at`` (face | vertex | fragment),
+        ``triangle`` (index into the scene's concatenated triangles, or None for background),
+        ``barycentrics`` (weights of its vertices 0, 1, 2), ``position``, ``normal`` (as shaded),
+        ``view`` (v), ``lights`` (per light: ``l``, ``n_dot_l``, ``r`` (Phong) or ``h`` (Blinn),
+        ``ambient``, ``diffuse``, ``specular`` — RGB), ``colour`` (the model's sum) and ``pixel_value``
+        (as the image stores it: clamped when ``render.clamp``, the background where nothing is hit).
+        Vectors are tuples of floats. A light's ambient, diffuse or specular term the scene
+        leaves out (a zero coefficient) is zero; a quantity it does not need (``view`` with no
+        specular term, ``position`` for a directional light and an orthographic camera) is None.
+    """
+    if backend != "raster":
+        raise SceneError("backend", backend, "inspection reads phongref's own shading stage: only 'raster'")
+    scene = _load(scene)
+    cam = scene.camera
+    for name, v, n in (("x", x, cam.width), ("y", y, cam.height)):
+        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < n:
+            raise SceneError(name, v, f"expected a pixel index in 0 … {n - 1}")
+    mode, ctx, colour, terms, needs = _run(scene, [int(y) * cam.width + int(x)], device=device)
+    out = {"pixel": (int(x), int(y)), "shading": scene.render.shading, "evaluated_at": mode.evaluated,
+           "renormalize": scene.render.renormalize, "triangle": None, "barycentrics": None, "position": None,
+           "normal": None, "view": None, "lights": [], "colour": None,
+           "pixel_value": tuple(float(c) for c in scene.render.background)}
+    if ctx is None:
+        return out
+    cols = _columns(mode, ctx, colour, terms)
+
+    def vec(name):
+        if name not in cols:
+            return None
+        v = [float(c) for c in cols[name][0]]
+        if len(v) == 1:
+            return v[0]
+        if mode.evaluated == "vertex" and name.split(".")[-1] in ("normal", "view", "l", "n_dot_l", "r", "h"):
+            k = len(v) // 3
+            return [tuple(v[i * k:(i + 1) * k]) if k > 1 else v[i] for i in range(3)]
+        return tuple(v)
+
+    out.update(triangle=int(cols["triangle"][0, 0]), barycentrics=vec("barycentrics"), position=vec("position"),
+               normal=vec("normal"), view=vec("view"), colour=vec("colour"))
+    for i, light in enumerate(scene.lights):
+        rec = {"kind": light.kind}
+        for name in ("l", "n_dot_l", "r", "h", "ambient", "diffuse", "specular"):
+            if f"light{i}.{name}" in cols:
+                rec[name] = vec(f"light{i}.{name}")
+        for name in ("ambient", "diffuse", "specular"):
+            rec.setdefault(name, (0.0, 0.0, 0.0))  # not computed: the scene makes it zero
+        out["lights"].append(rec)
+    c = np.asarray(out["colour"])
+    out["pixel_value"] = tuple(float(v) for v in (np.clip(c, 0.0, 1.0) if scene.render.clamp else c))
+    return out
