@@ -164,19 +164,22 @@ def _b64(a: np.ndarray, dtype) -> str:
 def _write_inspection(r, path: Path) -> Path:
     """The per-pixel inspection of one case as a script that hands its data to the page.
 
-    ``r.images["inspect"]`` is what :func:`phongref.inspect.inspect_image` returns: covered
-    pixel indices and, per named quantity, a float array [K, c]. Reference and phongref values
-    go along for every pixel (float32), so a click shows both and their difference.
+    ``r.images["inspect"]`` is what :func:`phongref.inspect.inspect_image` returns: the covered
+    pixels and, per named term, an array [K, c]. The triangle ids go as uint32; the terms and
+    both images (every pixel, so a click shows phongref's and the reference's value and their
+    difference) as float16 — about three significant digits, to keep the default report
+    within :data:`INSPECT_BUDGET_BYTES`; ``phongref inspect`` prints them in full.
     """
     data = r.images["inspect"]
-    names = list(data["columns"])
-    cols = [np.asarray(data["columns"][n], np.float32).reshape(len(data["pixel"]), -1) for n in names]
-    values = np.concatenate(cols, axis=1) if cols else np.zeros((len(data["pixel"]), 0), np.float32)
+    cols = {n: np.asarray(v, np.float64).reshape(len(data["pixel"]), -1) for n, v in data["columns"].items()}
+    tri = cols.pop("triangle", np.zeros((len(data["pixel"]), 1)))[:, 0]
+    names = list(cols)
+    values = np.concatenate([cols[n] for n in names], axis=1) if names else np.zeros((len(tri), 0))
     payload = {
         "case": r.id, "width": int(data["width"]), "height": int(data["height"]),
-        "columns": [[n, int(c.shape[1])] for n, c in zip(names, cols)],
-        "pixels": _b64(data["pixel"], np.uint32), "values": _b64(values, np.float32),
-        "test": _b64(r.images["test"], np.float32), "reference": _b64(r.images["reference"], np.float32),
+        "columns": [[n, int(cols[n].shape[1])] for n in names],
+        "pixels": _b64(data["pixel"], np.uint32), "triangles": _b64(tri, np.uint32), "values": _b64(values, np.float16),
+        "test": _b64(r.images["test"], np.float16), "reference": _b64(r.images["reference"], np.float16),
     }
     path.write_text("phongrefInspection(" + json.dumps(payload) + ");\n", encoding="utf-8")
     return path

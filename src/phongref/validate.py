@@ -20,7 +20,8 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "run_case", "run_suite", "judge", "set_path", "DEFAULT_SUITE",
+__all__ = ["Case", "CaseResult", "load_suite", "select", "run_case", "run_suite", "judge", "set_path", "parse_value",
+           "scene_with_overrides", "DEFAULT_SUITE",
            "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
@@ -265,21 +266,30 @@ def _label(v) -> str:
     return str(v)
 
 
-def _scene(case: Case, extra: dict):
+def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
+    """Load the scene file ``path`` with values set at dotted paths (``{"render.renormalize": False}``).
+
+    The suite's ``overrides`` and the CLI's ``--set PATH=VALUE`` both come here. A path that does
+    not fit the scene's data is a :class:`SceneError` naming ``what`` and the path; the scene
+    parser then checks the result as strictly as any scene file (an unknown key names the allowed ones).
+    """
     from .scene import scene_from_dict
 
+    path = Path(path)
     try:
-        data = tomllib.loads(case.scene_file.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SceneError("scene file", str(case.scene_file), f"cannot be read ({exc})") from None
-    data = copy.deepcopy(data)
-    for path, value in {**case.overrides, **extra}.items():
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise SceneError("scene file", str(path), f"cannot be read ({exc})") from None
+    for key, value in overrides.items():
         try:
-            set_path(data, path, copy.deepcopy(value))
+            set_path(data, key, copy.deepcopy(value))
         except (KeyError, IndexError, ValueError, TypeError):
-            raise SceneError(f"override {path}", value, f"does not fit the scene {case.scene_file.name}") from None
-    data.setdefault("render", {})["shading"] = case.shading
-    return scene_from_dict(data, base_dir=case.scene_file.parent, name=case.scene_file.stem)
+            raise SceneError(f"{what} {key}", value, f"does not fit the scene {path.name}") from None
+    return scene_from_dict(data, base_dir=path.parent, name=path.stem)
+
+
+def _scene(case: Case, extra: dict):
+    return scene_with_overrides(case.scene_file, {**case.overrides, **extra, "render.shading": case.shading})
 
 
 # ---- running and judging ---------------------------------------------------------------

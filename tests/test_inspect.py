@@ -1,0 +1,164 @@
+"""Per-pixel inspection and scanline profiles: closed-form terms first, then agreement with render."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+import phongref
+from phongref import Camera, Light, Material, SceneError, SceneObject
+from phongref.inspect import inspect_image
+
+from conftest import make_scene, triangle_mesh, unit
+from test_shade import LIGHTS, MAT, N, P, W, _hit, _rays
+
+
+def _closed_form(p, n, *, eye, specular):
+    """Each light's l, n·l, r or h and the three terms at point p with unit normal n (numpy, float64)."""
+    v = unit(eye - p)
+    out = []
+    for L in LIGHTS:
+        l = unit(np.subtract(L.position, p)) if L.kind == "point" else -unit(np.asarray(L.direction, float))
+        ndl = float(n @ l)
+        rec = {"l": l, "n_dot_l": ndl, "ambient": np.multiply(MAT.ambient, L.ambient),
+               "diffuse": np.multiply(MAT.diffuse, L.diffuse) * max(ndl, 0.0)}
+        if specular == "phong":
+            rec["r"] = 2 * ndl * n - l
+            x = float(v @ rec["r"])
+        else:
+            rec["h"] = unit(l + v)
+            x = float(n @ rec["h"])
+        rec["specular"] = np.multiply(MAT.specular, L.specular) * (max(x, 0.0) ** MAT.shininess if ndl > 0 else 0.0)
+        out.append(rec)
+    return v, out
+
+
+def _close(got, want, what):
+    assert got is not None, what
+    assert np.allclose(np.asarray(got, float), np.asarray(want, float), atol=1e-6, rtol=0), (what, got, want)
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("specular", ["phong", "blinn"])
+def test01_terms_equal_the_closed_form_on_one_triangle(shading, specular):
+    camera = Camera(projection="perspective", eye=(0.2, 0.1, 3.0), target=(0, 0, 0), fov_y=45.0, width=W, height=W)
+    obj = SceneObject(mesh=triangle_mesh(P, N), normals="file", material=MAT)
+    scene = make_scene(objects=(obj,), lights=LIGHTS, camera=camera, shading=shading, specular=specular,
+                       clamp=False, precision="double")
+    X, b = _hit(*_rays(camera))
+    inside = np.argwhere((b > 0.05).all(-1))
+    eye = np.array(camera.eye)
+    picked = inside[np.linspace(0, len(inside) - 1, 5).astype(int)]
+    for y, x in picked:
+        got = phongref.inspect(scene, int(x), int(y))
+        assert got["triangle"] == 0 and got["evaluated_at"] == {"flat": "face", "gouraud": "vertex",
+                                                                "phong": "fragment"}[shading]
+        _close(got["barycentrics"], b[y, x], "barycentrics")
+        if shading == "flat":
+            points, normals = [P.mean(0)], [unit(np.cross(P[1] - P[0], P[2] - P[0]))]
+            _close(got["position"], points[0], "position")
+            _close(got["normal"], normals[0], "normal")
+        elif shading == "phong":
+            points, normals = [b[y, x] @ P], [unit(b[y, x] @ N)]
+            _close(got["position"], points[0], "position")
+            _close(got["normal"], normals[0], "normal")
+        else:
+            points, normals = list(P), list(N)
+            _close(got["position"], b[y, x] @ P, "position")
+            _close(got["normal"], N, "normal (at the three vertices)")
+        evals = [_closed_form(p, n, eye=eye, specular=specular) for p, n in zip(points, normals)]
+        weights = [1.0] if shading != "gouraud" else list(b[y, x])
+        _close(got["view"], [v for v, _ in evals] if shading == "gouraud" else evals[0][0], "view")
+        total = np.zeros(3)
+        for i, rec in enumerate(got["lights"]):
+            for name in ("l", "n_dot_l", "r" if specular == "phong" else "h"):
+                want = [e[1][i][name] for e in evals]
+                _close(rec[name], want if shading == "gouraud" else want[0], f"light {i} {name}")
+            for name in ("ambient", "diffuse", "specular"):
+                want = sum(w * e[1][i][name] for w, e in zip(weights, evals))
+                _close(rec[name], want, f"light {i} {name}")
+                total += want
+        _close(got["colour"], total, "colour")
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test02_inspection_agrees_with_render_at_every_pixel(shading):
+    """The colour of every covered pixel's inspection is the rendered pixel (same shading code)."""
+    scene = make_scene(mesh={"generator": "icosphere", "subdivisions": 1}, shading=shading,
+                       lights=(Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.2, 0.2, 0.2)),
+                               Light(kind="directional", direction=(0.5, 0.2, -1.0), diffuse=(0.3, 0.3, 0.3))))
+    image = phongref.render(scene)
+    data = inspect_image(scene)
+    pix = data["pixel"]
+    assert len(pix) > 0.2 * image.shape[0] * image.shape[1]
+    colour = np.clip(data["columns"]["colour"], 0, 1)
+    flat = image.reshape(-1, 3)
+    assert np.abs(colour - flat[pix]).max() < 1e-6
+    summed = sum(data["columns"][f"light{i}.{t}"] for i in range(2) for t in ("ambient", "diffuse", "specular"))
+    assert np.abs(summed - data["columns"]["colour"]).max() < 1e-5
+    # single pixels, and the background
+    for k in (0, len(pix) // 2, len(pix) - 1):
+        y, x = divmod(int(pix[k]), image.shape[1])
+        got = phongref.inspect(scene, x, y)
+        assert np.abs(np.asarray(got["pixel_value"]) - image[y, x]).max() < 1e-6
+    bg = phongref.inspect(scene, 0, 0)
+    assert bg["triangle"] is None and bg["pixel_value"] == (0.0, 0.0, 0.0) and not image[0, 0].any()
+
+
+def test03_what_the_scene_does_not_need_is_not_computed():
+    """No specular term: no view vector and no reflection vector; a pixel outside the image is an error."""
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="analytic",
+                      material=Material(specular=(0.0, 0.0, 0.0)))
+    scene = make_scene(objects=(obj,), shading="phong")
+    got = phongref.inspect(scene, 32, 32)
+    assert got["triangle"] is not None and got["view"] is None
+    assert "r" not in got["lights"][0] and got["lights"][0]["specular"] == (0.0, 0.0, 0.0)
+    assert got["lights"][0]["n_dot_l"] > 0
+    with pytest.raises(SceneError, match="x"):
+        phongref.inspect(scene, 64, 0)
+    with pytest.raises(SceneError, match="backend"):
+        phongref.inspect(scene, 1, 1, backend="mitsuba")
+
+
+def _kinks(y: np.ndarray) -> np.ndarray:
+    """|second difference|: a slope discontinuity between pixels shows as a spike."""
+    return np.abs(y[2:] - 2 * y[1:-1] + y[:-2])
+
+
+def test04_profile_shows_mach_bands(tmp_path):
+    """`phongref profile` on a coarse sphere without specular: Gouraud's curve has slope
+    discontinuities at triangle edges (the Mach bands) several times larger than any of Phong's,
+    inside the lit region, away from the terminator and the silhouette."""
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+    from phongref.validate import DEFAULT_SUITE
+
+    scene = DEFAULT_SUITE.parent / "scenes" / "sphere.toml"
+    png, table = tmp_path / "profile.png", tmp_path / "profile.csv"
+    result = CliRunner().invoke(main, ["profile", str(scene), "--row", "80", "--shadings", "gouraud,phong",
+                                       "--reference", "truth", "--set", "objects.0.mesh.subdivisions=1",
+                                       "--set", "objects.0.material.specular=[0.0, 0.0, 0.0]",
+                                       "-o", str(png), "--csv", str(table)])
+    assert result.exit_code == 0, result.output
+    assert png.stat().st_size > 10_000
+    rows = list(csv.DictReader(table.open()))
+    assert [k for k in rows[0]] == ["x", "triangle", "gouraud", "phong", "reference"]
+    tri = np.array([int(r["triangle"]) for r in rows])
+    g, p, ref = (np.array([float(r[k]) for r in rows]) for k in ("gouraud", "phong", "reference"))
+    # the lit region: every mode well above the ambient floor, 4 px inside the silhouette
+    hit = np.flatnonzero(tri >= 0)
+    lit = np.zeros(len(rows), bool)
+    lit[hit[0] + 4:hit[-1] - 3] = True
+    lit &= np.minimum(np.minimum(g, p), ref) > 0.08 + 0.05
+    inner = lit[1:-1] & lit[:-2] & lit[2:]  # second differences whose three pixels are all lit
+    assert inner.sum() > 40
+    kg, kp = _kinks(g)[inner], _kinks(p)[inner]
+    edges = (tri[1:] != tri[:-1])
+    at_edge = (edges[:-1] | edges[1:])[inner]  # the second difference straddles a triangle edge
+    assert at_edge.sum() >= 4
+    # Gouraud's kinks sit at triangle edges; inside a triangle its colour is linear
+    assert kg[at_edge].max() > 5 * kg[~at_edge].max()
+    assert kg[at_edge].max() > 3 * kp.max(), (kg[at_edge].max(), kp.max())
