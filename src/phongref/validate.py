@@ -30,7 +30,6 @@ DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.tom
 MIN_COVERAGE = 0.005
 MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
 MAXIMA = ("flip", "max_abs", "mean_abs")
-REFERENCES = ("pyrender", "pyrender-seed", "mitsuba", "mitsuba-bsdf", "truth", "raster")
 #: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
 #: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
 KINDS = ("agreement", "demonstration", "accuracy")
@@ -39,7 +38,6 @@ CASE_KEYS = ("name", "scene", "kind", "figure", "sweep", "overrides", "reference
              "threshold", "thresholds", "reason")
 SUITE_KEYS = ("defaults", "cases")
 SWEEP_KEYS = ("path", "values", "labels")
-SHADINGS = ("flat", "gouraud", "phong")
 
 
 @dataclass
@@ -182,7 +180,9 @@ def select(cases, only) -> list[Case]:
 
 
 def _check_case(c: dict, where: str) -> None:
+    from .backends import BACKENDS
     from .report import FIGURES
+    from .shade import SHADING_MODES
 
     for key in ("name", "scene"):
         if key not in c:
@@ -193,15 +193,15 @@ def _check_case(c: dict, where: str) -> None:
         if name not in FIGURES:
             raise SceneError(f"{where}.figure", name, "expected one of " + ", ".join(FIGURES))
     for ref in c.get("references", []):
-        if ref not in REFERENCES:
-            raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(REFERENCES))
+        if ref not in BACKENDS:
+            raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(BACKENDS))
     for shading in c.get("shadings", []):
-        if shading not in SHADINGS:
-            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(SHADINGS))
+        if shading not in SHADING_MODES:
+            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(SHADING_MODES))
     for shading in c.get("thresholds", {}):
-        if shading not in SHADINGS:
+        if shading not in SHADING_MODES:
             raise SceneError(f"{where}.thresholds.{shading}", c["thresholds"][shading],
-                             "per-mode thresholds are keyed by " + ", ".join(SHADINGS))
+                             "per-mode thresholds are keyed by " + ", ".join(SHADING_MODES))
     for metric, bound in {**c.get("threshold", {}),
                           **{k: v for t in c.get("thresholds", {}).values() for k, v in t.items()}}.items():
         if metric not in MINIMA + MAXIMA:
@@ -248,7 +248,7 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
                 labels = sweep.get("labels") or [_label(v) for v in sweep["values"]]
                 variants = [(f"{c['name']}-{lab}", {sweep["path"]: v}, lab) for v, lab in zip(sweep["values"], labels)]
             for name, extra, variant in variants:
-                for shading in c.get("shadings", list(SHADINGS)):
+                for shading in c.get("shadings", ["flat", "gouraud", "phong"]):
                     threshold = dict(c.get("threshold", {}))
                     threshold.update(c.get("thresholds", {}).get(shading, {}))
                     for ref in c.get("references", []):
@@ -368,11 +368,34 @@ def _boundary(mask: np.ndarray) -> np.ndarray:
     return diff
 
 
-def run_suite(cases, *, raster_overrides: dict | None = None, keep_images: bool = True, progress=None):
-    """Run every case (in order); ``progress(i, case)`` is called before each."""
+def _run_one(args):
+    case, raster_overrides, keep_images = args
+    return run_case(case, raster_overrides=raster_overrides, keep_images=keep_images)
+
+
+def run_suite(cases, *, jobs: int = 1, raster_overrides: dict | None = None, keep_images: bool = True,
+              progress=None) -> list[CaseResult]:
+    """Run every case; results in the order of ``cases``.
+
+    ``jobs > 1`` runs whole cases in that many worker processes. ``progress(i, case)`` is
+    called as each case starts (sequentially) or finishes (with workers).
+    """
+    cases = list(cases)
+    if jobs <= 1:
+        results = []
+        for i, case in enumerate(cases):
+            if progress is not None:
+                progress(i, case)
+            results.append(run_case(case, raster_overrides=raster_overrides, keep_images=keep_images))
+        return results
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
     results = []
-    for i, case in enumerate(cases):
-        if progress is not None:
-            progress(i, case)
-        results.append(run_case(case, raster_overrides=raster_overrides, keep_images=keep_images))
+    with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
+        work = [(c, raster_overrides, keep_images) for c in cases]
+        for i, result in enumerate(pool.map(_run_one, work)):
+            if progress is not None:
+                progress(i, cases[i])
+            results.append(result)
     return results
