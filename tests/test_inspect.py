@@ -9,7 +9,7 @@ import pytest
 
 import phongref
 from phongref import Camera, Light, Material, SceneError, SceneObject
-from phongref.inspect import inspect_image
+from phongref.inspection import inspect_image
 
 from conftest import make_scene, triangle_mesh, unit
 from test_shade import LIGHTS, MAT, N, P, W, _hit, _rays
@@ -122,9 +122,10 @@ def test03_what_the_scene_does_not_need_is_not_computed():
         phongref.inspect(scene, 1, 1, backend="mitsuba")
 
 
-def _kinks(y: np.ndarray) -> np.ndarray:
-    """|second difference|: a slope discontinuity between pixels shows as a spike."""
-    return np.abs(y[2:] - 2 * y[1:-1] + y[:-2])
+def _slope_jumps(y: np.ndarray, at, w: int = 4) -> np.ndarray:
+    """Change of slope at each position in ``at``: line fits over ``w`` pixels on either side."""
+    x = np.arange(w)
+    return np.array([np.polyfit(x, y[e:e + w], 1)[0] - np.polyfit(x, y[e - w:e], 1)[0] for e in at])
 
 
 def test04_profile_shows_mach_bands(tmp_path):
@@ -144,21 +145,24 @@ def test04_profile_shows_mach_bands(tmp_path):
                                        "-o", str(png), "--csv", str(table)])
     assert result.exit_code == 0, result.output
     assert png.stat().st_size > 10_000
-    rows = list(csv.DictReader(table.open()))
+    with table.open() as fh:
+        rows = list(csv.DictReader(fh))
     assert [k for k in rows[0]] == ["x", "triangle", "gouraud", "phong", "reference"]
     tri = np.array([int(r["triangle"]) for r in rows])
     g, p, ref = (np.array([float(r[k]) for r in rows]) for k in ("gouraud", "phong", "reference"))
-    # the lit region: every mode well above the ambient floor, 4 px inside the silhouette
-    hit = np.flatnonzero(tri >= 0)
-    lit = np.zeros(len(rows), bool)
-    lit[hit[0] + 4:hit[-1] - 3] = True
-    lit &= np.minimum(np.minimum(g, p), ref) > 0.08 + 0.05
-    inner = lit[1:-1] & lit[:-2] & lit[2:]  # second differences whose three pixels are all lit
-    assert inner.sum() > 40
-    kg, kp = _kinks(g)[inner], _kinks(p)[inner]
-    edges = (tri[1:] != tri[:-1])
-    at_edge = (edges[:-1] | edges[1:])[inner]  # the second difference straddles a triangle edge
-    assert at_edge.sum() >= 4
-    # Gouraud's kinks sit at triangle edges; inside a triangle its colour is linear
-    assert kg[at_edge].max() > 5 * kg[~at_edge].max()
-    assert kg[at_edge].max() > 3 * kp.max(), (kg[at_edge].max(), kp.max())
+    # the lit region, away from the terminator and the silhouette: every curve well above the
+    # ambient floor (0.065 here) on both sides of the position
+    w = 4
+    lit = np.minimum(np.minimum(g, p), ref) > 0.2
+    ok = np.array([e >= w and e + w <= len(rows) and lit[e - w:e + w].all() for e in range(len(rows))])
+    edges = np.flatnonzero((tri[1:] != tri[:-1]) & (tri[1:] >= 0) & (tri[:-1] >= 0)) + 1
+    at = edges[ok[edges]]
+    # inside triangles: positions w or more pixels from any edge
+    far = np.array([e for e in np.flatnonzero(ok) if np.min(np.abs(edges - e)) >= w])
+    assert len(at) >= 3 and len(far) >= 10, (at, far)
+    jg, jp = np.abs(_slope_jumps(g, at, w)), np.abs(_slope_jumps(p, at, w))
+    # Gouraud's slope jumps sit at the triangle edges (inside a triangle its colour is linear) ...
+    assert jg.max() > 5 * np.abs(_slope_jumps(g, far, w)).max()
+    # ... and are several times larger than any of the Phong curve's (whose slope also changes
+    # at edges, its interpolated normal being only continuous, but far less)
+    assert jg.max() > 3 * jp.max(), (jg, jp)

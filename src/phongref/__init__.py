@@ -14,13 +14,14 @@ from __future__ import annotations
 
 from .backends import BACKENDS, Backend, Renderer, prepare, register, render, render_with_info
 from .errors import BackendError, PlatformError, SceneError, SceneWarning
+from .inspection import inspect
 from .meshes import Mesh
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "render", "render_with_info", "prepare", "Renderer", "Backend", "BACKENDS", "register", "load_scene",
+    "render", "render_with_info", "prepare", "inspect", "Renderer", "Backend", "BACKENDS", "register", "load_scene",
     "scene_from_dict", "Scene", "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Mesh",
     "SceneError", "SceneWarning", "PlatformError", "BackendError", "__version__",
 ]

@@ -63,6 +63,39 @@ def main():
     """phongref — reference renderer and validation suite for flat, Gouraud and Phong shading."""
 
 
+def _set_option(f):
+    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides."""
+    return click.option("--set", "sets", multiple=True, metavar="PATH=VALUE",
+                        help="Set a scene value at a dotted path (repeatable), e.g. render.renormalize=false, "
+                             "objects.0.normals=face, objects.0.mesh.subdivisions=1.")(f)
+
+
+def _load(scene_file: Path, sets):
+    """The scene file with its ``--set`` values applied."""
+    from .scene import load_scene
+    from .validate import parse_value, scene_with_overrides
+
+    if not sets:
+        return load_scene(scene_file)
+    overrides = {}
+    for item in sets:
+        path, eq, value = item.partition("=")
+        if not eq or not path.strip():
+            raise SceneError("--set", item, "expected PATH=VALUE, e.g. render.renormalize=false")
+        overrides[path.strip()] = parse_value(value.strip())
+    return scene_with_overrides(scene_file, overrides, what="--set")
+
+
+def _shading_list(text: str) -> tuple:
+    from .shade import SHADING_MODES
+
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    for s in names:
+        if s not in SHADING_MODES:
+            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(SHADING_MODES))
+    return names
+
+
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
@@ -73,16 +106,80 @@ def main():
 @click.option("--backend", type=BACKEND_CHOICE, default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
 @click.option("--srgb", is_flag=True, help="Encode the PNG with the sRGB curve (default: linear values).")
-def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
+@_set_option
+def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb, sets):
     """Render SCENE_FILE (TOML) to a PNG."""
     from . import render as render_scene
     from .imageio import save_exr, save_png
 
-    image = render_scene(scene_file, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
+    image = render_scene(_load(scene_file, sets), backend=backend, shading=shading, ssaa=ssaa, precision=precision)
     save_png(image, output, srgb=srgb)
     if exr:
         save_exr(image, exr)
     click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("x", type=int)
+@click.argument("y", type=int)
+@click.option("--shading", type=SHADINGS, help="Override [render].shading.")
+@click.option("--json", "as_json", is_flag=True, help="Print the dict as JSON.")
+@_set_option
+def inspect(scene_file, x, y, shading, as_json, sets):
+    """The model's terms at pixel X Y (column, row; row 0 at the top) of SCENE_FILE."""
+    import json
+
+    from .inspection import inspect as inspect_pixel
+
+    scene = _load(scene_file, sets)
+    if shading:
+        scene = scene.with_render(shading=shading)
+    data = inspect_pixel(scene, x, y)
+    if as_json:
+        click.echo(json.dumps(data, indent=1))
+        return
+
+    def fmt(v):
+        if v is None:
+            return "—"
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        if isinstance(v, (list, tuple)):
+            inner = [fmt(c) for c in v]
+            return ("(" + ", ".join(inner) + ")") if all(not isinstance(c, (list, tuple)) for c in v) else " | ".join(inner)
+        return str(v)
+
+    for key in ("pixel", "shading", "evaluated_at", "renormalize", "triangle", "barycentrics", "position", "normal", "view"):
+        click.echo(f"{key:>13}: {fmt(data[key])}")
+    for i, rec in enumerate(data["lights"]):
+        click.echo(f"light {i} ({rec['kind']})")
+        for key, value in rec.items():
+            if key != "kind":
+                click.echo(f"{key:>13}: {fmt(value)}")
+    click.echo(f"{'colour':>13}: {fmt(data['colour'])}")
+    click.echo(f"{'pixel value':>13}: {fmt(data['pixel_value'])}")
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--row", type=int, help="Image row (0 at the top; default the middle).")
+@click.option("--shadings", default="flat,gouraud,phong", show_default=True, help="Comma list of modes.")
+@click.option("--reference", type=BACKEND_CHOICE, default="truth", show_default=True,
+              help="The reference curve's backend.")
+@click.option("--no-reference", is_flag=True, help="Plot the modes only (a scene with no exact surface).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True, help="PNG plot.")
+@click.option("--csv", "csv_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the profile as CSV.")
+@_set_option
+def profile(scene_file, row, shadings, reference, no_reference, output, csv_file, sets):
+    """Intensity along one image row per shading mode, with a reference: the Mach-band plot for any scene."""
+    from .profile import row_profile, write_profile
+
+    scene = _load(scene_file, sets)
+    row = scene.camera.height // 2 if row is None else row
+    data = row_profile(scene, row, shadings=_shading_list(shadings), reference=None if no_reference else reference)
+    written = write_profile(data, output, csv_path=csv_file, title=f"{scene_file.name}, row {row}")
+    click.echo("wrote " + ", ".join(str(p) for p in written.values()))
 
 
 @main.command()
@@ -93,7 +190,8 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
               help="Also write the results JSON here.")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Worker processes (each renders whole cases).")
-@click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
+@click.option("--only", metavar="PATTERN", multiple=True,
+              help="Run only cases whose id or name matches this glob (repeatable, or a comma list: the union).")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 def validate(suites, out_dir, json_file, jobs, only, stress):
@@ -106,11 +204,14 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import write_json, write_report
-    from .validate import DEFAULT_SUITE, load_suite, run_suite
+    from .validate import DEFAULT_SUITE, load_suite, plan, run_suite
 
+    only = only or None
     cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
     if not cases:
-        raise click.UsageError(f"no case matches {only!r}" if only else "the suite has no cases")
+        raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
+    with_stress = bool(stress or (stress is None and only is None))
+    click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
     t0 = time.perf_counter()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
@@ -121,10 +222,12 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
 
         results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
     stress_data = None
-    if stress or (stress is None and only is None):
+    if with_stress:
         from .stress import run_stress
 
+        t_stress = time.perf_counter()
         stress_data = run_stress(quick=True)
+        click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
     seconds = time.perf_counter() - t0
     index = write_report(results, out_dir, seconds=seconds, stress=stress_data)
     if json_file:

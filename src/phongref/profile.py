@@ -36,7 +36,7 @@ def row_profile(scene: Scene, row: int, *, shadings=SHADINGS, reference: str | N
         ``reference`` [W] float or None, ``reference_name``.
     """
     from . import render
-    from .inspect import triangle_ids
+    from .inspection import triangle_ids
 
     if not isinstance(row, (int, np.integer)) or isinstance(row, bool) or not 0 <= row < scene.camera.height:
         raise SceneError("row", row, f"expected an image row in 0 … {scene.camera.height - 1}")

@@ -21,7 +21,7 @@ from .errors import BackendError, SceneError
 from .metrics import compare
 
 __all__ = ["Case", "CaseResult", "load_suite", "select", "run_case", "run_suite", "judge", "set_path", "parse_value",
-           "scene_with_overrides", "DEFAULT_SUITE",
+           "scene_with_overrides", "plan", "DEFAULT_SUITE",
            "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
@@ -258,6 +258,20 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
                                           threshold=threshold, reason=c.get("reason", ""), group=c["name"],
                                           variant=variant, kind=c.get("kind", "agreement"), figures=_figures(c)))
     return select(cases, only)
+
+
+def plan(cases, *, stress: bool, suites=()) -> str:
+    """What a run will do, said before it starts: cases per kind and reference, and the stress study."""
+    from collections import Counter
+
+    kinds = Counter(c.kind for c in cases)
+    refs = Counter(c.reference for c in cases)
+    names = ", ".join(Path(s).name for s in suites)
+    return (f"running {len(cases)} cases from {names or 'the suite'} "
+            f"({', '.join(f'{n} {k}' for k, n in kinds.items())}; "
+            f"references: {', '.join(f'{r} {n}' for r, n in refs.items())}); "
+            + ("then the stress study (quick: offsets, scales, depth ranges, extremes; --no-stress skips it)"
+               if stress else "no stress study (--stress adds it)"))
 
 
 def _label(v) -> str:

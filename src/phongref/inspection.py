@@ -1,4 +1,4 @@
-"""Per-pixel inspection: the Phong model's terms at a pixel, from the code that shades the image.
+"""Per-pixel inspection (``phongref.inspect``): the Phong model's terms at a pixel, from the code that shades the image.
 
 :func:`inspect` rasterizes the scene (one sample per pixel, at its centre), takes the visible
 triangle and its barycentric weights at the pixel, and runs the shading stage
