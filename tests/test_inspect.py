@@ -166,3 +166,52 @@ def test04_profile_shows_mach_bands(tmp_path):
     # ... and are several times larger than any of the Phong curve's (whose slope also changes
     # at edges, its interpolated normal being only continuous, but far less)
     assert jg.max() > 3 * jp.max(), (jg, jp)
+
+
+def test05_cli_inspect_and_set(tmp_path):
+    """`phongref inspect SCENE X Y` prints the terms; `--set` edits the scene on every command that takes one."""
+    import json
+    import subprocess
+    import sys
+
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+    from phongref.validate import DEFAULT_SUITE
+
+    scene = str(DEFAULT_SUITE.parent / "scenes" / "sphere.toml")
+    out = CliRunner().invoke(main, ["inspect", scene, "80", "70", "--json", "--set", "render.renormalize=false",
+                                    "--set", "objects.0.mesh.subdivisions=1"])
+    assert out.exit_code == 0, out.output
+    data = json.loads(out.output)
+    want = phongref.inspect(phongref.load_scene(scene).with_render(renormalize=False), 80, 70)
+    assert data["renormalize"] is False and data["triangle"] != want["triangle"]  # a coarser mesh: other triangles
+    assert np.linalg.norm(data["normal"]) < 0.999  # interpolated, not renormalized
+    text = CliRunner().invoke(main, ["inspect", scene, "80", "70"]).output
+    assert "triangle:" in text and "n_dot_l:" in text and "specular:" in text
+    # render --set: the same image as the edited scene in Python
+    png = tmp_path / "a.png"
+    out = CliRunner().invoke(main, ["render", scene, "-o", str(png), "--set", "objects.0.normals=face"])
+    assert out.exit_code == 0, out.output
+    from PIL import Image
+
+    from phongref.imageio import to_uint8
+
+    edited = phongref.load_scene(scene)
+    import dataclasses
+
+    edited = dataclasses.replace(edited, objects=(dataclasses.replace(edited.objects[0], normals="face"),))
+    assert np.array_equal(np.asarray(Image.open(png)), to_uint8(phongref.render(edited)))
+    # bad --set: one line, exit 2; renormalize = false with Gouraud: one warning line, not silence
+    for args, needle in ((["--set", "objects.5.normals=face"], "objects.5.normals"),
+                         (["--set", "render.renormalise=false"], "render.renormalise"), (["--set", "oops"], "PATH=VALUE")):
+        proc = subprocess.run([sys.executable, "-m", "phongref", "render", scene, "-o", str(png), *args],
+                              capture_output=True, text=True)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and needle in lines[0], proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", scene, "-o", str(png), "--shading", "gouraud",
+                           "--set", "render.renormalize=false"], capture_output=True, text=True)
+    assert proc.returncode == 0
+    assert proc.stderr.strip().splitlines() == [
+        "phongref: warning: render.renormalize = false has no effect in gouraud shading: only a mode that "
+        "interpolates normals (phong) renormalizes them"]

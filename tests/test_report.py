@@ -182,3 +182,51 @@ def test09_srgb_view_and_zoom(page):
     page.check("input[name=view][value=linear]")
     assert img.evaluate("i => getComputedStyle(i).filter") == "none"
     assert page.errors == []
+
+
+def test10_clicking_a_pixel_shows_the_model_terms(page, report):
+    """A demonstration case embeds its per-pixel inspection: a click shows the triangle and the terms there."""
+    import phongref
+    from phongref.validate import load_suite, scene_with_overrides
+
+    card = page.locator('.card[data-case="renorm/phong/raster"]')
+    assert card.get_attribute("data-inspect")
+    assert page.locator('.card[data-case="cube-ok/flat/mitsuba"]').get_attribute("data-inspect") is None
+    img = card.locator("img.flip")
+    img.scroll_into_view_if_needed()
+    zoom = int(img.evaluate("i => i.closest('.imgs').dataset.zoom"))
+    x, y = 70, 60
+    img.click(position={"x": x * zoom + zoom / 2, "y": y * zoom + zoom / 2})
+    page.wait_for_selector('.card[data-case="renorm/phong/raster"] td[data-term="triangle"]')
+    assert card.get_attribute("data-pixel") == f"{x},{y}"
+    terms = dict(card.locator(".terms tr").evaluate_all(
+        "rows => rows.map(r => [r.querySelector('th').textContent, r.querySelector('td').textContent])"))
+    case = next(c for c in load_suite([report[0].parent.parent / "suite.toml"]) if c.id == "renorm/phong/raster")
+    want = phongref.inspect(scene_with_overrides(case.scene_file, {**case.overrides, "render.shading": "phong"}), x, y)
+    assert terms["triangle"] == str(want["triangle"])
+    for name in ("light0.n_dot_l", "light0.diffuse", "light0.specular", "normal", "colour", "difference"):
+        assert name in terms, terms
+    assert abs(float(terms["light0.n_dot_l"]) - want["lights"][0]["n_dot_l"]) < 2e-3
+    # the un-renormalized normal is shorter than 1: that is what the case demonstrates
+    n = [float(v) for v in terms["normal"].strip("()").split(",")]
+    assert abs(sum(c * c for c in n) ** 0.5 - sum(c * c for c in want["normal"]) ** 0.5) < 2e-3
+    assert sum(c * c for c in want["normal"]) ** 0.5 < 0.999
+    assert page.errors == []
+
+
+def test11_cli_only_is_a_union_and_validate_says_what_it_runs(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    suite = _suite(tmp_path, REPORT_SUITE)
+    js = tmp_path / "r.json"
+    out = CliRunner().invoke(main, ["validate", str(suite), "--out", str(tmp_path / "rep"), "--json", str(js),
+                                    "--only", "cube-ok*", "--only", "renorm/*,nothing*"])
+    assert out.exit_code == 0, out.output
+    first = out.output.splitlines()[0]
+    assert first.startswith("running 2 cases") and "1 agreement" in first and "1 demonstration" in first
+    assert "no stress study" in first
+    assert sorted(c["id"] for c in json.loads(js.read_text())["cases"]) == ["cube-ok/flat/mitsuba", "renorm/phong/raster"]

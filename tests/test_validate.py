@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from phongref import SceneWarning
 from phongref.validate import DEFAULT_SUITE, judge, load_suite, run_suite
 
 
@@ -41,7 +42,8 @@ def test03_an_injected_bug_fails_the_right_cases():
     assert {c.shading for c in cases} == {"flat", "gouraud", "phong"}
     good = run_suite(cases, keep_images=False)
     assert all(r.passed for r in good), [(r.id, r.failures) for r in good if not r.passed]
-    bad = run_suite(cases, raster_overrides={"renormalize": False}, keep_images=False)
+    with pytest.warns(SceneWarning, match="no effect in (flat|gouraud)"):  # said, not silently ignored
+        bad = run_suite(cases, raster_overrides={"renormalize": False}, keep_images=False)
     failed = {r.id for r in bad if not r.passed}
     assert failed == {c.id for c in cases if c.shading == "phong"}
 

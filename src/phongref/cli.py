@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .errors import PlatformError, SceneError
+from .errors import PlatformError, SceneError, SceneWarning
 
 class _LiveChoice(click.Choice):
     """A choice read from a registry when used (a backend registered later is offered too)."""
@@ -47,11 +47,24 @@ BACKEND_CHOICE = _LiveChoice(_backend_names)
 
 
 class _Group(click.Group):
-    """Turn library errors into one line on stderr and exit status 2."""
+    """Turn library errors into one line on stderr and exit status 2; scene warnings into one line each."""
 
     def invoke(self, ctx):
+        import warnings
+
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, SceneWarning):
+                click.echo(f"phongref: warning: {message}", err=True)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
         try:
-            return super().invoke(ctx)
+            with warnings.catch_warnings():
+                warnings.simplefilter("once", SceneWarning)
+                warnings.showwarning = show
+                return super().invoke(ctx)
         except (SceneError, PlatformError) as exc:
             click.echo(f"phongref: error: {exc}", err=True)
             sys.exit(2)

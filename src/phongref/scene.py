@@ -179,6 +179,13 @@ class RenderSettings:
         set_(self, "clamp", _bool(f"{p}.clamp", self.clamp))
         set_(self, "highlight_guard", _bool(f"{p}.highlight_guard", self.highlight_guard))
         set_(self, "depth", _choice(f"{p}.depth", self.depth, DEPTHS))
+        if not self.renormalize and "normal" not in SHADING_MODES[self.shading].interpolates:
+            import warnings
+
+            from .errors import SceneWarning
+
+            warnings.warn(f"{p}.renormalize = false has no effect in {self.shading} shading: only a mode that "
+                          "interpolates normals (phong) renormalizes them", SceneWarning, stacklevel=2)
 
 
 @dataclass(frozen=True)

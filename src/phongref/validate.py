@@ -367,6 +367,10 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         if keep_images:
             result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
                              "flip": m["flip_map"]}
+            if case.kind == "demonstration" or not result.passed:  # the report's per-pixel terms
+                from .inspection import inspect_image
+
+                result.images["inspect"] = inspect_image(test_scene.with_render(**(raster_overrides or {})))
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]
