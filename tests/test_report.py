@@ -230,3 +230,23 @@ def test11_cli_only_is_a_union_and_validate_says_what_it_runs(tmp_path):
     assert first.startswith("running 2 cases") and "1 agreement" in first and "1 demonstration" in first
     assert "no stress study" in first
     assert sorted(c["id"] for c in json.loads(js.read_text())["cases"]) == ["cube-ok/flat/mitsuba", "renorm/phong/raster"]
+
+
+def test12_stress_study_is_collapsed_at_the_end_with_one_line(tmp_path, report):
+    """The stress study comes after every case card, closed, summarized in one line."""
+    import re
+
+    from phongref.stress import first_degraded
+
+    rows = [{"study": "offset", "parameter": "translate", "value": v, "precision": p, "within_1lsb": w, "max_abs": 0.0,
+             "cracks": 0, "doubles": 0, "zfight": 0.0, "nan": 0}
+            for v, w in ((1.0, 1.0), (1e4, 0.5)) for p in ("single", "double")]
+    rows = [r if r["precision"] == "single" else {**r, "within_1lsb": 1.0} for r in rows]
+    breaks = [{"study": "offset", "precision": p, "depth": None, "first_degraded": first_degraded(rows, "offset", p)}
+              for p in ("single", "double")]
+    stress = {"rows": rows, "nan_total": 0, "images": len(rows), "breaks": breaks}
+    html = write_report(report[1], tmp_path / "r", seconds=1.0, normal_rows=[], stress=stress).read_text()
+    details = re.search(r"<details id=\"stress-study\">\s*<summary>(.*?)</summary>", html, re.S)
+    assert details and "\n" not in details.group(1).strip()
+    assert "0 NaN/Inf pixels in 4 stress images" in details.group(1) and "offset single at 10000" in details.group(1)
+    assert html.rindex('class="card"') < details.start()
