@@ -250,3 +250,34 @@ def test12_stress_study_is_collapsed_at_the_end_with_one_line(tmp_path, report):
     assert details and "\n" not in details.group(1).strip()
     assert "0 NaN/Inf pixels in 4 stress images" in details.group(1) and "offset single at 10000" in details.group(1)
     assert html.rindex('class="card"') < details.start()
+
+
+def _folder_bytes(path: Path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def test13_inspections_are_embedded_within_the_size_budget(tmp_path, report):
+    """Failing cases first; what does not fit is left out (and says so), never over the budget."""
+    from phongref.report import HTML_RESERVE_BYTES
+
+    results = report[1]
+    full = write_report(results, tmp_path / "full", seconds=1.0, normal_rows=[])
+    scripts = {p.name: p.stat().st_size for p in (full.parent / "img").glob("*-inspect.js")}
+    assert set(scripts) == {"cube-impossible-flat-mitsuba-inspect.js", "renorm-phong-raster-inspect.js"}
+    images = sum(p.stat().st_size for p in (full.parent / "img").iterdir()) - sum(scripts.values())
+    budget = images + HTML_RESERVE_BYTES + scripts["cube-impossible-flat-mitsuba-inspect.js"] + 1000
+    small = write_report(results, tmp_path / "small", seconds=1.0, normal_rows=[], budget=budget)
+    html = small.read_text()
+    assert sorted(p.name for p in (small.parent / "img").glob("*-inspect.js")) == ["cube-impossible-flat-mitsuba-inspect.js"]
+    assert "data-inspect-left-out" in html.split('data-case="renorm/phong/raster"')[1].split(">")[0]
+    assert _folder_bytes(small.parent) <= budget
+
+
+@pytest.mark.slow
+def test14_default_report_is_under_30_mb(tmp_path):
+    """The whole default suite's report (measured: about 20 MB, docs/seed.md)."""
+    results = run_suite(load_suite(), jobs=2, keep_images=True)
+    index = write_report(results, tmp_path / "rep", seconds=1.0)
+    assert _folder_bytes(index.parent) < 30e6
+    assert all((index.parent / "img" / f"{r.id.replace('/', '-')}-inspect.js").is_file()
+               for r in results if r.kind == "demonstration")

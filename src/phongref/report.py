@@ -28,8 +28,11 @@ from .imageio import save_png, srgb_encode
 __all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
 
-#: The default report's whole folder must stay below this (index, images, inspection data).
-INSPECT_BUDGET_BYTES = 30 * 1024 * 1024
+#: The report folder's size budget (index, images, inspection data): per-pixel inspections are
+#: embedded, failing cases first, while they fit; the rest say they were left out.
+INSPECT_BUDGET_BYTES = 30 * 1000 * 1000
+#: Kept free for index.html and results.json when inspections are budgeted.
+HTML_RESERVE_BYTES = 2 * 1000 * 1000
 METRICS = (("ssim", 4), ("psnr", 1), ("flip", 4), ("max_abs", 4), ("mean_abs", 4), ("within_1lsb", 4), ("iou", 4))
 
 
@@ -152,8 +155,6 @@ def _save_case_images(r, img_dir: Path) -> dict:
     out["error_scale"] = scale
     h, w = np.asarray(r.images["test"]).shape[:2]
     out.update(width=w, height=h, zoom=max(1, 384 // max(w, h)))
-    if "inspect" in r.images:
-        out["inspect"] = f"img/{_write_inspection(r, img_dir / f'{stem}-inspect.js').name}"
     return out
 
 
@@ -161,10 +162,10 @@ def _b64(a: np.ndarray, dtype) -> str:
     return base64.b64encode(np.ascontiguousarray(a, dtype=dtype).tobytes()).decode("ascii")
 
 
-def _write_inspection(r, path: Path) -> Path:
+def _inspection_script(r) -> str:
     """The per-pixel inspection of one case as a script that hands its data to the page.
 
-    ``r.images["inspect"]`` is what :func:`phongref.inspect.inspect_image` returns: the covered
+    ``r.images["inspect"]`` is what :func:`phongref.inspection.inspect_image` returns: the covered
     pixels and, per named term, an array [K, c]. The triangle ids go as uint32; the terms and
     both images (every pixel, so a click shows phongref's and the reference's value and their
     difference) as float16 — about three significant digits, to keep the default report
@@ -181,8 +182,7 @@ def _write_inspection(r, path: Path) -> Path:
         "pixels": _b64(data["pixel"], np.uint32), "triangles": _b64(tri, np.uint32), "values": _b64(values, np.float16),
         "test": _b64(r.images["test"], np.float16), "reference": _b64(r.images["reference"], np.float16),
     }
-    path.write_text("phongrefInspection(" + json.dumps(payload) + ");\n", encoding="utf-8")
-    return path
+    return "phongrefInspection(" + json.dumps(payload) + ");\n"
 
 
 # ---- plots ----------------------------------------------------------------------------
@@ -346,8 +346,31 @@ def _srgb_table() -> str:
     return " ".join(f"{v:.5f}" for v in srgb_encode(np.arange(256) / 255.0))
 
 
-def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None) -> Path:
-    """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path."""
+def _embed_inspections(ordered, view, img_dir: Path, budget: int) -> int:
+    """Write the inspection scripts in page order (failures first) while the folder stays within
+    ``budget``; returns the bytes written for images and inspections."""
+    used = sum(f.stat().st_size for f in img_dir.iterdir() if f.is_file())
+    for r, v in zip(ordered, view):
+        if "inspect" not in r.images:
+            continue
+        text = _inspection_script(r)
+        if used + len(text) + HTML_RESERVE_BYTES > budget:
+            v["inspect_left_out"] = True
+            continue
+        path = img_dir / f"{_anchor(r.id)}-inspect.js"
+        path.write_text(text, encoding="ascii")
+        used += path.stat().st_size
+        v["files"]["inspect"] = f"img/{path.name}"
+    return used
+
+
+def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None,
+                 budget: int = INSPECT_BUDGET_BYTES) -> Path:
+    """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path.
+
+    Per-pixel inspections (``CaseResult.images["inspect"]``, kept by ``run_case`` for failing and
+    demonstration cases) are embedded while the folder stays within ``budget`` bytes.
+    """
     import jinja2
 
     from . import __version__
@@ -364,8 +387,11 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         v = dict(vars(r))
         v.pop("images")
         v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
-                 status=status(r), metrics=_metric_rows(r))
+                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False)
         view.append(v)
+    for f in img_dir.glob("*-inspect.js"):  # a previous report's, in the same folder
+        f.unlink()
+    _embed_inspections(ordered, view, img_dir, budget)
     kinds = [{"kind": k, "cases": [v for v in view if v["kind"] == k]} for k in KINDS]
     kinds = [k for k in kinds if k["cases"]]
     normal_rows = normal_error_study() if normal_rows is None else normal_rows
