@@ -41,7 +41,8 @@ def _load(scene):
 def _run(scene: Scene, pixels, *, device: str | None):
     """Shade the samples of ``pixels`` (linear indices, or None: every covered pixel).
 
-    Returns (mode, surface as numpy, colour [K, 3], terms as numpy, clamp flag).
+    Returns (shading mode, (sub-surface, device geometry, types) or None when no pixel is covered,
+    colour Array3 [K], the terms dict of :func:`phongref.shade.evaluate`).
     """
     import drjit as dr
 
@@ -55,16 +56,12 @@ def _run(scene: Scene, pixels, *, device: str | None):
     T = types(device or default_device(), scene.render.precision)
     needs = requirements(scene)
     dg = DeviceGeometry.upload(T, assemble(scene, needs))
-    surface, stats = rasterize(T, scene, dg)
+    surface, _ = rasterize(T, scene, dg)
     covered = np.asarray(surface.pixel, dtype=np.int64)
-    if pixels is None:
-        lanes = np.arange(len(covered))
-    else:
-        where = {int(p): i for i, p in enumerate(covered)}
-        lanes = np.array([where[p] for p in pixels if p in where], dtype=np.int64)
+    lanes = np.arange(len(covered)) if pixels is None else np.flatnonzero(np.isin(covered, pixels))
     mode = SHADING_MODES[scene.render.shading]
     if len(lanes) == 0:
-        return mode, None, None, None, needs
+        return mode, None, None, None
     idx = T.UInt32(lanes.astype(np.uint32))
     sub = Surface(pixel=dr.gather(T.UInt32, surface.pixel, idx), tri=dr.gather(T.UInt32, surface.tri, idx),
                   bary=[dr.gather(T.Float, b, idx) for b in surface.bary])
@@ -72,7 +69,7 @@ def _run(scene: Scene, pixels, *, device: str | None):
     colour = shade_surface(T, dg, Lighting(scene, needs), sub, mode=scene.render.shading,
                            renormalize=scene.render.renormalize, terms=terms)
     dr.eval(colour)
-    return mode, (sub, dg, T), colour, terms, needs
+    return mode, (sub, dg, T), colour, terms
 
 
 def triangle_ids(scene, *, device: str | None = None) -> np.ndarray:
@@ -152,12 +149,10 @@ def inspect_image(scene, *, device: str | None = None) -> dict:
     report embeds them for failing and demonstration cases.
     """
     scene = _load(scene)
-    mode, ctx, colour, terms, _ = _run(scene, None, device=device)
+    mode, ctx, colour, terms = _run(scene, None, device=device)
     cam = scene.camera
     if ctx is None:
         return {"width": cam.width, "height": cam.height, "pixel": np.zeros(0, np.uint32), "columns": {}}
-    import drjit as dr  # noqa: F401  (arrays below are Dr.Jit)
-
     return {"width": cam.width, "height": cam.height, "pixel": np.asarray(ctx[0].pixel, dtype=np.uint32),
             "columns": _columns(mode, ctx, colour, terms)}
 
@@ -193,7 +188,7 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
     for name, v, n in (("x", x, cam.width), ("y", y, cam.height)):
         if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < n:
             raise SceneError(name, v, f"expected a pixel index in 0 … {n - 1}")
-    mode, ctx, colour, terms, needs = _run(scene, [int(y) * cam.width + int(x)], device=device)
+    mode, ctx, colour, terms = _run(scene, [int(y) * cam.width + int(x)], device=device)
     out = {"pixel": (int(x), int(y)), "shading": scene.render.shading, "evaluated_at": mode.evaluated,
            "renormalize": scene.render.renormalize, "triangle": None, "barycentrics": None, "position": None,
            "normal": None, "view": None, "lights": [], "colour": None,
