@@ -327,10 +327,13 @@ def _stress_view(stress: dict | None):
         return None, [], ""
     table = {}
     for b in stress["breaks"]:
-        table.setdefault((b["study"], b["depth"]), {})[b["precision"]] = b["first_degraded"]
+        # offset rows split single precision by render.origin (world: the problem, camera: the remedy)
+        label = b["depth"] or (f"origin = {b['origin']}" if b.get("origin") else None)
+        table.setdefault((b["study"], label), {})[b["precision"]] = b["first_degraded"]
     breaks = [{"study": k[0], "depth": k[1], "single": _g(v.get("single")), "double": _g(v.get("double"))}
               for k, v in table.items()]
-    rows = [{**{"depth": None, "within_1lsb": None, "max_abs": None, "cracks": None, "doubles": None, "zfight": None},
+    rows = [{**{"depth": None, "origin": None, "within_1lsb": None, "max_abs": None, "cracks": None, "doubles": None,
+                "zfight": None},
              **(r if isinstance(r, dict) else vars(r))} for r in stress["rows"]]
     degraded = [f"{b['study']}{'/' + b['depth'] if b['depth'] else ''} single at {b['single']}" for b in breaks
                 if b["single"] != "—"]
