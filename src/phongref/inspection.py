@@ -17,6 +17,9 @@ What a term means depends on where the shading mode evaluates the model
 * ``phong`` (``"fragment"``): at the pixel — the interpolated position and normal
   (renormalized unless ``render.renormalize`` is false).
 
+The scene is shaded as the renderer shades it (relative to the eye under ``render.origin =
+"camera"``); ``position`` is given back in world coordinates.
+
 :func:`inspect_image` does the same for every covered pixel at once (the report embeds it).
 """
 
@@ -41,13 +44,13 @@ def _load(scene):
 def _run(scene: Scene, pixels, *, device: str | None):
     """Shade the samples of ``pixels`` (linear indices, or None: every covered pixel).
 
-    Returns (shading mode, (sub-surface, device geometry, types) or None when no pixel is covered,
+    Returns (shading mode, (sub-surface, device geometry, types, frame origin) or None when no pixel is covered,
     colour Array3 [K], the terms dict of :func:`phongref.shade.evaluate`).
     """
     import drjit as dr
 
     from .backend import default_device, types
-    from .geometry import DeviceGeometry, assemble, requirements
+    from .geometry import DeviceGeometry, assemble, frame_origin, relative_to, requirements
     from .raster.interpolate import Surface
     from .raster.pipeline import rasterize
     from .shade import SHADING_MODES, Lighting, shade_surface
@@ -55,7 +58,9 @@ def _run(scene: Scene, pixels, *, device: str | None):
     scene = scene.with_render(ssaa=1)
     T = types(device or default_device(), scene.render.precision)
     needs = requirements(scene)
-    dg = DeviceGeometry.upload(T, assemble(scene, needs))
+    origin = frame_origin(scene)  # as the renderer does: positions relative to the eye (render.origin)
+    dg = DeviceGeometry.upload(T, assemble(scene, needs), origin)
+    scene = relative_to(scene, origin)
     surface, _ = rasterize(T, scene, dg)
     covered = np.asarray(surface.pixel, dtype=np.int64)
     lanes = np.arange(len(covered)) if pixels is None else np.flatnonzero(np.isin(covered, pixels))
@@ -69,18 +74,20 @@ def _run(scene: Scene, pixels, *, device: str | None):
     colour = shade_surface(T, dg, Lighting(scene, needs), sub, mode=scene.render.shading,
                            renormalize=scene.render.renormalize, terms=terms)
     dr.eval(colour)
-    return mode, (sub, dg, T), colour, terms
+    return mode, (sub, dg, T, np.asarray(origin, dtype=np.float64)), colour, terms
 
 
 def triangle_ids(scene, *, device: str | None = None) -> np.ndarray:
     """The visible triangle at each pixel centre: [H, W] int64, −1 where nothing is hit."""
     from .backend import default_device, types
-    from .geometry import DeviceGeometry, assemble, requirements
+    from .geometry import DeviceGeometry, assemble, frame_origin, relative_to, requirements
     from .raster.pipeline import rasterize
 
     scene = _load(scene).with_render(ssaa=1)
     T = types(device or default_device(), scene.render.precision)
-    dg = DeviceGeometry.upload(T, assemble(scene, requirements(scene, shading="flat")))
+    origin = frame_origin(scene)
+    dg = DeviceGeometry.upload(T, assemble(scene, requirements(scene, shading="flat")), origin)
+    scene = relative_to(scene, origin)
     surface, _ = rasterize(T, scene, dg)
     cam = scene.camera
     out = np.full(cam.width * cam.height, -1, dtype=np.int64)
@@ -102,7 +109,7 @@ def _columns(mode, ctx, colour, terms) -> dict:
 
     from .shade import interpolate
 
-    sub, dg, T = ctx
+    sub, dg, T, origin = ctx
     K = dr.width(sub.tri)
 
     def sample(a):
@@ -127,10 +134,11 @@ def _columns(mode, ctx, colour, terms) -> dict:
         parts = [_np(dr.gather(type(a), a, dr.gather(T.UInt32, f, sub.tri)), K).reshape(K, -1) for f in dg.faces]
         return np.concatenate(parts, axis=1)
 
+    position = (sample(terms.get("position")) if mode.evaluated != "vertex" else
+                _np(interpolate(T, dg.vertices, dg.faces, sub), K).reshape(K, -1))
     cols = {"triangle": np.asarray(sub.tri, dtype=np.float64).reshape(K, 1),
             "barycentrics": np.stack([np.asarray(b, dtype=np.float64) for b in sub.bary], axis=1),
-            "position": sample(terms.get("position")) if mode.evaluated != "vertex" else
-            _np(interpolate(T, dg.vertices, dg.faces, sub), K).reshape(K, -1),
+            "position": None if position is None else position + origin,  # back in world coordinates
             "normal": corners(terms.get("normal")), "view": corners(terms.get("view"))}
     for i, rec in enumerate(terms.get("lights", [])):
         for name in ("l", "n_dot_l", "r", "h"):
