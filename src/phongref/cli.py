@@ -47,27 +47,31 @@ BACKEND_CHOICE = _LiveChoice(_backend_names)
 
 
 class _Group(click.Group):
-    """Turn library errors into one line on stderr and exit status 2; scene warnings into one line each."""
+    """Turn library errors into one line on stderr and exit status 2; print each scene warning
+    once, on one line."""
 
     def invoke(self, ctx):
         import warnings
 
-        shown = warnings.showwarning
+        seen = set()
 
-        def show(message, category, filename, lineno, file=None, line=None):
+        def show(message, category, *args, **kwargs):
             if issubclass(category, SceneWarning):
-                click.echo(f"phongref: warning: {message}", err=True)
+                if str(message) not in seen:
+                    seen.add(str(message))
+                    click.echo(f"phongref: warning: {message}", err=True)
             else:
-                shown(message, category, filename, lineno, file, line)
+                default_show(message, category, *args, **kwargs)
 
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("once", SceneWarning)
-                warnings.showwarning = show
+        default_show = warnings.showwarning
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", SceneWarning)
+            warnings.showwarning = show
+            try:
                 return super().invoke(ctx)
-        except (SceneError, PlatformError) as exc:
-            click.echo(f"phongref: error: {exc}", err=True)
-            sys.exit(2)
+            except (SceneError, PlatformError) as exc:
+                click.echo(f"phongref: error: {exc}", err=True)
+                sys.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
