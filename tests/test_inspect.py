@@ -12,7 +12,7 @@ from phongref import Camera, Light, Material, SceneError, SceneObject
 from phongref.inspection import inspect_image
 
 from conftest import make_scene, triangle_mesh, unit
-from test_shade import LIGHTS, MAT, N, P, W, _hit, _rays
+from test_shade import LIGHTS, MAT, N, P, W, hit_triangle, pixel_rays
 
 
 def _closed_form(p, n, *, eye, specular):
@@ -47,7 +47,7 @@ def test01_terms_equal_the_closed_form_on_one_triangle(shading, specular):
     obj = SceneObject(mesh=triangle_mesh(P, N), normals="file", material=MAT)
     scene = make_scene(objects=(obj,), lights=LIGHTS, camera=camera, shading=shading, specular=specular,
                        clamp=False, precision="double")
-    X, b = _hit(*_rays(camera))
+    X, b = hit_triangle(*pixel_rays(camera))
     inside = np.argwhere((b > 0.05).all(-1))
     eye = np.array(camera.eye)
     picked = inside[np.linspace(0, len(inside) - 1, 5).astype(int)]

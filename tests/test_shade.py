@@ -20,7 +20,7 @@ LIGHTS = (Light(kind="point", position=(0.5, 0.8, 1.5), ambient=(0.2, 0.2, 0.2),
 W = H = 40
 
 
-def _rays(camera):
+def pixel_rays(camera):
     """World-space ray origin and direction through every pixel centre (numpy, from the camera's definition)."""
     eye, target, up = (np.asarray(getattr(camera, k), float) for k in ("eye", "target", "up"))
     f = unit(target - eye)
@@ -38,7 +38,7 @@ def _rays(camera):
     return np.broadcast_to(eye, d.shape), d
 
 
-def _hit(org, d):
+def hit_triangle(org, d):
     """Ray/triangle intersection: world point and barycentrics (b0, b1, b2)."""
     e1, e2 = P[1] - P[0], P[2] - P[0]
     n = np.cross(e1, e2)
@@ -62,8 +62,8 @@ def test01_single_triangle_equals_model(projection, shading, specular, device):
                        clamp=False, precision="double")
     image = phongref.render(scene, device=device).astype(np.float64)
 
-    org, d = _rays(camera)
-    X, b = _hit(org, d)
+    org, d = pixel_rays(camera)
+    X, b = hit_triangle(org, d)
     inside = (b > 1e-3).all(-1)
     outside = (b < -1e-3).any(-1)
     kw = dict(eye=np.array(camera.eye), lights=LIGHTS, material=MAT, specular=specular,
