@@ -145,12 +145,13 @@ def _save_case_images(r, img_dir: Path) -> dict:
     err = np.asarray(r.images["error"], float)
     scale = max(float(err.max()), 1.0 / 255.0)  # the data's own range (at least one 8-bit step)
     files = {
-        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png"),
-        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png"),
-        "error": save_png(_colormap(err, 0.0, scale, "magma"), img_dir / f"{stem}-err.png"),
+        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear", tagged=False),
+        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear", tagged=False),
+        "error": save_png(_colormap(err, 0.0, scale, "magma"), img_dir / f"{stem}-err.png", encoding="linear", tagged=False),
     }
     if "flip" in r.images:
-        files["flip"] = save_png(_colormap(r.images["flip"], 0.0, 1.0, "magma"), img_dir / f"{stem}-flip.png")
+        files["flip"] = save_png(_colormap(r.images["flip"], 0.0, 1.0, "magma"), img_dir / f"{stem}-flip.png",
+                                 encoding="linear", tagged=False)
     out = {k: f"img/{v.name}" for k, v in files.items()}
     out["error_scale"] = scale
     h, w = np.asarray(r.images["test"]).shape[:2]
@@ -310,6 +311,8 @@ FIGURES = {
 
 
 def _plot_normals(rows, out: Path):
+    if not rows:  # a report without the normal study (compare, validate --candidates)
+        return None
     plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
         for w in ("uniform", "area", "angle"):

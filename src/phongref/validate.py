@@ -20,9 +20,8 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "run_case", "run_suite", "judge", "set_path", "parse_value",
-           "scene_with_overrides", "plan", "DEFAULT_SUITE",
-           "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
+__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "judge", "set_path",
+           "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE", "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -35,7 +34,7 @@ MAXIMA = ("flip", "max_abs", "mean_abs")
 KINDS = ("agreement", "demonstration", "accuracy")
 #: The keys a ``[[cases]]`` table (and ``[defaults]``) may have; anything else is an error that lists them.
 CASE_KEYS = ("name", "scene", "kind", "figure", "sweep", "overrides", "reference_overrides", "shadings", "references",
-             "threshold", "thresholds", "reason")
+             "threshold", "thresholds", "candidate_threshold", "reason")
 SUITE_KEYS = ("defaults", "cases")
 SWEEP_KEYS = ("path", "values", "labels")
 
@@ -56,6 +55,9 @@ class Case:
     variant: object = None
     kind: str = "agreement"
     figures: tuple = ()
+    #: Thresholds for another renderer's image (``validate --candidates``); empty: the defaults
+    #: of :data:`phongref.comparison.DEFAULT_THRESHOLDS`.
+    candidate_threshold: dict = field(default_factory=dict)
 
     @property
     def id(self) -> str:
@@ -93,6 +95,10 @@ class CaseResult:
     triangles: int | None = None
     seconds: float = 0.0
     images: dict = field(default_factory=dict)
+    #: What the tested image is called in the report (default: phongref and the shading mode).
+    label: str | None = None
+    #: Diagnosis entries (:meth:`phongref.comparison.Diagnosis.as_json`) of a candidate image.
+    diagnosis: list = field(default_factory=list)
 
     def as_json(self) -> dict:
         """Every field but the images, with infinities spelled for JSON."""
@@ -202,7 +208,7 @@ def _check_case(c: dict, where: str) -> None:
         if shading not in SHADING_MODES:
             raise SceneError(f"{where}.thresholds.{shading}", c["thresholds"][shading],
                              "per-mode thresholds are keyed by " + ", ".join(SHADING_MODES))
-    for metric, bound in {**c.get("threshold", {}),
+    for metric, bound in {**c.get("threshold", {}), **c.get("candidate_threshold", {}),
                           **{k: v for t in c.get("thresholds", {}).values() for k, v in t.items()}}.items():
         if metric not in MINIMA + MAXIMA:
             raise SceneError(f"{where}.threshold.{metric}", bound, "expected one of " + ", ".join(MINIMA + MAXIMA))
@@ -256,7 +262,8 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
                                           reference=ref, overrides={**c.get("overrides", {}), **extra},
                                           reference_overrides=dict(c.get("reference_overrides", {})),
                                           threshold=threshold, reason=c.get("reason", ""), group=c["name"],
-                                          variant=variant, kind=c.get("kind", "agreement"), figures=_figures(c)))
+                                          variant=variant, kind=c.get("kind", "agreement"), figures=_figures(c),
+                                          candidate_threshold=dict(c.get("candidate_threshold", {}))))
     return select(cases, only)
 
 
@@ -304,6 +311,11 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
 
 def _scene(case: Case, extra: dict):
     return scene_with_overrides(case.scene_file, {**case.overrides, **extra, "render.shading": case.shading})
+
+
+def case_scene(case: Case, *, reference: bool = False):
+    """The scene of ``case`` (with the case's ``reference_overrides`` when ``reference``)."""
+    return _scene(case, case.reference_overrides if reference else {})
 
 
 # ---- running and judging ---------------------------------------------------------------

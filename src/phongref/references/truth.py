@@ -116,7 +116,7 @@ class TruthRenderer(Renderer):
         cam, k = scene.camera, scene.render.ssaa
         W, H = cam.width * k, cam.height * k
         sensor = self.mi.load_dict(sensor_dict(self.mi, scene, W, H))
-        return pixel_rays(self.mi, sensor, W, H), W, H
+        return pixel_rays(self.mi, sensor, W, H, scene.render.pixel_offset), W, H
 
     def _frame(self, scene: Scene) -> np.ndarray:
         scene = relative_to(scene, frame_origin(scene))
