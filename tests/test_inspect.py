@@ -191,7 +191,7 @@ def test05_cli_inspect_and_set(tmp_path):
     assert "triangle:" in text and "n_dot_l:" in text and "specular:" in text
     # render --set: the same image as the edited scene in Python
     png = tmp_path / "a.png"
-    out = CliRunner().invoke(main, ["render", scene, "-o", str(png), "--set", "objects.0.normals=face"])
+    out = CliRunner().invoke(main, ["render", scene, "-o", str(png), "--linear", "--set", "objects.0.normals=face"])
     assert out.exit_code == 0, out.output
     from PIL import Image
 
