@@ -273,7 +273,7 @@ def test13_inspections_are_embedded_within_the_size_budget(tmp_path, report):
 
 @pytest.mark.slow
 def test14_default_report_is_under_30_mb(tmp_path):
-    """The whole default suite's report (measured: about 20 MB, docs/seed.md)."""
+    """The whole default suite's report (measured: 16.7 MB, docs/seed.md)."""
     results = run_suite(load_suite(), jobs=2, keep_images=True)
     index = write_report(results, tmp_path / "rep", seconds=1.0)
     assert _folder_bytes(index.parent) < 30e6
