@@ -103,10 +103,23 @@ def _pow(T: Types, x, alpha):
     return dr.select(alpha == 0, 1.0, powered)
 
 
-def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
-    """The model at surface points ``p`` (Array3 or None) with unit normals ``n`` (Array3 or None)."""
+def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict | None = None):
+    """The model at surface points ``p`` (Array3 or None) with unit normals ``n`` (Array3 or None).
+
+    ``terms`` (for :mod:`phongref.inspection`; the renderer passes None and records nothing): a dict
+    that receives the arrays on the way to the colour — ``position``, ``normal``, ``view`` and
+    ``lights``, per light ``ambient``, ``l``, ``n_dot_l``, ``r`` or ``h``, ``diffuse``, ``specular``
+    — each only where the scene needs it.
+    """
     scene, needs = ctx.scene, ctx.needs
     colour = T.Array3(0.0)
+    rec = None
+    if terms is not None:
+        rec = terms.setdefault("lights", [{} for _ in scene.lights])
+        terms.update(position=p, normal=n, view=None)
+        for r, L in zip(rec, scene.lights):
+            if needs.ambient:
+                r["ambient"] = mat.ambient * vec3(T, L.ambient)
     if needs.ambient:
         la = np.sum([L.ambient for L in scene.lights], axis=0)
         colour += mat.ambient * vec3(T, la)
@@ -118,7 +131,9 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
             v = normalize_safe(T, vec3(T, scene.camera.eye) - p)
         else:  # orthographic: the viewer is at infinity
             v = vec3(T, -view_direction(scene.camera))
-    for light, (want_d, want_s) in zip(scene.lights, needs.lights):
+        if terms is not None:
+            terms["view"] = v
+    for i, (light, (want_d, want_s)) in enumerate(zip(scene.lights, needs.lights)):
         if not (want_d or want_s):
             continue
         att = None
@@ -132,20 +147,30 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
             d = np.asarray(light.direction, dtype=np.float64)
             l = vec3(T, -d / np.linalg.norm(d))
         ndl = dr.dot(n, l)
+        if rec is not None:
+            rec[i].update(l=l, n_dot_l=ndl)
         if want_d:
             lambert = dr.maximum(ndl, 0.0)
-            colour += mat.diffuse * vec3(T, light.diffuse) * (lambert if att is None else lambert * att)
+            diffuse = mat.diffuse * vec3(T, light.diffuse) * (lambert if att is None else lambert * att)
+            colour += diffuse
+            if rec is not None:
+                rec[i]["diffuse"] = diffuse
         if want_s:
             if ctx.specular == "phong":
-                x = dr.dot(v, 2.0 * ndl * n - l)
+                r = 2.0 * ndl * n - l
+                x = dr.dot(v, r)
             else:
-                x = dr.dot(n, normalize_safe(T, l + v))
+                r = normalize_safe(T, l + v)
+                x = dr.dot(n, r)
             s = _pow(T, x, mat.shininess)
             if ctx.highlight_guard:
                 s = dr.select(ndl > 0, s, 0.0)
             if att is not None:
                 s = s * att
-            colour += mat.specular * vec3(T, light.specular) * s
+            specular = mat.specular * vec3(T, light.specular) * s
+            colour += specular
+            if rec is not None:
+                rec[i].update({"r" if ctx.specular == "phong" else "h": r, "specular": specular})
     return colour
 
 
@@ -172,7 +197,7 @@ def interpolate(T: Types, attr, faces, surface):
     return out
 
 
-def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
     # once per polygon: at the centroid (or the corner render.flat_at names), with the CCW face normal
     needs = ctx.needs
     at = ctx.scene.render.flat_at
@@ -189,19 +214,19 @@ def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: b
             c = corners[0] if at == "first" else corners[2]
         else:
             c = dg.flat_points if polygon else (corners[0] + corners[1] + corners[2]) * (1.0 / 3.0)
-    per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material))
+    per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material), terms=terms)
     return dr.gather(T.Array3, per_tri, surface.tri)
 
 
-def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
     # once per vertex, colours interpolated
     needs = ctx.needs
     per_vertex = evaluate(T, ctx, dg.vertices if needs.positions else None, dg.normals if needs.normals else None,
-                          material_fields(T, dg.materials, dg.vertex_material))
+                          material_fields(T, dg.materials, dg.vertex_material), terms=terms)
     return interpolate(T, per_vertex, dg.faces, surface)
 
 
-def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool):
+def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
     # once per sample: position and normal interpolated, the normal renormalized
     needs = ctx.needs
     p = interpolate(T, dg.vertices, dg.faces, surface) if needs.positions else None
@@ -211,7 +236,7 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
         if renormalize:
             n = normalize_safe(T, n)
     mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, surface.tri)
-    return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat))
+    return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat), terms=terms)
 
 
 @dataclass(frozen=True)
@@ -222,7 +247,8 @@ class ShadingMode:
     ``"vertex"`` (once per vertex) or ``"fragment"`` (once per sample). ``interpolates``:
     what the rasterizer interpolates to the samples. ``vertex_normals``: whether it reads
     vertex normals. ``glsl``: the stem of its shader pair in ``phongref/shaders``.
-    ``shade(T, dg, ctx, surface, renormalize)``: the colour of each visible sample.
+    ``shade(T, dg, ctx, surface, renormalize, terms=None)``: the colour of each visible sample
+    (``terms``: see :func:`evaluate`; its arrays are per ``evaluated`` unit: face, vertex or sample).
     """
 
     name: str
@@ -241,11 +267,14 @@ SHADING_MODES = {m.name: m for m in (
 )}
 
 
-def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True):
+def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True,
+                  terms: dict | None = None):
     """Colour of each visible sample of ``surface`` (``tri`` [K], ``bary`` 3 × [K]) in shading ``mode``.
+
+    ``terms``: a dict to receive the model's intermediate arrays (:func:`evaluate`), or None.
 
     Returns
     -------
     Array3, [K] working precision
     """
-    return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize)
+    return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize, terms)
