@@ -43,3 +43,29 @@ def test03_version_and_help():
     runner = CliRunner()
     assert runner.invoke(main, ["--version"]).output.startswith("phongref, version")
     assert "render" in runner.invoke(main, ["--help"]).output
+
+
+def test09_bad_option_values_are_one_line_and_exit_2(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(TOML)
+    for args, needle in ((["--backend", "vulkan"], "vulkan"), (["--ssaa", "0"], "--ssaa")):
+        proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.png"),
+                               *args], capture_output=True, text=True)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and needle in lines[0], proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.jpg")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "--output" in proc.stderr and not (tmp_path / "o.jpg").exists()
+
+
+def test10_an_empty_view_is_one_warning(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(TOML)
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.png"),
+                           "--set", "camera.target=[0, 50, 3]", "--set", "camera.up=[1, 0, 0]"],
+                          capture_output=True, text=True)
+    warnings = [ln for ln in proc.stderr.splitlines() if "nothing of the scene is in view" in ln]
+    assert proc.returncode == 0 and len(warnings) == 1, proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.png")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and "in view" not in proc.stderr

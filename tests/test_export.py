@@ -140,6 +140,12 @@ def test07_exported_references_pass_validate_candidates_and_a_flip_fails_exactly
     assert all(failed[f"cube/gouraud/{r}"]["error"] is None and failed[f"cube/gouraud/{r}"]["ssim"] < 0.99
                for r in ("pyrender", "mitsuba"))
     assert all(failed[f"cube/flat/{r}"]["error"].startswith("missing") for r in ("pyrender", "mitsuba"))
+    # a failing candidate is diagnosed, against either reference, by the one true cause first and no
+    # pair that only removes the references' own 8-bit rounding (no other convention changes this cube)
+    for r in ("pyrender", "mitsuba"):
+        diagnosis = failed[f"cube/gouraud/{r}"]["diagnosis"]
+        assert diagnosis and diagnosis[0]["causes"] == ["flipped_vertically"] and diagnosis[0]["explains"], diagnosis
+    assert "--only 'cube*'" in (pack / "README.md").read_text() or ONLY in (pack / "README.md").read_text()
 
 
 @pytest.mark.slow

@@ -140,7 +140,8 @@ for _b in (
             shadings=("flat", "phong"), light_kinds=("directional",), interpolations=("perspective",),
             precisions=("single",), limits=".references.mitsuba_bsdf:check_supported"),
     Backend("truth", ".references.truth:TruthRenderer",
-            "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample", ("llvm", "cuda"),
+            "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample: the limit every "
+            "shading mode converges to, so it renders the same image whatever render.shading asks", ("llvm", "cuda"),
             precisions=("single",), limits=".references.truth:check_supported"),
 ):
     register(_b)

@@ -72,6 +72,9 @@ class _Group(click.Group):
             except (SceneError, PlatformError) as exc:
                 click.echo(f"phongref: error: {exc}", err=True)
                 sys.exit(2)
+            except click.UsageError as exc:  # a bad option value: the same one line as bad input
+                click.echo(f"phongref: error: {exc.format_message()}", err=True)
+                sys.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -129,11 +132,22 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, s
     from . import render as render_scene
     from .imageio import save_exr, save_png
 
-    image = render_scene(_load(scene_file, sets), backend=backend, shading=shading, ssaa=ssaa, precision=precision)
+    import warnings
+
+    import numpy as np
+
+    if output.suffix.lower() != ".png":
+        raise SceneError("--output", str(output), "expected a .png file (--exr writes OpenEXR)")
+    scene = _load(scene_file, sets)
+    image = render_scene(scene, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
+    if np.array_equal(image, np.broadcast_to(np.float32(scene.render.background), image.shape)):
+        warnings.warn("nothing of the scene is in view: the image is the background everywhere "
+                      "(check camera.eye, target, near and far)", SceneWarning, stacklevel=1)
     save_png(image, output, encoding="linear" if linear else "srgb")
+    written = [str(output)]
     if exr:
-        save_exr(image, exr)
-    click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
+        written.append(str(save_exr(image, exr)))
+    click.echo(f"wrote {' and '.join(written)} ({image.shape[1]}×{image.shape[0]})")
 
 
 @main.command()

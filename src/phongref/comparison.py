@@ -412,24 +412,33 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     base = _mse(candidate.pixels, reference)
     renders: dict = {}
 
-    def attempt(fix: _Fix) -> _Try:
+    def model(key, make: Callable[[], Scene]) -> np.ndarray:
+        if key not in renders:
+            # the alternatives are phongref's own constructions (an inverted winding, say): what
+            # they would warn about is the mistake being tried, not the user's input
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SceneWarning)
+                renders[key] = render(make())
+        return renders[key]
+
+    def attempt(fix: _Fix) -> _Try | None:
         cand = fix.candidate(candidate) if fix.candidate else candidate
         ref = reference
         if fix.scene is not None:
-            key = fix.render_key
-            if key not in renders:
-                # the alternatives are phongref's own constructions (an inverted winding, say): what
-                # they would warn about is the mistake being tried, not the user's input
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", SceneWarning)
-                    renders[key] = render(fix.scene(scene))
-            ref = renders[key]
+            alt, plain = model(fix.render_key, lambda: fix.scene(scene)), model(("unchanged",), lambda: scene)
+            if fix.candidate is None and np.array_equal(alt, plain):
+                return None  # the other convention renders this scene the same: it cannot be a cause here
+            # the reference with the convention's own change (alternatives are rendered by ``render``, the
+            # reference may be another backend: adding the difference keeps that backend's rounding out)
+            ref = reference + (alt - plain)
         mse = _mse(cand.pixels, ref)
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
 
     best: dict = {}
     for fix in _fixes(scene, candidate):
         t = attempt(fix)
+        if t is None:
+            continue
         cause = fix.causes[0]
         if cause not in best or t.mse < best[cause].mse:
             best[cause] = t
@@ -442,7 +451,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         if a.fix.touches & b.fix.touches:
             continue
         t = attempt(a.fix + b.fix)
-        if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
+        if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
             tries.append(t)
     entries = []
     for t in tries:

@@ -56,16 +56,31 @@ Each folder `<case>/<shading>/` holds one scene your renderer should reproduce:
 `index.json` lists every case, its files and the thresholds a renderer that is not phongref
 must meet.
 
+## The shading modes (`render.shading` in scene.json)
+
+- `flat`: the model once per triangle, at its centroid (`render.flat_at = "centroid"`;
+  `"first"` / `"last"`: at that corner), with the triangle's **face** normal
+  normalize((p1 − p0) × (p2 − p0)) of the counter-clockwise corners — not the OBJ's vertex normals.
+- `gouraud`: the model once per vertex with the OBJ's vertex normal; the colours interpolated.
+- `phong`: position and vertex normal interpolated, the normal renormalized
+  (`render.renormalize`), the model per pixel.
+
+Interpolation `render.interpolation = "perspective"` is perspective-correct (GLSL `smooth`),
+`"affine"` is linear in screen space (GLSL `noperspective`). The model, its specular form
+(`phong`: max(0, v·r)^α, `blinn`: max(0, n·h)^α), the highlight guard (no specular where
+n·l ≤ 0) and the point-light falloff are spelled out in scene.json's `model`.
+
 ## Checking your images
 
 Render each `<case>/<shading>/` and save the image as `CANDIDATES/<case>/<shading>.png`
 (sRGB 8-bit, as most renderers write; a PNG tagged with `gAMA` = 1.0 is read as linear),
 `.exr` (linear) or `.npy` (linear float32 [H, W, 3]). Then
 
-    phongref validate --candidates CANDIDATES --out report
+    phongref validate --candidates CANDIDATES --out report{only}
 
 compares every candidate with the case's references and writes the same HTML report and
-results JSON as `phongref validate`; a missing candidate fails as `missing`. For one image,
+results JSON as `phongref validate` (each failing comparison diagnosed); a missing candidate
+fails as `missing`, so keep the `--only` this pack was exported with. For one image,
 
     phongref compare <case>/<shading>/scene.toml my.png --diagnose
 
@@ -253,7 +268,9 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
         index = out_dir / "index.json"
         index.write_text(json.dumps({"format": "phongref reference pack 1", "cases": entries}, indent=1),
                          encoding="utf-8")
-        (out_dir / "README.md").write_text(_README, encoding="utf-8")
+        patterns = [only] if isinstance(only, str) else list(only or [])
+        only_args = "".join(f" --only '{p}'" for p in patterns)
+        (out_dir / "README.md").write_text(_README.format(only=only_args), encoding="utf-8")
     except OSError as exc:
         raise SceneError("output", str(out_dir), f"cannot be written ({exc})") from None
     return index
@@ -307,6 +324,10 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
             setattr(result, k, m[k])
         result.failures = judge(m, threshold)
         result.passed = not result.failures
+        if not result.passed:  # a failing comparison is always diagnosed (docs/checking-your-renderer.md)
+            from .comparison import diagnose_image
+
+            result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold)]
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     except (BackendError, SceneError) as exc:

@@ -55,19 +55,21 @@ ORIGINS = ("camera", "world")
 # ---- field checks (each names the field and the value) ----------------------
 
 def check_number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=False) -> float:
+    """A finite number within ±MAX_MAGNITUDE and the bounds; a SceneError naming ``path`` and the value as given."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise SceneError(path, value, "expected a number")
+    given = value.item() if isinstance(value, (np.integer, np.floating)) else value  # errors echo what was written
     value = float(value)
     if not math.isfinite(value):
-        raise SceneError(path, value, "must be finite")
+        raise SceneError(path, given, "must be finite")
     if abs(value) > MAX_MAGNITUDE:
-        raise SceneError(path, value, f"must be within ±{MAX_MAGNITUDE:g}")
+        raise SceneError(path, given, f"must be within ±{MAX_MAGNITUDE:g}")
     if integer and value != int(value):
-        raise SceneError(path, value, "expected an integer")
+        raise SceneError(path, given, "expected an integer")
     if lo is not None and (value <= lo if lo_open else value < lo):
-        raise SceneError(path, value, f"must be {'>' if lo_open else '>='} {lo:g}")
+        raise SceneError(path, given, f"must be {'>' if lo_open else '>='} {lo:g}")
     if hi is not None and value > hi:
-        raise SceneError(path, value, f"must be <= {hi:g}")
+        raise SceneError(path, given, f"must be <= {hi:g}")
     return int(value) if integer else value
 
 
