@@ -69,3 +69,19 @@ def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None):
         s = np.where(ndl > 0, np.maximum(x, 0) ** material.shininess, 0.0)
         out += np.multiply(material.specular, L.specular) * s
     return out
+
+
+@pytest.fixture
+def assemble_calls(monkeypatch):
+    """Counts the rasterizer's geometry assemblies: ``calls["n"]`` (a prepared renderer should not repeat them)."""
+    import phongref.raster.pipeline as pipeline
+
+    calls = {"n": 0}
+    original = pipeline.assemble
+
+    def counting(*args, **kwargs):
+        calls["n"] += 1
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "assemble", counting)
+    return calls

@@ -183,20 +183,8 @@ def test08_a_registered_backend_appears_everywhere(tmp_path):
         BACKENDS.pop("raster-twin", None)
 
 
-def test09_render_reuses_prepared_geometry_and_notices_a_changed_file(tmp_path, monkeypatch):
-    import phongref.geometry as geometry
-
-    calls = {"n": 0}
-    original = geometry.assemble
-
-    def counting(*args, **kwargs):
-        calls["n"] += 1
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(geometry, "assemble", counting)
-    import phongref.raster.pipeline as pipeline
-
-    monkeypatch.setattr(pipeline, "assemble", counting)
+def test09_render_reuses_prepared_geometry_and_notices_a_changed_file(tmp_path, assemble_calls):
+    calls = assemble_calls
     clear_cache()
     mesh = tmp_path / "tri.obj"
     mesh.write_text("v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n")

@@ -150,18 +150,9 @@ def test07_references_agree_far_from_the_origin_camera_relative(backend):
         assert m["coverage"] > 0.1 and m["within_1lsb"] >= 0.999 and m["iou"] >= 0.999, (shading, m)
 
 
-def test08_a_camera_change_rebases_positions_only(monkeypatch):
+def test08_a_camera_change_rebases_positions_only(assemble_calls):
     """A prepared renderer re-bases its positions for a new eye without assembling the geometry again."""
-    import phongref.raster.pipeline as pipeline
-
-    calls = {"n": 0}
-    original = pipeline.assemble
-
-    def counting(*args, **kwargs):
-        calls["n"] += 1
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(pipeline, "assemble", counting)
+    calls = assemble_calls
     scene = offset_scene(1e6, size=64)
     with phongref.prepare(scene) as r:
         assert calls["n"] == 1
