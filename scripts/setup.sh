@@ -41,4 +41,4 @@ UV="uv"
 command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
 
 export UV_PYTHON_DOWNLOADS=never
-$UV sync -q --python "$(command -v "$PY")" --extra test
+$UV sync -q --python "$(command -v "$PY")" --extra test --extra distributed

@@ -20,7 +20,8 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
+__all__ = ["Case", "CaseResult", "load_suite", "run_case", "run_suite", "run_distributed", "error_result", "judge",
+           "DEFAULT_SUITE", "MIN_COVERAGE"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -263,3 +264,28 @@ def run_suite(cases, *, raster_overrides: dict | None = None, keep_images: bool 
             progress(i, case)
         results.append(run_case(case, raster_overrides=raster_overrides, keep_images=keep_images))
     return results
+
+
+def error_result(case: Case, reason: str) -> CaseResult:
+    """The result of a case that could not run to the end (its ``error`` says why)."""
+    result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
+                        shading=case.shading, reference=case.reference, threshold=case.threshold,
+                        reason=case.reason, variant=case.variant)
+    result.error = reason
+    result.failures = [reason]
+    return result
+
+
+def run_distributed(cases, scheduler: str, *, raster_overrides: dict | None = None, keep_images: bool = True,
+                    progress=None, client=None) -> list[CaseResult]:
+    """:func:`run_case` of every case as a task on a Dask cluster (see :mod:`phongref.distributed`).
+
+    Results are in the order of ``cases`` and equal a sequential run's apart from ``seconds``;
+    a case whose worker died past the retries is an :func:`error_result`.
+    """
+    from functools import partial
+
+    from .distributed import map_cases
+
+    fn = partial(run_case, raster_overrides=raster_overrides, keep_images=keep_images)
+    return map_cases(fn, cases, scheduler=scheduler, on_error=error_result, progress=progress, client=client)
