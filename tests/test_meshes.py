@@ -80,3 +80,23 @@ def test06_validation(mesh, field):
     with pytest.raises(SceneError) as info:
         validate_mesh(mesh)
     assert info.value.field == field
+
+
+@pytest.mark.parametrize("subdivisions", [0, 1, 3])
+def test07_icosphere_is_closed_and_samples_trimeshs_surface(subdivisions):
+    """phongref's own icosphere (no trimesh needed): 20·4^s faces, every edge shared by exactly two
+    faces in opposite directions (closed, consistently wound), CCW outward, and the same vertices
+    and triangles as trimesh's icosphere."""
+    m = generate({"generator": "icosphere", "subdivisions": subdivisions, "radius": 2.0})
+    V, F = m.vertices, m.faces
+    assert len(F) == 20 * 4 ** subdivisions and len(V) == 10 * 4 ** subdivisions + 2
+    assert np.allclose(np.linalg.norm(V, axis=1), 2.0)
+    directed = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    assert len({tuple(e) for e in directed}) == len(directed)  # no directed edge twice
+    assert {tuple(e) for e in directed} == {tuple(e) for e in directed[:, ::-1]}  # each one's reverse is there
+    assert np.all(np.einsum("ij,ij->i", face_normals(V, F), V[F].mean(axis=1)) > 0)
+    tm = trimesh.creation.icosphere(subdivisions=subdivisions, radius=2.0)
+    key = lambda P: {tuple(p) for p in np.round(P, 9)}  # noqa: E731
+    assert key(V) == key(tm.vertices)
+    tris = lambda P, T: {frozenset(map(tuple, np.round(P[t], 9))) for t in T}  # noqa: E731
+    assert tris(V, F) == tris(tm.vertices, tm.faces)

@@ -244,12 +244,31 @@ def _cube(size: float = 1.0):
     return np.array(P), np.array(F, dtype=np.int64), np.array(N)
 
 
-def _icosphere(subdivisions: int = 3, radius: float = 1.0):
-    import trimesh
+#: The regular icosahedron inscribed in the unit sphere: 12 vertices (golden-ratio rectangles), 20 faces CCW outward.
+_T = (1.0 + 5.0 ** 0.5) / 2.0
+_ICO_V = np.array([[-1, _T, 0], [1, _T, 0], [-1, -_T, 0], [1, -_T, 0], [0, -1, _T], [0, 1, _T],
+                   [0, -1, -_T], [0, 1, -_T], [_T, 0, -1], [_T, 0, 1], [-_T, 0, -1], [-_T, 0, 1]]) / np.sqrt(1 + _T * _T)
+_ICO_F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                   [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+                   [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], dtype=np.int64)
 
-    tm = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
-    V = np.array(tm.vertices, dtype=np.float64)
-    return V, np.array(tm.faces, dtype=np.int64), V / np.linalg.norm(V, axis=1, keepdims=True)
+
+def _icosphere(subdivisions: int = 3, radius: float = 1.0):
+    """The icosahedron, each triangle split into four at its edge midpoints ``subdivisions`` times,
+    every new vertex pushed out onto the unit sphere (the same surface as trimesh's icosphere):
+    20·4^s faces, CCW outward, closed (each edge shared by two faces), then scaled by ``radius``."""
+    V, F = _ICO_V.copy(), _ICO_F.copy()
+    for _ in range(int(subdivisions)):
+        edges = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        mid = V[unique].sum(axis=1)
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        m = inverse.reshape(-1, 3) + len(V)  # midpoints of edges 0-1, 1-2, 2-0 of each face
+        V = np.vstack([V, mid])
+        F = np.column_stack([F[:, 0], m[:, 0], m[:, 2], m[:, 0], F[:, 1], m[:, 1],
+                             m[:, 2], m[:, 1], F[:, 2], m[:, 0], m[:, 1], m[:, 2]]).reshape(-1, 3)
+    N = V / np.linalg.norm(V, axis=1, keepdims=True)
+    return N * radius, F, N.copy()
 
 
 def _plane(size: float = 2.0, diagonal: int = 0):

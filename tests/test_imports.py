@@ -1,0 +1,41 @@
+"""Start-up: a command imports only what its scene needs (each reference backend's libraries,
+trimesh for mesh files, the report's and the cluster's libraries load only when used)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+HEAVY = ("trimesh", "scipy", "networkx", "mitsuba", "pyrender", "OpenGL", "skimage", "flip_evaluator",
+         "matplotlib", "jinja2", "dask", "distributed")
+
+
+def _modules_after(code: str, cwd: Path) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", code + "\nimport sys, json; print(json.dumps(sorted(sys.modules)))"],
+                         cwd=cwd, capture_output=True, text=True, check=True)
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test01_rendering_a_generator_scene_imports_no_reference_library(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[camera]\nwidth = 32\nheight = 32\n[[lights]]\nposition = [2, 2, 3]\n'
+                     '[[objects]]\nmesh = { generator = "icosphere", subdivisions = 2 }\nnormals = "analytic"\n')
+    code = ("from phongref.cli import main\n"
+            "try:\n    main(['render', 's.toml', '-o', 'x.png'])\nexcept SystemExit as e:\n    assert not e.code\n")
+    loaded = _modules_after(code, tmp_path)
+    assert (tmp_path / "x.png").stat().st_size > 0
+    assert "drjit" in loaded and "phongref.raster.pipeline" in loaded  # it did render
+    assert not {m for m in HEAVY if m in loaded}
+
+
+def test02_a_mesh_file_loads_trimesh_when_it_is_read(tmp_path):
+    code = ("import numpy as np\nfrom phongref.meshes import load_mesh_file, Mesh\n"
+            "import phongref.meshes as pm\n"
+            "V, F, N = pm.GENERATORS['icosphere'][0](1)\n"
+            "open('m.obj', 'w').write(''.join(f'v {a} {b} {c}\\n' for a, b, c in V) + "
+            "''.join(f'f {a+1} {b+1} {c+1}\\n' for a, b, c in F))\n"
+            "load_mesh_file('m.obj')\n")
+    loaded = _modules_after(code, tmp_path)
+    assert "trimesh" in loaded and "mitsuba" not in loaded
