@@ -39,3 +39,29 @@ def test03_trade_study_measures_error_against_truth():
     assert by[("phong", 3)]["flip"] < by[("flat", 3)]["flip"]
     torus = {(r["shading"], r["subdivisions"]): r for r in rows if r["surface"] == "torus"}
     assert torus[("phong", 3)]["flip"] < torus[("phong", 1)]["flip"] and torus[("phong", 3)]["triangles"] == 2 * 32 * 64
+
+
+def test04_grid_cell_is_a_row_with_lean_anchors_that_draw_the_same_image():
+    import json
+
+    from phongref.bench import STAGES, CellResult, grid_cell, lean_anchors
+
+    cell = grid_cell((2, 128, 1, False))
+    assert isinstance(cell, CellResult) and cell.error is None
+    assert set(cell.lean_ms) == set(lean_anchors()) == {"lean-pyrender", "lean-mitsuba"}
+    assert cell.lean_ok, cell.lean_ssim  # same image as raster, SSIM ≥ 0.999 (blank frames would not be)
+    assert cell.prepared_ms > 0 and cell.public_ms > 0 and cell.ratio > 0 and cell.public_ratio > 0
+    assert cell.kernels_per_frame > 5 and cell.compiled_in_warm_frame == 0
+    assert set(cell.stage_ms) <= set(STAGES) and {"depth", "shade", "resolve"} <= set(cell.stage_ms)
+    assert sum(cell.stage_kernels.values()) > 5
+    row = json.loads(json.dumps(cell.as_json()))
+    assert row["triangles"] == 320 and row["fastest_lean"] in cell.lean_ms
+
+
+def test05_startup_measures_a_whole_process_with_its_import_profile():
+    from phongref.bench import startup
+
+    st = startup(runs=1)
+    assert 0 < st["min_s"] <= st["median_s"] and 0 < st["imports_s"] < st["median_s"]
+    modules = [d["module"] for d in st["slowest_imports"]]
+    assert "phongref" in modules and "trimesh" not in modules and "mitsuba" not in modules

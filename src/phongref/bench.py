@@ -9,9 +9,11 @@ the anchors measured in the same run, never as absolute targets.
 
 from __future__ import annotations
 
+import math
 import platform
 import resource
 import time
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +21,8 @@ import numpy as np
 from .metrics import compare
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
-__all__ = ["sphere_scene", "time_frames", "anchor_grid", "trade_study", "pareto", "fastest_within",
+__all__ = ["sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
+           "kernel_history", "startup", "trade_study", "pareto", "fastest_within",
            "scaling", "memory_probe", "parse_budget"]
 
 
@@ -72,25 +75,207 @@ def time_frames(scene: Scene, backend: str, *, runs: int = 5):
     return first, float(np.median(times)), image
 
 
-def anchor_grid(*, subdivisions=(3, 5, 7), sizes=(512, 1024), runs: int = 5, progress=None) -> list[dict]:
-    """The speed grid: phongref's raster against pyrender (OpenGL) and Mitsuba ray casting.
+#: The stages of a raster frame, in order (the keys of ``CellResult.stage_ms``).
+STAGES = ("vertex", "clip", "coverage", "depth", "interpolate", "shade", "resolve")
+#: Reference backends of phongref timed beside the lean anchors (their own columns).
+REFERENCE_COLUMNS = ("pyrender", "mitsuba")
+#: An anchor that draws another image is no anchor: SSIM against the raster frame it must reach.
+LEAN_SSIM = 0.999
 
-    ``ratio`` = raster / the faster anchor (< 1: phongref is faster).
+
+@dataclass
+class CellResult:
+    """One cell of the speed grid: an icosphere of ``triangles`` at ``size``² (times in ms).
+
+    ``prepared_ms``: warm frame of ``phongref.prepare(scene).render()``; ``public_ms``: warm
+    repeated ``phongref.render(scene)``; ``lean_ms``: the lean anchors (benchmarks/lean_anchors.py),
+    ``lean_ssim`` their SSIM against the raster frame; ``reference_ms``: phongref's own reference
+    backends; ``kernels_per_frame`` and ``kernel_ms`` from Dr.Jit's kernel history of one
+    unprofiled frame; ``stage_ms`` / ``stage_kernels`` from one frame profiled per stage.
     """
-    rows = []
-    for s in subdivisions:
-        for size in sizes:
-            scene = sphere_scene(s, size)
-            row = {"triangles": 20 * 4 ** s, "size": size}
-            for backend in ("raster", "pyrender", "mitsuba"):
-                if progress:
-                    progress(f"grid {row['triangles']} tris {size}² {backend}")
-                first, warm, _ = time_frames(scene, backend, runs=runs)
-                row[f"{backend}_ms"] = 1000 * warm
-                row[f"{backend}_first_ms"] = 1000 * first
-            row["ratio"] = row["raster_ms"] / min(row["pyrender_ms"], row["mitsuba_ms"])
-            rows.append(row)
-    return rows
+
+    triangles: int
+    size: int
+    runs: int
+    prepared_ms: float = math.nan
+    public_ms: float = math.nan
+    first_ms: float = math.nan
+    lean_ms: dict = field(default_factory=dict)
+    lean_ssim: dict = field(default_factory=dict)
+    reference_ms: dict = field(default_factory=dict)
+    kernels_per_frame: int = 0
+    kernel_ms: float = math.nan
+    compiled_in_warm_frame: int = 0
+    stage_ms: dict = field(default_factory=dict)
+    stage_kernels: dict = field(default_factory=dict)
+    error: str | None = None
+
+    @property
+    def fastest_lean(self) -> str | None:
+        return min(self.lean_ms, key=self.lean_ms.get) if self.lean_ms else None
+
+    @property
+    def ratio(self) -> float:
+        """Prepared frame / the faster lean anchor (target ≤ 0.5)."""
+        return self.prepared_ms / self.lean_ms[self.fastest_lean] if self.lean_ms else math.nan
+
+    @property
+    def public_ratio(self) -> float:
+        """Repeated public ``render()`` / prepared frame (target ≤ 1.2)."""
+        return self.public_ms / self.prepared_ms
+
+    @property
+    def lean_ok(self) -> bool:
+        return bool(self.lean_ssim) and all(v >= LEAN_SSIM for v in self.lean_ssim.values())
+
+    def as_json(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d.update(ratio=self.ratio, public_ratio=self.public_ratio, fastest_lean=self.fastest_lean,
+                 lean_ok=self.lean_ok)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def lean_anchors() -> dict:
+    """The lean anchor classes (name → class) of the source tree's ``benchmarks/lean_anchors.py``."""
+    import importlib.util
+    import sys
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "lean_anchors.py"
+    if not path.is_file():
+        from .errors import SceneError
+
+        raise SceneError("bench", str(path.name), "the lean anchors live in the source tree's benchmarks/ folder: "
+                         "run phongref bench from a checkout")
+    module = sys.modules.get("phongref_lean_anchors")
+    if module is None:
+        spec = importlib.util.spec_from_file_location("phongref_lean_anchors", path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+    return module.ANCHORS
+
+
+def _median_ms(fn, runs: int) -> float:
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1000 * float(np.median(times))
+
+
+def kernel_history(fn) -> list[dict]:
+    """Dr.Jit's kernel history of one call of ``fn`` (every kernel it launched)."""
+    import drjit as dr
+
+    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+        dr.kernel_history()
+        fn()
+        dr.sync_thread()
+        return dr.kernel_history()
+
+
+def grid_cell(spec: tuple) -> CellResult:
+    """Measure one grid cell; ``spec`` = (subdivisions, size, runs, with_references). A pure function
+    of its spec apart from the timings (it may run on a Dask worker)."""
+    import drjit as dr
+
+    from . import prepare, render
+    from .metrics import ssim
+
+    subdivisions, size, runs, with_references = spec
+    scene = sphere_scene(subdivisions, size)
+    cell = CellResult(triangles=20 * 4 ** subdivisions, size=size, runs=runs)
+    t0 = time.perf_counter()
+    renderer = prepare(scene)
+    image = renderer.render()
+    cell.first_ms = 1000 * (time.perf_counter() - t0)
+    renderer.render()
+    cell.prepared_ms = _median_ms(renderer.render, runs)
+    render(scene)  # the public call prepares once (its cache), then reuses
+    cell.public_ms = _median_ms(lambda: render(scene), runs)
+    history = kernel_history(renderer.render)
+    cell.kernels_per_frame = len(history)
+    cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
+    cell.compiled_in_warm_frame = sum(1 for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
+    stages = renderer.profile()
+    cell.stage_ms = {k: v["ms"] for k, v in stages.items()}
+    cell.stage_kernels = {k: v["kernels"] for k, v in stages.items()}
+    renderer.close()
+    for name, cls in lean_anchors().items():
+        anchor = cls(scene)
+        try:
+            lean = anchor.render()
+            cell.lean_ssim[name] = float(ssim(lean, image))
+            anchor.render()
+            cell.lean_ms[name] = _median_ms(anchor.render, runs)
+        finally:
+            anchor.close()
+    if with_references:
+        for backend in REFERENCE_COLUMNS:
+            _, warm, _ = time_frames(scene, backend, runs=runs)
+            cell.reference_ms[backend] = 1000 * warm
+    return cell
+
+
+def _cell_error(spec: tuple, reason: str) -> CellResult:
+    return CellResult(triangles=20 * 4 ** spec[0], size=spec[1], runs=spec[2], error=reason)
+
+
+def anchor_grid(*, subdivisions=(3, 5, 7), sizes=(512, 1024), runs: int = 5, references: bool = True,
+                scheduler: str | None = None, progress=None) -> list[CellResult]:
+    """The speed grid: phongref's prepared and public frames against the lean anchors (and,
+    in separate columns, phongref's own reference backends), one :class:`CellResult` per cell.
+
+    With ``scheduler`` each cell runs as one task on a Dask cluster (timings then describe the
+    worker's machine: run one worker per machine for numbers worth comparing).
+    """
+    specs = [(s, size, runs, references) for s in subdivisions for size in sizes]
+    if scheduler:
+        from .distributed import map_cases
+
+        return map_cases(grid_cell, specs, scheduler=scheduler, on_error=_cell_error,
+                         progress=(lambda i, spec, r: progress(f"grid {r.triangles} tris {r.size}² done"))
+                         if progress else None)
+    cells = []
+    for spec in specs:
+        if progress:
+            progress(f"grid {20 * 4 ** spec[0]} tris {spec[1]}²")
+        cells.append(grid_cell(spec))
+    return cells
+
+
+def startup(*, runs: int = 5, scene_file=None) -> dict:
+    """Whole-process wall time of ``phongref render`` of a generator scene (median of ``runs``),
+    and the ``python -X importtime`` profile of one more run: the slowest imports (cumulative µs)."""
+    import subprocess
+    import sys
+    import tempfile
+    from importlib import resources
+
+    scene_file = scene_file or str(resources.files("phongref") / "validation" / "scenes" / "sphere.toml")
+    with tempfile.TemporaryDirectory(prefix="phongref-startup") as tmp:
+        cmd = [sys.executable, "-m", "phongref", "render", scene_file, "-o", str(Path(tmp) / "x.png")]
+        subprocess.run(cmd, check=True, capture_output=True)  # warm the OS file cache and Dr.Jit's kernel cache
+        times = []
+        for _ in range(runs):
+            t = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            times.append(time.perf_counter() - t)
+        prof = subprocess.run([sys.executable, "-X", "importtime", *cmd[1:]], check=True, capture_output=True,
+                              text=True).stderr
+    imports = []
+    for line in prof.splitlines():
+        parts = line.split("|")
+        if line.startswith("import time:") and len(parts) == 3 and parts[1].strip().isdigit():
+            imports.append((parts[2].rstrip(), int(parts[1])))
+    top = [name for name, _ in imports if not name.startswith("  ")]  # top-level imports
+    cumulative = {name.strip(): us for name, us in imports}
+    return {"command": "phongref render " + Path(scene_file).name + " -o x.png", "runs": runs,
+            "median_s": float(np.median(times)), "min_s": float(np.min(times)),
+            "imports_s": sum(cumulative[n.strip()] for n in top) / 1e6,
+            "slowest_imports": sorted(({"module": n.strip(), "ms": cumulative[n.strip()] / 1000} for n in top),
+                                      key=lambda d: -d["ms"])[:12]}
 
 
 def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),
@@ -242,7 +427,10 @@ def write_bench_report(data: dict, out_dir) -> Path:
             plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]))
-    html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts)
+    grid = data.get("grid") or []
+    lean = sorted({n for r in grid for n in (r.get("lean_ms") or {})})
+    html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts, lean=lean,
+                                                    references=REFERENCE_COLUMNS, stages=STAGES, lean_ssim=LEAN_SSIM)
     (out / "index.html").write_text(html, encoding="utf-8")
     (out / "bench.json").write_text(json.dumps(data, indent=1))
     return out / "index.html"

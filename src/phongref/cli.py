@@ -93,10 +93,12 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, srgb):
               help="Also write the results JSON here.")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Worker processes (each renders whole cases).")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
 @click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
-def validate(suites, out_dir, json_file, jobs, only, stress):
+def validate(suites, out_dir, json_file, jobs, scheduler, only, stress):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
     Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
@@ -119,7 +121,7 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
         def progress(i, case):
             bar.update(task, description=case.id, completed=i)
 
-        results = run_suite(cases, jobs=jobs, keep_images=True, progress=progress)
+        results = run_suite(cases, jobs=jobs, scheduler=scheduler, keep_images=True, progress=progress)
     stress_data = None
     if stress or (stress is None and only is None):
         from .stress import run_stress
@@ -149,7 +151,8 @@ def validate(suites, out_dir, json_file, jobs, only, stress):
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the JSON here.")
 @click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99 or FLIP=0.05.")
 @click.option("--runs", type=click.IntRange(1, 100), help="Warm frames per timing (default 3 quick, 7 full).")
-def bench(quick, out_dir, json_file, budget, runs):
+@click.option("--scheduler", metavar="ADDRESS", help="Run the grid's cells on a Dask cluster: tcp://host:port or local:N.")
+def bench(quick, out_dir, json_file, budget, runs, scheduler):
     """Measure the speed/accuracy trade and the speed grid against OpenGL and Mitsuba."""
     import json
 
@@ -164,14 +167,27 @@ def bench(quick, out_dir, json_file, budget, runs):
     console = Console(stderr=True)
     say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
     data = {"quick": quick, "runs": runs, "device": default_device(), "machine": b.machine()}
-    data["grid"] = b.anchor_grid(runs=runs, progress=say)
-    table = Table(title="anchor grid: warm frame (ms), ratio = raster / faster anchor")
-    for col in ("triangles", "pixels", "raster", "pyrender", "mitsuba", "ratio"):
+    cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
+    data["grid"] = [c.as_json() for c in cells]
+    lean = list(b.lean_anchors())
+    table = Table(title="speed grid: warm frame (ms); ratio = prepared / faster lean anchor (target ≤ 0.5); "
+                        "public = repeated render() / prepared (target ≤ 1.2)")
+    for col in ("triangles", "pixels", "prepared", "public", *lean, "ratio", "public/prep", "kernels/frame",
+                *(f"{r} (phongref)" for r in b.REFERENCE_COLUMNS)):
         table.add_column(col, justify="right")
-    for r in data["grid"]:
-        table.add_row(str(r["triangles"]), f"{r['size']}²", f"{r['raster_ms']:.1f}", f"{r['pyrender_ms']:.1f}",
-                      f"{r['mitsuba_ms']:.1f}", f"{r['ratio']:.2f}")
+    for c in cells:
+        if c.error:
+            table.add_row(str(c.triangles), f"{c.size}²", f"error: {c.error}")
+            continue
+        table.add_row(str(c.triangles), f"{c.size}²", f"{c.prepared_ms:.1f}", f"{c.public_ms:.1f}",
+                      *(f"{c.lean_ms[n]:.1f}" + ("" if c.lean_ssim[n] >= b.LEAN_SSIM else " (SSIM!)") for n in lean),
+                      f"{c.ratio:.2f}", f"{c.public_ratio:.2f}", str(c.kernels_per_frame),
+                      *(f"{c.reference_ms[r]:.1f}" if r in c.reference_ms else "–" for r in b.REFERENCE_COLUMNS))
     Console().print(table)
+    data["startup"] = st = b.startup(runs=3 if quick else 5)
+    click.echo(f"start-up: {st['command']}: {st['median_s']:.2f} s wall (median of {st['runs']} processes), "
+               f"imports {st['imports_s']:.2f} s: " + ", ".join(f"{d['module']} {d['ms']:.0f} ms"
+                                                              for d in st["slowest_imports"][:5]))
     if quick:
         data["trade"] = b.trade_study(subdivisions=(1, 2, 3, 4), ssaa=(1, 2), size=128, runs=runs, progress=say)
         data["scaling"] = b.scaling(subdivisions=(3, 5, 7), sizes=(256, 512, 1024), runs=runs, progress=say)

@@ -262,14 +262,18 @@ def _run_one(args):
     return run_case(case, raster_overrides=raster_overrides, keep_images=keep_images)
 
 
-def run_suite(cases, *, jobs: int = 1, raster_overrides: dict | None = None, keep_images: bool = True,
-              progress=None) -> list[CaseResult]:
+def run_suite(cases, *, jobs: int = 1, scheduler: str | None = None, raster_overrides: dict | None = None,
+              keep_images: bool = True, progress=None) -> list[CaseResult]:
     """Run every case; results in the order of ``cases``.
 
-    ``jobs > 1`` runs whole cases in that many worker processes. ``progress(i, case)`` is
+    ``jobs > 1`` runs whole cases in that many worker processes; ``scheduler`` (``tcp://host:port``
+    or ``local:N``) runs them on a Dask cluster (:func:`run_distributed`). ``progress(i, case)`` is
     called as each case starts (sequentially) or finishes (with workers).
     """
     cases = list(cases)
+    if scheduler:
+        return run_distributed(cases, scheduler, raster_overrides=raster_overrides, keep_images=keep_images,
+                               progress=(lambda i, case, result: progress(i, case)) if progress else None)
     if jobs <= 1:
         results = []
         for i, case in enumerate(cases):

@@ -25,8 +25,15 @@ from .vertex import to_clip
 __all__ = ["RasterRenderer", "rasterize", "coverage_counts", "box_filter", "resolve"]
 
 
-def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK):
+def _no_mark(stage: str, *outputs) -> None:
+    pass
+
+
+def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
+
+    ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
+    evaluates them there and books the kernels since the last mark to that stage).
 
     Returns
     -------
@@ -37,12 +44,17 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     W, H = cam.width * k, cam.height * k
     view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
+    mark("vertex", clip)
     prims = clip_near(T, clip, dg.faces)
+    mark("clip", prims.clip, prims.tri)
     screen = to_screen(T, prims, W, H)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
+    mark("coverage", sp.offset)
     vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
+    mark("depth", vis)
     surface = barycentrics(T, prims, screen, vis, interpolation=scene.render.interpolation)
+    mark("interpolate", surface.pixel, surface.tri, surface.bary)
     stats = {"triangles": dr.width(dg.faces[0]), "primitives": prims.count,
              "clipped_pieces": prims.count - prims.n_direct, "fragments": sp.total,
              "covered": dr.width(surface.pixel)}
@@ -115,17 +127,51 @@ class RasterRenderer(Renderer):
             dg = self._geometry[key] = DeviceGeometry.upload(T, assemble(scene, needs))
         return dg.with_materials(scene_materials(scene))
 
-    def _frame(self, scene: Scene) -> np.ndarray:
+    def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
         needs = requirements(scene)
         dg = self._device_geometry(scene, needs)
-        surface, stats = rasterize(T, scene, dg, chunk=self.chunk)
+        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark)
         colour = None
         if stats["covered"]:
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
                                    renormalize=scene.render.renormalize)
+            mark("shade", colour)
         self._info = {"needs": needs.describe(), **stats}
-        return resolve(T, scene, surface.pixel, colour)
+        image = resolve(T, scene, surface.pixel, colour)
+        mark("resolve")
+        return image
+
+    def profile(self, scene: Scene | None = None) -> dict:
+        """One frame of ``scene`` (default: the prepared one) with Dr.Jit's kernel history per stage.
+
+        Each stage's outputs are evaluated where it ends, so the kernels (and their execution
+        time, ms) are booked to the stage that launched them; the frame may launch a few more
+        kernels than an unprofiled one, which fuses across stage boundaries.
+
+        Returns
+        -------
+        dict
+            stage → {"kernels": int, "ms": float, "compiled": int (kernels not in the cache)}.
+        """
+        scene = self.scene if scene is None else scene
+        self.backend.check(scene, self.device)
+        stages: dict = {}
+
+        def mark(stage, *outputs):
+            if outputs:
+                dr.eval(*outputs)
+            dr.sync_thread()
+            done = dr.kernel_history()
+            st = stages.setdefault(stage, {"kernels": 0, "ms": 0.0, "compiled": 0})
+            st["kernels"] += len(done)
+            st["ms"] += sum(float(k.get("execution_time", 0.0)) for k in done)
+            st["compiled"] += sum(1 for k in done if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
+
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()  # drop what came before
+            self._frame(scene, mark=mark)
+        return stages
 
     def close(self) -> None:
         self._geometry.clear()

@@ -1,0 +1,87 @@
+"""Warm frames never compile: the second frame of a scene launches only kernels Dr.Jit has
+cached (its kernel history has no cache miss), in every shading mode, for one mesh, two objects
+with two materials, and real mesh files — through a prepared renderer and the public render()."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import drjit as dr
+import numpy as np
+import pytest
+import trimesh
+
+import phongref
+from phongref import Camera, Light, Material, SceneObject, Transform
+from phongref.bench import kernel_history
+from phongref.shade import SHADING_MODES
+
+from conftest import make_scene
+
+MESH_DIR = Path(str(resources.files("phongref") / "validation" / "meshes"))
+
+
+def _misses(history) -> list[dict]:
+    """JIT kernels of the history that were neither in memory nor in the on-disk cache (compiled)."""
+    return [k for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit")]
+
+
+def _written_mesh(tmp: Path) -> Path:
+    """An irregular closed mesh in a file (a noisy torus, written as PLY): the stand-in for a scan."""
+    tm = trimesh.creation.torus(major_radius=0.8, minor_radius=0.3, major_sections=40, minor_sections=20)
+    rng = np.random.default_rng(7)
+    tm.vertices += rng.normal(scale=0.01, size=tm.vertices.shape)
+    path = tmp / "noisy_torus.ply"
+    tm.export(path)
+    return path
+
+
+def _scenes(tmp: Path) -> dict:
+    lights = (Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.2, 0.2, 0.2)),
+              Light(kind="directional", direction=(-1.0, -0.5, -1.0), diffuse=(0.3, 0.3, 0.4)))
+    scenes = {
+        "one-mesh": make_scene(),
+        "two-objects": make_scene(lights=lights, objects=(
+            SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                        transform=Transform(translate=(-0.6, 0.0, 0.0), scale=0.5),
+                        material=Material(diffuse=(0.8, 0.2, 0.2), shininess=8.0)),
+            SceneObject(mesh={"generator": "torus", "rows": 12, "cols": 24}, normals="area",
+                        transform=Transform(translate=(0.6, 0.0, 0.0), rotate_deg=(60.0, 0.0, 0.0), scale=0.5),
+                        material=Material(diffuse=(0.2, 0.3, 0.9), specular=(0.9, 0.9, 0.9), shininess=64.0)))),
+    }
+    files = sorted(p for p in MESH_DIR.glob("*") if p.suffix in (".ply", ".obj", ".off", ".stl", ".glb"))
+    for path in [*files, _written_mesh(tmp)]:
+        scenes[f"file-{path.stem}"] = make_scene(
+            objects=(SceneObject(mesh=str(path), normals="angle"),), lights=lights,
+            camera=Camera(eye=(1.6, 1.2, 2.2), width=64, height=64))
+    return scenes
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    return _scenes(tmp_path_factory.mktemp("meshes"))
+
+
+def test01_the_history_sees_a_compile():
+    """The check can fail: a kernel Dr.Jit has never seen is a miss in the history."""
+    x = dr.llvm.Float(np.arange(17, dtype=np.float32))
+    salt = float(np.random.default_rng().integers(1 << 20)) + 0.123  # a literal no cached kernel has
+    history = kernel_history(lambda: dr.eval(dr.sin(x * salt) + salt))
+    assert len(_misses(history)) == 1
+
+
+@pytest.mark.parametrize("shading", list(SHADING_MODES))
+def test02_second_frames_have_no_cache_miss(scenes, shading):
+    assert len(scenes) >= 3
+    for name, scene in scenes.items():
+        renderer = phongref.prepare(scene)
+        first = renderer.render(shading=shading)
+        assert first.max() > 0.05, name  # it draws something
+        history = kernel_history(lambda: renderer.render(shading=shading))
+        assert len(history) > 5, name
+        assert not _misses(history), (name, [k["hash"] for k in _misses(history)])
+        # the public call: a cached prepared renderer, so its second frame is warm too
+        phongref.render(scene, shading=shading)
+        assert not _misses(kernel_history(lambda: phongref.render(scene, shading=shading))), name
+        renderer.close()
