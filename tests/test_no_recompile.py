@@ -85,3 +85,25 @@ def test02_second_frames_have_no_cache_miss(scenes, shading):
         phongref.render(scene, shading=shading)
         assert not _misses(kernel_history(lambda: phongref.render(scene, shading=shading))), name
         renderer.close()
+
+
+@pytest.mark.parametrize("shading", list(SHADING_MODES))
+def test03_a_camera_orbit_with_moving_lights_compiles_nothing_after_its_first_frame(scenes, shading):
+    """Per-frame values (camera matrix, eye, light positions and colours) do not enter the kernels'
+    code: frames of an orbit are cache hits, though each frame's image differs."""
+    scene = scenes["two-objects"]
+    renderer = phongref.prepare(scene)
+    images = []
+    for i in range(4):
+        a = 2 * np.pi * i / 4
+        cam = Camera(eye=(3 * np.sin(a), 0.5 + 0.2 * i, 3 * np.cos(a)), width=64, height=64)
+        lights = (Light(kind="point", position=(2.0 - i, 2.0, 3.0), ambient=(0.1 * (i + 1),) * 3),
+                  Light(kind="directional", direction=(-1.0, -0.5 + 0.1 * i, -1.0), diffuse=(0.3, 0.3, 0.1 * i)))
+        frame = lambda: images.append(renderer.render(camera=cam, lights=lights, shading=shading))  # noqa: E731
+        history = kernel_history(frame)
+        if i > 0:
+            assert not _misses(history), (i, len(_misses(history)))
+        # each frame is the fresh render of its changed scene
+        assert np.array_equal(images[-1], phongref.render(scene.changed(camera=cam, lights=lights), shading=shading))
+    assert all(not np.array_equal(images[0], im) for im in images[1:])
+    renderer.close()

@@ -13,7 +13,7 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "DEVICES"]
+__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -77,3 +77,21 @@ def concat(parts):
     if not parts:
         raise ValueError("concat: nothing to concatenate")
     return parts[0] if len(parts) == 1 else dr.concat(parts)
+
+
+def uniforms(T: Types, values, width: int) -> list:
+    """Per-frame constants that do not enter the kernel's code: each a ``T.Float`` of ``width``
+    lanes gathered in the kernel from one uploaded table, so a kernel reading them is the same
+    kernel whatever their values — a new camera, light or material compiles nothing (like
+    ``dr.opaque``, without a separate upload or launch per value)."""
+    import drjit as dr
+    import numpy as np
+
+    values = np.asarray(values, dtype=np.float64 if T.double else np.float32).ravel()
+    table = T.Float(values)
+    return [dr.gather(T.Float, table, dr.full(T.UInt32, i, max(int(width), 1))) for i in range(len(values))]
+
+
+def uniform3(T: Types, v, width: int):
+    """A 3-vector of :func:`uniforms` (``T.Array3`` of ``width`` lanes)."""
+    return T.Array3(*uniforms(T, v, width))

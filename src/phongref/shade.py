@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import drjit as dr
 import numpy as np
 
-from .backend import Types
+from .backend import Types, uniform3
 from .camera import view_direction
 
 if TYPE_CHECKING:  # the scene model imports this module for its table of modes
@@ -103,29 +103,33 @@ def _pow(T: Types, x, alpha):
 def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
     """The model at surface points ``p`` (Array3 or None) with unit normals ``n`` (Array3 or None)."""
     scene, needs = ctx.scene, ctx.needs
+    # the frame's lights and viewer as uniforms (values outside the kernel's code: a moved camera
+    # or light compiles nothing); a surface-free ambient-only colour stays a literal
+    width = dr.width(p) if p is not None else (dr.width(n) if n is not None else 0)
+    const = (lambda v: uniform3(T, v, width)) if width else (lambda v: vec3(T, v))  # noqa: E731
     colour = T.Array3(0.0)
     if needs.ambient:
         la = np.sum([L.ambient for L in scene.lights], axis=0)
-        colour += mat.ambient * vec3(T, la)
+        colour += mat.ambient * const(la)
     if not needs.normals:
         return colour
     v = None
     if any(s for _, s in needs.lights):
         if ctx.perspective:
-            v = normalize_safe(T, vec3(T, scene.camera.eye) - p)
+            v = normalize_safe(T, const(scene.camera.eye) - p)
         else:  # orthographic: the viewer is at infinity
-            v = vec3(T, -view_direction(scene.camera))
+            v = const(-view_direction(scene.camera))
     for light, (want_d, want_s) in zip(scene.lights, needs.lights):
         if not (want_d or want_s):
             continue
         if light.kind == "point":
-            l = normalize_safe(T, vec3(T, light.position) - p)
+            l = normalize_safe(T, const(light.position) - p)
         else:
             d = np.asarray(light.direction, dtype=np.float64)
-            l = vec3(T, -d / np.linalg.norm(d))
+            l = const(-d / np.linalg.norm(d))
         ndl = dr.dot(n, l)
         if want_d:
-            colour += mat.diffuse * vec3(T, light.diffuse) * dr.maximum(ndl, 0.0)
+            colour += mat.diffuse * const(light.diffuse) * dr.maximum(ndl, 0.0)
         if want_s:
             if ctx.specular == "phong":
                 x = dr.dot(v, 2.0 * ndl * n - l)
@@ -134,7 +138,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields):
             s = _pow(T, x, mat.shininess)
             if ctx.highlight_guard:
                 s = dr.select(ndl > 0, s, 0.0)
-            colour += mat.specular * vec3(T, light.specular) * s
+            colour += mat.specular * const(light.specular) * s
     return colour
 
 

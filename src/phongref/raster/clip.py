@@ -109,10 +109,15 @@ def clip_near(T: Types, clip, faces) -> Prims:
               | all_out(lambda c: c[1] > c[3]) | all_out(lambda c: c[1] < -c[3])
               | all_out(lambda c: c[2] > c[3]))
     n_in = T.UInt32(inside[0]) + T.UInt32(inside[1]) + T.UInt32(inside[2])
-    direct = dr.compress((n_in == 3) & ~reject)
-    crossing = dr.compress((n_in > 0) & (n_in < 3) & ~reject)
+    is_direct, is_crossing = (n_in == 3) & ~reject, (n_in > 0) & (n_in < 3) & ~reject
+    dr.eval(is_direct, is_crossing)  # both masks in one kernel
+    direct = dr.compress(is_direct)
+    crossing = dr.compress(is_crossing)
 
-    clip_out = [tuple(dr.gather(T.Float, c, direct) for c in cv[k]) for k in range(3)]
+    # the unclipped primitives' coordinates straight from the per-vertex arrays (one gather of each
+    # vertex index, not a gather of the per-face gathers: those would each be a kernel of their own)
+    direct_ids = [dr.gather(T.UInt32, f, direct) for f in faces]
+    clip_out = [tuple(dr.gather(T.Float, c, i) for c in clip) for i in direct_ids]
     tri_out = [direct]
     n_direct = dr.width(direct)
     weights = None

@@ -113,6 +113,9 @@ def spans(T: Types, screen: Screen, *, cull: str = "back", need_w: bool = False)
     x0, x1 = box(screen.x, W)
     y0, y1 = box(screen.y, H)
     keep &= (x1 >= x0) & (y1 >= y0)
+    # one kernel for the screen data and the boxes (each is gathered from later, here or in the
+    # interpolation stage: a lazy source of a gather would be evaluated in a kernel of its own)
+    dr.eval(keep, x0, x1, y0, y1, screen.x, screen.y, screen.z, screen.w, screen.sign)
     prim = dr.compress(keep)
     if dr.width(prim) == 0:
         return _no_spans(T)
@@ -120,13 +123,16 @@ def spans(T: Types, screen: Screen, *, cull: str = "back", need_w: bool = False)
     x0, y0, x1, y1 = gi(x0), gi(y0), gi(x1), gi(y1)
     bw = T.UInt32(x1 - x0 + 1)
     count = T.UInt64(bw * T.UInt32(y1 - y0 + 1))
-    offset = dr.prefix_sum(count)
-    total = int(dr.sum(count)[0]) if dr.width(count) else 0
-    return Spans(
-        prim=prim, x0=T.UInt32(x0), y0=T.UInt32(y0), bw=bw, offset=offset, total=total,
+    sp = Spans(
+        prim=prim, x0=T.UInt32(x0), y0=T.UInt32(y0), bw=bw, offset=None, total=0,
         x=[gi(v) for v in screen.x], y=[gi(v) for v in screen.y], z=[gi(v) for v in screen.z],
         sign=gi(screen.sign), w=[gi(v) for v in screen.w] if need_w else None,
     )
+    # the fragment stage gathers all of these: evaluate them together, in one kernel
+    dr.eval(count, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
+    sp.offset = dr.prefix_sum(count)
+    sp.total = int(dr.sum(count)[0]) if dr.width(count) else 0
+    return sp
 
 
 def _no_spans(T: Types) -> Spans:
@@ -188,9 +194,12 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     i = dr.arange(T.UInt32, n)
     # j: which span each candidate belongs to (marks at span starts, then a running sum)
     marks = dr.zeros(T.UInt32, n)
-    starts = (sp.offset > f0) & (sp.offset < f1)
+    # (every offset is below the total: the last chunk needs no upper test, so the frame's
+    # fragment count never enters the kernel's code)
+    starts = (sp.offset > f0) & (sp.offset < f1) if f1 < sp.total else sp.offset > f0
     dr.scatter(marks, T.UInt32(1), T.UInt32(sp.offset - f0), active=starts)
-    base = int(dr.count(sp.offset <= f0)[0]) - 1
+    # the span holding candidate f0 (offsets strictly increase from 0: the first chunk starts at span 0)
+    base = 0 if f0 == 0 else dr.opaque(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
     j = T.UInt32(base) + dr.cumsum(marks)
     local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))
     bw = dr.gather(T.UInt32, sp.bw, j)

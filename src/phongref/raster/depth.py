@@ -65,7 +65,9 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
             key = (T.UInt64(bits) << 32) | T.UInt64(prim)
             dr.scatter_reduce(dr.ReduceOp.Min, vis, key, pix, active=active)
             dr.eval(vis)
-        return dr.select(vis == 0xFFFFFFFFFFFFFFFF, T.UInt32(EMPTY), T.UInt32(vis & 0xFFFFFFFF))
+        vis = dr.select(vis == 0xFFFFFFFFFFFFFFFF, T.UInt32(EMPTY), T.UInt32(vis & 0xFFFFFFFF))
+        dr.eval(vis)  # compressed and gathered from next: one kernel, not one per use
+        return vis
     nearest = dr.full(T.UInt64, 0xFFFFFFFFFFFFFFFF, n_pixels)
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)

@@ -61,43 +61,47 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     return surface, stats
 
 
-def box_filter(T: Types, rgb, width: int, height: int, k: int):
-    """Average k×k samples per pixel of interleaved RGB (a gather per sample, in a fixed order: deterministic).
+def box_filter(T: Types, channel, width: int, height: int, k: int):
+    """Average k×k samples per pixel of one channel (a gather per sample, in a fixed order: deterministic).
 
-    ``rgb`` is [width·k · height·k · 3] (row-major samples, RGB interleaved); returns [width · height · 3].
+    ``channel`` is [width·k · height·k] (row-major samples); returns [width · height].
     """
     if k == 1:
-        return rgb
-    i = dr.arange(T.UInt32, width * height * 3)
-    c = i % 3
-    p = i // 3
+        return channel
+    p = dr.arange(T.UInt32, width * height)
     y = p // width
     x = p - y * width
-    base = (y * (k * k * width) + x * k) * 3 + c
+    base = y * (k * k * width) + x * k
     acc = T.Float32(0.0)
     for sy in range(k):
         for sx in range(k):
-            acc += dr.gather(T.Float32, rgb, base + (sy * width * k + sx) * 3)
+            acc += dr.gather(T.Float32, channel, base + (sy * width * k + sx))
     return acc * (1.0 / (k * k))
 
 
 def resolve(T: Types, scene: Scene, pixel, colour):
-    """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32."""
+    """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32.
+
+    Three planar channels (filled with the background, then one kernel scatters the three
+    colour channels, clamped in the shading kernel), so a frame's resolve is that kernel and,
+    with SSAA, one filter kernel; the channels are interleaved on read-back.
+    """
     cam, k, r = scene.camera, scene.render.ssaa, scene.render
     n = cam.width * k * cam.height * k
-    c = dr.arange(T.UInt32, 3 * n) % 3
-    bg = [float(v) for v in r.background]
-    rgb = dr.select(c == 0, bg[0], dr.select(c == 1, bg[1], bg[2]))
-    rgb = T.Float32(rgb)
-    if colour is not None:
-        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
-        for ch in range(3):
-            dr.scatter(rgb, T.Float32(colour[ch]), pixel * 3 + ch)
+    bg = np.asarray(r.background, dtype=np.float64)
     if r.clamp:
-        rgb = dr.clip(rgb, 0.0, 1.0)
-    out = box_filter(T, rgb, cam.width, cam.height, k)
+        bg = np.clip(bg, 0.0, 1.0)
+    planes = [dr.full(T.Float32, float(b), n) for b in bg]
+    if colour is not None:
+        if r.clamp:
+            colour = dr.clip(colour, 0.0, 1.0)
+        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
+        dr.make_opaque(*planes)
+        for ch in range(3):
+            dr.scatter(planes[ch], T.Float32(colour[ch]), pixel)
+    out = [box_filter(T, c, cam.width, cam.height, k) for c in planes]
     dr.eval(out)
-    return np.asarray(out, dtype=np.float32).reshape(cam.height, cam.width, 3)
+    return np.stack([np.asarray(c, dtype=np.float32) for c in out], axis=-1).reshape(cam.height, cam.width, 3)
 
 
 class RasterRenderer(Renderer):

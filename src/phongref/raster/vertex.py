@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import drjit as dr
 import numpy as np
 
-from ..backend import Types
+from ..backend import Types, uniforms
 
 __all__ = ["to_clip"]
 
@@ -23,8 +24,11 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
     tuple of 4 Float, [n]
         Clip coordinates (x, y, z, w), OpenGL convention.
     """
-    M = view_proj.astype(np.float64)
+    # the matrix as opaque scalars: the kernel's code is the same for every camera (no recompile
+    # when the camera moves), and the four outputs are evaluated together, in one kernel
+    flat = uniforms(T, view_proj.astype(np.float64), dr.width(vertices.x))
+    M = [flat[4 * r:4 * r + 4] for r in range(4)]
     x, y, z = vertices.x, vertices.y, vertices.z
-    return tuple(
-        x * float(M[r, 0]) + y * float(M[r, 1]) + z * float(M[r, 2]) + float(M[r, 3]) for r in range(4)
-    )
+    clip = tuple(dr.fma(x, M[r][0], dr.fma(y, M[r][1], dr.fma(z, M[r][2], M[r][3]))) for r in range(4))
+    dr.eval(clip)
+    return clip
