@@ -13,7 +13,7 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "DEVICES"]
+__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -95,3 +95,21 @@ def uniforms(T: Types, values, width: int) -> list:
 def uniform3(T: Types, v, width: int):
     """A 3-vector of :func:`uniforms` (``T.Array3`` of ``width`` lanes)."""
     return T.Array3(*uniforms(T, v, width))
+
+
+def device_array(cls, values):
+    """``cls(values)`` (a flat Dr.Jit array type) from a numpy array placed at a 64-byte boundary.
+
+    Dr.Jit reads the memory of a numpy array in place and tells the compiler how far the pointer
+    is aligned, so the kernel's code — and its cache key — would depend on where numpy's
+    allocator happened to put the array: warm frames recompiled at random. Every upload goes
+    through here, so every array is 64-byte aligned and every frame finds its kernels.
+    """
+    import numpy as np
+
+    values = np.asarray(values)
+    buf = np.empty(values.nbytes + 64, dtype=np.uint8)
+    start = (-buf.ctypes.data) % 64
+    out = buf[start:start + values.nbytes].view(values.dtype)
+    out[...] = values.ravel()
+    return cls(out)

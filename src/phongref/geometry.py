@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .backend import device_array
 from .errors import SceneError
 from .meshes import Mesh, generate, load_mesh_file, validate_mesh
 from .normals import face_normals, vertex_normals
@@ -258,15 +259,15 @@ class DeviceGeometry:
             vm = np.zeros(len(geo.vertices), dtype=np.uint32)
             for k in range(3):
                 vm[geo.faces[:, k]] = geo.face_material
-            vertex_material = T.UInt32(vm)
+            vertex_material = device_array(T.UInt32, vm)
         normals = None
         if geo.normals is not None:
-            normals = T.Array3(*(np.ascontiguousarray(geo.normals[:, k].astype(dtype)) for k in range(3)))
+            normals = T.Array3(*(device_array(T.Float, geo.normals[:, k].astype(dtype)) for k in range(3)))
         return cls(
-            vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
-            faces=tuple(T.UInt32(np.ascontiguousarray(geo.faces[:, k].astype(np.uint32))) for k in range(3)),
+            vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
+            faces=tuple(device_array(T.UInt32, geo.faces[:, k].astype(np.uint32)) for k in range(3)),
             normals=normals,
-            face_material=T.UInt32(geo.face_material.astype(np.uint32)) if several else None,
+            face_material=device_array(T.UInt32, geo.face_material.astype(np.uint32)) if several else None,
             vertex_material=vertex_material,
             materials=geo.materials,
         )
@@ -280,7 +281,7 @@ class DeviceGeometry:
     def rebased(self, T, geo: Geometry, origin) -> "DeviceGeometry":
         """The same device arrays with the vertices re-uploaded relative to another ``origin``."""
         V = self.positions(geo, origin, np.float64 if T.double else np.float32)
-        return replace(self, vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]))
+        return replace(self, vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))))
 
     def with_materials(self, materials: tuple) -> "DeviceGeometry":
         """The same device arrays shaded with other materials (one per :attr:`Geometry.materials` slot)."""
