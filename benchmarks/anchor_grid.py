@@ -1,12 +1,13 @@
-"""Reproduce the speed grid of issue 7: phongref's rasterizer against its two anchors.
+"""Reproduce the speed grid: phongref's prepared and public frames against the lean anchors.
 
-    .venv/bin/python benchmarks/anchor_grid.py [--runs N] [--json FILE]
+    .venv/bin/python benchmarks/anchor_grid.py [--runs N] [--no-references] [--json FILE]
 
 Icospheres of 1 280, 20 480 and 327 680 triangles at 512² and 1024², Phong shading, one point
-light, pixel-centre sampling, image read back to numpy. Each renderer is prepared once
-(OpenGL keeps its buffers, Mitsuba its BVH, phongref its device arrays); the numbers are
-medians of warm frames, and `ratio` is phongref / the faster anchor measured in the same run.
-This is a benchmark, not a test: it asserts nothing.
+light, pixel-centre sampling, image read back to numpy. Every renderer is prepared once; the
+numbers are medians of warm frames. ``ratio`` is phongref's prepared frame / the faster lean
+anchor (benchmarks/lean_anchors.py) measured in the same run, ``public/prep`` the repeated
+public ``phongref.render(scene)`` / the prepared frame. phongref's own reference backends are
+timed in separate columns. This is a benchmark, not a test: it asserts nothing.
 """
 
 from __future__ import annotations
@@ -20,16 +21,20 @@ from phongref.bench import anchor_grid, machine
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7)
+    parser.add_argument("--no-references", action="store_true", help="skip phongref's own reference backends")
     parser.add_argument("--json")
     args = parser.parse_args()
-    rows = anchor_grid(runs=args.runs)
-    print(f"{'triangles':>10} {'pixels':>7} {'raster':>8} {'pyrender':>9} {'mitsuba':>8} {'ratio':>6}")
-    for r in rows:
-        print(f"{r['triangles']:>10} {r['size']:>6}² {r['raster_ms']:>7.1f} {r['pyrender_ms']:>9.1f} "
-              f"{r['mitsuba_ms']:>8.1f} {r['ratio']:>6.2f}")
+    cells = anchor_grid(runs=args.runs, references=not args.no_references)
+    print(f"{'triangles':>10} {'pixels':>7} {'prepared':>9} {'public':>7} {'lean-GL':>8} {'lean-Mi':>8} "
+          f"{'ratio':>6} {'pub/prep':>8} {'kernels':>7} {'GL(ref)':>8} {'Mi(ref)':>8}")
+    for c in cells:
+        ref = [f"{c.reference_ms[b]:>8.1f}" if b in c.reference_ms else f"{'–':>8}" for b in ("pyrender", "mitsuba")]
+        print(f"{c.triangles:>10} {c.size:>6}² {c.prepared_ms:>9.1f} {c.public_ms:>7.1f} "
+              f"{c.lean_ms['lean-pyrender']:>8.1f} {c.lean_ms['lean-mitsuba']:>8.1f} {c.ratio:>6.2f} "
+              f"{c.public_ratio:>8.2f} {c.kernels_per_frame:>7} {' '.join(ref)}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"machine": machine(), "grid": rows}, f, indent=1)
+            json.dump({"machine": machine(), "grid": [c.as_json() for c in cells]}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -179,16 +179,35 @@ ANCHORS = {LeanPyrender.name: LeanPyrender, LeanMitsuba.name: LeanMitsuba}
 
 
 def main() -> None:
+    """Each lean anchor's warm frame and its SSIM against phongref's raster frame, per grid cell."""
     import argparse
+    import statistics
+    import time
 
-    from phongref.bench import lean_grid, machine
+    from phongref import render
+    from phongref.bench import sphere_scene
+    from phongref.metrics import ssim
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     args = parser.parse_args()
-    print(machine())
-    for row in lean_grid(runs=args.runs):
-        print(row)
+    print(f"{'triangles':>10} {'pixels':>7} " + " ".join(f"{n + ' ms':>16} {'SSIM':>7}" for n in ANCHORS))
+    for sub in (3, 5, 7):
+        for size in (512, 1024):
+            scene = sphere_scene(sub, size)
+            raster = render(scene)
+            cols = []
+            for cls in ANCHORS.values():
+                anchor = cls(scene)
+                image = anchor.render()
+                times = []
+                for _ in range(args.runs):
+                    t = time.perf_counter()
+                    anchor.render()
+                    times.append(time.perf_counter() - t)
+                anchor.close()
+                cols.append(f"{1000 * statistics.median(times):>16.1f} {ssim(image, raster):>7.4f}")
+            print(f"{20 * 4 ** sub:>10} {size:>6}² " + " ".join(cols), flush=True)
 
 
 if __name__ == "__main__":

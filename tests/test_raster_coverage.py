@@ -124,3 +124,25 @@ def test05_sub_pixel_slivers_stay_watertight():
 @pytest.mark.parametrize("segments", [512, 4096, 16384])
 def test06_exhaustive_slivers(segments):
     assert all(_faults(s) == (0, 0) for s in _sliver_views(segments, 12, seed=segments))
+
+
+@pytest.mark.parametrize("mesh", [{"generator": "icosphere", "subdivisions": 1},
+                                  {"generator": "cylinder", "cols": 256, "rows": 1},
+                                  {"generator": "torus", "rows": 6, "cols": 12}])
+def test07_row_spans_cover_what_boxes_cover_with_fewer_candidates(monkeypatch, mesh):
+    """Tighter spans (one per row, cut to the triangle) leave out only candidates the edge test
+    rejects: the same coverage counts and the same image, bit for bit, from fewer fragments."""
+    import phongref
+    import phongref.raster.coverage as cov
+
+    scene = make_scene(mesh=mesh, camera=Camera(eye=(1.4, 1.1, 2.4), width=96, height=80))
+    out = {}
+    for name, threshold in (("boxes", 10 ** 9), ("rows", 0)):
+        monkeypatch.setattr(cov, "ROW_SPANS_MIN", threshold)
+        r = phongref.prepare(scene)
+        out[name] = (coverage_counts(scene), r.render(shading="phong"), r.info["fragments"])
+    (fb, bb), img_b, n_b = out["boxes"]
+    (fr, br), img_r, n_r = out["rows"]
+    assert np.array_equal(fb, fr) and np.array_equal(bb, br) and fb.sum() > 100
+    assert np.array_equal(img_b, img_r) and img_b.max() > 0.1
+    assert n_r < 0.8 * n_b

@@ -183,7 +183,7 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler):
                       *(f"{c.lean_ms[n]:.1f}" + ("" if c.lean_ssim[n] >= b.LEAN_SSIM else " (SSIM!)") for n in lean),
                       f"{c.ratio:.2f}", f"{c.public_ratio:.2f}", str(c.kernels_per_frame),
                       *(f"{c.reference_ms[r]:.1f}" if r in c.reference_ms else "–" for r in b.REFERENCE_COLUMNS))
-    Console().print(table)
+    Console(width=None if sys.stdout.isatty() else 200).print(table)
     data["startup"] = st = b.startup(runs=3 if quick else 5)
     click.echo(f"start-up: {st['command']}: {st['median_s']:.2f} s wall (median of {st['runs']} processes), "
                f"imports {st['imports_s']:.2f} s: " + ", ".join(f"{d['module']} {d['ms']:.0f} ms"

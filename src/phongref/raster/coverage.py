@@ -29,7 +29,7 @@ import drjit as dr
 from ..backend import Types
 from .clip import Prims
 
-__all__ = ["Screen", "Spans", "to_screen", "spans", "fragments", "edge_functions"]
+__all__ = ["Screen", "Spans", "to_screen", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
 
 
 @dataclass
@@ -129,9 +129,76 @@ def spans(T: Types, screen: Screen, *, cull: str = "back", need_w: bool = False)
         sign=gi(screen.sign), w=[gi(v) for v in screen.w] if need_w else None,
     )
     # the fragment stage gathers all of these: evaluate them together, in one kernel
-    dr.eval(count, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
+    bh = T.UInt32(y1 - y0 + 1)
+    dr.eval(count, bh, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
+    box_total = int(dr.sum(count)[0])
+    rows = int(dr.sum(bh)[0])
+    # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
+    # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
+    if box_total > ROW_SPANS_MIN * rows:
+        return _row_spans(T, sp, bh, rows, need_w)
     sp.offset = dr.prefix_sum(count)
-    sp.total = int(dr.sum(count)[0]) if dr.width(count) else 0
+    sp.total = box_total
+    return sp
+
+
+#: Row spans replace boxes when the boxes hold more than this many candidates per row.
+ROW_SPANS_MIN = 4
+
+
+def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
+    """One span per pixel row of each box, from the triangle's leftmost to its rightmost crossing
+    of the row's pixel-centre line, widened by one pixel on each side and kept inside the box.
+
+    Conservative: a pixel centre the edge test accepts lies between the row's crossings, and the
+    one-pixel margin covers their rounding, so the coverage (and watertightness) is the boxes'
+    — only candidates the edge test would reject are left out. Rows with no candidate are dropped.
+    """
+    r = dr.arange(T.UInt32, rows)
+    row_start = dr.prefix_sum(bh)
+    marks = dr.zeros(T.UInt32, rows)
+    dr.scatter(marks, T.UInt32(1), row_start, active=row_start > 0)
+    j = dr.cumsum(marks)  # the box of each row (every box has at least one row)
+    y = dr.gather(T.UInt32, box.y0, j) + (r - dr.gather(T.UInt32, row_start, j))
+    yc = T.Float(y) + 0.5
+    xs = [dr.gather(T.Float, v, j) for v in box.x]
+    ys = [dr.gather(T.Float, v, j) for v in box.y]
+    inf = float("inf")
+    lo_x, hi_x = T.Float(inf), T.Float(-inf)
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        xa, ya, xb, yb = xs[a], ys[a], xs[b], ys[b]
+        hit = (yc >= dr.minimum(ya, yb)) & (yc <= dr.maximum(ya, yb))
+        flat = ya == yb
+        t = dr.clip((yc - ya) / dr.select(flat, 1.0, yb - ya), 0.0, 1.0)
+        xe = dr.fma(t, xb - xa, xa)
+        e_lo = dr.select(flat, dr.minimum(xa, xb), xe)
+        e_hi = dr.select(flat, dr.maximum(xa, xb), xe)
+        lo_x = dr.select(hit, dr.minimum(lo_x, e_lo), lo_x)
+        hi_x = dr.select(hit, dr.maximum(hi_x, e_hi), hi_x)
+    bx0 = T.Int32(dr.gather(T.UInt32, box.x0, j))
+    bx1 = bx0 + T.Int32(dr.gather(T.UInt32, box.bw, j)) - 1
+    crossed = lo_x <= hi_x
+    # clamp in float before the integer cast (as the boxes do)
+    lo = dr.clip(dr.ceil(lo_x - 0.5) - 1.0, -1.0, T.Float(bx1) + 1.0)
+    hi = dr.clip(dr.floor(hi_x - 0.5) + 1.0, -1.0, T.Float(bx1) + 1.0)
+    x0 = dr.select(crossed, dr.maximum(T.Int32(lo), bx0), bx0)
+    x1 = dr.select(crossed, dr.minimum(T.Int32(hi), bx1), bx1)
+    keep = x1 >= x0
+    dr.eval(keep, x0, x1, y, j)
+    live = dr.compress(keep)
+    if dr.width(live) == 0:
+        return _no_spans(T)
+    jr = dr.gather(T.UInt32, j, live)
+    gp = lambda a: dr.gather(type(a), a, jr)  # noqa: E731
+    x0r = dr.gather(T.Int32, x0, live)
+    bw = T.UInt32(dr.gather(T.Int32, x1, live) - x0r + 1)
+    sp = Spans(prim=gp(box.prim), x0=T.UInt32(x0r), y0=dr.gather(T.UInt32, y, live), bw=bw, offset=None, total=0,
+               x=[gp(v) for v in box.x], y=[gp(v) for v in box.y], z=[gp(v) for v in box.z], sign=gp(box.sign),
+               w=[gp(v) for v in box.w] if need_w else None)
+    count = T.UInt64(bw)
+    dr.eval(count, sp.prim, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
+    sp.offset = dr.prefix_sum(count)
+    sp.total = int(dr.sum(count)[0])
     return sp
 
 
