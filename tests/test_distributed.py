@@ -41,18 +41,30 @@ def client():
         yield c
 
 
-def test02_local_cluster_gives_the_sequential_results(sphere_cases, client):
+def test02_validate_on_a_local_cluster_writes_the_sequential_results(sphere_cases, tmp_path):
+    """`phongref validate --scheduler local:2 --only 'sphere*'`: the results JSON equals a sequential
+    run's, apart from the timings."""
+    import json
+
+    from phongref.cli import main
+
     cases, sequential = sphere_cases
-    seen = []
-    distributed = run_distributed(cases, "local:2", keep_images=False, client=client,
-                                  progress=lambda i, case, r: seen.append(i))
-    assert sorted(seen) == list(range(len(cases)))
-    assert [r.id for r in distributed] == [c.id for c in cases]
-    assert all(r.error is None for r in distributed)
-    for a, b in zip(sequential, distributed):
-        assert _strip(a) == _strip(b), a.id
+    out = tmp_path / "results.json"
+    with pytest.raises(SystemExit) as exit_:
+        main(["validate", "--scheduler", "local:2", "--only", "sphere*", "--json", str(out),
+              "--out", str(tmp_path / "report")])
+    assert exit_.value.code == (1 if any(not r.passed for r in sequential) else 0)
+    data = json.loads(out.read_text())
+    assert [c["id"] for c in data["cases"]] == [c.id for c in cases]
+    assert all(c["error"] is None for c in data["cases"])
+    for a, b in zip(sequential, data["cases"]):
+        assert json.loads(json.dumps(_strip(a))) == {k: v for k, v in b.items() if k != "seconds"}, a.id
+    assert {k: v for k, v in data["summary"].items() if k != "seconds"} == {
+        "total": len(cases), "passed": sum(r.passed for r in sequential),
+        "failed": sum(not r.passed and not r.error for r in sequential), "errors": 0}
     # the comparison is not vacuous: these cases measured something
-    assert all(r.ssim is not None and r.coverage > 0.005 for r in distributed)
+    assert all(c["ssim"] is not None and c["coverage"] > 0.005 for c in data["cases"])
+    assert (tmp_path / "report" / "index.html").is_file()
 
 
 def test03_a_killed_worker_costs_at_most_its_case(sphere_cases, client):

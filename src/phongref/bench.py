@@ -85,7 +85,8 @@ LEAN_SSIM = 0.999
 
 @dataclass
 class CellResult:
-    """One cell of the speed grid: an icosphere of ``triangles`` at ``size``² (times in ms).
+    """One cell of the speed grid: an icosphere of ``triangles`` at ``size``² (times in ms; medians
+    of ``runs`` warm frames, the prepared, public and lean-anchor frames interleaved round by round).
 
     ``prepared_ms``: warm frame of ``phongref.prepare(scene).render()``; ``public_ms``: warm
     repeated ``phongref.render(scene)``; ``lean_ms``: the lean anchors (benchmarks/lean_anchors.py),
@@ -155,15 +156,6 @@ def lean_anchors() -> dict:
     return module.ANCHORS
 
 
-def _median_ms(fn, runs: int) -> float:
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000 * float(np.median(times))
-
-
 def kernel_history(fn) -> list[dict]:
     """Dr.Jit's kernel history of one call of ``fn`` (every kernel it launched)."""
     import drjit as dr
@@ -190,10 +182,28 @@ def grid_cell(spec: tuple) -> CellResult:
     renderer = prepare(scene)
     image = renderer.render()
     cell.first_ms = 1000 * (time.perf_counter() - t0)
-    renderer.render()
-    cell.prepared_ms = _median_ms(renderer.render, runs)
-    render(scene)  # the public call prepares once (its cache), then reuses
-    cell.public_ms = _median_ms(lambda: render(scene), runs)
+    anchors = {name: cls(scene) for name, cls in lean_anchors().items()}
+    try:
+        for name, anchor in anchors.items():
+            cell.lean_ssim[name] = float(ssim(anchor.render(), image))
+        # every contender's frames interleaved, round after round: a machine shared with other
+        # work slows them alike, so the ratios (not the absolute numbers) are what compares
+        frames = {"prepared": renderer.render, "public": lambda: render(scene),
+                  **{name: anchor.render for name, anchor in anchors.items()}}
+        for f in frames.values():
+            f()  # warm: the public call prepares its cached renderer here
+        times: dict = {k: [] for k in frames}
+        for _ in range(runs):
+            for k, f in frames.items():
+                t = time.perf_counter()
+                f()
+                times[k].append(time.perf_counter() - t)
+        ms = {k: 1000 * float(np.median(v)) for k, v in times.items()}
+        cell.prepared_ms, cell.public_ms = ms.pop("prepared"), ms.pop("public")
+        cell.lean_ms = ms
+    finally:
+        for anchor in anchors.values():
+            anchor.close()
     history = kernel_history(renderer.render)
     cell.kernels_per_frame = len(history)
     cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
@@ -202,15 +212,6 @@ def grid_cell(spec: tuple) -> CellResult:
     cell.stage_ms = {k: v["ms"] for k, v in stages.items()}
     cell.stage_kernels = {k: v["kernels"] for k, v in stages.items()}
     renderer.close()
-    for name, cls in lean_anchors().items():
-        anchor = cls(scene)
-        try:
-            lean = anchor.render()
-            cell.lean_ssim[name] = float(ssim(lean, image))
-            anchor.render()
-            cell.lean_ms[name] = _median_ms(anchor.render, runs)
-        finally:
-            anchor.close()
     if with_references:
         for backend in REFERENCE_COLUMNS:
             _, warm, _ = time_frames(scene, backend, runs=runs)
