@@ -47,7 +47,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     mark("vertex", clip)
     prims = clip_near(T, clip, dg.faces)
     mark("clip", prims.clip, prims.tri)
-    screen = to_screen(T, prims, W, H)
+    screen = to_screen(T, prims, W, H, pixel_offset=scene.render.pixel_offset)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
     mark("coverage", sp.offset)
