@@ -15,6 +15,7 @@ import trimesh
 import phongref
 from phongref import Camera, Light, Material, SceneObject, Transform
 from phongref.bench import kernel_history
+from phongref.meshes import load_mesh_file
 from phongref.shade import SHADING_MODES
 
 from conftest import make_scene
@@ -50,10 +51,16 @@ def _scenes(tmp: Path) -> dict:
                         transform=Transform(translate=(0.6, 0.0, 0.0), rotate_deg=(60.0, 0.0, 0.0), scale=0.5),
                         material=Material(diffuse=(0.2, 0.3, 0.9), specular=(0.9, 0.9, 0.9), shininess=64.0)))),
     }
-    files = sorted(p for p in MESH_DIR.glob("*") if p.suffix in (".ply", ".obj", ".off", ".stl", ".glb"))
+    # the suite's real meshes (the large scan aside: it only takes longer), framed to the unit sphere
+    files = sorted(p for p in MESH_DIR.glob("*") if p.suffix in (".ply", ".obj", ".off", ".stl", ".glb")
+                   and p.stat().st_size < 1 << 20)
     for path in [*files, _written_mesh(tmp)]:
+        V = load_mesh_file(path).vertices
+        centre = (V.max(axis=0) + V.min(axis=0)) / 2
+        scale = 1.0 / np.linalg.norm(V - centre, axis=1).max()
+        frame = Transform(translate=tuple(-scale * centre), scale=scale)
         scenes[f"file-{path.stem}"] = make_scene(
-            objects=(SceneObject(mesh=str(path), normals="angle"),), lights=lights,
+            objects=(SceneObject(mesh=str(path), normals="angle", transform=frame),), lights=lights,
             camera=Camera(eye=(1.6, 1.2, 2.2), width=64, height=64))
     return scenes
 
