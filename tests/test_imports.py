@@ -30,12 +30,13 @@ def test01_rendering_a_generator_scene_imports_no_reference_library(tmp_path):
     assert not {m for m in HEAVY if m in loaded}
 
 
-def test02_a_mesh_file_loads_trimesh_when_it_is_read(tmp_path):
-    code = ("import numpy as np\nfrom phongref.meshes import load_mesh_file, Mesh\n"
-            "import phongref.meshes as pm\n"
-            "V, F, N = pm.GENERATORS['icosphere'][0](1)\n"
-            "open('m.obj', 'w').write(''.join(f'v {a} {b} {c}\\n' for a, b, c in V) + "
-            "''.join(f'f {a+1} {b+1} {c+1}\\n' for a, b, c in F))\n"
-            "load_mesh_file('m.obj')\n")
+def test02_a_mesh_format_phongref_does_not_read_itself_loads_trimesh_when_read(tmp_path):
+    from phongref.meshes import GENERATORS
+
+    V, F, _ = GENERATORS["icosphere"][0](1)
+    facets = "".join("facet normal 0 0 0\n outer loop\n" + "".join(f"  vertex {x} {y} {z}\n" for x, y, z in V[f])
+                     + " endloop\nendfacet\n" for f in F)
+    (tmp_path / "m.stl").write_text(f"solid m\n{facets}endsolid m\n")
+    code = "from phongref.meshes import load_mesh_file\nm = load_mesh_file('m.stl')\nassert len(m.faces) == 80\n"
     loaded = _modules_after(code, tmp_path)
-    assert "trimesh" in loaded and "mitsuba" not in loaded
+    assert "trimesh" in loaded and "mitsuba" not in loaded and "pyrender" not in loaded

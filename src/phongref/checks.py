@@ -50,7 +50,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
         if obj.normals == "file" and mesh.normals is None and not any(t == "normals" for t, _ in mesh.notes):
             out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
                        "angle-weighted averages are used (normals = 'auto' says so without a warning)")
-        if obj.orient == "keep":
+        if obj.orient == "keep" and not isinstance(obj.mesh, dict):  # generators wind CCW outward by construction
             w = _winding(obj, scene.base_dir, where, mesh)
             if w.disagree:
                 out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "

@@ -236,7 +236,7 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
     for i, obj in enumerate(scene.objects):
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
-        if obj.orient == "outward":
+        if obj.orient == "outward" and not isinstance(obj.mesh, dict):  # generators are outward already
             key = mesh_key(obj, scene.base_dir, where)
             if key not in _ORIENTED:  # trimesh's traversal: once per mesh
                 if len(_ORIENTED) > 16:
