@@ -879,7 +879,7 @@ def generate(table: dict, where: str = "mesh") -> Mesh:
     name = table.pop("generator", None)
     if name == "cone":
         name, table = "cylinder", {**table, "apex": 0.0}
-    if name not in GENERATORS:
+    if not isinstance(name, str) or name not in GENERATORS:
         raise SceneError(f"{where}.generator", name, "expected one of " + ", ".join(sorted([*GENERATORS, "cone"])))
     func, params = GENERATORS[name]
     kwargs = {}
