@@ -16,13 +16,14 @@ from .backends import BACKENDS, Backend, Renderer, prepare, register, render, re
 from .comparison import Comparison, compare_image
 from .errors import BackendError, PlatformError, SceneError, SceneWarning
 from .imageio import load_image
+from .inspection import inspect
 from .meshes import Mesh
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "render", "render_with_info", "prepare", "Renderer", "Backend", "BACKENDS", "register", "load_scene",
+    "render", "render_with_info", "prepare", "inspect", "Renderer", "Backend", "BACKENDS", "register", "load_scene",
     "scene_from_dict", "Scene", "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Mesh",
     "SceneError", "SceneWarning", "PlatformError", "BackendError", "compare_image", "Comparison", "load_image",
     "__version__",

@@ -80,6 +80,39 @@ def main():
     """phongref — reference renderer and validation suite for flat, Gouraud and Phong shading."""
 
 
+def _set_option(f):
+    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides."""
+    return click.option("--set", "sets", multiple=True, metavar="PATH=VALUE",
+                        help="Set a scene value at a dotted path (repeatable), e.g. render.renormalize=false, "
+                             "objects.0.normals=face, objects.0.mesh.subdivisions=1.")(f)
+
+
+def _load(scene_file: Path, sets):
+    """The scene file with its ``--set`` values applied."""
+    from .scene import load_scene
+    from .validate import parse_value, scene_with_overrides
+
+    if not sets:
+        return load_scene(scene_file)
+    overrides = {}
+    for item in sets:
+        path, eq, value = item.partition("=")
+        if not eq or not path.strip():
+            raise SceneError("--set", item, "expected PATH=VALUE, e.g. render.renormalize=false")
+        overrides[path.strip()] = parse_value(value.strip())
+    return scene_with_overrides(scene_file, overrides, what="--set")
+
+
+def _shading_list(text: str) -> tuple:
+    from .shade import SHADING_MODES
+
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    for s in names:
+        if s not in SHADING_MODES:
+            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(SHADING_MODES))
+    return names
+
+
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
@@ -90,16 +123,80 @@ def main():
 @click.option("--backend", type=BACKEND_CHOICE, default="raster", show_default=True, help="Which renderer (the references are in docs/references.md).")
 @click.option("--exr", type=click.Path(dir_okay=False, path_type=Path), help="Also write linear float OpenEXR.")
 @click.option("--linear", is_flag=True, help="Write linear values into the PNG (tagged gAMA 1.0) instead of sRGB.")
-def render(scene_file, output, shading, ssaa, precision, backend, exr, linear):
+@_set_option
+def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, sets):
     """Render SCENE_FILE (TOML) to a PNG."""
     from . import render as render_scene
     from .imageio import save_exr, save_png
 
-    image = render_scene(scene_file, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
+    image = render_scene(_load(scene_file, sets), backend=backend, shading=shading, ssaa=ssaa, precision=precision)
     save_png(image, output, encoding="linear" if linear else "srgb")
     if exr:
         save_exr(image, exr)
     click.echo(f"wrote {output} ({image.shape[1]}×{image.shape[0]})")
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("x", type=int)
+@click.argument("y", type=int)
+@click.option("--shading", type=SHADINGS, help="Override [render].shading.")
+@click.option("--json", "as_json", is_flag=True, help="Print the dict as JSON.")
+@_set_option
+def inspect(scene_file, x, y, shading, as_json, sets):
+    """The model's terms at pixel X Y (column, row; row 0 at the top) of SCENE_FILE."""
+    import json
+
+    from .inspection import inspect as inspect_pixel
+
+    scene = _load(scene_file, sets)
+    if shading:
+        scene = scene.with_render(shading=shading)
+    data = inspect_pixel(scene, x, y)
+    if as_json:
+        click.echo(json.dumps(data, indent=1))
+        return
+
+    def fmt(v):
+        if v is None:
+            return "—"
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        if isinstance(v, (list, tuple)):
+            inner = [fmt(c) for c in v]
+            return ("(" + ", ".join(inner) + ")") if all(not isinstance(c, (list, tuple)) for c in v) else " | ".join(inner)
+        return str(v)
+
+    for key in ("pixel", "shading", "evaluated_at", "renormalize", "triangle", "barycentrics", "position", "normal", "view"):
+        click.echo(f"{key:>13}: {fmt(data[key])}")
+    for i, rec in enumerate(data["lights"]):
+        click.echo(f"light {i} ({rec['kind']})")
+        for key, value in rec.items():
+            if key != "kind":
+                click.echo(f"{key:>13}: {fmt(value)}")
+    click.echo(f"{'colour':>13}: {fmt(data['colour'])}")
+    click.echo(f"{'pixel value':>13}: {fmt(data['pixel_value'])}")
+
+
+@main.command()
+@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--row", type=int, help="Image row (0 at the top; default the middle).")
+@click.option("--shadings", default="flat,gouraud,phong", show_default=True, help="Comma list of modes.")
+@click.option("--reference", type=BACKEND_CHOICE, default="truth", show_default=True,
+              help="The reference curve's backend.")
+@click.option("--no-reference", is_flag=True, help="Plot the modes only (a scene with no exact surface).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True, help="PNG plot.")
+@click.option("--csv", "csv_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the profile as CSV.")
+@_set_option
+def profile(scene_file, row, shadings, reference, no_reference, output, csv_file, sets):
+    """Intensity along one image row per shading mode, with a reference: the Mach-band plot for any scene."""
+    from .profile import row_profile, write_profile
+
+    scene = _load(scene_file, sets)
+    row = scene.camera.height // 2 if row is None else row
+    data = row_profile(scene, row, shadings=_shading_list(shadings), reference=None if no_reference else reference)
+    written = write_profile(data, output, csv_path=csv_file, title=f"{scene_file.name}, row {row}")
+    click.echo("wrote " + ", ".join(str(p) for p in written.values()))
 
 
 @main.command()
@@ -112,7 +209,8 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, linear):
               help="Worker processes (each renders whole cases).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
-@click.option("--only", metavar="PATTERN", help="Run only cases whose id or name matches this glob.")
+@click.option("--only", metavar="PATTERN", multiple=True,
+              help="Run only cases whose id or name matches this glob (repeatable, or a comma list: the union).")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 @click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
@@ -129,11 +227,14 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import write_json, write_report
-    from .validate import DEFAULT_SUITE, load_suite, run_suite
+    from .validate import DEFAULT_SUITE, load_suite, plan, run_suite
 
+    only = only or None
     cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
     if not cases:
-        raise click.UsageError(f"no case matches {only!r}" if only else "the suite has no cases")
+        raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
+    with_stress = candidates is None and bool(stress or (stress is None and only is None))
+    click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
     t0 = time.perf_counter()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
@@ -149,10 +250,12 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
         else:
             results = run_suite(cases, jobs=jobs, scheduler=scheduler, keep_images=True, progress=progress)
     stress_data = None
-    if candidates is None and (stress or (stress is None and only is None)):
+    if with_stress:
         from .stress import run_stress
 
+        t_stress = time.perf_counter()
         stress_data = run_stress(quick=True)
+        click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
     seconds = time.perf_counter() - t0
     # the normal-vector study belongs to phongref's own validation, not to another renderer's images
     index = write_report(results, out_dir, seconds=seconds, stress=stress_data,
@@ -257,7 +360,8 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
-def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file):
+@_set_option
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
     """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
 
     Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input.
@@ -265,11 +369,10 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     import json
     import time
 
-    from . import load_scene
     from .comparison import compare_image, thresholds_with
 
     t0 = time.perf_counter()
-    scene = load_scene(scene_file)
+    scene = _load(scene_file, sets)
     c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
                       diagnose=diagnose, encoding=encoding)
     if out_dir is not None and not c.passed:
@@ -299,11 +402,12 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
 @main.command("export-suite")
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
-@click.option("--only", metavar="PATTERN", help="Export only cases whose id or name matches this glob.")
+@click.option("--only", metavar="PATTERN", multiple=True,
+              help="Export only cases whose id or name matches this glob (repeatable, or a comma list: the union).")
 def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export
 
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
-    index = export(out_dir, suites or None, only=only, progress=progress)
+    index = export(out_dir, suites or None, only=only or None, progress=progress)
     click.echo(f"wrote {index}")

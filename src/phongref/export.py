@@ -77,9 +77,12 @@ measures it and names the convention mistakes that explain a difference
 # ---- which cases ------------------------------------------------------------------------
 
 def is_agreement(case) -> bool:
-    """A case that must match its reference: no reference-only changes, bounds only in the agreeing direction."""
+    """A case that must match its reference: declared ``kind = "agreement"`` in the suite, no
+    reference-only changes, bounds only in the agreeing direction."""
     from .validate import MAXIMA, MINIMA
 
+    if case.kind != "agreement":
+        return False
     if case.reference not in AGREEMENT_REFERENCES or case.reference_overrides:
         return False
     for metric, bound in case.threshold.items():

@@ -210,6 +210,13 @@ class RenderSettings:
             raise SceneError(f"{p}.pixel_offset", self.pixel_offset, "expected 0.5 (pixel centres) or 0.0 (corners)")
         set_(self, "pixel_offset", offset)
         set_(self, "origin", _choice(f"{p}.origin", self.origin, ORIGINS))
+        if not self.renormalize and "normal" not in SHADING_MODES[self.shading].interpolates:
+            import warnings
+
+            from .errors import SceneWarning
+
+            warnings.warn(f"{p}.renormalize = false has no effect in {self.shading} shading: only a mode that "
+                          "interpolates normals (phong) renormalizes them", SceneWarning, stacklevel=2)
 
 
 @dataclass(frozen=True)

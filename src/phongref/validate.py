@@ -20,8 +20,9 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare
 
-__all__ = ["Case", "CaseResult", "load_suite", "case_scene", "run_case", "run_suite", "run_distributed", "error_result",
-           "judge", "DEFAULT_SUITE", "MIN_COVERAGE"]
+__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
+           "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
+           "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -29,6 +30,14 @@ DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.tom
 MIN_COVERAGE = 0.005
 MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
 MAXIMA = ("flip", "max_abs", "mean_abs")
+#: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
+#: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
+KINDS = ("agreement", "demonstration", "accuracy")
+#: The keys a ``[[cases]]`` table (and ``[defaults]``) may have; anything else is an error that lists them.
+CASE_KEYS = ("name", "scene", "kind", "figure", "sweep", "overrides", "reference_overrides", "shadings", "references",
+             "threshold", "thresholds", "candidate_threshold", "reason")
+SUITE_KEYS = ("defaults", "cases")
+SWEEP_KEYS = ("path", "values", "labels")
 
 
 @dataclass
@@ -45,6 +54,8 @@ class Case:
     reason: str
     group: str
     variant: object = None
+    kind: str = "agreement"
+    figures: tuple = ()
     #: Thresholds for another renderer's image (``validate --candidates``); empty: the defaults
     #: of :data:`phongref.comparison.DEFAULT_THRESHOLDS`.
     candidate_threshold: dict = field(default_factory=dict)
@@ -67,6 +78,8 @@ class CaseResult:
     threshold: dict
     reason: str
     variant: object = None
+    kind: str = "agreement"
+    figures: tuple = ()
     passed: bool = False
     failures: list = field(default_factory=list)
     error: str | None = None
@@ -99,16 +112,38 @@ class CaseResult:
 
 # ---- suite files -------------------------------------------------------------------
 
-def _set_path(data: dict, path: str, value) -> None:
+def set_path(data: dict, path: str, value) -> None:
+    """Set ``value`` at a dotted ``path`` of nested TOML data (``"objects.0.mesh.subdivisions"``).
+
+    Integers index lists; missing tables are created. Raises ``KeyError``, ``IndexError``,
+    ``ValueError`` or ``TypeError`` where the path does not fit the data (callers name the field).
+    """
     keys = path.split(".")
+    if not path or any(k == "" for k in keys):
+        raise ValueError(f"empty key in {path!r}")
     node = data
     for k in keys[:-1]:
-        node = node[int(k)] if isinstance(node, list) else node.setdefault(k, {})
+        if isinstance(node, list):
+            node = node[int(k)]
+        elif isinstance(node, dict):
+            node = node.setdefault(k, {})
+        else:
+            raise TypeError(f"{k!r} is inside a value, not a table")
     last = keys[-1]
     if isinstance(node, list):
         node[int(last)] = value
-    else:
+    elif isinstance(node, dict):
         node[last] = value
+    else:
+        raise TypeError(f"{last!r} is inside a value, not a table")
+
+
+def parse_value(text: str):
+    """A command-line value as TOML would read it (``false``, ``2``, ``[0.0, 1.0]``, ``"face"``); bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
 
 
 def _suite_files(paths) -> list[Path]:
@@ -126,26 +161,94 @@ def _suite_files(paths) -> list[Path]:
     return out
 
 
-def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]:
-    """Expand suite files into cases (sweeps × shadings × references), optionally filtered by a glob."""
+def _strict(table, where: str, allowed) -> None:
+    if not isinstance(table, dict):
+        raise SceneError(where, table, "expected a table")
+    for key in table:
+        if key not in allowed:
+            raise SceneError(f"{where}.{key}", table[key], "unknown key; allowed: " + ", ".join(allowed))
+
+
+def _patterns(only) -> list[str] | None:
+    """``only`` as a list of globs: a string, or several; comma lists split (``"a*,b*"``)."""
+    if only is None:
+        return None
+    items = [only] if isinstance(only, str) else list(only)
+    out = [p.strip() for item in items for p in str(item).split(",") if p.strip()]
+    return out or None
+
+
+def select(cases, only) -> list[Case]:
+    """The cases whose id or name matches any of the globs in ``only`` (the union; ``None`` keeps all)."""
+    pats = _patterns(only)
+    if pats is None:
+        return list(cases)
+    return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
+
+
+def _check_case(c: dict, where: str) -> None:
+    from .backends import BACKENDS
+    from .report import FIGURES
+    from .shade import SHADING_MODES
+
+    for key in ("name", "scene"):
+        if key not in c:
+            raise SceneError(f"{where}.{key}", None, "every case needs a name and a scene")
+    if c.get("kind", "agreement") not in KINDS:
+        raise SceneError(f"{where}.kind", c["kind"], "expected one of " + ", ".join(KINDS))
+    for name in _figures(c):
+        if name not in FIGURES:
+            raise SceneError(f"{where}.figure", name, "expected one of " + ", ".join(FIGURES))
+    for ref in c.get("references", []):
+        if ref not in BACKENDS:
+            raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(BACKENDS))
+    for shading in c.get("shadings", []):
+        if shading not in SHADING_MODES:
+            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(SHADING_MODES))
+    for shading in c.get("thresholds", {}):
+        if shading not in SHADING_MODES:
+            raise SceneError(f"{where}.thresholds.{shading}", c["thresholds"][shading],
+                             "per-mode thresholds are keyed by " + ", ".join(SHADING_MODES))
+    for metric, bound in {**c.get("threshold", {}), **c.get("candidate_threshold", {}),
+                          **{k: v for t in c.get("thresholds", {}).values() for k, v in t.items()}}.items():
+        if metric not in MINIMA + MAXIMA:
+            raise SceneError(f"{where}.threshold.{metric}", bound, "expected one of " + ", ".join(MINIMA + MAXIMA))
+    if "sweep" in c:
+        sweep = c["sweep"]
+        _strict(sweep, f"{where}.sweep", SWEEP_KEYS)
+        if "path" not in sweep or not sweep.get("values"):
+            raise SceneError(f"{where}.sweep", sweep, "a sweep needs a path and a non-empty list of values")
+        if "labels" in sweep and len(sweep["labels"]) != len(sweep["values"]):
+            raise SceneError(f"{where}.sweep.labels", sweep["labels"], "one label per value")
+
+
+def _figures(c: dict) -> tuple:
+    """The suite's ``figure`` key: one name or a list of names."""
+    f = c.get("figure", ())
+    return (f,) if isinstance(f, str) else tuple(f)
+
+
+def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
+    """Expand suite files into cases (sweeps × shadings × references).
+
+    The parser is strict: unknown keys are a :class:`SceneError` naming the allowed ones.
+    ``only`` keeps the cases whose id or name matches any of its globs (a string, a list, or
+    comma-separated lists: the union).
+    """
     cases = []
     for path in _suite_files(paths):
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise SceneError("suite", str(path), f"cannot be read ({exc})") from None
+        _strict(data, path.name, SUITE_KEYS)
         defaults = data.get("defaults", {})
+        _strict(defaults, f"{path.name}: defaults", CASE_KEYS)
         for i, entry in enumerate(data.get("cases", [])):
             where = f"{path.name}: cases[{i}]"
+            _strict(entry, where, CASE_KEYS)
             c = {**defaults, **entry}
-            for key in ("name", "scene"):
-                if key not in c:
-                    raise SceneError(f"{where}.{key}", None, "every case needs a name and a scene")
-            from .backends import BACKENDS
-
-            for ref in c.get("references", []):
-                if ref not in BACKENDS:
-                    raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(BACKENDS))
+            _check_case(c, where)
             sweep = c.get("sweep")
             variants = [(c["name"], {}, None)]
             if sweep:
@@ -156,14 +259,27 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only: str | None = None) -> list[Case]
                     threshold = dict(c.get("threshold", {}))
                     threshold.update(c.get("thresholds", {}).get(shading, {}))
                     for ref in c.get("references", []):
-                        case = Case(name=name, scene_file=(path.parent / c["scene"]).resolve(), shading=shading,
-                                    reference=ref, overrides={**c.get("overrides", {}), **extra},
-                                    reference_overrides=dict(c.get("reference_overrides", {})),
-                                    threshold=threshold, reason=c.get("reason", ""), group=c["name"],
-                                    variant=variant, candidate_threshold=dict(c.get("candidate_threshold", {})))
-                        if only is None or fnmatch.fnmatch(case.id, only) or fnmatch.fnmatch(case.name, only):
-                            cases.append(case)
-    return cases
+                        cases.append(Case(name=name, scene_file=(path.parent / c["scene"]).resolve(), shading=shading,
+                                          reference=ref, overrides={**c.get("overrides", {}), **extra},
+                                          reference_overrides=dict(c.get("reference_overrides", {})),
+                                          threshold=threshold, reason=c.get("reason", ""), group=c["name"],
+                                          variant=variant, kind=c.get("kind", "agreement"), figures=_figures(c),
+                                          candidate_threshold=dict(c.get("candidate_threshold", {}))))
+    return select(cases, only)
+
+
+def plan(cases, *, stress: bool, suites=()) -> str:
+    """What a run will do, said before it starts: cases per kind and reference, and the stress study."""
+    from collections import Counter
+
+    kinds = Counter(c.kind for c in cases)
+    refs = Counter(c.reference for c in cases)
+    names = ", ".join(Path(s).name for s in suites)
+    return (f"running {len(cases)} cases from {names or 'the suite'} "
+            f"({', '.join(f'{n} {k}' for k, n in kinds.items())}; "
+            f"references: {', '.join(f'{r} {n}' for r, n in refs.items())}); "
+            + ("then the stress study (quick: offsets, scales, depth ranges, extremes; --no-stress skips it)"
+               if stress else "no stress study (--stress adds it)"))
 
 
 def _label(v) -> str:
@@ -172,21 +288,30 @@ def _label(v) -> str:
     return str(v)
 
 
-def _scene(case: Case, extra: dict):
+def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
+    """Load the scene file ``path`` with values set at dotted paths (``{"render.renormalize": False}``).
+
+    The suite's ``overrides`` and the CLI's ``--set PATH=VALUE`` both come here. A path that does
+    not fit the scene's data is a :class:`SceneError` naming ``what`` and the path; the scene
+    parser then checks the result as strictly as any scene file (an unknown key names the allowed ones).
+    """
     from .scene import scene_from_dict
 
+    path = Path(path)
     try:
-        data = tomllib.loads(case.scene_file.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SceneError("scene file", str(case.scene_file), f"cannot be read ({exc})") from None
-    data = copy.deepcopy(data)
-    for path, value in {**case.overrides, **extra}.items():
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise SceneError("scene file", str(path), f"cannot be read ({exc})") from None
+    for key, value in overrides.items():
         try:
-            _set_path(data, path, copy.deepcopy(value))
+            set_path(data, key, copy.deepcopy(value))
         except (KeyError, IndexError, ValueError, TypeError):
-            raise SceneError(f"override {path}", value, f"does not fit the scene {case.scene_file.name}") from None
-    data.setdefault("render", {})["shading"] = case.shading
-    return scene_from_dict(data, base_dir=case.scene_file.parent, name=case.scene_file.stem)
+            raise SceneError(f"{what} {key}", value, f"does not fit the scene {path.name}") from None
+    return scene_from_dict(data, base_dir=path.parent, name=path.stem)
+
+
+def _scene(case: Case, extra: dict):
+    return scene_with_overrides(case.scene_file, {**case.overrides, **extra, "render.shading": case.shading})
 
 
 def case_scene(case: Case, *, reference: bool = False):
@@ -236,7 +361,7 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
 
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
                         shading=case.shading, reference=case.reference, threshold=case.threshold,
-                        reason=case.reason, variant=case.variant)
+                        reason=case.reason, variant=case.variant, kind=case.kind, figures=case.figures)
     t0 = time.perf_counter()
     try:
         test, ref, test_scene, ref_scene = _render_pair(case, raster_overrides or {})
@@ -253,7 +378,12 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         result.failures = judge(m, case.threshold)
         result.passed = not result.failures
         if keep_images:
-            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
+            result.images = {"test": test, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
+                             "flip": m["flip_map"]}
+            if case.kind == "demonstration" or not result.passed:  # the report's per-pixel terms
+                from .inspection import inspect_image
+
+                result.images["inspect"] = inspect_image(test_scene.with_render(**(raster_overrides or {})))
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]
