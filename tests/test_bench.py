@@ -62,6 +62,6 @@ def test05_startup_measures_a_whole_process_with_its_import_profile():
     from phongref.bench import startup
 
     st = startup(runs=1)
-    assert 0 < st["min_s"] <= st["median_s"] and 0 < st["imports_s"] < st["median_s"]
+    assert 0 < st["min_s"] <= st["median_s"] and st["imports_s"] > 0  # (the profile is a run of its own)
     modules = [d["module"] for d in st["slowest_imports"]]
     assert "phongref" in modules and "trimesh" not in modules and "mitsuba" not in modules
