@@ -140,7 +140,8 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, s
         raise SceneError("--output", str(output), "expected a .png file (--exr writes OpenEXR)")
     scene = _load(scene_file, sets)
     image = render_scene(scene, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
-    if np.array_equal(image, np.broadcast_to(np.float32(scene.render.background), image.shape)):
+    # (a scene without lights is black anyway, and already warned about)
+    if scene.lights and np.array_equal(image, np.broadcast_to(np.float32(scene.render.background), image.shape)):
         warnings.warn("nothing of the scene is in view: the image is the background everywhere "
                       "(check camera.eye, target, near and far)", SceneWarning, stacklevel=1)
     save_png(image, output, encoding="linear" if linear else "srgb")
