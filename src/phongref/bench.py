@@ -21,7 +21,7 @@ import numpy as np
 from .metrics import compare
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
-__all__ = ["sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
+__all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "startup", "trade_study", "pareto", "fastest_within",
            "scaling", "memory_probe", "parse_budget"]
 
@@ -277,6 +277,37 @@ def startup(*, runs: int = 5, scene_file=None) -> dict:
             "imports_s": sum(cumulative[n.strip()] for n in top) / 1e6,
             "slowest_imports": sorted(({"module": n.strip(), "ms": cumulative[n.strip()] / 1000} for n in top),
                                       key=lambda d: -d["ms"])[:12]}
+
+
+def rebase_cost(*, subdivisions: int = 7, size: int = 512, runs: int = 5, offset: float = 1e6) -> dict:
+    """What a camera change costs a prepared renderer with ``render.origin = "camera"`` (positions
+    re-based in float64 and uploaded) against the same frame without a change and against
+    ``"world"``, on an icosphere ``offset`` from the origin. Medians of warm frames, in ms."""
+    from dataclasses import replace
+
+    from .backends import prepare
+    from .stress import offset_scene
+
+    base = offset_scene(offset, size=size)
+    base = replace(base, objects=(replace(base.objects[0], mesh={"generator": "icosphere",
+                                                                  "subdivisions": subdivisions}),))
+    out = {"triangles": 20 * 4 ** subdivisions, "size": size, "offset": offset}
+    for origin in ("camera", "world"):
+        scene = base.with_render(origin=origin)
+        with prepare(scene) as r:
+            r.render()
+            still, moved = [], []
+            for k in range(runs):
+                t = time.perf_counter()
+                r.render()
+                still.append(time.perf_counter() - t)
+                eye = tuple(np.add(scene.camera.eye, (0.01 * (k + 1), 0.0, 0.0)))
+                t = time.perf_counter()
+                r.render(camera=replace(scene.camera, eye=eye))
+                moved.append(time.perf_counter() - t)
+        out[f"{origin}_still_ms"] = 1000 * float(np.median(still))
+        out[f"{origin}_camera_change_ms"] = 1000 * float(np.median(moved))
+    return out
 
 
 def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),

@@ -334,6 +334,10 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler):
     click.echo(f"start-up: {st['command']}: {st['median_s']:.2f} s wall (median of {st['runs']} processes), "
                f"imports {st['imports_s']:.2f} s: " + ", ".join(f"{d['module']} {d['ms']:.0f} ms"
                                                               for d in st["slowest_imports"][:5]))
+    data["rebase"] = rb = b.rebase_cost(subdivisions=5 if quick else 7, runs=runs)
+    click.echo(f"camera change, {rb['triangles']} triangles {rb['size']}², origin = camera: "
+               f"{rb['camera_camera_change_ms']:.1f} ms (re-based positions) against {rb['camera_still_ms']:.1f} ms "
+               f"without; origin = world: {rb['world_camera_change_ms']:.1f} / {rb['world_still_ms']:.1f} ms")
     if quick:
         data["trade"] = b.trade_study(subdivisions=(1, 2, 3, 4), ssaa=(1, 2), size=128, runs=runs, progress=say)
         data["scaling"] = b.scaling(subdivisions=(3, 5, 7), sizes=(256, 512, 1024), runs=runs, progress=say)
