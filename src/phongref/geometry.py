@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .backend import device_array
 from .errors import SceneError
 from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, validate_mesh
 from .normals import object_normals, polygon_flat
@@ -235,7 +236,7 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
     for i, obj in enumerate(scene.objects):
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
-        if obj.orient == "outward":
+        if obj.orient == "outward" and not isinstance(obj.mesh, dict):  # generators are outward already
             key = mesh_key(obj, scene.base_dir, where)
             if key not in _ORIENTED:  # trimesh's traversal: once per mesh
                 if len(_ORIENTED) > 16:
@@ -317,17 +318,17 @@ class DeviceGeometry:
             vm = np.zeros(len(geo.vertices), dtype=np.uint32)
             for k in range(3):
                 vm[geo.faces[:, k]] = geo.face_material
-            vertex_material = T.UInt32(vm)
+            vertex_material = device_array(T.UInt32, vm)
 
         def array3(A):
-            return None if A is None else T.Array3(*(np.ascontiguousarray(A[:, k].astype(dtype)) for k in range(3)))
+            return None if A is None else T.Array3(*(device_array(T.Float, A[:, k].astype(dtype)) for k in range(3)))
 
         normals = array3(geo.normals)
         return cls(
-            vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
-            faces=tuple(T.UInt32(np.ascontiguousarray(geo.faces[:, k].astype(np.uint32))) for k in range(3)),
+            vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
+            faces=tuple(device_array(T.UInt32, geo.faces[:, k].astype(np.uint32)) for k in range(3)),
             normals=normals,
-            face_material=T.UInt32(geo.face_material.astype(np.uint32)) if several else None,
+            face_material=device_array(T.UInt32, geo.face_material.astype(np.uint32)) if several else None,
             vertex_material=vertex_material,
             materials=geo.materials,
             flat_points=array3(cls.positions(geo, origin, dtype, "flat_points")),
@@ -349,8 +350,8 @@ class DeviceGeometry:
         dtype = np.float64 if T.double else np.float32
         V = self.positions(geo, origin, dtype)
         F = self.positions(geo, origin, dtype, "flat_points")
-        return replace(self, vertices=T.Array3(V[:, 0], V[:, 1], V[:, 2]),
-                       flat_points=None if F is None else T.Array3(F[:, 0], F[:, 1], F[:, 2]))
+        return replace(self, vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
+                       flat_points=None if F is None else T.Array3(*(device_array(T.Float, F[:, k]) for k in range(3))))
 
     def with_materials(self, materials: tuple) -> "DeviceGeometry":
         """The same device arrays shaded with other materials (one per :attr:`Geometry.materials` slot)."""

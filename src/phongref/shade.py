@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Callable
 import drjit as dr
 import numpy as np
 
-from .backend import Types
+from .backend import Types, uniform3
 from .camera import view_direction
 
 if TYPE_CHECKING:  # the scene model imports this module for its table of modes
@@ -112,6 +112,10 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
     — each only where the scene needs it.
     """
     scene, needs = ctx.scene, ctx.needs
+    # the frame's lights and viewer as uniforms (values outside the kernel's code: a moved camera
+    # or light compiles nothing); a surface-free ambient-only colour stays a literal
+    width = dr.width(p) if p is not None else (dr.width(n) if n is not None else 0)
+    const = (lambda v: uniform3(T, v, width)) if width else (lambda v: vec3(T, v))  # noqa: E731
     colour = T.Array3(0.0)
     rec = None
     if terms is not None:
@@ -122,15 +126,15 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
                 r["ambient"] = mat.ambient * vec3(T, L.ambient)
     if needs.ambient:
         la = np.sum([L.ambient for L in scene.lights], axis=0)
-        colour += mat.ambient * vec3(T, la)
+        colour += mat.ambient * const(la)
     if not needs.normals:
         return colour
     v = None
     if any(s for _, s in needs.lights):
         if ctx.perspective:
-            v = normalize_safe(T, vec3(T, scene.camera.eye) - p)
+            v = normalize_safe(T, const(scene.camera.eye) - p)
         else:  # orthographic: the viewer is at infinity
-            v = vec3(T, -view_direction(scene.camera))
+            v = const(-view_direction(scene.camera))
         if terms is not None:
             terms["view"] = v
     for i, (light, (want_d, want_s)) in enumerate(zip(scene.lights, needs.lights)):
@@ -138,20 +142,20 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
             continue
         att = None
         if light.kind == "point":
-            to_light = vec3(T, light.position) - p
+            to_light = const(light.position) - p
             l = normalize_safe(T, to_light)
             if light.falloff == "inverse_square":  # 1/d², and 0 (not Inf) at the light itself
                 d2 = dr.dot(to_light, to_light)
                 att = dr.select(d2 > 0, 1.0 / dr.select(d2 > 0, d2, 1.0), 0.0)
         else:
             d = np.asarray(light.direction, dtype=np.float64)
-            l = vec3(T, -d / np.linalg.norm(d))
+            l = const(-d / np.linalg.norm(d))
         ndl = dr.dot(n, l)
         if rec is not None:
             rec[i].update(l=l, n_dot_l=ndl)
         if want_d:
             lambert = dr.maximum(ndl, 0.0)
-            diffuse = mat.diffuse * vec3(T, light.diffuse) * (lambert if att is None else lambert * att)
+            diffuse = mat.diffuse * const(light.diffuse) * (lambert if att is None else lambert * att)
             colour += diffuse
             if rec is not None:
                 rec[i]["diffuse"] = diffuse
@@ -167,7 +171,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
                 s = dr.select(ndl > 0, s, 0.0)
             if att is not None:
                 s = s * att
-            specular = mat.specular * vec3(T, light.specular) * s
+            specular = mat.specular * const(light.specular) * s
             colour += specular
             if rec is not None:
                 rec[i].update({"r" if ctx.specular == "phong" else "h": r, "specular": specular})

@@ -20,8 +20,9 @@ import numpy as np
 from .errors import BackendError, SceneError
 from .metrics import compare, silhouette_band
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "judge", "set_path",
-           "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE", "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
+__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
+           "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
+           "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
@@ -395,14 +396,18 @@ def _run_one(args):
     return run_case(case, raster_overrides=raster_overrides, keep_images=keep_images)
 
 
-def run_suite(cases, *, jobs: int = 1, raster_overrides: dict | None = None, keep_images: bool = True,
-              progress=None) -> list[CaseResult]:
+def run_suite(cases, *, jobs: int = 1, scheduler: str | None = None, raster_overrides: dict | None = None,
+              keep_images: bool = True, progress=None) -> list[CaseResult]:
     """Run every case; results in the order of ``cases``.
 
-    ``jobs > 1`` runs whole cases in that many worker processes. ``progress(i, case)`` is
+    ``jobs > 1`` runs whole cases in that many worker processes; ``scheduler`` (``tcp://host:port``
+    or ``local:N``) runs them on a Dask cluster (:func:`run_distributed`). ``progress(i, case)`` is
     called as each case starts (sequentially) or finishes (with workers).
     """
     cases = list(cases)
+    if scheduler:
+        return run_distributed(cases, scheduler, raster_overrides=raster_overrides, keep_images=keep_images,
+                               progress=(lambda i, case, result: progress(i, case)) if progress else None)
     if jobs <= 1:
         results = []
         for i, case in enumerate(cases):
@@ -421,3 +426,28 @@ def run_suite(cases, *, jobs: int = 1, raster_overrides: dict | None = None, kee
                 progress(i, cases[i])
             results.append(result)
     return results
+
+
+def error_result(case: Case, reason: str) -> CaseResult:
+    """The result of a case that could not run to the end (its ``error`` says why)."""
+    result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
+                        shading=case.shading, reference=case.reference, threshold=case.threshold,
+                        reason=case.reason, variant=case.variant)
+    result.error = reason
+    result.failures = [reason]
+    return result
+
+
+def run_distributed(cases, scheduler: str, *, raster_overrides: dict | None = None, keep_images: bool = True,
+                    progress=None, client=None) -> list[CaseResult]:
+    """:func:`run_case` of every case as a task on a Dask cluster (see :mod:`phongref.distributed`).
+
+    Results are in the order of ``cases`` and equal a sequential run's apart from ``seconds``;
+    a case whose worker died past the retries is an :func:`error_result`.
+    """
+    from functools import partial
+
+    from .distributed import map_cases
+
+    fn = partial(run_case, raster_overrides=raster_overrides, keep_images=keep_images)
+    return map_cases(fn, cases, scheduler=scheduler, on_error=error_result, progress=progress, client=client)

@@ -25,8 +25,15 @@ from .vertex import to_clip
 __all__ = ["RasterRenderer", "rasterize", "coverage_counts", "box_filter", "resolve"]
 
 
-def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK):
+def _no_mark(stage: str, *outputs) -> None:
+    pass
+
+
+def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
+
+    ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
+    evaluates them there and books the kernels since the last mark to that stage).
 
     Returns
     -------
@@ -37,55 +44,64 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     W, H = cam.width * k, cam.height * k
     view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
+    mark("vertex", clip)
     prims = clip_near(T, clip, dg.faces)
+    mark("clip", prims.clip, prims.tri)
     screen = to_screen(T, prims, W, H, pixel_offset=scene.render.pixel_offset)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
+    mark("coverage", sp.offset)
     vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
+    mark("depth", vis)
     surface = barycentrics(T, prims, screen, vis, interpolation=scene.render.interpolation)
+    mark("interpolate", surface.pixel, surface.tri, surface.bary)
     stats = {"triangles": dr.width(dg.faces[0]), "primitives": prims.count,
              "clipped_pieces": prims.count - prims.n_direct, "fragments": sp.total,
              "covered": dr.width(surface.pixel)}
     return surface, stats
 
 
-def box_filter(T: Types, rgb, width: int, height: int, k: int):
-    """Average k×k samples per pixel of interleaved RGB (a gather per sample, in a fixed order: deterministic).
+def box_filter(T: Types, channel, width: int, height: int, k: int):
+    """Average k×k samples per pixel of one channel (a gather per sample, in a fixed order: deterministic).
 
-    ``rgb`` is [width·k · height·k · 3] (row-major samples, RGB interleaved); returns [width · height · 3].
+    ``channel`` is [width·k · height·k] (row-major samples); returns [width · height].
     """
     if k == 1:
-        return rgb
-    i = dr.arange(T.UInt32, width * height * 3)
-    c = i % 3
-    p = i // 3
+        return channel
+    p = dr.arange(T.UInt32, width * height)
     y = p // width
     x = p - y * width
-    base = (y * (k * k * width) + x * k) * 3 + c
+    base = y * (k * k * width) + x * k
     acc = T.Float32(0.0)
     for sy in range(k):
         for sx in range(k):
-            acc += dr.gather(T.Float32, rgb, base + (sy * width * k + sx) * 3)
+            acc += dr.gather(T.Float32, channel, base + (sy * width * k + sx))
     return acc * (1.0 / (k * k))
 
 
 def resolve(T: Types, scene: Scene, pixel, colour):
-    """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32."""
+    """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32.
+
+    Three planar channels (filled with the background, then one kernel scatters the three
+    colour channels, clamped in the shading kernel), so a frame's resolve is that kernel and,
+    with SSAA, one filter kernel; the channels are interleaved on read-back.
+    """
     cam, k, r = scene.camera, scene.render.ssaa, scene.render
     n = cam.width * k * cam.height * k
-    c = dr.arange(T.UInt32, 3 * n) % 3
-    bg = [float(v) for v in r.background]
-    rgb = dr.select(c == 0, bg[0], dr.select(c == 1, bg[1], bg[2]))
-    rgb = T.Float32(rgb)
-    if colour is not None:
-        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
-        for ch in range(3):
-            dr.scatter(rgb, T.Float32(colour[ch]), pixel * 3 + ch)
+    bg = np.asarray(r.background, dtype=np.float64)
     if r.clamp:
-        rgb = dr.clip(rgb, 0.0, 1.0)
-    out = box_filter(T, rgb, cam.width, cam.height, k)
+        bg = np.clip(bg, 0.0, 1.0)
+    planes = [dr.full(T.Float32, float(b), n) for b in bg]
+    if colour is not None:
+        if r.clamp:
+            colour = dr.clip(colour, 0.0, 1.0)
+        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
+        dr.make_opaque(*planes)
+        for ch in range(3):
+            dr.scatter(planes[ch], T.Float32(colour[ch]), pixel)
+    out = [box_filter(T, c, cam.width, cam.height, k) for c in planes]
     dr.eval(out)
-    return np.asarray(out, dtype=np.float32).reshape(cam.height, cam.width, 3)
+    return np.stack([np.asarray(c, dtype=np.float32) for c in out], axis=-1).reshape(cam.height, cam.width, 3)
 
 
 class RasterRenderer(Renderer):
@@ -121,19 +137,53 @@ class RasterRenderer(Renderer):
         self._geometry[key] = got
         return got[1].with_materials(scene_materials(scene))
 
-    def _frame(self, scene: Scene) -> np.ndarray:
+    def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
         needs = requirements(scene)
         origin = frame_origin(scene)
         dg = self._device_geometry(scene, needs, origin)
         scene = relative_to(scene, origin)
-        surface, stats = rasterize(T, scene, dg, chunk=self.chunk)
+        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark)
         colour = None
         if stats["covered"]:
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
                                    renormalize=scene.render.renormalize)
+            mark("shade", colour)
         self._info = {"needs": needs.describe(), **stats}
-        return resolve(T, scene, surface.pixel, colour)
+        image = resolve(T, scene, surface.pixel, colour)
+        mark("resolve")
+        return image
+
+    def profile(self, scene: Scene | None = None) -> dict:
+        """One frame of ``scene`` (default: the prepared one) with Dr.Jit's kernel history per stage.
+
+        Each stage's outputs are evaluated where it ends, so the kernels (and their execution
+        time, ms) are booked to the stage that launched them; the frame may launch a few more
+        kernels than an unprofiled one, which fuses across stage boundaries.
+
+        Returns
+        -------
+        dict
+            stage → {"kernels": int, "ms": float, "compiled": int (kernels not in the cache)}.
+        """
+        scene = self.scene if scene is None else scene
+        self.backend.check(scene, self.device)
+        stages: dict = {}
+
+        def mark(stage, *outputs):
+            if outputs:
+                dr.eval(*outputs)
+            dr.sync_thread()
+            done = dr.kernel_history()
+            st = stages.setdefault(stage, {"kernels": 0, "ms": 0.0, "compiled": 0})
+            st["kernels"] += len(done)
+            st["ms"] += sum(float(k.get("execution_time", 0.0)) for k in done)
+            st["compiled"] += sum(1 for k in done if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
+
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()  # drop what came before
+            self._frame(scene, mark=mark)
+        return stages
 
     def close(self) -> None:
         self._geometry.clear()
