@@ -214,3 +214,16 @@ def test09_a_mismatched_answer_is_an_error():
     assert check_answer(rows[0], context)["max_difference"] == 0.0
     with pytest.raises(CheckError, match="flip"):
         check_answer({**rows[0], "flip": rows[0]["flip"] + 0.01}, context)
+
+
+def test10_a_scheduler_measures_the_same_errors():
+    """--scheduler: the settings run as Dask tasks; everything but the times equals a sequential run."""
+    pytest.importorskip("distributed", reason="the 'distributed' extra (make test installs it)")
+    scene = sphere_scene(2, 32)
+    sweep = dict(levels=2, shadings=("flat", "phong"), ssaa=(1,), precisions=("single",), runs=1)
+    here, there = trade(scene, **sweep), trade(scene, scheduler="local:1", budget="SSIM=0.5", **sweep)
+    assert [key(r) for r in here.rows] == [key(r) for r in there.rows]
+    assert [{e: r[e] for e in ERRORS} for r in here.rows] == [{e: r[e] for e in ERRORS} for r in there.rows]
+    assert there.check["matched"]
+    with pytest.raises(SceneError, match="--scheduler"):
+        trade(scene, scheduler="nowhere", **sweep)

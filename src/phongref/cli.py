@@ -392,7 +392,8 @@ def _list(kind=str):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/trade"),
               show_default=True)
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Also write the JSON here.")
-def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, runs, out_dir, json_file):
+@click.option("--scheduler", metavar="ADDRESS", help="Measure the settings on a Dask cluster: tcp://host:port or local:N.")
+def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, runs, out_dir, json_file, scheduler):
     """Measure the speed/accuracy trade for SCENE_FILE: every shading × SSAA × precision × tessellation level.
 
     Exit status: 0 done, 1 the budget's answer did not reproduce when re-rendered, 2 usage or input errors.
@@ -412,7 +413,7 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
     try:
         result = run_trade(load_scene(scene_file), budget=budget, reference=reference, shadings=shadings, ssaa=ssaa,
-                           precisions=precisions, levels=levels, runs=runs, progress=say)
+                           precisions=precisions, levels=levels, runs=runs, progress=say, scheduler=scheduler)
     except CheckError as exc:
         click.echo(f"phongref: check failed: {exc}", err=True)
         sys.exit(1)

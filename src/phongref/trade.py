@@ -40,13 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CheckError, SceneError
+from .errors import BackendError, CheckError, SceneError
 from .meshes import Mesh, generator_defaults
 from .metrics import LSB, compare, silhouette_band
 from .scene import PRECISIONS, SHADINGS, Scene, SceneObject
 
 __all__ = ["trade", "TradeResult", "Level", "levels_of", "has_truth", "sweep", "front_steps",
-           "measure_setting", "check_answer", "write_trade_report", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
+           "measure_setting", "measure_item", "check_answer", "write_trade_report", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
 
 REFERENCES = ("auto", "truth", "best")
 #: Decimated levels down to ⅛ of the faces keep the silhouette (covered pixel count at SSAA 1)
@@ -258,7 +258,7 @@ def _ssaa_values(values) -> tuple[int, ...]:
 
 
 def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, ssaa=(1, 2),
-          precisions=PRECISIONS, backends=("raster",), runs: int = 3, progress=None):
+          precisions=PRECISIONS, backends=("raster",), runs: int = 3, progress=None, scheduler: str | None = None):
     """Time and measure every setting; the engine of :func:`trade` and of ``bench.trade_study``.
 
     Returns
@@ -269,6 +269,9 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
         ``reference``: what it was measured against; ``levels_info``: per level its label,
         triangles, covered fraction and silhouette area change against the finest level;
         ``context``: what :func:`check_answer` needs (reference image and masks).
+
+    With ``scheduler`` (``local:N`` or ``tcp://host:port``), each setting is one task on a Dask
+    cluster (:func:`phongref.distributed.map_cases`), timed on the worker that runs it.
     """
     import warnings
 
@@ -284,6 +287,10 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
     levels = tuple(levels)
     if not levels:
         raise SceneError("levels", levels, "sweep at least one level")
+    if scheduler is not None:
+        from .distributed import parse_scheduler
+
+        parse_scheduler(scheduler)  # a bad address fails before anything is rendered
     kind, ref_info, ref_scene, ref_backend = _reference(scene, levels, reference, max(ssaa))
     if progress:
         progress(f"reference: {ref_info['label']}")
@@ -314,14 +321,26 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
     settings = [(backend, shading, i, k, precision) for backend in backends for shading in shadings
                 for i in range(len(levels)) for k in ssaa
                 for precision in (precisions if backend == "raster" else ("single",))]
+    items = [(level_scene(i).with_render(shading=shading, ssaa=k, precision=precision), backend, runs, ref_image,
+              mask_of(i, backend), ref_mask) for backend, shading, i, k, precision in settings]
+    if scheduler is None:
+        measured = []
+        for (backend, shading, i, k, precision), item in zip(settings, items):
+            if progress:
+                progress(f"trade {backend} {shading} {levels[i].label} ssaa {k} {precision}")
+            measured.append(measure_item(item))
+    else:
+        from .distributed import map_cases
+
+        say = (lambda j, item, result: progress(f"trade {j + 1}/{len(items)} done")) if progress else None
+        measured = map_cases(measure_item, items, scheduler=scheduler, on_error=_setting_failed, progress=say)
+        failed = [(s, m["error"]) for s, m in zip(settings, measured) if "error" in m]
+        if failed:
+            raise BackendError(f"{len(failed)} settings failed on the cluster, e.g. {failed[0][0]}: {failed[0][1]}")
     rows = []
-    for backend, shading, i, k, precision in settings:
-        if progress:
-            progress(f"trade {backend} {shading} {levels[i].label} ssaa {k} {precision}")
-        measured = measure_setting(level_scene(i).with_render(shading=shading, ssaa=k, precision=precision), backend,
-                                   runs=runs, reference=ref_image, mask=mask_of(i, backend), mask_reference=ref_mask)
+    for (backend, shading, i, k, precision), m in zip(settings, measured):
         rows.append({"backend": backend, "shading": shading, "level": i, "level_label": levels[i].label,
-                     "triangles": levels[i].triangles, "ssaa": k, "precision": precision, **measured,
+                     "triangles": levels[i].triangles, "ssaa": k, "precision": precision, **m,
                      "is_reference": kind == "best" and (backend, shading, i, k, precision)
                      == ("raster", "phong", 0, max(ssaa), "double")})
     context = {"scene": scene, "levels": levels, "ref_image": ref_image, "ref_mask": ref_mask, "mask_of": mask_of}
@@ -335,6 +354,16 @@ def measure_setting(scene: Scene, backend: str, *, runs: int, reference: np.ndar
 
     first, warm, image = time_frames(scene, backend, runs=runs)
     return {"ms": 1000 * warm, "first_ms": 1000 * first, **_errors(image, reference, mask, mask_reference)}
+
+
+def measure_item(item: tuple) -> dict:
+    """:func:`measure_setting` of one ``(scene, backend, runs, reference, mask, mask_reference)`` (a cluster task)."""
+    scene, backend, runs, reference, mask, mask_reference = item
+    return measure_setting(scene, backend, runs=runs, reference=reference, mask=mask, mask_reference=mask_reference)
+
+
+def _setting_failed(item: tuple, reason: str) -> dict:
+    return {"error": reason}
 
 
 def front_steps(front: list[dict], *, error_key: str = "flip") -> list[dict]:
@@ -424,7 +453,8 @@ class TradeResult:
 
 
 def trade(scene: Scene, *, budget=None, reference: str = "auto", shadings=SHADINGS, ssaa=(1, 2),
-          precisions=PRECISIONS, levels=3, backends=("raster",), runs: int = 3, progress=None) -> TradeResult:
+          precisions=PRECISIONS, levels=3, backends=("raster",), runs: int = 3, progress=None,
+          scheduler: str | None = None) -> TradeResult:
     """Which shading mode, tessellation, SSAA and precision is fastest for ``scene`` within a budget.
 
     Parameters
@@ -442,6 +472,8 @@ def trade(scene: Scene, *, budget=None, reference: str = "auto", shadings=SHADIN
         Renderers timed ("raster"; "pyrender" and "mitsuba" in single precision only).
     runs : int
         Warm frames per timing.
+    scheduler : str, optional
+        ``local:N`` or ``tcp://host:port``: measure the settings on a Dask cluster.
 
     Returns
     -------
@@ -460,7 +492,7 @@ def trade(scene: Scene, *, budget=None, reference: str = "auto", shadings=SHADIN
     level_list = levels_of(scene, levels) if isinstance(levels, (int, np.integer)) else tuple(levels)
     rows, ref_info, levels_info, context = sweep(scene, level_list, reference=reference, shadings=shadings,
                                                  ssaa=ssaa, precisions=precisions, backends=backends, runs=runs,
-                                                 progress=progress)
+                                                 progress=progress, scheduler=scheduler)
     front = pareto(rows)
     answer = fastest_within(rows, *budget) if budget else None
     check = check_answer(answer, context) if answer else None
