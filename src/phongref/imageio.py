@@ -63,26 +63,26 @@ def check_encoding(encoding: str, where: str = "encoding") -> str:
     raise SceneError(where, encoding, "expected 'linear', 'srgb' or 'gamma G' with 0.1 <= G <= 10")
 
 
-def encode(linear: np.ndarray, encoding: str) -> np.ndarray:
-    """Linear values → stored values in [0, 1] under ``encoding`` (clamped first)."""
+def _transfer(values: np.ndarray, encoding: str, *, to_linear: bool) -> np.ndarray:
+    """The transfer curve of ``encoding`` (or its inverse) on values clamped to [0, 1]."""
     check_encoding(encoding)
-    x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
+    x = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0)
     if encoding == "linear":
         return x
     if encoding == "srgb":
-        return srgb_encode(x)
-    return np.power(x, 1.0 / float(encoding[6:]))
+        return srgb_decode(x) if to_linear else srgb_encode(x)
+    g = float(encoding[6:])
+    return np.power(x, g if to_linear else 1.0 / g)
+
+
+def encode(linear: np.ndarray, encoding: str) -> np.ndarray:
+    """Linear values → stored values in [0, 1] under ``encoding`` (clamped first)."""
+    return _transfer(linear, encoding, to_linear=False)
 
 
 def decode(stored: np.ndarray, encoding: str) -> np.ndarray:
     """Stored values in [0, 1] → linear, under ``encoding``."""
-    check_encoding(encoding)
-    x = np.clip(np.asarray(stored, dtype=np.float64), 0.0, 1.0)
-    if encoding == "linear":
-        return x
-    if encoding == "srgb":
-        return srgb_decode(x)
-    return np.power(x, float(encoding[6:]))
+    return _transfer(stored, encoding, to_linear=True)
 
 
 def quantize(stored: np.ndarray, bits: int) -> np.ndarray:
