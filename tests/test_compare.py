@@ -313,3 +313,12 @@ def test17_vocabulary_is_the_issues():
 
 def test18_every_id_has_an_injection_test():
     assert set(IMAGE_SPACE) | set(MODEL) == set(DIAGNOSES)
+
+
+def test19_integer_arrays_are_read_as_codes_not_clipped():
+    from phongref.imageio import from_array
+
+    eight = from_array(np.full((2, 2, 3), 128, np.uint8))
+    sixteen = from_array(np.full((2, 2, 3), 32768, np.uint16))
+    assert eight.bits == 8 and abs(float(eight.pixels[0, 0, 0]) - 128 / 255) < 1e-6
+    assert sixteen.bits == 16 and abs(float(sixteen.pixels[0, 0, 0]) - 32768 / 65535) < 1e-6

@@ -222,3 +222,35 @@ def test10_installed_wheel_runs_the_default_suite_from_another_folder(tmp_path):
                            "--out", str(work / "report")], cwd=work, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "2 passed, 0 failed" in proc.stdout and (work / "report" / "index.html").is_file()
+
+
+def test11_an_edited_material_library_is_picked_up(tmp_path):
+    """An OBJ's materials live in its MTL: editing only the MTL changes the next render."""
+    (tmp_path / "m.mtl").write_text("newmtl red\nKd 0.9 0.1 0.1\nKa 0 0 0\nKs 0 0 0\n")
+    (tmp_path / "t.obj").write_text("mtllib m.mtl\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nusemtl red\nf 1 2 3\n")
+    toml = tmp_path / "s.toml"
+    toml.write_text('[camera]\nwidth = 24\nheight = 24\n[[lights]]\nkind = "directional"\n'
+                    'direction = [0, 0, -1]\n[[objects]]\nmesh = "t.obj"\nnormals = "face"\n')
+    red = phongref.render(toml)
+    mtl = tmp_path / "m.mtl"
+    mtl.write_text("newmtl red\nKd 0.1 0.1 0.9\nKa 0 0 0\nKs 0 0 0\n")
+    os.utime(mtl, ns=(mtl.stat().st_atime_ns, mtl.stat().st_mtime_ns + 10**9))
+    blue = phongref.render(toml)
+    assert red[12, 12, 0] > 0.5 and blue[12, 12, 2] > 0.5 and blue[12, 12, 0] < 0.2
+
+
+def test12_the_gl_worker_evicting_meshes_costs_a_resend_not_an_error():
+    from phongref.references import gl_worker
+
+    renderers = [phongref.prepare(replace(scene_for("pyrender"), camera=Camera(width=24, height=24, eye=(0, k, 3))),
+                                  backend="pyrender") for k in range(3)]
+    layouts = ({"shading": "flat"}, {"shading": "flat", "flat_at": "first"}, {"shading": "phong"})
+    for _ in range(2):
+        for r in renderers:
+            for change in layouts:
+                r.render(origin="world", **change)
+    assert len(renderers) * len(layouts) > gl_worker.KEEP_SCENES
+    first = renderers[0].render(origin="world", shading="flat")  # evicted long ago: sent again
+    assert renderers[0].info["meshes_sent"] and first.max() > 0.05
+    for r in renderers:
+        r.close()

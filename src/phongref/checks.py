@@ -80,7 +80,7 @@ def _winding(obj, base_dir, where, mesh):
 
     key = mesh_key(obj, base_dir, where)
     if key not in _WINDING:
-        if len(_WINDING) > 256:
+        if len(_WINDING) > 64:
             _WINDING.clear()
         _WINDING[key] = winding(mesh)
     return _WINDING[key]
@@ -99,6 +99,6 @@ def warn_scene(scene, *, loaded: bool = False) -> None:
         return
     for text in scene_warnings(scene, tables=loaded):
         warnings.warn(text, SceneWarning, stacklevel=3)
-    if len(_CHECKED) > 4096:
+    if len(_CHECKED) > 256:  # bounded: keys of meshes built in Python hold those meshes
         _CHECKED.clear()
     _CHECKED.add(key)

@@ -297,13 +297,13 @@ def _with_objects(scene: Scene, fn) -> Scene:
 def _inverted(scene: Scene, which: set) -> Scene:
     """``scene`` with the winding of objects ``which`` reversed (their computed normals point inwards), no culling."""
     from .geometry import object_mesh
-    from .meshes import Mesh
 
     def flip(i, o):
         if i not in which:
             return o
         m = object_mesh(o, scene.base_dir, f"objects[{i}]")
-        return replace(o, mesh=Mesh(m.vertices, m.faces[:, [0, 2, 1]], m.normals, m.analytic, m.name))
+        # the same mesh (materials, polygons) with the other winding, kept as it is (no repair)
+        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]]), orient="keep")
 
     return _with_objects(scene, flip).with_render(cull="none")
 

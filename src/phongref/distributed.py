@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import re
+import uuid
 
 from .errors import SceneError
 
@@ -112,7 +113,8 @@ def map_cases(fn, items, *, scheduler: str, on_error, retries: int = 2, progress
 def _run(client, fn, items, on_error, progress):
     distributed = _dask()
     # pure=False: equal specs are still separate cases (each has its own slot and key)
-    futures = [client.submit(fn, item, key=f"phongref-case-{i}", pure=False) for i, item in enumerate(items)]
+    run = uuid.uuid4().hex  # keys of this run only: a shared scheduler may hold another run's
+    futures = [client.submit(fn, item, key=f"phongref-case-{run}-{i}", pure=False) for i, item in enumerate(items)]
     index = {f.key: i for i, f in enumerate(futures)}
     results: list = [None] * len(items)
     for future in distributed.as_completed(futures):

@@ -161,9 +161,38 @@ def scene_materials(scene: Scene) -> tuple[Material, ...]:
 _CACHE: dict = {}
 
 
+_MTLLIBS: dict = {}  # (OBJ path, mtime) -> the material library files it names
+
+
+def _library_stamps(path: Path, stamp: int) -> tuple:
+    """An OBJ's ``mtllib`` files with their modification times (None: missing): its materials
+    depend on them too. The names are read once per version of the OBJ; the stats are per call."""
+    if path.suffix.lower() != ".obj":
+        return ()
+    key = (str(path), stamp)
+    if key not in _MTLLIBS:
+        libs = []
+        with open(path, "rb") as f:
+            for line in f:
+                if line.startswith(b"mtllib"):
+                    lib = line.decode("utf-8", errors="replace").split(None, 1)[1:]
+                    names = [lib[0].strip()] + (lib[0].split() if lib and " " in lib[0].strip() else []) if lib else []
+                    libs += [path.parent / n for n in names]
+        if len(_MTLLIBS) > 256:
+            _MTLLIBS.clear()
+        _MTLLIBS[key] = tuple(libs)
+    out = []
+    for lib in _MTLLIBS[key]:
+        try:
+            out.append((str(lib), lib.stat().st_mtime_ns))
+        except OSError:
+            out.append((str(lib), None))
+    return tuple(out)
+
+
 def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
     """What an object's mesh depends on: the generator table, the file and its modification
-    time, or the identity of a :class:`Mesh` built in Python."""
+    time (with its OBJ material libraries'), or the identity of a :class:`Mesh` built in Python."""
     if isinstance(obj.mesh, Mesh):
         # the object itself (hashed by identity): a key that holds it cannot outlive it and be reused
         return ("mesh", obj.mesh)
@@ -175,7 +204,7 @@ def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
         stamp = path.stat().st_mtime_ns
     except OSError:
         raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
-    return ("file", str(path), stamp)
+    return ("file", str(path), stamp, _library_stamps(path, stamp))
 
 
 #: SceneObject fields that never change the geometry (materials are per frame).

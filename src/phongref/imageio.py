@@ -222,7 +222,12 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
     a = np.asarray(image)
     if a.ndim != 3 or a.shape[2] not in (3, 4) or not np.issubdtype(a.dtype, np.number):
         raise SceneError("image", f"shape {a.shape}, dtype {a.dtype}", "expected an [H, W, 3] numeric array")
-    a = a[..., :3].astype(np.float64)
+    if np.issubdtype(a.dtype, np.integer):  # integer codes, as an 8- or 16-bit file holds them
+        if bits is None:
+            bits = 8 if a.dtype.itemsize == 1 else 16
+        a = a[..., :3].astype(np.float64) / ((1 << bits) - 1)
+    else:
+        a = a[..., :3].astype(np.float64)
     if not np.isfinite(a).all():
         bad = np.argwhere(~np.isfinite(a))[0]
         raise SceneError(f"image[{bad[0]}, {bad[1]}]", a[tuple(bad)], "pixels must be finite (no NaN or Inf)")

@@ -142,8 +142,9 @@ def _serve(conn) -> None:
                 scenes[key] = build(message["objects"])
                 while len(scenes) > KEEP_SCENES:
                     scenes.popitem(last=False)
-            if key not in scenes:
-                raise RuntimeError(f"no meshes stored under key {key!r}")
+            if key not in scenes:  # evicted (or never sent): the parent sends the meshes again
+                conn.send(("missing", key))
+                continue
             scenes.move_to_end(key)
             scene, node, prims = scenes[key]
             f = state["frame"] = message["frame"]

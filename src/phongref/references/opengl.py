@@ -70,6 +70,8 @@ class _Worker:
             err = self.log.read().decode(errors="replace").strip().splitlines()
             last = err[-1] if err else "no message"
             raise BackendError(f"pyrender worker died (exit code {self.proc.wait()}): {last}") from None
+        if status == "missing":
+            return None  # the worker no longer holds these meshes (it keeps KEEP_SCENES): send them again
         if status != "ok":
             raise BackendError(f"pyrender: {value}")
         return value  # (uint8 image, seconds the worker spent rendering and reading back)
@@ -263,7 +265,11 @@ class OpenGLRenderer(Renderer):
         if wire not in self._sent:
             message["objects"] = objects
         try:
-            image, self.last_seconds = _worker.render(message, self.timeout)
+            answer = _worker.render(message, self.timeout)
+            if answer is None:
+                message["objects"] = objects
+                answer = _worker.render(message, self.timeout)
+            image, self.last_seconds = answer
         except BackendError:
             close()
             raise
