@@ -254,3 +254,15 @@ def test12_the_gl_worker_evicting_meshes_costs_a_resend_not_an_error():
     assert renderers[0].info["meshes_sent"] and first.max() > 0.05
     for r in renderers:
         r.close()
+
+
+def test13_a_frame_change_warns_as_a_fresh_render_would():
+    import warnings
+
+    from phongref import SceneWarning
+
+    scene = scene_for("raster")
+    with phongref.prepare(scene) as r, warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always", SceneWarning)
+        r.render(lights=())
+    assert any("no lights" in str(w.message) for w in seen), [str(w.message) for w in seen]

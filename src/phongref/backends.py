@@ -177,7 +177,10 @@ class Renderer:
 
     def frame(self, scene: Scene) -> np.ndarray:
         """Render ``scene``, reusing whatever of the prepared state it shares (geometry, BVH, buffers)."""
+        from .checks import warn_scene
+
         self.backend.check(scene, self.device)
+        warn_scene(scene)  # a frame's change (no lights, say) warns as a fresh render would; cached per signature
         return self._frame(scene)
 
     def _frame(self, scene: Scene) -> np.ndarray:

@@ -248,6 +248,8 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
     if not cases:
         raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
+    if candidates is not None and not candidates.is_dir():
+        raise SceneError("--candidates", str(candidates), "no such folder")
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
     click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
     t0 = time.perf_counter()
@@ -272,9 +274,10 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
         stress_data = run_stress(quick=True)
         click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
     seconds = time.perf_counter() - t0
-    # the normal-vector study belongs to phongref's own validation, not to another renderer's images
+    # the normal-vector study belongs to a run of phongref's whole suite, not to a filtered run or
+    # to another renderer's images
     index = write_report(results, out_dir, seconds=seconds, stress=stress_data,
-                         **({"normal_rows": []} if candidates is not None else {}))
+                         **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     failed = [r for r in results if not r.passed]
