@@ -13,7 +13,7 @@ from phongref import load_scene, render
 from phongref.camera import projection_matrix, view_matrix
 from phongref.cli import main
 from phongref.comparison import DEFAULT_THRESHOLDS
-from phongref.export import agreement_cases, export_case, is_agreement
+from phongref.export import agreement_cases, export_case, export_suite, is_agreement
 from phongref.imageio import load_image, png_tags, save_png
 from phongref.validate import DEFAULT_SUITE, case_scene, load_suite
 
@@ -155,3 +155,19 @@ def test08_whole_suite_round_trip(tmp_path):
     cands = _candidates(out, tmp_path / "cands")
     res = CliRunner().invoke(main, ["validate", "--candidates", str(cands), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0, res.output
+
+
+def test09_a_two_material_mesh_exports_both_materials(tmp_path):
+    """An object with several material slots keeps them: one usemtl group each, and the pack's
+    scene.toml (reading its own MTL) renders the case exactly."""
+    out = tmp_path / "pack"
+    export_suite(out, only="real-materials/phong/*")
+    folder = out / "real-materials" / "phong"
+    text = (folder / "object-0.obj").read_text()
+    assert text.count("usemtl ") >= 2
+    info = json.loads((folder / "scene.json").read_text())
+    assert len(info["objects"][0]["materials"]) == 2
+    case = load_suite(only="real-materials/phong/*")[0]
+    image = render(load_scene(folder / "scene.toml"))
+    assert image.max() > 0.05
+    np.testing.assert_array_equal(image, render(case_scene(case)))

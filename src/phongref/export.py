@@ -152,17 +152,24 @@ def scene_toml(scene: Scene, meshes: list[str]) -> str:
         lines += ["", "[[objects]]", f"mesh = {_toml_value(mesh)}", 'normals = "file"']
         if o.name:
             lines.append(f"name = {_toml_value(o.name)}")
-        # the OBJ's MTL holds the material at full precision: read from the file, as other renderers do
-        lines += ['material = "file"', "# " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in _plain(o.material).items())]
+        # the OBJ's MTL holds its materials at full precision: read from the file, as other renderers do
+        lines.append('material = "file"')
     return "\n".join(lines) + "\n"
 
 
-def _obj_text(V, F, N, material: str) -> str:
+def _obj_text(V, F, N, slots) -> str:
+    """An OBJ of triangles ``F`` with per-vertex normals; ``slots[k]``: the material of face k (a
+    ``usemtl`` wherever it changes)."""
     out = ["# phongref export-suite: world space, counter-clockwise faces, per-vertex normals",
-           "mtllib materials.mtl", f"usemtl {material}"]
+           "mtllib materials.mtl"]
     out += [f"v {x!r} {y!r} {z!r}" for x, y, z in V.tolist()]
     out += [f"vn {x!r} {y!r} {z!r}" for x, y, z in N.tolist()]
-    out += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in (F + 1).tolist()]
+    last = None
+    for (a, b, c), slot in zip((F + 1).tolist(), slots.tolist()):
+        if slot != last:
+            out.append(f"usemtl material-{slot}")
+            last = slot
+        out.append(f"f {a}//{a} {b}//{b} {c}//{c}")
     return "\n".join(out) + "\n"
 
 
@@ -211,9 +218,8 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
         used = np.unique(F)
         local = np.full(len(geo.vertices), -1, dtype=np.int64)
         local[used] = np.arange(len(used))
-        slot = int(geo.face_material[geo.face_object == i][0])
         name = f"object-{i}.obj"
-        text = _obj_text(geo.vertices[used], local[F], geo.normals[used], f"material-{slot}")
+        text = _obj_text(geo.vertices[used], local[F], geo.normals[used], geo.face_material[geo.face_object == i])
         (folder / name).write_text(text, encoding="utf-8")
         meshes.append(name)
     (folder / "materials.mtl").write_text(_mtl_text(geo.materials), encoding="utf-8")
@@ -227,7 +233,7 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
         "camera": _plain(cam), "render": _plain(scene.render), "conventions": _conventions(scene),
         "lights": [_plain(L) for L in scene.lights],
         "materials": [_plain(m) for m in geo.materials],
-        "objects": [{"mesh": m, "material": int(geo.face_material[geo.face_object == i][0]),
+        "objects": [{"mesh": m, "materials": sorted({int(k) for k in geo.face_material[geo.face_object == i]}),
                      "triangles": int(np.sum(geo.face_object == i))} for i, m in enumerate(meshes)],
     }
     (folder / "scene.json").write_text(json.dumps(info, indent=1), encoding="utf-8")
