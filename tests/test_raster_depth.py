@@ -72,3 +72,31 @@ def test04_chunked_equals_unchunked():
     a, b = whole.render(), chunked.render()
     assert whole.info["fragments"] > 997 * 3
     assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("bits", [32, 64])
+def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
+    """The atomic-free minimum (plain writes, then the losers again) equals numpy's, over several
+    calls into one target (a later call never undoes an earlier smaller value), with many lanes
+    per target entry, masked lanes, and the largest value as data."""
+    import drjit as dr
+
+    from phongref.backend import types
+    from phongref.raster.depth import scatter_min
+
+    T = types(device)
+    kind, dtype = (T.UInt64, np.uint64) if bits == 64 else (T.UInt32, np.uint32)
+    top = np.iinfo(dtype).max
+    rng = np.random.default_rng(bits)
+    want = np.full(64, top, dtype=dtype)
+    target = dr.full(kind, int(top), 64)
+    for n in (1000, 17, 5000, 3):
+        value = rng.integers(0, 400, n).astype(dtype)
+        value[::7] = top
+        index = rng.integers(0, 64, n).astype(np.uint32)
+        active = rng.random(n) < 0.6
+        np.minimum.at(want, index[active], value[active])
+        scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active))
+        assert np.array_equal(np.asarray(target), want)
+    assert (want < top).sum() > 50
+

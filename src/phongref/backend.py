@@ -20,13 +20,15 @@ DEVICES = ("llvm", "cuda")
 
 @dataclass(frozen=True)
 class Types:
-    """The Dr.Jit types of one backend; ``Float``/``Array3`` are the working precision."""
+    """The Dr.Jit types of one backend; ``Float``/``Array3`` are the working precision (``Float32`` /
+    ``Array3f32`` single precision whatever the working one: images are float32)."""
 
     device: str
     double: bool
     Float: type
     Array3: type
     Float32: type
+    Array3f32: type
     Float64: type
     UInt32: type
     UInt64: type
@@ -64,7 +66,7 @@ def types(device: str = "llvm", precision: str = "single", *, ad: bool = False) 
         device=device, double=double,
         Float=m.Float64 if double else m.Float32,
         Array3=m.Array3f64 if double else m.Array3f,
-        Float32=m.Float32, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
+        Float32=m.Float32, Array3f32=m.Array3f, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
         Int32=m.Int32, Bool=m.Bool,
     )
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import drjit as dr
 import numpy as np
 
-from ..backend import Types, default_device, types
+from ..backend import Types, default_device, types, uniforms
 from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
@@ -61,47 +61,54 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     return surface, stats
 
 
-def box_filter(T: Types, channel, width: int, height: int, k: int):
-    """Average k×k samples per pixel of one channel (a gather per sample, in a fixed order: deterministic).
+def box_filter(T: Types, samples, width: int, height: int, k: int):
+    """Average k×k samples per pixel of an interleaved RGB sample buffer (a gather per sample, in a
+    fixed order: deterministic).
 
-    ``channel`` is [width·k · height·k] (row-major samples); returns [width · height].
+    ``samples`` is [width·k · height·k · 3] (row-major samples, RGB interleaved); returns
+    [width · height · 3], interleaved the same way.
     """
     if k == 1:
-        return channel
-    p = dr.arange(T.UInt32, width * height)
+        return samples
+    i = dr.arange(T.UInt32, width * height * 3)
+    p = i // 3
+    ch = i - p * 3
     y = p // width
     x = p - y * width
-    base = y * (k * k * width) + x * k
+    base = (y * (k * k * width) + x * k) * 3 + ch
     acc = T.Float32(0.0)
     for sy in range(k):
         for sx in range(k):
-            acc += dr.gather(T.Float32, channel, base + (sy * width * k + sx))
+            acc += dr.gather(T.Float32, samples, base + 3 * (sy * width * k + sx))
     return acc * (1.0 / (k * k))
 
 
 def resolve(T: Types, scene: Scene, pixel, colour):
     """The image: background, each covered sample's colour, clamp, SSAA box filter → [H, W, 3] float32.
 
-    Three planar channels (filled with the background, then one kernel scatters the three
-    colour channels, clamped in the shading kernel), so a frame's resolve is that kernel and,
-    with SSAA, one filter kernel; the channels are interleaved on read-back.
+    One interleaved RGB buffer (filled with the background, then the shading kernel scatters
+    the three channels of each covered sample, clamped), so a frame's resolve is that kernel
+    and, with SSAA, one filter kernel; the returned array is a view of the buffer (no copy).
     """
     cam, k, r = scene.camera, scene.render.ssaa, scene.render
     n = cam.width * k * cam.height * k
     bg = np.asarray(r.background, dtype=np.float64)
     if r.clamp:
         bg = np.clip(bg, 0.0, 1.0)
-    planes = [dr.full(T.Float32, float(b), n) for b in bg]
+    if bg[0] == bg[1] == bg[2]:
+        out = dr.full(T.Float32, float(bg[0]), 3 * n)
+    else:  # the three values as opaque uniforms: a new background compiles nothing
+        b = uniforms(T, bg, 1)
+        ch = dr.arange(T.UInt32, 3 * n) % 3
+        out = T.Float32(dr.select(ch == 0, b[0], dr.select(ch == 1, b[1], b[2])))
     if colour is not None:
         if r.clamp:
             colour = dr.clip(colour, 0.0, 1.0)
-        dr.eval(colour)  # one shading kernel for all three channels (else each scatter re-traces it)
-        dr.make_opaque(*planes)
-        for ch in range(3):
-            dr.scatter(planes[ch], T.Float32(colour[ch]), pixel)
-    out = [box_filter(T, c, cam.width, cam.height, k) for c in planes]
+        # one scatter of the RGB triple (a packet store at pixel·3): the shading kernel writes it
+        dr.scatter(out, T.Array3f32(colour), pixel)
+    out = box_filter(T, out, cam.width, cam.height, k)
     dr.eval(out)
-    return np.stack([np.asarray(c, dtype=np.float32) for c in out], axis=-1).reshape(cam.height, cam.width, 3)
+    return np.asarray(out).reshape(cam.height, cam.width, 3)
 
 
 class RasterRenderer(Renderer):
