@@ -120,3 +120,23 @@ def test04_unrenormalized_normals_differ(device):
     a = phongref.render(scene, device=device)
     b = phongref.render(scene, device=device, renormalize=False)
     assert np.abs(a - b).max() > 0.02
+
+
+@pytest.mark.parametrize("shininess", [1.0, 2.0, 7.0, 12.5, 64.0, 1024.0, 1500.0])
+def test05_integer_and_fractional_shininess_equal_the_model(shininess):
+    """Integer α ≤ 1024 is raised by repeated squaring, other α by exp2(α·log2 x): both equal
+    the closed form (float64) on a single triangle, with a highlight on it."""
+    camera = Camera(projection="perspective", eye=(0.2, 0.1, 3.0), target=(0, 0, 0), fov_y=45.0, width=W, height=H)
+    mat = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=shininess)
+    lights = (Light(kind="point", position=(0.2, 0.1, 3.0)),)  # a light at the eye: the highlight is in view
+    obj = SceneObject(mesh=triangle_mesh(P, N), normals="file", material=mat)
+    scene = make_scene(objects=(obj,), lights=lights, camera=camera, shading="phong", clamp=False,
+                       precision="double")
+    image = phongref.render(scene).astype(np.float64)
+    org, d = pixel_rays(camera)
+    X, b = hit_triangle(org, d)
+    inside = (b > 1e-3).all(-1)
+    expect = model((b @ P).reshape(-1, 3), (b @ N).reshape(-1, 3), eye=np.array(camera.eye), lights=lights,
+                   material=mat, specular="phong", viewer_dir=None).reshape(X.shape)
+    assert expect[inside].max() > 0.5  # the highlight is on the triangle
+    assert np.abs(image - expect)[inside].max() < 2e-6

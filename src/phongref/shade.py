@@ -93,11 +93,26 @@ def material_fields(T: Types, materials, index) -> MaterialFields:
     return MaterialFields(field("ambient"), field("diffuse"), field("specular"), field("shininess"))
 
 
+#: Integer shininess up to this is raised by repeated squaring (as ``dr.power`` does for an
+#: integer exponent): a handful of multiplications instead of exp2 and log2.
+SQUARING_MAX = 1024
+
+
 def _pow(T: Types, x, alpha):
-    """max(0, x)^α with x^0 = 1 and no NaN (α ≥ 0; exp2(α·log2 x) like GLSL's pow)."""
+    """max(0, x)^α with x^0 = 1 and no NaN (α ≥ 0; exp2(α·log2 x) like GLSL's pow, or repeated
+    squaring for one material's integer α ≤ :data:`SQUARING_MAX`)."""
     if isinstance(alpha, float):
         if alpha == 0.0:
             return T.Float(1.0)
+        if alpha.is_integer() and alpha <= SQUARING_MAX:
+            base, k, out = dr.maximum(x, 0.0), int(alpha), None
+            while k:
+                if k & 1:
+                    out = base if out is None else out * base
+                k >>= 1
+                if k:
+                    base = base * base
+            return dr.select(x > 0, out, 0.0)
         return dr.select(x > 0, dr.exp2(alpha * dr.log2(dr.select(x > 0, x, 1.0))), 0.0)
     powered = dr.select(x > 0, dr.exp2(alpha * dr.log2(dr.select(x > 0, x, 1.0))), 0.0)
     return dr.select(alpha == 0, 1.0, powered)
