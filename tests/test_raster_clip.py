@@ -8,7 +8,7 @@ import phongref
 from phongref import Camera, Light, Material, SceneObject
 from phongref.backend import types
 from phongref.meshes import Mesh
-from phongref.raster.clip import clip_near
+from phongref.raster.clip import cut_near
 
 from conftest import make_scene
 
@@ -40,25 +40,28 @@ def test01_floor_through_the_camera_plane():
 
 
 def test02_piece_weights_reproduce_clip_coordinates():
-    """Each cut vertex's weights over the original triangle reproduce its clip coordinates."""
+    """Each cut vertex's weights over the original triangle reproduce its clip coordinates, and
+    every piece vertex is on or inside the near plane (so w > 0 at the divide)."""
     T = types("llvm", "double")
     rng = np.random.default_rng(3)
-    n = 60
-    clip = [rng.normal(size=3 * n) for _ in range(3)] + [rng.normal(size=3 * n) * 0.5]
+    n = 200
+    C = np.stack([rng.normal(size=3 * n) for _ in range(3)] + [rng.normal(size=3 * n) * 0.5], -1)  # [3n, 4]
     faces = np.arange(3 * n).reshape(n, 3)
-    prims = clip_near(T, tuple(T.Float(c) for c in clip), tuple(T.UInt32(faces[:, k].astype(np.uint32)) for k in range(3)))
-    assert prims.weights is not None
-    tri = np.asarray(prims.tri)[prims.n_direct:]
-    C = np.stack(clip, -1)  # [3n, 4]
+    n_in = (C[faces, 2] + C[faces, 3] >= 0).sum(-1)
+    crossing = np.flatnonzero((n_in > 0) & (n_in < 3))
+    assert 50 < len(crossing) < n
+    cc = [tuple(T.Float(C[faces[crossing, v], c]) for c in range(4)) for v in range(3)]
+    ids = [T.UInt32(faces[crossing, v].astype(np.uint32)) for v in range(3)]
+    clip, weights, which = cut_near(T, cc, ids)
+    which = np.asarray(which)
+    # one piece per crossing triangle with one vertex inside, two with two inside
+    assert len(which) == len(crossing) + int(np.sum(n_in[crossing] == 2))
     for v in range(3):
-        w = np.stack([np.asarray(prims.weights[v][j]) for j in range(3)], -1)
-        expect = np.einsum("kj,kjc->kc", w, C[faces[tri]])
-        got = np.stack([np.asarray(prims.clip[v][c])[prims.n_direct:] for c in range(4)], -1)
+        w = np.stack([np.asarray(weights[v][j]) for j in range(3)], -1)
+        expect = np.einsum("kj,kjc->kc", w, C[faces[crossing[which]]])
+        got = np.stack([np.asarray(clip[v][c]) for c in range(4)], -1)
         assert np.allclose(got, expect, atol=1e-12)
-        # every output vertex is on or inside the near plane: z + w >= 0, so w > 0 after the divide
         assert np.all(got[:, 2] + got[:, 3] >= -1e-12)
-    direct = np.stack([np.asarray(prims.clip[0][c])[: prims.n_direct] for c in range(4)], -1)
-    assert np.all(direct[:, 2] + direct[:, 3] >= 0)
 
 
 def test03_camera_inside_a_sphere():

@@ -1,16 +1,21 @@
-"""Clipping against the near plane in homogeneous clip space.
+"""Primitive set-up: classify, clip against the near plane, project, cull, bound.
 
-A triangle wholly outside one frustum plane is dropped (a linear half-space in
-clip space, so this holds whatever the sign of w). A triangle crossing the near
-plane (z ≥ −w) is cut: one vertex inside gives one triangle, two inside give a
-quad split into two. No vertex with w ≤ 0 reaches the perspective divide.
+Every triangle is classified from its vertices' outcodes (:func:`~phongref.raster.vertex.to_window`):
+one wholly outside a frustum plane is dropped (a linear half-space in clip space, so this holds
+whatever the sign of w); one with all vertices inside the near plane (z ≥ −w) is *direct*; one
+crossing the near plane is cut (:func:`cut_near`): one vertex inside gives one triangle, two
+inside give a quad split into two. No vertex with w ≤ 0 reaches the perspective divide.
 
-Each output vertex carries its *weights* over the original triangle's three
-vertices, so later stages map barycentrics on a piece back to the original
-triangle and interpolate its attributes (as OpenGL does for clipped vertices).
-A point on a cut edge is computed from the edge's endpoints in a canonical order
-(lower vertex index first), so two triangles sharing that edge get bit-identical
-points and the coverage stays watertight.
+A direct triangle's window coordinates are its vertices' (divided once per vertex, not once per
+corner), and it is culled and bounded in the same kernel that classifies it, so only the
+primitives that may cover a pixel centre — front-facing (or any, with ``cull = "none"``), of
+non-zero area, with a non-empty pixel box — are ever written out (:class:`Prims`).
+
+Each piece of a cut triangle carries its vertices' *weights* over the original triangle's three
+vertices, so later stages map barycentrics on a piece back to the original triangle and
+interpolate its attributes (as OpenGL does for clipped vertices). A point on a cut edge is
+computed from the edge's endpoints in a canonical order (lower vertex index first), so two
+triangles sharing that edge get bit-identical points and the coverage stays watertight.
 """
 
 from __future__ import annotations
@@ -20,35 +25,124 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types, concat
+from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
-__all__ = ["Prims", "clip_near"]
+__all__ = ["Prims", "primitives", "cut_near", "pixel_box"]
 
 
 @dataclass
 class Prims:
-    """Triangles ready for rasterization.
+    """The primitives to rasterize, in window space, each list indexed by vertex (0, 1, 2).
 
-    Attributes
-    ----------
-    clip : list of 3 tuples (x, y, z, w) of Float, each [S]
-        Clip coordinates of each primitive's vertices.
-    tri : UInt32, [S]
-        The original triangle of each primitive.
-    n_direct : int
-        Primitives ``[0, n_direct)`` are original triangles; the rest are pieces of cut ones.
-    weights : list of 3 lists of 3 Float, each [S − n_direct], or None
-        ``weights[v][j]``: weight of original vertex j in piece vertex v.
-        Weights of each piece vertex over its original triangle's vertices 0, 1, 2.
+    ``x``, ``y``: window coordinates (pixels, row 0 at the top); ``z``: NDC depth in [−1, 1];
+    ``w``: clip w (for perspective-correct barycentrics); ``sign``: −1 or +1, the sign of the
+    screen-space area (−1 is counter-clockwise in NDC, i.e. front-facing); ``x0``, ``x1``,
+    ``y0``, ``y1`` (Int32): the inclusive box of pixel centres it may cover, inside the image.
+    ``tri``: the original triangle of each primitive. Primitives ``[0, n_direct)`` are whole
+    triangles, the rest pieces of cut ones, with ``weights[v][j]`` (each [count − n_direct]): the
+    weight of original vertex j in piece vertex v (None when nothing was cut). ``triangles``:
+    how many triangles were set up; ``pieces``: how many pieces the cut ones gave (before culling).
     """
 
-    clip: list
+    x: list
+    y: list
+    z: list
+    w: list
+    sign: object
+    x0: object
+    x1: object
+    y0: object
+    y1: object
     tri: object
     n_direct: int
     weights: list | None
+    width: int
+    height: int
+    triangles: int = 0
+    pieces: int = 0
 
     @property
     def count(self) -> int:
         return dr.width(self.tri)
+
+
+def pixel_box(T: Types, xs, ys, width: int, height: int, cull: str):
+    """Orientation and box of pixel centres of triangles with window coordinates ``xs``, ``ys``.
+
+    Returns (sign, keep, x0, x1, y0, y1): ``keep`` is false for a culled (``cull = "back"``:
+    clockwise in NDC), degenerate (zero-area) or empty-boxed triangle.
+    """
+    area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
+    sign = dr.select(area > 0, T.Float(1.0), dr.select(area < 0, T.Float(-1.0), T.Float(0.0)))
+    keep = sign < 0 if cull == "back" else sign != 0
+
+    def box(vals, size):
+        lo = dr.minimum(dr.minimum(vals[0], vals[1]), vals[2])
+        hi = dr.maximum(dr.maximum(vals[0], vals[1]), vals[2])
+        # clamp in float first: far off-screen vertices must not overflow the integer cast
+        lo = dr.clip(dr.ceil(lo - 0.5), -1.0, size + 1.0)
+        hi = dr.clip(dr.floor(hi - 0.5), -1.0, size + 1.0)
+        return dr.maximum(T.Int32(lo), 0), dr.minimum(T.Int32(hi), size - 1)
+
+    x0, x1 = box(xs, width)
+    y0, y1 = box(ys, height)
+    return sign, keep & (x1 >= x0) & (y1 >= y0), x0, x1, y0, y1
+
+
+def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Prims:
+    """Classify, cut, cull and bound the triangles ``faces`` (see the module docstring).
+
+    ``clip``: per-vertex clip coordinates (x, y, z, w); ``win``: the same vertices in window
+    space with their outcodes (:func:`~phongref.raster.vertex.to_window`).
+    """
+    W, H = win.width, win.height
+    codes = [dr.gather(T.UInt32, win.code, f) for f in faces]
+    reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
+    n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
+    is_direct = (n_in == 3) & ~reject
+    is_crossing = (n_in > 0) & (n_in < 3) & ~reject
+    # a non-direct triangle's window coordinates may be Inf or NaN: zero them (it is not kept)
+    xs = [dr.select(is_direct, dr.gather(T.Float, win.x, f), 0.0) for f in faces]
+    ys = [dr.select(is_direct, dr.gather(T.Float, win.y, f), 0.0) for f in faces]
+    _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
+    keep &= is_direct
+    dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
+    direct = dr.compress(keep)
+    crossing = dr.compress(is_crossing)
+    # the kept triangles' data straight from the per-vertex arrays (one gather of each vertex index)
+    ids = [dr.gather(T.UInt32, f, direct) for f in faces]
+    parts = [[[dr.gather(T.Float, a, i) for i in ids] for a in (win.x, win.y, win.z, win.w)]]
+    tris = [direct]
+    n_direct = dr.width(direct)
+    weights, pieces = None, 0
+    if dr.width(crossing) > 0:
+        cc = [tuple(dr.gather(T.Float, c, dr.gather(T.UInt32, f, crossing)) for c in clip) for f in faces]
+        ids_c = [dr.gather(T.UInt32, f, crossing) for f in faces]
+        piece_clip, piece_w, which = cut_near(T, cc, ids_c)
+        pieces = dr.width(which)
+        pw = [project(T, c, W, H, win.shift) for c in piece_clip]  # (x, y, z, w) per piece vertex
+        _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)
+        dr.eval(keep_p, *[v for p in pw for v in p], *[x for w in piece_w for x in w], which)
+        kept = dr.compress(keep_p)
+        if dr.width(kept) > 0:
+            g = lambda a: dr.gather(type(a), a, kept)  # noqa: E731
+            parts.append([[g(pw[v][k]) for v in range(3)] for k in range(4)])
+            weights = [[g(piece_w[v][j]) for j in range(3)] for v in range(3)]
+            tris.append(dr.gather(T.UInt32, crossing, g(which)))
+    if n_direct == 0 and len(parts) == 1:  # nothing may cover a pixel centre
+        e = [T.Float()] * 3
+        empty_i = T.Int32()
+        return Prims(x=e, y=e, z=e, w=e, sign=T.Float(), x0=empty_i, x1=empty_i, y0=empty_i, y1=empty_i,
+                     tri=T.UInt32(), n_direct=0, weights=None, width=W, height=H, triangles=dr.width(faces[0]),
+                     pieces=pieces)
+    if len(parts) == 1:
+        xs, ys, zs, ws = parts[0]
+    else:
+        xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
+    tri = concat(tris) if any(dr.width(t) for t in tris) else direct
+    sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
+    return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
+                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces)
 
 
 def _pick(idx, values):
@@ -83,81 +177,53 @@ def _cut(T: Types, ix, iy, sx, sy, cx, cy, dx, dy):
     return point, w
 
 
-def clip_near(T: Types, clip, faces) -> Prims:
-    """Cull and clip triangles; see the module docstring.
+def cut_near(T: Types, cc, ids):
+    """Cut triangles that cross the near plane into the pieces inside it.
 
     Parameters
     ----------
-    T : Types
-    clip : tuple of 4 Float, [n]
-        Per-vertex clip coordinates.
-    faces : tuple of 3 UInt32, [m]
-        Vertex indices of each triangle.
+    cc : list of 3 tuples (x, y, z, w) of Float, each [m]
+        Clip coordinates of each crossing triangle's vertices.
+    ids : list of 3 UInt32, [m]
+        Their global vertex ids (for the canonical order of cut edges).
 
     Returns
     -------
-    Prims
+    (clip, weights, which)
+        ``clip``: 3 tuples (x, y, z, w), one per piece vertex, each [p]; ``weights[v][j]``:
+        weight of the crossing triangle's vertex j in piece vertex v; ``which`` (UInt32 [p]):
+        the crossing triangle (index into ``cc``) each piece came from.
     """
-    cv = [tuple(dr.gather(T.Float, c, f) for c in clip) for f in faces]
-    d = [c[2] + c[3] for c in cv]
-    inside = [dk >= 0 for dk in d]
+    dc = [cc[k][2] + cc[k][3] for k in range(3)]
+    ins = [x >= 0 for x in dc]
+    nin = T.UInt32(ins[0]) + T.UInt32(ins[1]) + T.UInt32(ins[2])
+    one_in = nin == 1
+    # k: the vertex alone on its side (inside if one is inside, else the outside one)
+    odd = [ins[j] == one_in for j in range(3)]
+    k = dr.select(odd[0], T.UInt32(0), dr.select(odd[1], T.UInt32(1), T.UInt32(2)))
+    a = dr.select(k == 2, T.UInt32(0), k + 1)
+    b = dr.select(k == 0, T.UInt32(2), k - 1)
+    ck, ca, cb = _pick4(k, cc), _pick4(a, cc), _pick4(b, cc)
+    dk, da, db = _pick(k, dc), _pick(a, dc), _pick(b, dc)
+    ik, ia, ib = _pick(k, ids), _pick(a, ids), _pick(b, ids)
+    p_ka, w_ka = _cut(T, ik, ia, k, a, ck, ca, dk, da)
+    p_bk, w_bk = _cut(T, ib, ik, b, k, cb, ck, db, dk)
+    wk, wa, wb = _unit_weight(T, k), _unit_weight(T, a), _unit_weight(T, b)
 
-    def all_out(test):
-        return test(cv[0]) & test(cv[1]) & test(cv[2])
+    def sel4(mask, x, y):
+        return tuple(dr.select(mask, u, v) for u, v in zip(x, y))
 
-    reject = (all_out(lambda c: c[0] > c[3]) | all_out(lambda c: c[0] < -c[3])
-              | all_out(lambda c: c[1] > c[3]) | all_out(lambda c: c[1] < -c[3])
-              | all_out(lambda c: c[2] > c[3]))
-    n_in = T.UInt32(inside[0]) + T.UInt32(inside[1]) + T.UInt32(inside[2])
-    is_direct, is_crossing = (n_in == 3) & ~reject, (n_in > 0) & (n_in < 3) & ~reject
-    dr.eval(is_direct, is_crossing)  # both masks in one kernel
-    direct = dr.compress(is_direct)
-    crossing = dr.compress(is_crossing)
-
-    # the unclipped primitives' coordinates straight from the per-vertex arrays (one gather of each
-    # vertex index, not a gather of the per-face gathers: those would each be a kernel of their own)
-    direct_ids = [dr.gather(T.UInt32, f, direct) for f in faces]
-    clip_out = [tuple(dr.gather(T.Float, c, i) for c in clip) for i in direct_ids]
-    tri_out = [direct]
-    n_direct = dr.width(direct)
-    weights = None
-    if dr.width(crossing) > 0:
-        ids = [dr.gather(T.UInt32, f, crossing) for f in faces]
-        cc = [tuple(dr.gather(T.Float, c, crossing) for c in cv[k]) for k in range(3)]
-        dc = [cc[k][2] + cc[k][3] for k in range(3)]
-        ins = [x >= 0 for x in dc]
-        nin = T.UInt32(ins[0]) + T.UInt32(ins[1]) + T.UInt32(ins[2])
-        one_in = nin == 1
-        # k: the vertex alone on its side (inside if one is inside, else the outside one)
-        odd = [ins[j] == one_in for j in range(3)]
-        k = dr.select(odd[0], T.UInt32(0), dr.select(odd[1], T.UInt32(1), T.UInt32(2)))
-        a = dr.select(k == 2, T.UInt32(0), k + 1)
-        b = dr.select(k == 0, T.UInt32(2), k - 1)
-        ck, ca, cb = _pick4(k, cc), _pick4(a, cc), _pick4(b, cc)
-        dk, da, db = _pick(k, dc), _pick(a, dc), _pick(b, dc)
-        ik, ia, ib = _pick(k, ids), _pick(a, ids), _pick(b, ids)
-        p_ka, w_ka = _cut(T, ik, ia, k, a, ck, ca, dk, da)
-        p_bk, w_bk = _cut(T, ib, ik, b, k, cb, ck, db, dk)
-        wk, wa, wb = _unit_weight(T, k), _unit_weight(T, a), _unit_weight(T, b)
-
-        def sel4(mask, x, y):
-            return tuple(dr.select(mask, u, v) for u, v in zip(x, y))
-
-        # one inside: (k, I_ka, I_bk); two inside: (I_ka, a, b) and (I_ka, b, I_bk)
-        first = [
-            (sel4(one_in, ck, p_ka), dr.select(one_in, wk, w_ka)),
-            (sel4(one_in, p_ka, ca), dr.select(one_in, w_ka, wa)),
-            (sel4(one_in, p_bk, cb), dr.select(one_in, w_bk, wb)),
-        ]
-        quad = dr.compress(~one_in)
-        second = [(p_ka, w_ka), (cb, wb), (p_bk, w_bk)]
-        second = [(tuple(dr.gather(T.Float, c, quad) for c in p), [dr.gather(T.Float, w[j], quad) for j in range(3)])
-                  for p, w in second]
-        clip_out = [
-            tuple(concat([clip_out[v][i], first[v][0][i], second[v][0][i]]) for i in range(4))
-            for v in range(3)
-        ]
-        weights = [[concat([first[v][1][j], second[v][1][j]]) for j in range(3)] for v in range(3)]
-        tri_out += [crossing, dr.gather(T.UInt32, crossing, quad)]
-    tri = concat(tri_out) if any(dr.width(t) for t in tri_out) else direct
-    return Prims(clip=clip_out, tri=tri, n_direct=n_direct, weights=weights)
+    # one inside: (k, I_ka, I_bk); two inside: (I_ka, a, b) and (I_ka, b, I_bk)
+    first = [
+        (sel4(one_in, ck, p_ka), dr.select(one_in, wk, w_ka)),
+        (sel4(one_in, p_ka, ca), dr.select(one_in, w_ka, wa)),
+        (sel4(one_in, p_bk, cb), dr.select(one_in, w_bk, wb)),
+    ]
+    quad = dr.compress(~one_in)
+    second = [(p_ka, w_ka), (cb, wb), (p_bk, w_bk)]
+    second = [(tuple(dr.gather(T.Float, c, quad) for c in p), [dr.gather(T.Float, w[j], quad) for j in range(3)])
+              for p, w in second]
+    clip = [tuple(concat([first[v][0][i], second[v][0][i]]) for i in range(4)) for v in range(3)]
+    weights = [[concat([first[v][1][j], second[v][1][j]]) for j in range(3)] for v in range(3)]
+    which = concat([dr.arange(T.UInt32, dr.width(one_in)), quad])
+    return clip, weights, which

@@ -1,4 +1,4 @@
-"""Coverage: screen-space set-up, bounding-box spans and fragment candidates.
+"""Coverage: bounding-box spans and fragment candidates of the set-up primitives.
 
 Each primitive's screen bounding box (the pixel centres it may cover) becomes a
 span of candidate fragments; an exclusive prefix sum over the span sizes gives
@@ -29,32 +29,14 @@ import drjit as dr
 from ..backend import Types
 from .clip import Prims
 
-__all__ = ["Screen", "Spans", "to_screen", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
-
-
-@dataclass
-class Screen:
-    """Primitives in screen space (pixels, row 0 at the top), each list indexed by vertex.
-
-    ``x``, ``y``: window coordinates; ``z``: NDC depth in [−1, 1]; ``w``: clip w
-    (for perspective-correct barycentrics); ``sign``: +1 or −1, the sign of the
-    screen-space area (−1 is counter-clockwise in NDC, i.e. front-facing).
-    """
-
-    x: list
-    y: list
-    z: list
-    w: list
-    sign: object
-    width: int
-    height: int
+__all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
 
 
 @dataclass
 class Spans:
     """The primitives with a non-empty bounding box, in fragment order.
 
-    ``prim``: index into :class:`Screen`; ``x0``, ``y0``, ``bw``: the box's
+    ``prim``: index into :class:`~.clip.Prims`; ``x0``, ``y0``, ``bw``: the box's
     top-left pixel and width; ``offset``: exclusive prefix sum of the box sizes
     (UInt64); ``total``: the number of fragment candidates. ``x``, ``y``, ``z``,
     ``sign``: the screen data gathered in this order; ``w`` only for the
@@ -74,70 +56,20 @@ class Spans:
     w: list | None = None
 
 
-def to_screen(T: Types, prims: Prims, width: int, height: int, *, pixel_offset: float = 0.5) -> Screen:
-    """Perspective divide and viewport: pixel centres at (i + 0.5, j + 0.5), row 0 at the top.
-
-    ``pixel_offset = 0.0`` (``render.pixel_offset``) samples each pixel at its top-left corner
-    (i, j) instead: the window positions move by half a pixel, and every later stage still
-    samples at i + 0.5 (one place where the sample positions are formed).
-    """
-    xs, ys, zs, ws = [], [], [], []
-    shift = 0.5 - pixel_offset
+def spans(T: Types, prims: Prims, *, need_w: bool = False) -> Spans:
+    """The primitives' bounding boxes (set up, culled and bounded by :func:`~.clip.primitives`)
+    and their fragment offsets; boxes of several rows become row spans (:func:`_row_spans`)."""
     if prims.count == 0:
-        empty = T.Float()
-        return Screen([empty] * 3, [empty] * 3, [empty] * 3, [empty] * 3, empty, width, height)
-    for cx, cy, cz, cw in prims.clip:
-        inv_w = 1.0 / cw  # clipping guarantees w > 0
-        x, y = (cx * inv_w * 0.5 + 0.5) * width, (0.5 - cy * inv_w * 0.5) * height
-        xs.append(x + shift if shift else x)
-        ys.append(y + shift if shift else y)
-        zs.append(cz * inv_w)
-        ws.append(cw)
-    area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
-    sign = dr.select(area > 0, T.Float(1.0), dr.select(area < 0, T.Float(-1.0), T.Float(0.0)))
-    return Screen(xs, ys, zs, ws, sign, width, height)
-
-
-def spans(T: Types, screen: Screen, *, cull: str = "back", need_w: bool = False) -> Spans:
-    """Bounding boxes of the primitives that survive culling, and their fragment offsets.
-
-    ``cull="back"`` keeps front-facing primitives (counter-clockwise in NDC);
-    ``"none"`` keeps both; degenerate (zero screen area) ones are always dropped.
-    """
-    W, H = screen.width, screen.height
-    if dr.width(screen.sign) == 0:
         return _no_spans(T)
-    keep = screen.sign < 0 if cull == "back" else screen.sign != 0
-
-    def box(vals, size):
-        lo = dr.minimum(dr.minimum(vals[0], vals[1]), vals[2])
-        hi = dr.maximum(dr.maximum(vals[0], vals[1]), vals[2])
-        # clamp in float first: far off-screen vertices must not overflow the integer cast
-        lo = dr.clip(dr.ceil(lo - 0.5), -1.0, size + 1.0)
-        hi = dr.clip(dr.floor(hi - 0.5), -1.0, size + 1.0)
-        return dr.maximum(T.Int32(lo), 0), dr.minimum(T.Int32(hi), size - 1)
-
-    x0, x1 = box(screen.x, W)
-    y0, y1 = box(screen.y, H)
-    keep &= (x1 >= x0) & (y1 >= y0)
-    # one kernel for the screen data and the boxes (each is gathered from later, here or in the
-    # interpolation stage: a lazy source of a gather would be evaluated in a kernel of its own)
-    dr.eval(keep, x0, x1, y0, y1, screen.x, screen.y, screen.z, screen.w, screen.sign)
-    prim = dr.compress(keep)
-    if dr.width(prim) == 0:
-        return _no_spans(T)
-    gi = lambda a: dr.gather(type(a), a, prim)  # noqa: E731
-    x0, y0, x1, y1 = gi(x0), gi(y0), gi(x1), gi(y1)
-    bw = T.UInt32(x1 - x0 + 1)
-    count = T.UInt64(bw * T.UInt32(y1 - y0 + 1))
-    sp = Spans(
-        prim=prim, x0=T.UInt32(x0), y0=T.UInt32(y0), bw=bw, offset=None, total=0,
-        x=[gi(v) for v in screen.x], y=[gi(v) for v in screen.y], z=[gi(v) for v in screen.z],
-        sign=gi(screen.sign), w=[gi(v) for v in screen.w] if need_w else None,
-    )
-    # the fragment stage gathers all of these: evaluate them together, in one kernel
-    bh = T.UInt32(y1 - y0 + 1)
-    dr.eval(count, bh, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
+    bw = T.UInt32(prims.x1 - prims.x0 + 1)
+    bh = T.UInt32(prims.y1 - prims.y0 + 1)
+    count = T.UInt64(bw * bh)
+    sp = Spans(prim=dr.arange(T.UInt32, prims.count), x0=T.UInt32(prims.x0), y0=T.UInt32(prims.y0), bw=bw,
+               offset=None, total=0, x=prims.x, y=prims.y, z=prims.z, sign=prims.sign,
+               w=prims.w if need_w else None)
+    # one kernel for the screen data and the boxes: the fragment stage (and the interpolation
+    # stage) gather from them, and a lazy source of a gather is evaluated in a kernel of its own
+    dr.eval(count, bh, sp.prim, sp.x0, sp.y0, sp.bw, prims.x, prims.y, prims.z, prims.w, prims.sign)
     box_total = int(dr.sum(count)[0])
     rows = int(dr.sum(bh)[0])
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
@@ -254,7 +186,7 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     pixel : UInt32, [f1 − f0]
         Linear pixel index y · width + x.
     prim : UInt32
-        Index into :class:`Screen` / :class:`~phongref.raster.clip.Prims`.
+        Index into :class:`~phongref.raster.clip.Prims`.
     depth : Float
         ``standard``: NDC depth z/w ∈ [−1, 1], linear in screen space. ``linear``:
         eye-space depth w (the reciprocal of the screen-linear 1/w). ``reversed``:

@@ -16,7 +16,7 @@ import drjit as dr
 
 from ..backend import Types
 from .clip import Prims
-from .coverage import Screen, edge_functions
+from .coverage import edge_functions
 from .depth import EMPTY
 
 __all__ = ["Surface", "barycentrics"]
@@ -35,20 +35,20 @@ class Surface:
     bary: list
 
 
-def barycentrics(T: Types, prims: Prims, screen: Screen, vis, *, interpolation: str = "perspective") -> Surface:
+def barycentrics(T: Types, prims: Prims, vis, *, interpolation: str = "perspective") -> Surface:
     """Interpolation weights at every pixel with a visible primitive (see module docstring)."""
     pixel = dr.compress(vis != EMPTY)
     if dr.width(pixel) == 0:
         return Surface(pixel=pixel, tri=T.UInt32(), bary=[T.Float()] * 3)
     prim = dr.gather(T.UInt32, vis, pixel)
-    W = screen.width
+    W = prims.width
     py = pixel // W
     px = pixel - py * W
     g = lambda a: dr.gather(T.Float, a, prim)  # noqa: E731
-    xs, ys = [g(v) for v in screen.x], [g(v) for v in screen.y]
-    es, _ = edge_functions(xs, ys, g(screen.sign), T.Float(px) + 0.5, T.Float(py) + 0.5)
+    xs, ys = [g(v) for v in prims.x], [g(v) for v in prims.y]
+    es, _ = edge_functions(xs, ys, g(prims.sign), T.Float(px) + 0.5, T.Float(py) + 0.5)
     if interpolation == "perspective":
-        es = [e / g(w) for e, w in zip(es, screen.w)]
+        es = [e / g(w) for e, w in zip(es, prims.w)]
     total = es[0] + es[1] + es[2]
     total = dr.select(total != 0, total, 1.0)
     b = [e / total for e in es]

@@ -1,7 +1,7 @@
 """The rasterizer, stage by stage: scene → image.
 
-vertex (to clip space) → clip (near plane) → coverage (spans, edge functions)
-→ depth (visibility buffer) → interpolate (barycentrics) → shade → resolve
+vertex (to clip space and the window) → clip (primitive set-up: classify, cut at
+the near plane, cull, bound) → coverage (spans, edge functions) → depth (visibility buffer) → interpolate (barycentrics) → shade → resolve
 (background, clamp, SSAA box filter).
 """
 
@@ -16,11 +16,11 @@ from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..scene import Scene
 from ..shade import Lighting, shade_surface
-from .clip import clip_near
-from .coverage import fragments, spans, to_screen
+from .clip import primitives
+from .coverage import fragments, spans
 from .depth import DEFAULT_CHUNK, chunks, visibility
 from .interpolate import barycentrics
-from .vertex import to_clip
+from .vertex import to_clip, to_window
 
 __all__ = ["RasterRenderer", "rasterize", "coverage_counts", "box_filter", "resolve"]
 
@@ -44,20 +44,19 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     W, H = cam.width * k, cam.height * k
     view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
-    mark("vertex", clip)
-    prims = clip_near(T, clip, dg.faces)
-    mark("clip", prims.clip, prims.tri)
-    screen = to_screen(T, prims, W, H, pixel_offset=scene.render.pixel_offset)
+    win = to_window(T, clip, W, H, pixel_offset=scene.render.pixel_offset)
+    mark("vertex")
+    prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull)
+    mark("clip", prims.tri)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
-    sp = spans(T, screen, cull=scene.render.cull, need_w=depth_mode != "standard")
+    sp = spans(T, prims, need_w=depth_mode != "standard")
     mark("coverage", sp.offset)
     vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
     mark("depth", vis)
-    surface = barycentrics(T, prims, screen, vis, interpolation=scene.render.interpolation)
+    surface = barycentrics(T, prims, vis, interpolation=scene.render.interpolation)
     mark("interpolate", surface.pixel, surface.tri, surface.bary)
-    stats = {"triangles": dr.width(dg.faces[0]), "primitives": prims.count,
-             "clipped_pieces": prims.count - prims.n_direct, "fragments": sp.total,
-             "covered": dr.width(surface.pixel)}
+    stats = {"triangles": prims.triangles, "primitives": prims.count,
+             "clipped_pieces": prims.pieces, "fragments": sp.total, "covered": dr.width(surface.pixel)}
     return surface, stats
 
 
@@ -210,8 +209,7 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     cam = scene.camera
     W, H = cam.width, cam.height
     clip = to_clip(T, dg.vertices, projection_matrix(cam) @ view_matrix(cam))
-    screen = to_screen(T, clip_near(T, clip, dg.faces), W, H)
-    sp = spans(T, screen, cull="none")
+    sp = spans(T, primitives(T, clip, to_window(T, clip, W, H), dg.faces, cull="none"))
     front, back = dr.zeros(T.UInt32, W * H), dr.zeros(T.UInt32, W * H)
     for f0, f1 in chunks(sp.total, DEFAULT_CHUNK):
         pix, _, _, active, sign = fragments(T, sp, W, f0, f1)

@@ -1,13 +1,20 @@
-"""Vertex stage: world positions to homogeneous clip space."""
+"""Vertex stage: world positions to homogeneous clip space, and clip space to the window."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import drjit as dr
 import numpy as np
 
 from ..backend import Types, uniforms
 
-__all__ = ["to_clip"]
+__all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR"]
+
+#: Outcode bits of a vertex beyond the right, left, top, bottom and far frustum planes.
+OUTSIDE = 0b11111
+#: Outcode bit of a vertex on the inner side of the near plane (z ≥ −w).
+INSIDE_NEAR = 0b100000
 
 
 def to_clip(T: Types, vertices, view_proj: np.ndarray):
@@ -25,10 +32,51 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
         Clip coordinates (x, y, z, w), OpenGL convention.
     """
     # the matrix as opaque scalars: the kernel's code is the same for every camera (no recompile
-    # when the camera moves), and the four outputs are evaluated together, in one kernel
+    # when the camera moves)
     flat = uniforms(T, view_proj.astype(np.float64), dr.width(vertices.x))
     M = [flat[4 * r:4 * r + 4] for r in range(4)]
     x, y, z = vertices.x, vertices.y, vertices.z
-    clip = tuple(dr.fma(x, M[r][0], dr.fma(y, M[r][1], dr.fma(z, M[r][2], M[r][3]))) for r in range(4))
-    dr.eval(clip)
-    return clip
+    return tuple(dr.fma(x, M[r][0], dr.fma(y, M[r][1], dr.fma(z, M[r][2], M[r][3]))) for r in range(4))
+
+
+@dataclass
+class Window:
+    """Vertices in window space: ``x``, ``y`` pixels (row 0 at the top), ``z`` NDC depth, ``w``
+    clip w, ``code`` the outcode (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Meaningful only for
+    vertices inside the near plane (the others are never divided by: see :mod:`.clip`)."""
+
+    x: object
+    y: object
+    z: object
+    w: object
+    code: object
+    width: int
+    height: int
+    shift: float
+
+
+def project(T: Types, clip, width: int, height: int, shift: float = 0.0):
+    """Perspective divide and viewport of clip coordinates (x, y, z, w) → (x, y, z, w) in the window:
+    pixel centres at (i + 0.5, j + 0.5), row 0 at the top, moved by ``shift`` pixels."""
+    cx, cy, cz, cw = clip
+    inv_w = 1.0 / cw
+    x, y = (cx * inv_w * 0.5 + 0.5) * width, (0.5 - cy * inv_w * 0.5) * height
+    return (x + shift if shift else x), (y + shift if shift else y), cz * inv_w, cw
+
+
+def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 0.5) -> Window:
+    """Every vertex's window coordinates and outcode, evaluated with its clip coordinates in one kernel.
+
+    ``pixel_offset = 0.0`` (``render.pixel_offset``) samples each pixel at its top-left corner
+    (i, j) instead: the window positions move by half a pixel, and every later stage still
+    samples at i + 0.5 (one place where the sample positions are formed).
+    """
+    shift = 0.5 - pixel_offset
+    cx, cy, cz, cw = clip
+    x, y, z, w = project(T, clip, width, height, shift)
+    bits = [(cx > cw, 1), (cx < -cw, 2), (cy > cw, 4), (cy < -cw, 8), (cz > cw, 16), (cz + cw >= 0, INSIDE_NEAR)]
+    code = T.UInt32(0)
+    for test, bit in bits:
+        code |= dr.select(test, T.UInt32(bit), T.UInt32(0))
+    dr.eval(*clip, x, y, z, code)
+    return Window(x, y, z, w, code, width, height, shift)
