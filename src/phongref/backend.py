@@ -13,7 +13,7 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "DEVICES"]
+__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -81,22 +81,21 @@ def concat(parts):
     return parts[0] if len(parts) == 1 else dr.concat(parts)
 
 
-def uniforms(T: Types, values, width: int) -> list:
-    """Per-frame constants that do not enter the kernel's code: each a ``T.Float`` of ``width``
-    lanes gathered in the kernel from one uploaded table, so a kernel reading them is the same
-    kernel whatever their values — a new camera, light or material compiles nothing (like
-    ``dr.opaque``, without a separate upload or launch per value)."""
+def uniforms(T: Types, values) -> list:
+    """Per-frame constants that do not enter the kernel's code: each an opaque one-lane ``T.Float``
+    (``dr.opaque``), which a kernel reads once and broadcasts, so a kernel reading them is the same
+    kernel whatever their values — a new camera, light or material compiles nothing. (A gather
+    from a table per lane would do the same at the price of a gather per lane and value: 15 of
+    them were a quarter of the Phong kernel's time.)"""
     import drjit as dr
     import numpy as np
 
-    values = np.asarray(values, dtype=np.float64 if T.double else np.float32).ravel()
-    table = T.Float(values)
-    return [dr.gather(T.Float, table, dr.full(T.UInt32, i, max(int(width), 1))) for i in range(len(values))]
+    return [dr.opaque(T.Float, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
 
 
-def uniform3(T: Types, v, width: int):
-    """A 3-vector of :func:`uniforms` (``T.Array3`` of ``width`` lanes)."""
-    return T.Array3(*uniforms(T, v, width))
+def uniform3(T: Types, v):
+    """A 3-vector of :func:`uniforms` (a one-lane ``T.Array3``)."""
+    return T.Array3(*uniforms(T, v))
 
 
 def device_array(cls, values):
@@ -115,3 +114,15 @@ def device_array(cls, values):
     out = buf[start:start + values.nbytes].view(values.dtype)
     out[...] = values.ravel()
     return cls(out)
+
+
+def fill(T: Types, cls, value, n: int):
+    """A buffer of ``n`` copies of ``value`` (``cls`` a flat array type), written by a parallel kernel.
+
+    Dr.Jit materializes ``dr.full`` with a memset on one thread (an 8 MB visibility buffer:
+    0.7 ms against 0.24 ms for this kernel on two cores); the value is opaque, so the kernel is
+    the same for every value.
+    """
+    import drjit as dr
+
+    return dr.select(dr.arange(T.UInt32, n) < dr.opaque(T.UInt32, n), dr.opaque(cls, value), cls(0))

@@ -44,7 +44,8 @@ def vec3(T: Types, v):
 def normalize_safe(T: Types, v):
     """v / ‖v‖, and the zero vector (not NaN) where ‖v‖ = 0."""
     n2 = dr.dot(v, v)
-    return dr.select(n2 > 0, v / dr.sqrt(dr.select(n2 > 0, n2, 1.0)), T.Array3(0.0))
+    inv = 1.0 / dr.sqrt(dr.select(n2 > 0, n2, 1.0))  # one division, three products
+    return dr.select(n2 > 0, v * inv, T.Array3(0.0))
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
     # the frame's lights and viewer as uniforms (values outside the kernel's code: a moved camera
     # or light compiles nothing); a surface-free ambient-only colour stays a literal
     width = dr.width(p) if p is not None else (dr.width(n) if n is not None else 0)
-    const = (lambda v: uniform3(T, v, width)) if width else (lambda v: vec3(T, v))  # noqa: E731
+    const = (lambda v: uniform3(T, v)) if width else (lambda v: vec3(T, v))  # noqa: E731
     colour = T.Array3(0.0)
     rec = None
     if terms is not None:

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import drjit as dr
 
-from ..backend import Types
+from ..backend import Types, fill
 from .coverage import Spans, fragments
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK"]
@@ -54,24 +54,42 @@ def _key_bits(T: Types, depth, mode: str):
     return dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
 
 
-def scatter_min(T: Types, target, value, index, active) -> None:
+def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
     """``target[index] = min(target[index], value)`` for the active lanes, deterministically and
     without atomic operations (see the module docstring); ``target`` and ``value`` are UInt64 or
-    UInt32, ``index`` UInt32 within ``target``.
+    UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of ``target`` is still the
+    largest value (the first writes need not read it).
+
+    Returns
+    -------
+    (lanes, value)
+        The active lanes whose value is now their entry's (UInt32: one per entry written, when no
+        two active lanes carry the same value to one entry), and ``value`` evaluated (the largest
+        value on inactive lanes) to gather from.
     """
     kind = type(value)
-    value = dr.select(active, value, kind(_MAX[kind is T.UInt64]))  # an inactive lane never loses
-    # write only below what is there (a plain write could undo an earlier call's smaller value);
-    # every later write is below the value its lane lost to, so the minimum is kept
-    dr.scatter(target, value, index, active=value < dr.gather(kind, target, index))
+    top = kind(_MAX[kind is T.UInt64])
+    value = dr.select(active, value, top)  # an inactive lane never loses
+    # else write only below what is there (a plain write could undo an earlier call's smaller
+    # value); every later write is below the value its lane lost to, so the minimum is kept
+    dr.scatter(target, value, index, active=active if fresh else value < dr.gather(kind, target, index))
     dr.eval(target, value, index)  # one kernel: the values, their scatter, and the values kept to check
+    lanes = dr.arange(T.UInt32, dr.width(value))
     while True:
-        lost = dr.compress(value < dr.gather(kind, target, index))
-        if dr.width(lost) == 0:
-            return
-        value, index = dr.gather(kind, value, lost), dr.gather(T.UInt32, index, lost)
-        dr.scatter(target, value, index)
-        dr.eval(target, value, index)
+        now = dr.gather(kind, target, index)
+        lost, won = value < now, (value == now) & (value != top)
+        dr.eval(lost, won)  # one kernel checks every lane
+        losers = dr.compress(lost)
+        if dr.width(losers) == 0:
+            return dr.compress(won), value
+        sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
+        while dr.width(losers) > 0:  # the losers again, until none is left
+            dr.scatter(target, sub_value, sub_index)
+            dr.eval(target)
+            again = dr.compress(sub_value < dr.gather(kind, target, sub_index))
+            sub_value, sub_index = dr.gather(kind, sub_value, again), dr.gather(T.UInt32, sub_index, again)
+            dr.eval(sub_value, sub_index)
+            losers = again
 
 
 _MAX = {True: 0xFFFFFFFFFFFFFFFF, False: 0xFFFFFFFF}
@@ -79,32 +97,35 @@ _MAX = {True: 0xFFFFFFFFFFFFFFFF, False: 0xFFFFFFFF}
 
 def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK,
                depth_mode: str = "standard"):
-    """The nearest primitive per pixel.
+    """The nearest primitive at every covered sample.
 
     Returns
     -------
-    UInt32, [n_pixels]
-        Primitive id per pixel, :data:`EMPTY` where nothing is visible.
+    (pixel, prim) : UInt32 [K], UInt32 [K]
+        The covered samples (linear index y · width + x, each once, in no particular order) and
+        the primitive seen there.
     """
     if sp.total == 0:
-        return dr.full(T.UInt32, EMPTY, n_pixels)
+        return T.UInt32(), T.UInt32()
     if not T.double:
-        vis = dr.full(T.UInt64, _MAX[True], n_pixels)
+        key = fill(T, T.UInt64, _MAX[True], n_pixels)
         for f0, f1 in chunks(sp.total, chunk):
             pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
             bits = _key_bits(T, depth, depth_mode)
-            scatter_min(T, vis, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active)
-        vis = dr.select(vis == _MAX[True], T.UInt32(EMPTY), T.UInt32(vis & 0xFFFFFFFF))
-        dr.eval(vis)  # compressed and gathered from next: one kernel, not one per use
-        return vis
-    nearest = dr.full(T.UInt64, _MAX[True], n_pixels)
+            won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0)
+        if sp.total <= chunk:  # one pass: its winning fragments are the covered samples (no compress of the frame)
+            return dr.gather(T.UInt32, pix, won), T.UInt32(dr.gather(T.UInt64, value, won) & 0xFFFFFFFF)
+        pixel = dr.compress(key != _MAX[True])
+        return pixel, T.UInt32(dr.gather(T.UInt64, key, pixel) & 0xFFFFFFFF)
+    nearest = fill(T, T.UInt64, _MAX[True], n_pixels)
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
-        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active)
-    vis = dr.full(T.UInt32, EMPTY, n_pixels)
+        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0)
+    vis = fill(T, T.UInt32, EMPTY, n_pixels)
     for f0, f1 in chunks(sp.total, chunk):
         pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
-        scatter_min(T, vis, prim, pix, active)
-    return vis
+        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0)
+    pixel = dr.compress(vis != EMPTY)
+    return pixel, dr.gather(T.UInt32, vis, pixel)

@@ -17,7 +17,6 @@ import drjit as dr
 from ..backend import Types
 from .clip import Prims
 from .coverage import edge_functions
-from .depth import EMPTY
 
 __all__ = ["Surface", "barycentrics"]
 
@@ -35,12 +34,11 @@ class Surface:
     bary: list
 
 
-def barycentrics(T: Types, prims: Prims, vis, *, interpolation: str = "perspective") -> Surface:
-    """Interpolation weights at every pixel with a visible primitive (see module docstring)."""
-    pixel = dr.compress(vis != EMPTY)
+def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective") -> Surface:
+    """Interpolation weights at the covered samples ``pixel`` where primitives ``prim`` are seen
+    (:func:`~phongref.raster.depth.visibility`; see the module docstring)."""
     if dr.width(pixel) == 0:
         return Surface(pixel=pixel, tri=T.UInt32(), bary=[T.Float()] * 3)
-    prim = dr.gather(T.UInt32, vis, pixel)
     W = prims.width
     py = pixel // W
     px = pixel - py * W
@@ -50,8 +48,8 @@ def barycentrics(T: Types, prims: Prims, vis, *, interpolation: str = "perspecti
     if interpolation == "perspective":
         es = [e / g(w) for e, w in zip(es, prims.w)]
     total = es[0] + es[1] + es[2]
-    total = dr.select(total != 0, total, 1.0)
-    b = [e / total for e in es]
+    inv = 1.0 / dr.select(total != 0, total, 1.0)
+    b = [e * inv for e in es]
     if prims.weights is not None:
         clipped = prim >= prims.n_direct
         k = prim - prims.n_direct

@@ -10,7 +10,7 @@ from __future__ import annotations
 import drjit as dr
 import numpy as np
 
-from ..backend import Types, default_device, types, uniforms
+from ..backend import Types, default_device, fill, types, uniforms
 from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
@@ -51,9 +51,9 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, prims, need_w=depth_mode != "standard")
     mark("coverage", sp.offset)
-    vis = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
-    mark("depth", vis)
-    surface = barycentrics(T, prims, vis, interpolation=scene.render.interpolation)
+    pixel, prim = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
+    mark("depth", pixel, prim)
+    surface = barycentrics(T, prims, pixel, prim, interpolation=scene.render.interpolation)
     mark("interpolate", surface.pixel, surface.tri, surface.bary)
     stats = {"triangles": prims.triangles, "primitives": prims.count,
              "clipped_pieces": prims.pieces, "fragments": sp.total, "covered": dr.width(surface.pixel)}
@@ -95,9 +95,9 @@ def resolve(T: Types, scene: Scene, pixel, colour):
     if r.clamp:
         bg = np.clip(bg, 0.0, 1.0)
     if bg[0] == bg[1] == bg[2]:
-        out = dr.full(T.Float32, float(bg[0]), 3 * n)
+        out = fill(T, T.Float32, float(bg[0]), 3 * n)
     else:  # the three values as opaque uniforms: a new background compiles nothing
-        b = uniforms(T, bg, 1)
+        b = uniforms(T, bg)
         ch = dr.arange(T.UInt32, 3 * n) % 3
         out = T.Float32(dr.select(ch == 0, b[0], dr.select(ch == 1, b[1], b[2])))
     if colour is not None:

@@ -33,7 +33,7 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
     """
     # the matrix as opaque scalars: the kernel's code is the same for every camera (no recompile
     # when the camera moves)
-    flat = uniforms(T, view_proj.astype(np.float64), dr.width(vertices.x))
+    flat = uniforms(T, view_proj)
     M = [flat[4 * r:4 * r + 4] for r in range(4)]
     x, y, z = vertices.x, vertices.y, vertices.z
     return tuple(dr.fma(x, M[r][0], dr.fma(y, M[r][1], dr.fma(z, M[r][2], M[r][3]))) for r in range(4))
