@@ -29,11 +29,13 @@ def _no_mark(stage: str, *outputs) -> None:
     pass
 
 
-def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark):
+def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark,
+              view_proj: np.ndarray | None = None):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
 
     ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
     evaluates them there and books the kernels since the last mark to that stage).
+    ``view_proj``: the camera's view-projection matrix, if the caller has it already.
 
     Returns
     -------
@@ -42,7 +44,8 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     """
     cam, k = scene.camera, scene.render.ssaa
     W, H = cam.width * k, cam.height * k
-    view_proj = projection_matrix(cam) @ view_matrix(cam)
+    if view_proj is None:
+        view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
     win = to_window(T, clip, W, H, pixel_offset=scene.render.pixel_offset)
     mark("vertex")
@@ -127,6 +130,7 @@ class RasterRenderer(Renderer):
         super().__init__(scene, device=device, backend=backend)
         self.chunk = chunk
         self._geometry: dict = {}
+        self._last_plan = None
         self._device_geometry(scene, requirements(scene), frame_origin(scene))
 
     def _device_geometry(self, scene: Scene, needs, origin) -> DeviceGeometry:
@@ -143,13 +147,25 @@ class RasterRenderer(Renderer):
         self._geometry[key] = got
         return got[1].with_materials(scene_materials(scene))
 
+    def _plan(self, scene: Scene):
+        """What a frame of ``scene`` needs besides the geometry: (needs, origin, the scene relative
+        to that origin, its view-projection matrix). Kept for the last scene rendered, so a loop
+        that renders one scene again pays for none of it (a new scene object is planned anew)."""
+        last = self._last_plan
+        if last is not None and last[0] is scene:
+            return last[1]
+        needs, origin = requirements(scene), frame_origin(scene)
+        rel = relative_to(scene, origin)
+        plan = (needs, origin, rel, projection_matrix(rel.camera) @ view_matrix(rel.camera))
+        self._last_plan = (scene, plan)
+        return plan
+
     def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
-        needs = requirements(scene)
-        origin = frame_origin(scene)
+        needs, origin, rel, view_proj = self._plan(scene)
         dg = self._device_geometry(scene, needs, origin)
-        scene = relative_to(scene, origin)
-        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark)
+        scene = rel
+        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj)
         colour = None
         if stats["covered"]:
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
