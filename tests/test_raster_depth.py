@@ -100,3 +100,16 @@ def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
         assert np.array_equal(np.asarray(target), want)
     assert (want < top).sum() > 50
 
+
+
+def test06_compact_equals_the_true_lanes(device):
+    """backend.compact (prefix sum and scatter) gives the true lanes in increasing order, as
+    dr.compress would, for empty, all-false, all-true and random masks."""
+    from phongref.backend import compact, types
+
+    T = types(device)
+    rng = np.random.default_rng(6)
+    for mask in (np.zeros(0, bool), np.zeros(77, bool), np.ones(1000, bool), rng.random(5000) < 0.3,
+                 rng.random(300_001) < 0.9):
+        got = np.asarray(compact(T, T.Bool(mask)))
+        assert np.array_equal(got, np.flatnonzero(mask))

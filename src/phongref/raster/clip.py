@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, concat
+from ..backend import Types, compact, concat
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
 __all__ = ["Prims", "primitives", "cut_near", "pixel_box"]
@@ -96,19 +96,27 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     space with their outcodes (:func:`~phongref.raster.vertex.to_window`).
     """
     W, H = win.width, win.height
+    # a triangle can cross the near plane only if a vertex is behind it (one reduction says)
+    may_cross = not dr.all((win.code & INSIDE_NEAR) != 0)
     codes = [dr.gather(T.UInt32, win.code, f) for f in faces]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
-    n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
-    is_direct = (n_in == 3) & ~reject
-    is_crossing = (n_in > 0) & (n_in < 3) & ~reject
+    if may_cross:
+        n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
+        is_direct = (n_in == 3) & ~reject
+        is_crossing = (n_in > 0) & (n_in < 3) & ~reject
+    else:
+        is_direct = ~reject
     # a non-direct triangle's window coordinates may be Inf or NaN: zero them (it is not kept)
     xs = [dr.select(is_direct, dr.gather(T.Float, win.x, f), 0.0) for f in faces]
     ys = [dr.select(is_direct, dr.gather(T.Float, win.y, f), 0.0) for f in faces]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
-    dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
-    direct = dr.compress(keep)
-    crossing = dr.compress(is_crossing)
+    if may_cross:
+        dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
+        crossing = compact(T, is_crossing)
+    else:
+        crossing = T.UInt32()
+    direct = compact(T, keep)
     # the kept triangles' data straight from the per-vertex arrays (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
     parts = [[[dr.gather(T.Float, a, i) for i in ids] for a in (win.x, win.y, win.z, win.w)]]
@@ -123,7 +131,7 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
         pw = [project(T, c, W, H, win.shift) for c in piece_clip]  # (x, y, z, w) per piece vertex
         _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)
         dr.eval(keep_p, *[v for p in pw for v in p], *[x for w in piece_w for x in w], which)
-        kept = dr.compress(keep_p)
+        kept = compact(T, keep_p)
         if dr.width(kept) > 0:
             g = lambda a: dr.gather(type(a), a, kept)  # noqa: E731
             parts.append([[g(pw[v][k]) for v in range(3)] for k in range(4)])
@@ -219,7 +227,7 @@ def cut_near(T: Types, cc, ids):
         (sel4(one_in, p_ka, ca), dr.select(one_in, w_ka, wa)),
         (sel4(one_in, p_bk, cb), dr.select(one_in, w_bk, wb)),
     ]
-    quad = dr.compress(~one_in)
+    quad = compact(T, ~one_in)
     second = [(p_ka, w_ka), (cb, wb), (p_bk, w_bk)]
     second = [(tuple(dr.gather(T.Float, c, quad) for c in p), [dr.gather(T.Float, w[j], quad) for j in range(3)])
               for p, w in second]

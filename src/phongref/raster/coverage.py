@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types
+from ..backend import Types, compact
 from .clip import Prims
 
 __all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
@@ -124,7 +124,7 @@ def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
     x1 = dr.select(crossed, dr.minimum(T.Int32(hi), bx1), bx1)
     keep = x1 >= x0
     dr.eval(keep, x0, x1, y, j)
-    live = dr.compress(keep)
+    live = compact(T, keep)
     if dr.width(live) == 0:
         return _no_spans(T)
     jr = dr.gather(T.UInt32, j, live)

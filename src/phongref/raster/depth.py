@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import drjit as dr
 
-from ..backend import Types, fill
+from ..backend import Types, compact, fill
 from .coverage import Spans, fragments
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK"]
@@ -79,14 +79,14 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
         now = dr.gather(kind, target, index)
         lost, won = value < now, (value == now) & (value != top)
         dr.eval(lost, won)  # one kernel checks every lane
-        losers = dr.compress(lost)
-        if dr.width(losers) == 0:
-            return dr.compress(won), value
+        if not dr.any(lost):
+            return compact(T, won), value
+        losers = compact(T, lost)
         sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
         while dr.width(losers) > 0:  # the losers again, until none is left
             dr.scatter(target, sub_value, sub_index)
             dr.eval(target)
-            again = dr.compress(sub_value < dr.gather(kind, target, sub_index))
+            again = compact(T, sub_value < dr.gather(kind, target, sub_index))
             sub_value, sub_index = dr.gather(kind, sub_value, again), dr.gather(T.UInt32, sub_index, again)
             dr.eval(sub_value, sub_index)
             losers = again
@@ -115,7 +115,7 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
             won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0)
         if sp.total <= chunk:  # one pass: its winning fragments are the covered samples (no compress of the frame)
             return dr.gather(T.UInt32, pix, won), T.UInt32(dr.gather(T.UInt64, value, won) & 0xFFFFFFFF)
-        pixel = dr.compress(key != _MAX[True])
+        pixel = compact(T, key != _MAX[True])
         return pixel, T.UInt32(dr.gather(T.UInt64, key, pixel) & 0xFFFFFFFF)
     nearest = fill(T, T.UInt64, _MAX[True], n_pixels)
     for f0, f1 in chunks(sp.total, chunk):
@@ -127,5 +127,5 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
         scatter_min(T, vis, prim, pix, active, fresh=f0 == 0)
-    pixel = dr.compress(vis != EMPTY)
+    pixel = compact(T, vis != EMPTY)
     return pixel, dr.gather(T.UInt32, vis, pixel)
