@@ -84,8 +84,10 @@ class CellResult:
     ``prepared_ms``: warm frame of ``phongref.prepare(scene).render()``; ``public_ms``: warm
     repeated ``phongref.render(scene)``; ``lean_ms``: the lean anchors (benchmarks/lean_anchors.py),
     ``lean_ssim`` their SSIM against the raster frame; ``reference_ms``: phongref's own reference
-    backends; ``kernels_per_frame`` and ``kernel_ms`` from Dr.Jit's kernel history of one
-    unprofiled frame; ``stage_ms`` / ``stage_kernels`` from one frame profiled per stage.
+    backends; ``kernels_per_frame`` (compute launches: compiled kernels, reductions, prefix sums),
+    ``transfers_per_frame`` (memsets and copies: mostly the one-value uploads of the frame's opaque
+    constants) and ``kernel_ms`` from Dr.Jit's kernel history of one unprofiled frame;
+    ``stage_ms`` / ``stage_kernels`` from one frame profiled per stage.
     """
 
     triangles: int
@@ -98,6 +100,7 @@ class CellResult:
     lean_ssim: dict = field(default_factory=dict)
     reference_ms: dict = field(default_factory=dict)
     kernels_per_frame: int = 0
+    transfers_per_frame: int = 0
     kernel_ms: float = math.nan
     compiled_in_warm_frame: int = 0
     stage_ms: dict = field(default_factory=dict)
@@ -198,7 +201,9 @@ def grid_cell(spec: tuple) -> CellResult:
         for anchor in anchors.values():
             anchor.close()
     history = kernel_history(renderer.render)
-    cell.kernels_per_frame = len(history)
+    transfer = (dr.KernelType.Memset, dr.KernelType.Memcpy)
+    cell.kernels_per_frame = sum(1 for k in history if k["type"] not in transfer)
+    cell.transfers_per_frame = len(history) - cell.kernels_per_frame
     cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
     cell.compiled_in_warm_frame = sum(1 for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
     stages = renderer.profile()

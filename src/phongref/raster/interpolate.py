@@ -1,7 +1,7 @@
 """Barycentric interpolation at the visible pixels.
 
 For each covered pixel the visible primitive's edge functions are evaluated at
-the pixel centre again, giving screen-space weights λ. Perspective-correct
+the pixel centre again (in its own vertex order), giving screen-space weights λ. Perspective-correct
 weights are b_i = (λ_i / w_i) / Σ_j (λ_j / w_j) (attributes are linear in world
 space, so linear in screen space only after division by w); ``affine`` keeps
 b = λ (GLSL's ``noperspective``). For a piece of a clipped triangle the weights
@@ -16,7 +16,6 @@ import drjit as dr
 
 from ..backend import Types
 from .clip import Prims
-from .coverage import edge_functions
 
 __all__ = ["Surface", "barycentrics"]
 
@@ -44,7 +43,13 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     px = pixel - py * W
     g = lambda a: dr.gather(T.Float, a, prim)  # noqa: E731
     xs, ys = [g(v) for v in prims.x], [g(v) for v in prims.y]
-    es, _ = edge_functions(xs, ys, g(prims.sign), T.Float(px) + 0.5, T.Float(py) + 0.5)
+    X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
+    # each edge function in the primitive's own vertex order: the coverage test's canonical
+    # order (watertightness) and orientation (the sign cancels in the normalization) are not needed
+    es = []
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        es.append((xs[b] - xs[a]) * (Y - ys[a]) - (ys[b] - ys[a]) * (X - xs[a]))
     if interpolation == "perspective":
         es = [e / g(w) for e, w in zip(es, prims.w)]
     total = es[0] + es[1] + es[2]
