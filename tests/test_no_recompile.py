@@ -114,3 +114,22 @@ def test03_a_camera_orbit_with_moving_lights_compiles_nothing_after_its_first_fr
         assert np.array_equal(images[-1], phongref.render(scene.changed(camera=cam, lights=lights), shading=shading))
     assert all(not np.array_equal(images[0], im) for im in images[1:])
     renderer.close()
+
+
+@pytest.mark.parametrize("shading", list(SHADING_MODES))
+def test04_a_new_material_colour_compiles_nothing(scenes, shading):
+    """One material's colours are uniforms too: frames with new ambient, diffuse and specular
+    colours (one shininess: α is code) are cache hits after the first, and each equals a fresh
+    render of its scene."""
+    scene = scenes["one-mesh"]
+    renderer = phongref.prepare(scene)
+    images = []
+    for i in range(3):
+        m = Material(ambient=(0.1 * i, 0.05, 0.02), diffuse=(0.8 - 0.2 * i, 0.3, 0.2 + 0.1 * i),
+                     specular=(0.5, 0.4 + 0.1 * i, 0.3), shininess=24.0)
+        history = kernel_history(lambda: images.append(renderer.render(materials=(m,), shading=shading)))
+        if i > 0:
+            assert not _misses(history), (i, len(_misses(history)))
+        assert np.array_equal(images[-1], phongref.render(scene.changed(materials=(m,)), shading=shading))
+    assert all(not np.array_equal(images[0], im) for im in images[1:])
+    renderer.close()

@@ -70,19 +70,22 @@ class Lighting:
 
 @dataclass
 class MaterialFields:
-    """Ra, Rd, Rs (Array3) and α (a Python float for one material, else a Float) per lane."""
+    """Ra, Rd, Rs (Array3) and α (a Python float for one material, else a Float) per lane;
+    ``one``: the material itself when there is one (its colours then reach the kernel as
+    uniforms, products with the lights' taken on the host: a colour change compiles nothing)."""
 
     ambient: object
     diffuse: object
     specular: object
     shininess: object
+    one: object = None
 
 
 def material_fields(T: Types, materials, index) -> MaterialFields:
     """Material coefficients: literals for one material (``index`` None), gathered per lane by ``index``."""
     if index is None:
         m = materials[0]
-        return MaterialFields(vec3(T, m.ambient), vec3(T, m.diffuse), vec3(T, m.specular), float(m.shininess))
+        return MaterialFields(vec3(T, m.ambient), vec3(T, m.diffuse), vec3(T, m.specular), float(m.shininess), m)
     obj = index
 
     def field(name):
@@ -128,10 +131,18 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
     — each only where the scene needs it.
     """
     scene, needs = ctx.scene, ctx.needs
-    # the frame's lights and viewer as uniforms (values outside the kernel's code: a moved camera
-    # or light compiles nothing); a surface-free ambient-only colour stays a literal
+    # the frame's lights, viewer and (one) material as uniforms (values outside the kernel's code:
+    # a moved camera or light, a new colour compile nothing; α stays code: integer powers are
+    # repeated squaring); a surface-free ambient-only colour stays a literal
     width = dr.width(p) if p is not None else (dr.width(n) if n is not None else 0)
     const = (lambda v: uniform3(T, v)) if width else (lambda v: vec3(T, v))  # noqa: E731
+
+    def coef(field: str, light_value):
+        """R·L of one term: one uniform (the product taken on the host) for one material."""
+        if width and mat.one is not None:
+            return const(np.multiply(getattr(mat.one, field), light_value))
+        return getattr(mat, field) * const(light_value)
+
     colour = T.Array3(0.0)
     rec = None
     if terms is not None:
@@ -142,7 +153,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
                 r["ambient"] = mat.ambient * vec3(T, L.ambient)
     if needs.ambient:
         la = np.sum([L.ambient for L in scene.lights], axis=0)
-        colour += mat.ambient * const(la)
+        colour += coef("ambient", la)
     if not needs.normals:
         return colour
     v = None
@@ -171,7 +182,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
             rec[i].update(l=l, n_dot_l=ndl)
         if want_d:
             lambert = dr.maximum(ndl, 0.0)
-            diffuse = mat.diffuse * const(light.diffuse) * (lambert if att is None else lambert * att)
+            diffuse = coef("diffuse", light.diffuse) * (lambert if att is None else lambert * att)
             colour += diffuse
             if rec is not None:
                 rec[i]["diffuse"] = diffuse
@@ -187,7 +198,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
                 s = dr.select(ndl > 0, s, 0.0)
             if att is not None:
                 s = s * att
-            specular = mat.specular * const(light.specular) * s
+            specular = coef("specular", light.specular) * s
             colour += specular
             if rec is not None:
                 rec[i].update({"r" if ctx.specular == "phong" else "h": r, "specular": specular})
