@@ -13,7 +13,7 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact", "DEVICES"]
+__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact", "is_transfer", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -150,3 +150,12 @@ def compact(T: Types, mask):
         dr.scatter(out, dr.arange(T.UInt32, n), end - 1, active=mask)
         dr.eval(out)
     return out
+
+
+def is_transfer(kernel: dict) -> bool:
+    """Whether an entry of Dr.Jit's kernel history moves data (a memset or copy: mostly the
+    one-value uploads of :func:`uniforms`) rather than computes (the bench and the profile count
+    the two apart)."""
+    import drjit as dr
+
+    return kernel["type"] in (dr.KernelType.Memset, dr.KernelType.Memcpy)

@@ -169,6 +169,7 @@ def grid_cell(spec: tuple) -> CellResult:
     import drjit as dr
 
     from . import prepare, render
+    from .backend import is_transfer
     from .metrics import ssim
 
     subdivisions, size, runs, with_references = spec
@@ -201,8 +202,7 @@ def grid_cell(spec: tuple) -> CellResult:
         for anchor in anchors.values():
             anchor.close()
     history = kernel_history(renderer.render)
-    transfer = (dr.KernelType.Memset, dr.KernelType.Memcpy)
-    cell.kernels_per_frame = sum(1 for k in history if k["type"] not in transfer)
+    cell.kernels_per_frame = sum(1 for k in history if not is_transfer(k))
     cell.transfers_per_frame = len(history) - cell.kernels_per_frame
     cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
     cell.compiled_in_warm_frame = sum(1 for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))

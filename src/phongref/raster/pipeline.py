@@ -10,7 +10,7 @@ from __future__ import annotations
 import drjit as dr
 import numpy as np
 
-from ..backend import Types, default_device, fill, types, uniforms
+from ..backend import Types, default_device, fill, is_transfer, types, uniforms
 from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
@@ -186,7 +186,9 @@ class RasterRenderer(Renderer):
         Returns
         -------
         dict
-            stage → {"kernels": int, "ms": float, "compiled": int (kernels not in the cache)}.
+            stage → {"kernels": int (compute launches), "transfers": int (memsets and copies: the
+            one-value uploads of opaque constants), "ms": float, "compiled": int (kernels not in
+            the cache)}.
         """
         scene = self.scene if scene is None else scene
         self.backend.check(scene, self.device)
@@ -197,8 +199,10 @@ class RasterRenderer(Renderer):
                 dr.eval(*outputs)
             dr.sync_thread()
             done = dr.kernel_history()
-            st = stages.setdefault(stage, {"kernels": 0, "ms": 0.0, "compiled": 0})
-            st["kernels"] += len(done)
+            st = stages.setdefault(stage, {"kernels": 0, "transfers": 0, "ms": 0.0, "compiled": 0})
+            moved = sum(1 for k in done if is_transfer(k))
+            st["kernels"] += len(done) - moved
+            st["transfers"] += moved
             st["ms"] += sum(float(k.get("execution_time", 0.0)) for k in done)
             st["compiled"] += sum(1 for k in done if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
 
