@@ -51,7 +51,8 @@ def test04_grid_cell_is_a_row_with_lean_anchors_that_draw_the_same_image():
     assert set(cell.lean_ms) == set(lean_anchors()) == {"lean-pyrender", "lean-mitsuba"}
     assert cell.lean_ok, cell.lean_ssim  # same image as raster, SSIM ≥ 0.999 (blank frames would not be)
     assert cell.prepared_ms > 0 and cell.public_ms > 0 and cell.ratio > 0 and cell.public_ratio > 0
-    assert cell.kernels_per_frame > 5 and cell.compiled_in_warm_frame == 0 and cell.transfers_per_frame >= 0
+    assert cell.kernels_per_frame > 5 and cell.compiled_in_warm_frame == 0
+    assert cell.transfers_per_frame > 0  # the frame's constants are one-value uploads, counted apart
     assert set(cell.stage_ms) <= set(STAGES) and {"depth", "shade", "resolve"} <= set(cell.stage_ms)
     assert sum(cell.stage_kernels.values()) > 5
     row = json.loads(json.dumps(cell.as_json()))

@@ -266,3 +266,36 @@ def test13_a_frame_change_warns_as_a_fresh_render_would():
         warnings.simplefilter("always", SceneWarning)
         r.render(lights=())
     assert any("no lights" in str(w.message) for w in seen), [str(w.message) for w in seen]
+
+
+def test14_a_prepared_renderer_sees_an_edited_material_library(tmp_path):
+    """What a frame needs is looked at every frame: an MTL edited from black to lit changes the next
+    frame of the *same* prepared renderer and scene object, as a fresh renderer would draw it."""
+    mtl, obj = tmp_path / "m.mtl", tmp_path / "t.obj"
+    mtl.write_text("newmtl m\nKd 0 0 0\nKa 0 0 0\nKs 0 0 0\n")
+    obj.write_text("mtllib m.mtl\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nusemtl m\nf 1 2 3\n")
+    toml = tmp_path / "s.toml"
+    toml.write_text('[camera]\nwidth = 24\nheight = 24\n[[lights]]\nkind = "directional"\n'
+                    'direction = [0, 0, -1]\n[[objects]]\nmesh = "t.obj"\nnormals = "face"\n')
+    scene = phongref.load_scene(toml)
+    r = phongref.prepare(scene)
+    assert r.render().max() == 0.0
+    mtl.write_text("newmtl m\nKd 0.8 0.4 0.2\nKa 0 0 0\nKs 0.5 0.5 0.5\n")
+    os.utime(mtl, ns=(mtl.stat().st_atime_ns, mtl.stat().st_mtime_ns + 10**9))
+    lit = r.render()
+    assert lit.max() > 0.5
+    assert np.array_equal(lit, phongref.prepare(scene).render())
+
+
+def test15_an_image_stays_what_it_was_when_later_frames_are_drawn():
+    """A frame is handed out as a view of its own buffer: later frames (other cameras, shading
+    modes, sizes) never write into an image the caller still holds."""
+    scene = make_scene(mesh={"generator": "icosphere", "subdivisions": 2})
+    r = phongref.prepare(scene)
+    first = r.render()
+    kept = first.copy()
+    for i in range(6):
+        cam = Camera(eye=(0.3 * i, 0.2, 3.0), width=48 + 8 * (i % 2), height=48)
+        r.render(camera=cam, shading=("flat", "gouraud", "phong")[i % 3])
+    phongref.render(scene)
+    assert np.array_equal(first, kept) and kept.max() > 0.1

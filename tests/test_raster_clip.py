@@ -52,7 +52,7 @@ def test02_piece_weights_reproduce_clip_coordinates():
     assert 50 < len(crossing) < n
     cc = [tuple(T.Float(C[faces[crossing, v], c]) for c in range(4)) for v in range(3)]
     ids = [T.UInt32(faces[crossing, v].astype(np.uint32)) for v in range(3)]
-    clip, weights, which = cut_near(T, cc, ids)
+    clip, weights, which, uncut = cut_near(T, cc, ids)
     which = np.asarray(which)
     # one piece per crossing triangle with one vertex inside, two with two inside
     assert len(which) == len(crossing) + int(np.sum(n_in[crossing] == 2))
@@ -62,6 +62,11 @@ def test02_piece_weights_reproduce_clip_coordinates():
         got = np.stack([np.asarray(clip[v][c]) for c in range(4)], -1)
         assert np.allclose(got, expect, atol=1e-12)
         assert np.all(got[:, 2] + got[:, 3] >= -1e-12)
+        # a vertex marked uncut is that vertex of the triangle, exactly (weight 1, its clip coordinates)
+        vid, flag = np.asarray(uncut[v][0]), np.asarray(uncut[v][1], dtype=bool)
+        assert flag.any() and not flag.all()
+        assert np.array_equal(got[flag], C[vid[flag]]) and np.all(w[flag].max(-1) == 1.0)
+        assert np.all(w[~flag].max(-1) < 1.0)
 
 
 def test03_camera_inside_a_sphere():

@@ -77,8 +77,9 @@ def test04_chunked_equals_unchunked():
 @pytest.mark.parametrize("bits", [32, 64])
 def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
     """The atomic-free minimum (plain writes, then the losers again) equals numpy's, over several
-    calls into one target (a later call never undoes an earlier smaller value), with many lanes
-    per target entry, masked lanes, and the largest value as data."""
+    calls into one target (a fresh first call; a later call never undoes an earlier smaller
+    value), with many lanes per target entry, masked lanes, and the largest value as data; the
+    winning lanes it returns are the active lanes that hold their entry's value."""
     import drjit as dr
 
     from phongref.backend import types
@@ -90,14 +91,17 @@ def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
     rng = np.random.default_rng(bits)
     want = np.full(64, top, dtype=dtype)
     target = dr.full(kind, int(top), 64)
-    for n in (1000, 17, 5000, 3):
+    for call, n in enumerate((1000, 17, 5000, 3)):
         value = rng.integers(0, 400, n).astype(dtype)
         value[::7] = top
         index = rng.integers(0, 64, n).astype(np.uint32)
         active = rng.random(n) < 0.6
         np.minimum.at(want, index[active], value[active])
-        scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active))
+        won, _ = scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active), fresh=call == 0)
         assert np.array_equal(np.asarray(target), want)
+        # the lanes returned are the active ones whose value is now their entry's
+        wins = active & (value == want[index]) & (value != top)
+        assert np.array_equal(np.asarray(won), np.flatnonzero(wins))
     assert (want < top).sum() > 50
 
 

@@ -122,16 +122,19 @@ def test04_unrenormalized_normals_differ(device):
     assert np.abs(a - b).max() > 0.02
 
 
+@pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("shininess", [1.0, 2.0, 7.0, 12.5, 64.0, 1024.0, 1500.0])
-def test05_integer_and_fractional_shininess_equal_the_model(shininess):
+def test05_integer_and_fractional_shininess_equal_the_model(shininess, precision):
     """Integer α ≤ 1024 is raised by repeated squaring, other α by exp2(α·log2 x): both equal
-    the closed form (float64) on a single triangle, with a highlight on it."""
+    the closed form on a single triangle with a highlight on it, to round-off (float32: the
+    interpolated normal's rounding amplified by α: 2.9e-4 at α = 1024, 3.5e-4 at 1500)."""
+    tol = 2e-6 if precision == "double" else 1e-5 + 3e-7 * shininess
     camera = Camera(projection="perspective", eye=(0.2, 0.1, 3.0), target=(0, 0, 0), fov_y=45.0, width=W, height=H)
     mat = Material(ambient=(0, 0, 0), diffuse=(0, 0, 0), specular=(1, 1, 1), shininess=shininess)
     lights = (Light(kind="point", position=(0.2, 0.1, 3.0)),)  # a light at the eye: the highlight is in view
     obj = SceneObject(mesh=triangle_mesh(P, N), normals="file", material=mat)
     scene = make_scene(objects=(obj,), lights=lights, camera=camera, shading="phong", clamp=False,
-                       precision="double")
+                       precision=precision)
     image = phongref.render(scene).astype(np.float64)
     org, d = pixel_rays(camera)
     X, b = hit_triangle(org, d)
@@ -139,4 +142,4 @@ def test05_integer_and_fractional_shininess_equal_the_model(shininess):
     expect = model((b @ P).reshape(-1, 3), (b @ N).reshape(-1, 3), eye=np.array(camera.eye), lights=lights,
                    material=mat, specular="phong", viewer_dir=None).reshape(X.shape)
     assert expect[inside].max() > 0.5  # the highlight is on the triangle
-    assert np.abs(image - expect)[inside].max() < 2e-6
+    assert np.abs(image - expect)[inside].max() < tol

@@ -4,7 +4,11 @@ Every triangle is classified from its vertices' outcodes (:func:`~phongref.raste
 one wholly outside a frustum plane is dropped (a linear half-space in clip space, so this holds
 whatever the sign of w); one with all vertices inside the near plane (z ≥ −w) is *direct*; one
 crossing the near plane is cut (:func:`cut_near`): one vertex inside gives one triangle, two
-inside give a quad split into two. No vertex with w ≤ 0 reaches the perspective divide.
+inside give a quad split into two. Every vertex is divided by its w once (Inf or NaN behind the
+eye), but only the window coordinates of vertices inside the near plane are ever used: a
+non-direct triangle's are masked out before its box is formed, and a piece takes its uncut
+vertices' from the same per-vertex arrays a whole triangle does (one projection per vertex, so
+a shared edge has the same window coordinates in both: watertight on any backend).
 
 A direct triangle's window coordinates are its vertices' (divided once per vertex, not once per
 corner), and it is culled and bounded in the same kernel that classifies it, so only the
@@ -126,9 +130,13 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     if dr.width(crossing) > 0:
         cc = [tuple(dr.gather(T.Float, c, dr.gather(T.UInt32, f, crossing)) for c in clip) for f in faces]
         ids_c = [dr.gather(T.UInt32, f, crossing) for f in faces]
-        piece_clip, piece_w, which = cut_near(T, cc, ids_c)
+        piece_clip, piece_w, which, uncut = cut_near(T, cc, ids_c)
         pieces = dr.width(which)
-        pw = [project(T, c, W, H, win.shift) for c in piece_clip]  # (x, y, z, w) per piece vertex
+        pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex arrays
+        for c, (vid, is_uncut) in zip(piece_clip, uncut):
+            cut = project(T, c, W, H, win.shift)
+            own = [dr.gather(T.Float, a, vid, active=is_uncut) for a in (win.x, win.y, win.z, win.w)]
+            pw.append(tuple(dr.select(is_uncut, o, q) for o, q in zip(own, cut)))
         _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)
         dr.eval(keep_p, *[v for p in pw for v in p], *[x for w in piece_w for x in w], which)
         kept = compact(T, keep_p)
@@ -197,10 +205,12 @@ def cut_near(T: Types, cc, ids):
 
     Returns
     -------
-    (clip, weights, which)
+    (clip, weights, which, uncut)
         ``clip``: 3 tuples (x, y, z, w), one per piece vertex, each [p]; ``weights[v][j]``:
         weight of the crossing triangle's vertex j in piece vertex v; ``which`` (UInt32 [p]):
-        the crossing triangle (index into ``cc``) each piece came from.
+        the crossing triangle (index into ``cc``) each piece came from; ``uncut``: per piece
+        vertex (global vertex id, Bool): whether it is one of the triangle's own vertices (and
+        which), not a point on a cut edge.
     """
     dc = [cc[k][2] + cc[k][3] for k in range(3)]
     ins = [x >= 0 for x in dc]
@@ -227,11 +237,17 @@ def cut_near(T: Types, cc, ids):
         (sel4(one_in, p_ka, ca), dr.select(one_in, w_ka, wa)),
         (sel4(one_in, p_bk, cb), dr.select(one_in, w_bk, wb)),
     ]
-    quad = compact(T, ~one_in)
+    two_in = ~one_in
+    first_uncut = [(ik, one_in), (ia, two_in), (ib, two_in)]
+    quad = compact(T, two_in)
     second = [(p_ka, w_ka), (cb, wb), (p_bk, w_bk)]
     second = [(tuple(dr.gather(T.Float, c, quad) for c in p), [dr.gather(T.Float, w[j], quad) for j in range(3)])
               for p, w in second]
+    no = dr.zeros(T.Bool, dr.width(quad))
+    second_uncut = [(dr.gather(T.UInt32, i, quad), flag) for i, flag in ((ia, no), (ib, ~no), (ib, no))]
     clip = [tuple(concat([first[v][0][i], second[v][0][i]]) for i in range(4)) for v in range(3)]
     weights = [[concat([first[v][1][j], second[v][1][j]]) for j in range(3)] for v in range(3)]
+    uncut = [(concat([first_uncut[v][0], second_uncut[v][0]]), concat([first_uncut[v][1], second_uncut[v][1]]))
+             for v in range(3)]
     which = concat([dr.arange(T.UInt32, dr.width(one_in)), quad])
-    return clip, weights, which
+    return clip, weights, which, uncut

@@ -148,21 +148,23 @@ class RasterRenderer(Renderer):
         return got[1].with_materials(scene_materials(scene))
 
     def _plan(self, scene: Scene):
-        """What a frame of ``scene`` needs besides the geometry: (needs, origin, the scene relative
-        to that origin, its view-projection matrix). Kept for the last scene rendered, so a loop
-        that renders one scene again pays for none of it (a new scene object is planned anew)."""
+        """What a frame of ``scene`` takes from the scene alone: (origin, the scene relative to that
+        origin, its view-projection matrix). Kept for the last scene rendered, so a loop that renders
+        one scene again pays for none of it (a new scene object is planned anew). What files on
+        disk decide (the needs, through an OBJ's materials; the geometry) is looked at every frame."""
         last = self._last_plan
         if last is not None and last[0] is scene:
             return last[1]
-        needs, origin = requirements(scene), frame_origin(scene)
+        origin = frame_origin(scene)
         rel = relative_to(scene, origin)
-        plan = (needs, origin, rel, projection_matrix(rel.camera) @ view_matrix(rel.camera))
+        plan = (origin, rel, projection_matrix(rel.camera) @ view_matrix(rel.camera))
         self._last_plan = (scene, plan)
         return plan
 
     def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
-        needs, origin, rel, view_proj = self._plan(scene)
+        origin, rel, view_proj = self._plan(scene)
+        needs = requirements(scene)
         dg = self._device_geometry(scene, needs, origin)
         scene = rel
         surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj)
@@ -213,6 +215,7 @@ class RasterRenderer(Renderer):
 
     def close(self) -> None:
         self._geometry.clear()
+        self._last_plan = None
 
 
 def coverage_counts(scene: Scene, *, device: str | None = None):

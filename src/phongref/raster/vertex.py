@@ -42,8 +42,9 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
 @dataclass
 class Window:
     """Vertices in window space: ``x``, ``y`` pixels (row 0 at the top), ``z`` NDC depth, ``w``
-    clip w, ``code`` the outcode (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Meaningful only for
-    vertices inside the near plane (the others are never divided by: see :mod:`.clip`)."""
+    clip w, ``code`` the outcode (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Every vertex is
+    divided by its w, but the window coordinates are meaningful (and used) only for vertices
+    inside the near plane; behind the eye they may be Inf or NaN (see :mod:`.clip`)."""
 
     x: object
     y: object
