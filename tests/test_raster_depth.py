@@ -117,3 +117,26 @@ def test06_compact_equals_the_true_lanes(device):
                  rng.random(300_001) < 0.9):
         got = np.asarray(compact(T, T.Bool(mask)))
         assert np.array_equal(got, np.flatnonzero(mask))
+
+
+@pytest.mark.parametrize("rounds", [0, 1, 1000])
+def test07_scatter_min_under_deep_overlap(rounds, monkeypatch, device):
+    """Hundreds of lanes on each entry: the plain rounds, the atomic pass that takes over after
+    PLAIN_ROUNDS (0: at once; 1000: never, here) give the same minimum and the same winners."""
+    import drjit as dr
+
+    import phongref.raster.depth as depth
+    from phongref.backend import types
+
+    monkeypatch.setattr(depth, "PLAIN_ROUNDS", rounds)
+    T = types(device)
+    rng = np.random.default_rng(7)
+    n = 4000
+    value = rng.permutation(n).astype(np.uint64) + 5
+    index = rng.integers(0, 8, n).astype(np.uint32)
+    target = dr.full(T.UInt64, 2**64 - 1, 8)
+    won, _ = depth.scatter_min(T, target, T.UInt64(value), T.UInt32(index), T.Bool(np.ones(n, bool)), fresh=True)
+    want = np.full(8, 2**64 - 1, dtype=np.uint64)
+    np.minimum.at(want, index, value)
+    assert np.array_equal(np.asarray(target), want)
+    assert np.array_equal(np.asarray(won), np.flatnonzero(value == want[index])) and len(np.asarray(won)) == 8

@@ -12,7 +12,8 @@ at each pixel; the fragments whose key is below what landed scatter again, until
 none is. Every write is below the value its lane read, and each round settles at
 least one fragment per pixel it writes, so this ends (in one round where no two
 fragments cover a pixel: a closed mesh with back faces culled) with the minimum,
-whatever order the writes took.
+whatever order the writes took. After :data:`PLAIN_ROUNDS` rounds the fragments
+still losing (pixels under many layers) take one atomic minimum instead.
 
 Depth modes (``render.depth``): ``standard`` window depth (z/w + 1)/2;
 ``linear`` the eye-space depth w; ``reversed`` near/w with greater winning (the
@@ -30,7 +31,7 @@ import drjit as dr
 from ..backend import Types, compact, fill
 from .coverage import Spans, fragments
 
-__all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK"]
+__all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS"]
 
 #: Primitive id of a pixel no fragment covers.
 EMPTY = 0xFFFFFFFF
@@ -56,7 +57,7 @@ def _key_bits(T: Types, depth, mode: str):
 
 def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
     """``target[index] = min(target[index], value)`` for the active lanes, deterministically and
-    without atomic operations (see the module docstring); ``target`` and ``value`` are UInt64 or
+    without atomic operations but for deep overlap (see the module docstring); ``target`` and ``value`` are UInt64 or
     UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of ``target`` is still the
     largest value (the first writes need not read it).
 
@@ -74,7 +75,6 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
     # value); every later write is below the value its lane lost to, so the minimum is kept
     dr.scatter(target, value, index, active=active if fresh else value < dr.gather(kind, target, index))
     dr.eval(target, value, index)  # one kernel: the values, their scatter, and the values kept to check
-    lanes = dr.arange(T.UInt32, dr.width(value))
     while True:
         now = dr.gather(kind, target, index)
         lost, won = value < now, (value == now) & (value != top)
@@ -83,13 +83,23 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
             return compact(T, won), value
         losers = compact(T, lost)
         sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
-        while dr.width(losers) > 0:  # the losers again, until none is left
+        for _ in range(PLAIN_ROUNDS):  # the losers again, until none is left
             dr.scatter(target, sub_value, sub_index)
             dr.eval(target)
             again = compact(T, sub_value < dr.gather(kind, target, sub_index))
             sub_value, sub_index = dr.gather(kind, sub_value, again), dr.gather(T.UInt32, sub_index, again)
             dr.eval(sub_value, sub_index)
-            losers = again
+            if dr.width(again) == 0:
+                break
+        else:  # deep overlap: the few left settle in one atomic pass (a minimum is order-free too)
+            dr.scatter_reduce(dr.ReduceOp.Min, target, sub_value, sub_index)
+            dr.eval(target)
+
+
+#: Rounds of plain re-scatters before the fragments still losing take one atomic minimum: each
+#: round settles at least one fragment per pixel written, so a pixel under many layers of
+#: fragments (``cull = "none"`` through a dense mesh) would otherwise cost a round per layer.
+PLAIN_ROUNDS = 4
 
 
 _MAX = {True: 0xFFFFFFFFFFFFFFFF, False: 0xFFFFFFFF}
