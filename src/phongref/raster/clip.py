@@ -128,8 +128,8 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     n_direct = dr.width(direct)
     weights, pieces = None, 0
     if dr.width(crossing) > 0:
-        cc = [tuple(dr.gather(T.Float, c, dr.gather(T.UInt32, f, crossing)) for c in clip) for f in faces]
         ids_c = [dr.gather(T.UInt32, f, crossing) for f in faces]
+        cc = [tuple(dr.gather(T.Float, c, i) for c in clip) for i in ids_c]
         piece_clip, piece_w, which, uncut = cut_near(T, cc, ids_c)
         pieces = dr.width(which)
         pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex arrays
