@@ -13,7 +13,8 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact", "is_transfer", "DEVICES"]
+__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
+           "is_transfer", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -85,8 +86,8 @@ def uniforms(T: Types, values) -> list:
     """Per-frame constants that do not enter the kernel's code: each an opaque one-lane ``T.Float``
     (``dr.opaque``), which a kernel reads once and broadcasts, so a kernel reading them is the same
     kernel whatever their values — a new camera, light or material compiles nothing. (A gather
-    from a table per lane would do the same at the price of a gather per lane and value: 15 of
-    them were a quarter of the Phong kernel's time.)"""
+    from a table per lane would do the same at the price of a gather per lane and value: 15
+    constants over 2¹⁹ lanes, 1.2 ms against 0.12 ms for the same kernel with opaque values.)"""
     import drjit as dr
     import numpy as np
 

@@ -151,11 +151,8 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
         return Prims(x=e, y=e, z=e, w=e, sign=T.Float(), x0=empty_i, x1=empty_i, y0=empty_i, y1=empty_i,
                      tri=T.UInt32(), n_direct=0, weights=None, width=W, height=H, triangles=dr.width(faces[0]),
                      pieces=pieces)
-    if len(parts) == 1:
-        xs, ys, zs, ws = parts[0]
-    else:
-        xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
-    tri = concat(tris) if any(dr.width(t) for t in tris) else direct
+    xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
+    tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
     return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
                  weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces)

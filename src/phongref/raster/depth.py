@@ -57,9 +57,9 @@ def _key_bits(T: Types, depth, mode: str):
 
 def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
     """``target[index] = min(target[index], value)`` for the active lanes, deterministically and
-    without atomic operations but for deep overlap (see the module docstring); ``target`` and ``value`` are UInt64 or
-    UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of ``target`` is still the
-    largest value (the first writes need not read it).
+    without atomic operations but for deep overlap (see the module docstring); ``target`` and
+    ``value`` are UInt64 or UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of
+    ``target`` is still the largest value (the first writes need not read it).
 
     Returns
     -------

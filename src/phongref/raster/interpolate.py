@@ -1,8 +1,8 @@
 """Barycentric interpolation at the visible pixels.
 
 For each covered pixel the visible primitive's edge functions are evaluated at
-the pixel centre again (in its own vertex order), giving screen-space weights λ. Perspective-correct
-weights are b_i = (λ_i / w_i) / Σ_j (λ_j / w_j) (attributes are linear in world
+the pixel centre again (in its own vertex order), giving screen-space weights λ.
+Perspective-correct weights are b_i = (λ_i / w_i) / Σ_j (λ_j / w_j) (attributes are linear in world
 space, so linear in screen space only after division by w); ``affine`` keeps
 b = λ (GLSL's ``noperspective``). For a piece of a clipped triangle the weights
 are mapped back onto the original triangle through its vertices' weights.

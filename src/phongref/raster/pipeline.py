@@ -1,8 +1,8 @@
 """The rasterizer, stage by stage: scene → image.
 
 vertex (to clip space and the window) → clip (primitive set-up: classify, cut at
-the near plane, cull, bound) → coverage (spans, edge functions) → depth (visibility buffer) → interpolate (barycentrics) → shade → resolve
-(background, clamp, SSAA box filter).
+the near plane, cull, bound) → coverage (spans, edge functions) → depth (visibility
+buffer) → interpolate (barycentrics) → shade → resolve (background, clamp, SSAA box filter).
 """
 
 from __future__ import annotations
