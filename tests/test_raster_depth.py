@@ -140,3 +140,24 @@ def test07_scatter_min_under_deep_overlap(rounds, monkeypatch, device):
     np.minimum.at(want, index, value)
     assert np.array_equal(np.asarray(target), want)
     assert np.array_equal(np.asarray(won), np.flatnonzero(value == want[index])) and len(np.asarray(won)) == 8
+
+
+@pytest.mark.parametrize("chunk", [None, 1])
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test08_primitives_that_cover_no_sample(precision, chunk, device):
+    """A sliver that reaches the depth pass but covers no pixel centre is an image of background
+    (issue 21: the one-chunk path gathered from an empty set of winners and crashed)."""
+    from phongref import Camera
+    from phongref.raster.pipeline import RasterRenderer
+    from conftest import triangle_mesh
+
+    P = [(15.6875, 64 - 15.0, 0.0), (23.0625, 64 - 23.25, 0.0), (48.125, 64 - 51.5625, 0.0)]
+    cam = Camera(projection="orthographic", eye=(32, 32, 10), target=(32, 32, 0), ortho_height=64, width=64, height=64)
+    scene = make_scene(mesh=triangle_mesh(P), camera=cam, shading="flat", cull="none", precision=precision,
+                       background=(0.25, 0.5, 0.75))
+    backend = phongref.BACKENDS["raster"]
+    kwargs = {} if chunk is None else {"chunk": chunk}
+    with RasterRenderer(scene, device=device, backend=backend, **kwargs) as r:
+        img = r.render()
+        assert r.info["primitives"] == 1 and r.info["fragments"] > 0 and r.info["covered"] == 0
+    assert np.array_equal(img, np.broadcast_to(np.float32([0.25, 0.5, 0.75]), (64, 64, 3)))

@@ -105,6 +105,14 @@ PLAIN_ROUNDS = 4
 _MAX = {True: 0xFFFFFFFFFFFFFFFF, False: 0xFFFFFFFF}
 
 
+def _low_bits(T: Types, keys, index):
+    """The primitive ids (low 32 bits) of ``keys[index]``; none where no fragment covered a sample
+    (slivers, needles and zero-area triangles reach this pass and may cover nothing)."""
+    if dr.width(index) == 0:
+        return T.UInt32()
+    return T.UInt32(dr.gather(T.UInt64, keys, index) & 0xFFFFFFFF)
+
+
 def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK,
                depth_mode: str = "standard"):
     """The nearest primitive at every covered sample.
@@ -124,9 +132,9 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
             bits = _key_bits(T, depth, depth_mode)
             won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0)
         if sp.total <= chunk:  # one pass: its winning fragments are the covered samples (no compress of the frame)
-            return dr.gather(T.UInt32, pix, won), T.UInt32(dr.gather(T.UInt64, value, won) & 0xFFFFFFFF)
+            return dr.gather(T.UInt32, pix, won), _low_bits(T, value, won)
         pixel = compact(T, key != _MAX[True])
-        return pixel, T.UInt32(dr.gather(T.UInt64, key, pixel) & 0xFFFFFFFF)
+        return pixel, _low_bits(T, key, pixel)
     nearest = fill(T, T.UInt64, _MAX[True], n_pixels)
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
