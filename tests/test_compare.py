@@ -12,6 +12,7 @@ from click.testing import CliRunner
 from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject, render
 from phongref.cli import main
 from phongref.comparison import DEFAULT_THRESHOLDS, DIAGNOSES, compare_image, parse_threshold, thresholds_with
+from phongref.mistakes import MISTAKES, candidate, demo_scene, untagged_png
 from phongref.imageio import (decode, encode, from_array, load_image, png_tags, read_image, save_exr, save_npy,
                               save_png, srgb_decode, srgb_encode, to_uint8)
 from phongref.meshes import Mesh
@@ -44,22 +45,29 @@ shininess = 12.0
 """
 
 
-def make(*, normals="angle", light=(1.5, 2.5, 1.0), mesh=None, **render_settings) -> Scene:
-    """The scene of SCENE_TOML in Python, with changes: coloured (so channel order shows), coarse, 64²."""
-    obj = SceneObject(mesh=mesh or {"generator": "icosphere", "subdivisions": 1}, normals=normals,
-                      material=Material(ambient=(0.2, 0.1, 0.05), diffuse=(0.8, 0.4, 0.2), specular=(0.6, 0.6, 0.6),
-                                        shininess=12.0))
-    L = Light(kind="point", position=light, ambient=(0.3, 0.3, 0.3), diffuse=(0.9, 0.85, 0.8))
-    return Scene(camera=Camera(eye=(0.0, 0.3, 3.0), width=64, height=64, fov_y=45.0),
-                 render=RenderSettings(**render_settings), lights=(L,), objects=(obj,))
+make = demo_scene  # the scene of SCENE_TOML in Python, with changes: coloured, coarse, 64²
 
 
-def untagged_png(path, stored: np.ndarray):
-    """What most renderers write: 8-bit values with no colour tag (Pillow adds none)."""
-    from PIL import Image
+def scene_toml(scene: Scene) -> str:
+    """``scene`` (generator meshes, table materials) as a scene file, for the CLI."""
+    from dataclasses import fields
 
-    Image.fromarray(np.round(np.clip(stored, 0, 1) * 255).astype(np.uint8)).save(path)
-    return path
+    def value(v):
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        return json.dumps(list(v) if isinstance(v, tuple) else v)
+
+    def table(obj, skip=("where",)):
+        return [f"{f.name} = {value(getattr(obj, f.name))}" for f in fields(obj)
+                if f.name not in skip and getattr(obj, f.name) is not None]
+
+    lines = ["[camera]", *table(scene.camera), "[render]", *table(scene.render)]
+    for L in scene.lights:
+        lines += ["[[lights]]", *table(L)]
+    for o in scene.objects:
+        lines += ["[[objects]]", f"mesh = {value(o.mesh)}", f"normals = {value(o.normals)}", "[objects.material]",
+                  *table(o.material)]
+    return "\n".join(lines) + "\n"
 
 
 # ---- image I/O ----------------------------------------------------------------------------
@@ -153,7 +161,7 @@ def test06_phongref_render_in_every_format_passes_compare(tmp_path, scene_file):
         assert out.exit_code == 0, (f.name, out.output)
         data = json.loads((tmp_path / "c.json").read_text())
         assert set(data) >= {"scene", "image", "reference", "encoding", "metrics", "thresholds", "passed", "diagnosis"}
-        assert set(data["metrics"]) == {"ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou"}
+        assert set(data["metrics"]) == {"ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou"}
         assert data["passed"] and data["image"] == f.name
         # an exact renderer scores 100 % within one code of its own encoding
         assert data["metrics"]["within_1lsb"] == 1.0 and data["metrics"]["iou"] == 1.0
@@ -181,7 +189,7 @@ def test08_bad_input_exits_2_with_one_line(tmp_path, scene_file):
     with pytest.raises(SceneError, match="reference"):
         compare_image(make(), np.zeros((64, 64, 3)), reference="blender")
     assert parse_threshold("flip=0.05") == ("flip", 0.05)
-    assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99}
+    assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99, "within_1lsb_interior": 0.99}
 
 
 def test09_blank_candidate_never_passes():
@@ -204,59 +212,34 @@ def test10_report_labels_the_candidate_and_shows_the_diagnosis(tmp_path, scene_f
 
 # ---- the diagnosis: each mistake, made by phongref, is named first -----------------------------
 
-def _objects(scene, **changes):
-    return replace(scene, objects=tuple(replace(o, **changes) for o in scene.objects))
-
-
-def _inverted_normals(scene):
-    """The candidate's normals point inwards: its vertex normals negated (the seed's cross product)."""
-    from phongref.geometry import object_mesh
-
-    m = object_mesh(scene.objects[0], scene.base_dir, "objects[0]")
-    N = -vertex_normals(m.vertices, m.faces, weighting="angle")
-    return _objects(scene, mesh=Mesh(m.vertices, m.faces, N, None, "inverted"), normals="file")
-
-
-# id → (the scene asked for, what the candidate rendered instead, how the candidate stored it)
-IMAGE_SPACE = {
-    "srgb_vs_linear": (make(), None, lambda p, img: untagged_png(p, img)),
-    "gamma_2_2": (make(), None, lambda p, img: untagged_png(p, encode(img, "gamma 2.2"))),
-    "flipped_vertically": (make(), None, lambda p, img: save_png(img[::-1], p)),
-    "bgr_order": (make(), None, lambda p, img: save_png(img[..., ::-1], p)),
-}
-MODEL = {
-    "blinn_vs_phong": (make(), lambda s: s.with_render(specular="blinn")),
-    "phong_vs_blinn": (make(specular="blinn"), lambda s: s.with_render(specular="phong")),
-    "missing_highlight_guard": (make(light=(0.0, 3.0, -2.0)), lambda s: s.with_render(highlight_guard=False)),
-    "not_renormalized": (make(), lambda s: s.with_render(renormalize=False)),
-    "gouraud_for_phong": (make(), lambda s: s.with_render(shading="gouraud")),
-    "phong_for_gouraud": (make(shading="gouraud"), lambda s: s.with_render(shading="phong")),
-    "inverted_normals": (make(), _inverted_normals),
-    "other_normal_weighting": (make(mesh={"generator": "torus", "rows": 6, "cols": 10}),
-                               lambda s: _objects(s, normals="uniform")),
-    "half_pixel_offset": (make(), lambda s: s.with_render(pixel_offset=0.0)),
-    "flat_at_vertex": (make(shading="flat"), lambda s: s.with_render(flat_at="last")),
-    "inverse_square_falloff": (make(), lambda s: replace(s, lights=tuple(replace(L, falloff="inverse_square")
-                                                                          for L in s.lights))),
-}
-
-
-@pytest.mark.parametrize("cause", sorted(IMAGE_SPACE))
-def test11_image_space_mistake_is_named_first(tmp_path, cause):
-    scene, _, store = IMAGE_SPACE[cause]
-    path = store(tmp_path / "c.png", render(scene))
-    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
-    assert not c.passed
+@pytest.mark.parametrize("cause", sorted(MISTAKES))
+def test11_every_mistake_fails_the_default_verdict_and_is_named_first(tmp_path, cause):
+    """Each id injected (phongref.mistakes) fails the default thresholds, with no threshold added,
+    and its own correction is the first entry, explaining the difference."""
+    mistake = MISTAKES[cause]
+    c = compare_image(mistake.scene, candidate(mistake, tmp_path / "c.png"), diagnose=True)
+    assert not c.passed and any(f.startswith("within_1lsb_interior") for f in c.failures), c.failures
     assert c.diagnosis[0].causes == (cause,) and c.diagnosis[0].explains, c.diagnosis
+    assert c.verdict.startswith(f"FAIL: differs by known conventions: {cause} (")
 
 
-@pytest.mark.parametrize("cause", sorted(MODEL))
-def test12_model_mistake_is_named_first(tmp_path, cause):
-    scene, mistake = MODEL[cause]
-    path = save_png(render(mistake(scene)), tmp_path / "c.png")
-    c = compare_image(scene, path, thresholds=STRICT, diagnose=True)
-    assert not c.passed
-    assert c.diagnosis[0].causes == (cause,) and c.diagnosis[0].explains, c.diagnosis
+@pytest.mark.parametrize("cause", sorted(MISTAKES))
+def test12_the_reproduce_flags_make_the_candidate_pass(tmp_path, cause):
+    """Rendered and read under the conventions the first entry names (its --set and --encoding
+    flags), the candidate passes: those flags are exactly the candidate's conventions."""
+    import shlex
+
+    mistake = MISTAKES[cause]
+    path = candidate(mistake, tmp_path / "c.png")
+    flags = compare_image(mistake.scene, path, diagnose=True).diagnosis[0].reproduce
+    if cause in ("flipped_vertically", "bgr_order", "inverted_normals"):  # not scene options: nothing to set
+        assert flags == ()
+        return
+    assert flags
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text(scene_toml(mistake.scene))
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(flags))])
+    assert out.exit_code == 0 and out.output.strip().endswith("PASS"), out.output
 
 
 def test13_pair_srgb_and_blinn_is_named_first(tmp_path):
@@ -312,7 +295,7 @@ def test17_vocabulary_is_the_issues():
 
 
 def test18_every_id_has_an_injection_test():
-    assert set(IMAGE_SPACE) | set(MODEL) == set(DIAGNOSES)
+    assert set(MISTAKES) == set(DIAGNOSES)
 
 
 def test19_integer_arrays_are_read_as_codes_not_clipped():
@@ -322,3 +305,106 @@ def test19_integer_arrays_are_read_as_codes_not_clipped():
     sixteen = from_array(np.full((2, 2, 3), 32768, np.uint16))
     assert eight.bits == 8 and abs(float(eight.pixels[0, 0, 0]) - 128 / 255) < 1e-6
     assert sixteen.bits == 16 and abs(float(sixteen.pixels[0, 0, 0]) - 32768 / 65535) < 1e-6
+
+
+def _seed_scene(shading):
+    cr, cl = (0.7, 0.35, 0.2), (0.9, 0.85, 0.8)
+    return Scene(camera=Camera(width=64, height=64, fov_y=45.0),
+                 render=RenderSettings(shading=shading, specular="phong", highlight_guard=True),
+                 lights=(Light(kind="point", position=(0.0, 3.0, -2.0), ambient=(0.2,) * 3, diffuse=cl, specular=cl),),
+                 objects=(SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                                      material=Material(ambient=cr, diffuse=cr, specular=(1.0,) * 3, shininess=16.0)),))
+
+
+def test20_the_seeds_phong_pixel_shader_is_three_causes():
+    """The seed's Phong pixel shader (pyrender-seed) on a scene asking for Phong specular with the
+    guard and a renormalized normal: Blinn, no guard, and the interpolated normal as it arrives —
+    a triple, named exactly, which no single cause or pair explains."""
+    scene = _seed_scene("phong")
+    seed = render(scene, backend="pyrender-seed")
+    c = compare_image(scene, from_array(seed, bits=8), diagnose=True)
+    assert not c.passed
+    first = c.diagnosis[0]
+    assert set(first.causes) == {"blinn_vs_phong", "missing_highlight_guard", "not_renormalized"}, c.diagnosis
+    assert first.explains and first.metrics["within_1lsb_interior"] >= 0.99
+    assert not any(d.explains for d in c.diagnosis if len(d.causes) < 3), c.diagnosis
+    assert set(first.reproduce) == {"--set render.specular=blinn", "--set render.highlight_guard=false",
+                                    "--set render.renormalize=false"}
+
+
+def test21_another_fill_rule_passes_the_default_verdict():
+    """A correct renderer whose fill rule differs at silhouettes — here every silhouette pixel on
+    the left and top edges may move one pixel outwards, taking its neighbour's colour — passes: only
+    the interior is held to one code, and the share of all pixels within one code does drop."""
+    from phongref.metrics import silhouette_band
+
+    scene = make(size=96)
+    img = render(scene)
+    covered = img.max(-1) > 0
+    moved = img.copy()
+    grow = ~covered & (np.roll(covered, -1, axis=1) | np.roll(covered, -1, axis=0))
+    rows, cols = np.nonzero(grow)
+    pick = (rows + cols) % 6 == 0  # one in six: a tie rule moves some edge pixels, not all
+    src_c = np.where(np.roll(covered, -1, axis=1)[rows, cols], cols + 1, cols)
+    src_r = np.where(src_c == cols, rows + 1, rows)
+    moved[rows[pick], cols[pick]] = img[src_r[pick], src_c[pick]]
+    changed = (moved != img).any(-1)
+    assert changed.sum() >= 15 and (changed <= silhouette_band(covered)).all()
+    c = compare_image(scene, save_png_bytes(moved))
+    assert c.passed, c.failures
+    assert c.metrics["within_1lsb"] < 1.0 and c.metrics["within_1lsb_interior"] == 1.0
+    # the same image with one covered pixel in 150 off by two codes or more still passes; one in 50 does not
+    for every, passes in ((150, True), (50, False)):
+        off = moved.copy()
+        inner = np.argwhere(covered)[::every]
+        off[inner[:, 0], inner[:, 1]] = np.clip(off[inner[:, 0], inner[:, 1]] + 2.5 / 255, 0, 1)
+        assert compare_image(scene, save_png_bytes(off, encoding="linear")).passed is passes
+
+
+def save_png_bytes(img, encoding="srgb"):
+    """An 8-bit image in ``encoding`` as the candidate would store it, in memory."""
+    from phongref.imageio import encode, from_array
+
+    return from_array(np.round(encode(np.clip(img, 0, 1), encoding) * 255).astype(np.uint8), encoding=encoding)
+
+
+def test22_cli_verdict_names_the_conventions_and_how_to_reproduce_them(tmp_path):
+    """A per-pixel 'Gouraud' on a fine sphere (SSIM 0.996: it passed the old ssim + iou default):
+    the CLI diagnoses the failing image by itself, its last line is the verdict naming the
+    convention, the flags that reproduce it are printed and in the JSON, and the report is red
+    with the verdict beside its status, titled as a comparison of the image."""
+    scene = make(shading="gouraud", mesh={"generator": "icosphere", "subdivisions": 3})
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text(scene_toml(scene))
+    path = save_png(render(scene.with_render(shading="phong")), tmp_path / "their-gouraud.png")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--json", str(tmp_path / "c.json"),
+                                    "--out", str(tmp_path / "rep")])
+    assert out.exit_code == 1, out.output
+    last = out.output.strip().splitlines()[-1]
+    assert last.startswith("FAIL: differs by known conventions: phong_for_gouraud (within_1lsb_interior = "), last
+    assert "to check everything else under these conventions: --set render.shading=phong" in out.output
+    assert "within_1lsb_interior" in out.output.splitlines()[0]
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert data["metrics"]["ssim"] > 0.99 and data["metrics"]["iou"] > 0.99
+    assert data["diagnosis"][0]["reproduce"] == ["--set render.shading=phong"] and data["verdict"] == last
+    assert data["thresholds"]["within_1lsb_interior"] == 0.99 and not data["passed"]
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert "<title>phongref comparison of their-gouraud.png — FAIL" in html
+    assert '<span class="fail">fail</span> <span class="verdict fail">FAIL: differs by known conventions: phong_for_gouraud' in html
+    assert 'class="pass"' not in html.split('<div class="card"')[1].split("</h3>")[0]
+    assert "--set render.shading=phong" in html
+    # --no-diagnose: the plain failures; --threshold loosens the verdict
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--no-diagnose"])
+    assert out.output.strip().splitlines()[-1].startswith("FAIL: within_1lsb_interior = ")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--threshold", "within_1lsb_interior=0.3"])
+    assert out.exit_code == 0 and out.output.strip().endswith("PASS"), out.output
+
+
+def test23_three_causes_at_once(tmp_path):
+    """Untagged linear values, per-pixel 'Gouraud' and Blinn's highlight in one image: one run names all three."""
+    scene = make(shading="gouraud")
+    path = untagged_png(tmp_path / "c.png", render(scene.with_render(shading="phong", specular="blinn")))
+    c = compare_image(scene, path, diagnose=True)
+    first = c.diagnosis[0]
+    assert set(first.causes) == {"srgb_vs_linear", "phong_for_gouraud", "blinn_vs_phong"} and first.explains, c.diagnosis
+    assert set(first.reproduce) == {"--encoding linear", "--set render.shading=phong", "--set render.specular=blinn"}

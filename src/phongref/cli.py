@@ -276,13 +276,19 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     seconds = time.perf_counter() - t0
     # the normal-vector study belongs to a run of phongref's whole suite, not to a filtered run or
     # to another renderer's images
-    index = write_report(results, out_dir, seconds=seconds, stress=stress_data,
+    title = None if candidates is None else f"phongref check of the candidates in {candidates.name}"
+    index = write_report(results, out_dir, seconds=seconds, stress=stress_data, title=title,
                          **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     failed = [r for r in results if not r.passed]
     for r in failed:
-        click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
+        if candidates is not None:  # another renderer's image: its verdict names the known conventions
+            from .comparison import verdict
+
+            click.echo(f"{r.id}: {verdict(r.failures, r.diagnosis)}")
+        else:
+            click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
     if stress_data is not None:
         click.echo(f"stress: {stress_data['nan_total']} NaN/Inf pixels in {stress_data['images']} images "
                    "(single and double precision)")
@@ -452,11 +458,12 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
 @click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
               show_default=True, help="The backend that renders the reference.")
-@click.option("--encoding", type=click.Choice(["auto", "linear", "srgb"]), default="auto", show_default=True,
+@click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",
               help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
 @click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
-              help="Override a threshold (default ssim=0.99 and iou=0.99); repeatable.")
-@click.option("--diagnose", is_flag=True, help="Try the known convention mistakes and rank them.")
+              help="Override a threshold (default ssim=0.99, iou=0.99, within_1lsb_interior=0.99); repeatable.")
+@click.option("--diagnose/--no-diagnose", default=None,
+              help="Try the known convention mistakes and rank them (default: when IMAGE fails).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
@@ -464,7 +471,8 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
 def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
     """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
 
-    Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input.
+    Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input. A failing IMAGE
+    is diagnosed unless --no-diagnose; the last line is the verdict.
     """
     import json
     import time
@@ -474,16 +482,20 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     t0 = time.perf_counter()
     scene = _load(scene_file, sets)
     c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
-                      diagnose=diagnose, encoding=encoding)
-    if out_dir is not None and not c.passed:
+                      diagnose=bool(diagnose), encoding=encoding)
+    if diagnose is None and not c.passed:
         c = c.with_diagnosis(scene)
     m = c.metrics
     click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
-               + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb", "iou")))
+               + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb",
+                                                       "within_1lsb_interior", "iou")))
     for d in c.diagnosis:
         click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
                    f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
+                   f"{100 * d.metrics['within_1lsb_interior']:.1f} % of the interior within one code, "
                    f"{100 * d.explained:.1f} % of the squared difference)")
+        if d.explains and d.reproduce:
+            click.echo(f"    to check everything else under these conventions: {' '.join(d.reproduce)}")
     if c.diagnosed and not c.diagnosis:
         click.echo("  diagnosis: no known mistake explains a difference")
     if json_file:
@@ -493,9 +505,10 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
         from .report import write_report
 
         index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
-                             out_dir, seconds=time.perf_counter() - t0, normal_rows=[])
+                             out_dir, seconds=time.perf_counter() - t0, normal_rows=[],
+                             title=f"phongref comparison of {c.image} — {'pass' if c.passed else 'FAIL'}")
         click.echo(f"report: {index}")
-    click.echo("PASS" if c.passed else "FAIL: " + "; ".join(c.failures))
+    click.echo(c.verdict)
     sys.exit(0 if c.passed else 1)
 
 

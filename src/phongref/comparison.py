@@ -12,8 +12,10 @@ on request (``diagnose=True``) tries each known convention mistake:
 
 Each try is measured like the comparison itself; a mistake *explains* the
 difference when the corrected comparison meets the thresholds. Single causes come
-first, then pairs of the best singles; entries are ranked by what they explain
-(see :func:`diagnose_image`).
+first, then pairs of the best singles, then triples grown greedily from the best pairs;
+entries are ranked by what they explain (see :func:`diagnose_image`). An entry whose causes
+are scene options or encodings says which ``phongref compare`` flags reproduce them
+(:attr:`Diagnosis.reproduce`).
 
 Coverage (for ``iou``) is what each image shows: the pixels whose value, in the
 candidate's encoding and bit depth, differs from the scene's background. A covered
@@ -33,19 +35,18 @@ import numpy as np
 
 from .errors import SceneError, SceneWarning
 from .imageio import LoadedImage, encode, from_array, quantize, read_image
-from .metrics import LSB, compare
+from .metrics import LSB, METRICS, RECORDED, compare, interior, share
 from .scene import Scene
 
 __all__ = ["compare_image", "diagnose_image", "measure", "Comparison", "Diagnosis", "DEFAULT_THRESHOLDS", "DIAGNOSES",
-           "REFERENCES", "METRICS", "parse_threshold", "thresholds_with", "MIN_EXPLAINED"]
+           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "verdict", "MIN_EXPLAINED", "PAIR_POOL", "TRIPLE_POOL"]
 
-#: Thresholds for a renderer that is not phongref: structure, and coverage (other fill rules
-#: legitimately differ at silhouettes, so not every pixel must match).
-DEFAULT_THRESHOLDS = {"ssim": 0.99, "iou": 0.99}
+#: Thresholds for a renderer that is not phongref: structure, coverage, and 99 % of the interior
+#: pixels within one code of the candidate's own encoding (other fill rules legitimately differ
+#: at silhouettes, so those pixels are not held to it; every known convention mistake fails it).
+DEFAULT_THRESHOLDS = {"ssim": 0.99, "iou": 0.99, "within_1lsb_interior": 0.99}
 #: The backends a candidate can be compared against.
 REFERENCES = ("raster", "pyrender", "mitsuba", "truth")
-#: The metrics of a comparison (and of each diagnosis entry), in JSON order.
-METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou")
 #: The diagnosis vocabulary: ``a_vs_b`` / ``a_for_b`` = the candidate did *a* where the scene asked for *b*.
 DIAGNOSES = {
     "srgb_vs_linear": "values encoded with the other curve (sRGB where linear was meant, or the reverse)",
@@ -68,6 +69,8 @@ DIAGNOSES = {
 MIN_EXPLAINED = 0.25
 #: Besides the best single cause with every other, pairs are formed among this many best singles.
 PAIR_POOL = 4
+#: Triples: this many best pairs, each with every single cause it does not overlap.
+TRIPLE_POOL = 3
 
 
 def parse_threshold(text: str) -> tuple[str, float]:
@@ -125,8 +128,10 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
 
     ``within_1lsb``: for an integer file, the fraction of pixels whose every channel is within
     one code of the reference encoded and quantized the same way; for float data, within 1/255
-    in linear values. ``iou`` and ``coverage`` / ``coverage_test`` use what each image shows
-    (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``.
+    in linear values. ``within_1lsb_interior``: the same over the pixels covered in both images
+    and not next to a silhouette in either (:func:`phongref.metrics.interior`), the default
+    verdict's strict test. ``iou`` and ``coverage`` / ``coverage_test`` use what each image
+    shows (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``.
     """
     mask_c = _shown(candidate, candidate.pixels, background)
     mask_r = _shown(candidate, reference, background)
@@ -134,7 +139,9 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     m["coverage_test"] = float(mask_c.mean())
     if candidate.bits:
         ref_codes = _codes(reference, candidate.encoding, candidate.bits)
-        m["within_1lsb"] = float(np.mean((np.abs(quantize(candidate.stored, candidate.bits) - ref_codes) <= 1).all(-1)))
+        close = (np.abs(quantize(candidate.stored, candidate.bits) - ref_codes) <= 1).all(-1)
+        m["within_1lsb"] = float(np.mean(close))
+        m["within_1lsb_interior"] = share(close, interior(mask_c, mask_r))
     return m
 
 
@@ -161,10 +168,14 @@ class Diagnosis:
     explains: bool
     explained: float
     detail: str = ""
+    #: The ``phongref compare`` flags (``--encoding E``, ``--set PATH=VALUE``) that make phongref
+    #: render and read the candidate under its conventions, for the causes that are scene options
+    #: or encodings (row and channel order are not: they have none).
+    reproduce: tuple[str, ...] = ()
 
     def as_json(self) -> dict:
         return {"causes": list(self.causes), "metrics": _json_metrics(self.metrics), "explains": self.explains,
-                "explained": round(self.explained, 6), "detail": self.detail}
+                "explained": round(self.explained, 6), "detail": self.detail, "reproduce": list(self.reproduce)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -202,6 +213,12 @@ class Comparison:
     def passed(self) -> bool:
         return not self.failures
 
+    @property
+    def verdict(self) -> str:
+        """One line: ``PASS``, ``FAIL: differs by known conventions: a + b (the failed bounds)`` when
+        an entry of the diagnosis explains the difference, else ``FAIL: `` and the failed bounds."""
+        return verdict(self.failures, self.diagnosis)
+
     def with_diagnosis(self, scene: Scene) -> "Comparison":
         """This comparison with its diagnosis (:func:`diagnose_image`) filled in."""
         if self.diagnosed:
@@ -220,17 +237,29 @@ class Comparison:
                        reason=f"{self.image} (read as {self.encoding}) against phongref's {self.reference} reference, "
                               "under the thresholds for a renderer that is not phongref.",
                        passed=self.passed, failures=list(self.failures), seconds=seconds, label=self.image,
-                       diagnosis=[d.as_json() for d in self.diagnosis],
+                       diagnosis=[d.as_json() for d in self.diagnosis], verdict=self.verdict,
                        images={"test": self.maps["candidate"], "reference": self.maps["reference"],
                                "error": self.maps["error"], "ssim": self.maps["ssim"]})
-        for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
+        for k in RECORDED:
             setattr(r, k, m.get(k))
         return r
 
     def as_json(self) -> dict:
         return {"scene": self.scene, "image": self.image, "reference": self.reference, "encoding": self.encoding,
                 "metrics": _json_metrics(self.metrics), "thresholds": self.thresholds, "passed": self.passed,
-                "failures": list(self.failures), "diagnosis": [d.as_json() for d in self.diagnosis]}
+                "failures": list(self.failures), "verdict": self.verdict,
+                "diagnosis": [d.as_json() for d in self.diagnosis]}
+
+
+def verdict(failures, diagnosis) -> str:
+    """The verdict line of a comparison from its failures and its diagnosis (entries or their JSON)."""
+    if not failures:
+        return "PASS"
+    first = next((d for d in diagnosis if (d["explains"] if isinstance(d, dict) else d.explains)), None)
+    if first is None:
+        return "FAIL: " + "; ".join(failures)
+    causes = first["causes"] if isinstance(first, dict) else first.causes
+    return f"FAIL: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
 
 
 def _json_metrics(m: dict) -> dict:
@@ -256,6 +285,8 @@ class _Fix:
     scene: Callable[[Scene], Scene] | None = None
     #: Names the reference render of the model part (a pair with an image-space part shares it).
     render_key: tuple = ()
+    #: The compare flags that reproduce it (:attr:`Diagnosis.reproduce`).
+    reproduce: tuple = ()
 
     def __add__(self, other: "_Fix") -> "_Fix":
         def chain(f, g):
@@ -265,11 +296,27 @@ class _Fix:
 
         return _Fix(self.causes + other.causes, "; ".join(d for d in (self.detail, other.detail) if d),
                     self.touches | other.touches, chain(self.candidate, other.candidate), chain(self.scene, other.scene),
-                    self.render_key + other.render_key)
+                    self.render_key + other.render_key, self.reproduce + other.reproduce)
 
 
-def _render_changes(**changes) -> Callable[[Scene], Scene]:
-    return lambda s: s.with_render(**changes)
+def _toml(value) -> str:
+    """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, (int, float)) else str(value)
+
+
+def _sets(path: str, **changes) -> tuple[str, ...]:
+    return tuple(f"--set {path}{k}={_toml(v)}" for k, v in changes.items())
+
+
+def _render_changes(**changes) -> dict:
+    """A model fix that changes render options: the scene change and its ``--set`` flags."""
+    return {"scene": lambda s: s.with_render(**changes), "reproduce": _sets("render.", **changes)}
+
+
+def _encoding_flag(encoding: str) -> tuple[str, ...]:
+    return (f'--encoding "{encoding}"' if " " in encoding else f"--encoding {encoding}",)
 
 
 def _specular_needed(scene: Scene) -> bool:
@@ -319,31 +366,33 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
 
     # ---- image space ----
     other = "srgb" if candidate.encoding == "linear" else "linear"
-    add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c: c.decoded_as(other))
+    add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c: c.decoded_as(other),
+        reproduce=_encoding_flag(other))
     if candidate.encoding != "gamma 2.2":
-        add("gamma_2_2", {"encoding"}, "decoded as gamma 2.2", candidate=lambda c: c.decoded_as("gamma 2.2"))
+        add("gamma_2_2", {"encoding"}, "decoded as gamma 2.2", candidate=lambda c: c.decoded_as("gamma 2.2"),
+            reproduce=_encoding_flag("gamma 2.2"))
     add("flipped_vertically", {"rows"}, candidate=lambda c: c.transformed(lambda a: a[::-1]))
     add("bgr_order", {"channels"}, candidate=lambda c: c.transformed(lambda a: a[..., ::-1]))
     # ---- the model ----
     if r.pixel_offset == 0.5:
-        add("half_pixel_offset", {"pixel_offset"}, scene=_render_changes(pixel_offset=0.0))
+        add("half_pixel_offset", {"pixel_offset"}, **_render_changes(pixel_offset=0.0))
     normals = _normals_needed(scene)
     if normals and _specular_needed(scene):
         if r.specular == "phong":
-            add("blinn_vs_phong", {"specular"}, scene=_render_changes(specular="blinn"))
+            add("blinn_vs_phong", {"specular"}, **_render_changes(specular="blinn"))
         else:
-            add("phong_vs_blinn", {"specular"}, scene=_render_changes(specular="phong"))
+            add("phong_vs_blinn", {"specular"}, **_render_changes(specular="phong"))
         if r.highlight_guard:
-            add("missing_highlight_guard", {"guard"}, scene=_render_changes(highlight_guard=False))
+            add("missing_highlight_guard", {"guard"}, **_render_changes(highlight_guard=False))
     if r.shading == "phong" and normals and r.renormalize:
-        add("not_renormalized", {"shading"}, scene=_render_changes(renormalize=False))
+        add("not_renormalized", {"shading"}, **_render_changes(renormalize=False))
     if r.shading == "phong":
-        add("gouraud_for_phong", {"shading"}, scene=_render_changes(shading="gouraud"))
+        add("gouraud_for_phong", {"shading"}, **_render_changes(shading="gouraud"))
     if r.shading == "gouraud":
-        add("phong_for_gouraud", {"shading"}, scene=_render_changes(shading="phong"))
+        add("phong_for_gouraud", {"shading"}, **_render_changes(shading="phong"))
     if r.shading == "flat" and r.flat_at == "centroid" and _positions_needed(scene):
         for corner in ("first", "last"):
-            add("flat_at_vertex", {"flat_at"}, corner, scene=_render_changes(flat_at=corner))
+            add("flat_at_vertex", {"flat_at"}, corner, **_render_changes(flat_at=corner))
     if normals:
         winding = {i for i, o in enumerate(scene.objects)
                    if r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle")}
@@ -354,14 +403,17 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
             return replace(s, lights=tuple(replace(L, falloff="inverse_square") if L.kind == "point" else L
                                            for L in s.lights))
 
-        add("inverse_square_falloff", {"falloff"}, scene=falloff)
+        add("inverse_square_falloff", {"falloff"}, scene=falloff,
+            reproduce=sum((_sets(f"lights.{i}.", falloff="inverse_square") for i, L in enumerate(scene.lights)
+                           if L.kind == "point" and L.falloff == "none"), ()))
     if normals and r.shading in ("gouraud", "phong"):
         for w in ("uniform", "area", "angle"):
             objs = {i for i, o in enumerate(scene.objects) if o.normals not in ("face", w)}
             if objs:
                 add("other_normal_weighting", {"normals"}, w,
                     scene=lambda s, w=w, objs=frozenset(objs): _with_objects(
-                        s, lambda i, o: replace(o, normals=w) if i in objs else o))
+                        s, lambda i, o: replace(o, normals=w) if i in objs else o),
+                    reproduce=sum((_sets(f"objects.{i}.", normals=w) for i in sorted(objs)), ()))
     return out
 
 
@@ -396,9 +448,12 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     -------
     tuple of Diagnosis
         Single causes, then pairs: the best single with each other, and the :data:`PAIR_POOL`
-        best singles among themselves. An entry is listed when it removes at least
-        :data:`MIN_EXPLAINED` of the squared difference, a pair only when it also halves what
-        its best member leaves. Best first: entries that explain
+        best singles among themselves; then triples: the :data:`TRIPLE_POOL` best pairs, each
+        with every single cause it does not overlap (with N applicable single causes, at most
+        N − 1 + 3 pairs and 3·(N − 2) triples are tried, each one render at most). An entry is
+        listed when it removes at least :data:`MIN_EXPLAINED` of the squared difference, a pair
+        only when it also halves what its best member leaves, a triple only when it halves what
+        its pair leaves. Best first: entries that explain
         (the corrected comparison meets the thresholds) before those that do not, then by the
         squared difference that remains.
     """
@@ -447,16 +502,33 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     # pairs: the best single with every other, and the next best among themselves
     pairs = [(singles[0], b) for b in singles[1:]] if singles else []
     pairs += [(a, b) for i, a in enumerate(singles[1:PAIR_POOL]) for b in singles[i + 2:PAIR_POOL]]
+    tried_pairs = []
     for a, b in pairs:
         if a.fix.touches & b.fix.touches:
             continue
         t = attempt(a.fix + b.fix)
-        if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
+        if t is None:
+            continue
+        tried_pairs.append(t)
+        if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
             tries.append(t)
+    # triples, greedily: the best pairs, each with every single it does not overlap; listed when
+    # the third cause halves what its pair leaves
+    seen = set()
+    for p in sorted(tried_pairs, key=lambda t: t.mse)[:TRIPLE_POOL]:
+        for c in singles:
+            causes = frozenset(p.fix.causes + c.fix.causes)
+            if p.fix.touches & c.fix.touches or len(causes) < 3 or causes in seen:
+                continue
+            seen.add(causes)
+            t = attempt(p.fix + c.fix)
+            if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * p.mse:
+                tries.append(t)
     entries = []
     for t in tries:
         m = measure(t.candidate, t.reference, scene.render.background)
-        entries.append((t.mse, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained, t.fix.detail)))
+        entries.append((t.mse, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained, t.fix.detail,
+                                         t.fix.reproduce)))
     entries.sort(key=lambda e: (not e[1].explains, e[0]))
     return tuple(d for _, d in entries)
 

@@ -300,7 +300,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     is not phongref. A missing candidate is the failure ``missing: <path>``.
     """
     from . import render
-    from .comparison import DEFAULT_THRESHOLDS, measure
+    from .comparison import DEFAULT_THRESHOLDS, measure, verdict
+    from .metrics import RECORDED
     from .imageio import read_image
     from .validate import CaseResult, case_scene, judge
 
@@ -326,7 +327,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
             raise SceneError(str(path), f"{w}×{h}", f"the scene renders {scene.camera.width}×{scene.camera.height}")
         ref = render(scene, backend=case.reference)
         m = measure(cand, ref, scene.render.background, maps=True)
-        for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
+        for k in RECORDED:
             setattr(result, k, m[k])
         result.failures = judge(m, threshold)
         result.passed = not result.failures
@@ -334,6 +335,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
             from .comparison import diagnose_image
 
             result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold)]
+        result.verdict = verdict(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     except (BackendError, SceneError) as exc:

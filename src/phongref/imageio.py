@@ -8,8 +8,8 @@ their encoding:
   ``gAMA`` = 1.0. EXR and ``.npy`` are always linear.
 - :func:`read_image` with ``encoding="auto"`` honours a PNG's ``sRGB`` chunk (sRGB),
   else its ``gAMA`` chunk (1.0: linear; any other value g: the power 1/g) and
-  reads an untagged PNG as sRGB — what nearly every renderer writes. ``"linear"`` and
-  ``"srgb"`` override the file's tags. Alpha is ignored (never composited).
+  reads an untagged PNG as sRGB — what nearly every renderer writes. ``"linear"``,
+  ``"srgb"`` and ``"gamma G"`` override the file's tags. Alpha is ignored (never composited).
 
 An encoding is ``"linear"``, ``"srgb"`` or ``"gamma G"`` (stored = linear^(1/G)).
 """
@@ -303,8 +303,8 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
         A missing or unreadable file, an unknown format or encoding, a non-RGB array, NaN/Inf pixels.
     """
     path = Path(path)
-    if encoding not in ENCODINGS:
-        raise SceneError("encoding", encoding, "expected one of " + ", ".join(repr(e) for e in ENCODINGS))
+    if encoding != "auto":
+        check_encoding(encoding)
     suffix = path.suffix.lower()
     try:
         if suffix == ".png":

@@ -1,4 +1,5 @@
-"""Image comparison metrics: SSIM, PSNR, FLIP, absolute errors, 1-LSB agreement, coverage IoU.
+"""Image comparison metrics: SSIM, PSNR, FLIP, absolute errors, 1-LSB agreement (everywhere and
+in the interior), coverage IoU.
 
 Images are [H, W, 3] float arrays in linear colour, compared as they are
 (clamped to [0, 1], the range every backend writes) unless a case says otherwise.
@@ -8,7 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "LSB"]
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "LSB", "METRICS", "RECORDED"]
+
+#: The metrics of a comparison (and of each diagnosis entry), in JSON order.
+METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou")
+#: What a case's record (JSON, report) keeps: the metrics and the two coverages.
+RECORDED = METRICS + ("coverage", "coverage_test")
 
 #: One step of an 8-bit framebuffer.
 LSB = 1.0 / 255.0
@@ -76,6 +82,30 @@ def silhouette_band(mask: np.ndarray) -> np.ndarray:
     return (inner != m[:-2, 1:-1]) | (inner != m[2:, 1:-1]) | (inner != m[1:-1, :-2]) | (inner != m[1:-1, 2:])
 
 
+def share(close: np.ndarray, where: np.ndarray) -> float:
+    """The fraction of the pixels ``where`` that are ``close`` ([H, W] bool each); 0 where there are none."""
+    n = int(np.count_nonzero(where))
+    return float(np.count_nonzero(close & where) / n) if n else 0.0
+
+
+def interior(mask_a: np.ndarray, mask_b: np.ndarray) -> np.ndarray:
+    """[H, W] bool: the pixels covered in both masks whose 3×3 neighbourhood is covered in both.
+
+    The pixels no fill rule can disagree about: another rasterizer's tie rule or antialiasing
+    moves silhouette pixels, never these. The image border counts as covered where the pixel
+    beside it is (a surface that fills the frame has no silhouette there). Where no pixel is
+    interior (a shape nowhere three pixels wide), the pixels covered in both.
+    """
+    both = np.asarray(mask_a, bool) & np.asarray(mask_b, bool)
+    m = np.pad(both, 1, mode="edge")
+    h, w = both.shape
+    inner = np.ones_like(both)
+    for dy in range(3):
+        for dx in range(3):
+            inner &= m[dy:dy + h, dx:dx + w]
+    return inner if inner.any() else both
+
+
 def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_reference=None,
             maps: bool = False) -> dict:
     """Every metric for one image pair.
@@ -92,8 +122,9 @@ def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_ref
     -------
     dict
         ``ssim``, ``psnr``, ``flip``, ``max_abs``, ``mean_abs``, ``within_1lsb`` (fraction of
-        pixels whose every channel is within 1/255), and ``iou``, ``coverage`` (covered
-        fraction of the reference) when masks are given.
+        pixels whose every channel is within 1/255), and, when masks are given, ``iou``,
+        ``coverage`` (covered fraction of the reference) and ``within_1lsb_interior`` (the
+        same fraction over the :func:`interior` pixels; 0 where none is covered in both).
     """
     a, b = _prep(test, reference)
     err = np.abs(a - b).max(axis=-1)
@@ -107,6 +138,7 @@ def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_ref
     if mask_test is not None and mask_reference is not None:
         out["iou"] = coverage_iou(mask_test, mask_reference)
         out["coverage"] = float(np.mean(mask_reference))
+        out["within_1lsb_interior"] = share(err <= LSB + 1e-9, interior(mask_test, mask_reference))
     if maps:
         out.update(error_map=err, ssim_map=smap, flip_map=fmap)
     return out

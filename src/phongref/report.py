@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .imageio import save_png, srgb_encode
+from .metrics import METRICS
 
 __all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
@@ -33,7 +34,8 @@ __all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "
 INSPECT_BUDGET_BYTES = 30 * 1000 * 1000
 #: Kept free for index.html and results.json when inspections are budgeted.
 HTML_RESERVE_BYTES = 2 * 1000 * 1000
-METRICS = (("ssim", 4), ("psnr", 1), ("flip", 4), ("max_abs", 4), ("mean_abs", 4), ("within_1lsb", 4), ("iou", 4))
+#: Digits each metric (:data:`phongref.metrics.METRICS`) is shown with, where not 4.
+DIGITS = {"psnr": 1}
 
 
 def _fmt(value, digits: int) -> str:
@@ -98,7 +100,8 @@ def _metric_rows(r) -> list[dict]:
     from .validate import judge
 
     rows = []
-    for metric, digits in METRICS:
+    for metric in METRICS:
+        digits = DIGITS.get(metric, 4)
         value = getattr(r, metric)
         bound = r.threshold.get(metric)
         held = None
@@ -371,14 +374,19 @@ def _embed_inspections(ordered, view, img_dir: Path, budget: int) -> int:
 
 
 def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None,
-                 budget: int = INSPECT_BUDGET_BYTES) -> Path:
+                 budget: int = INSPECT_BUDGET_BYTES, title: str | None = None) -> Path:
     """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path.
+
+    ``title``: what the page is (default: a phongref validation run); a comparison of another
+    renderer's image says so. A case with a diagnosis shows the verdict it implies
+    (:func:`phongref.comparison.verdict`) beside its status.
 
     Per-pixel inspections (``CaseResult.images["inspect"]``, kept by ``run_case`` for failing and
     demonstration cases) are embedded while the folder stays within ``budget`` bytes.
     """
     import jinja2
 
+    page_title = title or "phongref validation"
     from . import __version__
     from .studies import convergence_order, normal_error_study
     from .validate import KINDS
@@ -421,7 +429,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
-        summary=_summary(results, seconds), plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
+        summary=_summary(results, seconds), title=page_title, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))
     index = out_dir / "index.html"

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BackendError, SceneError
-from .metrics import compare, silhouette_band
+from .metrics import RECORDED, compare, silhouette_band
 
 __all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
            "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
@@ -28,7 +28,7 @@ __all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
-MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
+MINIMA = ("ssim", "psnr", "within_1lsb", "within_1lsb_interior", "iou")
 MAXIMA = ("flip", "max_abs", "mean_abs")
 #: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
 #: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
@@ -89,6 +89,7 @@ class CaseResult:
     max_abs: float | None = None
     mean_abs: float | None = None
     within_1lsb: float | None = None
+    within_1lsb_interior: float | None = None
     iou: float | None = None
     coverage: float | None = None
     coverage_test: float | None = None
@@ -100,6 +101,8 @@ class CaseResult:
     label: str | None = None
     #: Diagnosis entries (:meth:`phongref.comparison.Diagnosis.as_json`) of a candidate image.
     diagnosis: list = field(default_factory=list)
+    #: A candidate image's verdict line (:func:`phongref.comparison.verdict`), None for phongref's own cases.
+    verdict: str | None = None
 
     def as_json(self) -> dict:
         """Every field but the images, with infinities spelled for JSON."""
@@ -373,7 +376,7 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         m["coverage_test"] = float(mask_t.mean())
         bad = m["error_map"] > 1.0 / 255.0 + 1e-9
         result.silhouette_mismatch = int(np.sum(bad & silhouette_band(mask_r | mask_t)))
-        for k in ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "iou", "coverage", "coverage_test"):
+        for k in RECORDED:
             setattr(result, k, m[k])
         result.failures = judge(m, case.threshold)
         result.passed = not result.failures
