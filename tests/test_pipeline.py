@@ -69,7 +69,7 @@ def test06_only_the_needed_terms():
     obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 1}, normals="uniform", material=dark)
     img, info = render_with_info(make_scene(objects=(obj,), shading="phong"))
     assert info["needs"] == {"ambient": True, "lights": [[False, False]], "normals": False,
-                             "positions": False, "vertex_normals": False}
+                             "positions": False, "vertex_normals": False, "two_sided": False}
     covered = (img > 0).any(-1)
     assert np.allclose(img[covered], np.multiply((0.3, 0.2, 0.1), 0.2), atol=1e-7)
     # diffuse only, directional light, orthographic viewer: no positions needed

@@ -8,7 +8,8 @@ warned about: no lights; a mesh file's notes (missing MTL, texture maps, other `
 values, corners without normals, faces with fewer than three corners); a material table
 that hides the file's materials; ``normals = "file"`` on a mesh that stores none (angle
 weights are used); inconsistent or inside-out winding of a mesh kept as it is
-(``orient = "keep"``).
+(``orient = "keep"``); ``render.two_sided = true`` with ``cull = "back"`` (no back face is
+drawn, so it has no effect).
 """
 
 from __future__ import annotations
@@ -39,6 +40,9 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     out = []
     if not scene.lights:
         out.append("the scene has no lights: every object renders black (only the background shows)")
+    if scene.render.two_sided and scene.render.cull == "back":
+        out.append("render.two_sided = true has no effect with render.cull = 'back': back faces are culled, "
+                   "so none is lit from its other side (cull = 'none' draws them)")
     for i, obj in enumerate(scene.objects):
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
@@ -62,10 +66,11 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
 
 
 def _signature(scene) -> tuple:
-    """What :func:`scene_warnings` reads: per object its mesh and options, and whether there are lights."""
+    """What :func:`scene_warnings` reads: per object its mesh and options, whether there are lights,
+    and whether two-sided lighting meets culling."""
     from .geometry import mesh_key
 
-    return (bool(scene.lights), tuple(
+    return (bool(scene.lights), scene.render.two_sided and scene.render.cull == "back", tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
 

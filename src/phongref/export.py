@@ -59,7 +59,8 @@ must meet.
 ## The shading modes (`render.shading` in scene.json)
 
 - `flat`: the model once per triangle, at its centroid (`render.flat_at = "centroid"`;
-  `"first"` / `"last"`: at that corner), with the triangle's **face** normal
+  `"first"` / `"last"`: at that corner; `"fragment"`: at every pixel's own position, as GLSL
+  derivative normals or three.js `flatShading` do), with the triangle's **face** normal
   normalize((p1 − p0) × (p2 − p0)) of the counter-clockwise corners — not the OBJ's vertex normals.
 - `gouraud`: the model once per vertex with the OBJ's vertex normal; the colours interpolated.
 - `phong`: position and vertex normal interpolated, the normal renormalized
@@ -68,7 +69,11 @@ must meet.
 Interpolation `render.interpolation = "perspective"` is perspective-correct (GLSL `smooth`),
 `"affine"` is linear in screen space (GLSL `noperspective`). The model, its specular form
 (`phong`: max(0, v·r)^α, `blinn`: max(0, n·h)^α), the highlight guard (no specular where
-n·l ≤ 0) and the point-light falloff are spelled out in scene.json's `model`.
+n·l ≤ 0), the point-light falloff and `render.specular_normalization` (`"energy"`: the specular
+term times (α + 2)/(2π), Blinn (α + 8)/(8π)) are spelled out in scene.json's `model`; where the
+viewer is (`render.viewer`) in `conventions.viewer`; `render.two_sided` (with `cull = "none"`: a
+back-facing triangle lit with −n, Gouraud with its vertex colours for −n, as OpenGL's
+`GL_LIGHT_MODEL_TWO_SIDE`) in `conventions.two_sided`.
 
 ## Checking your images
 
@@ -196,8 +201,20 @@ def _conventions(scene: Scene) -> dict:
         "ssaa": r.ssaa,
         "model": ("I = sum over lights of Ra*La + Rd*Ld*max(0, n.l) + Rs*Ls*spec; spec = max(0, v.r)^alpha, "
                   "r = 2(n.l)n - l (specular = phong) or max(0, n.h)^alpha, h = normalize(l + v) (blinn); "
-                  "spec = 0 where n.l <= 0 when highlight_guard; x^0 = 1"),
-        "viewer": "v = normalize(eye - p) (perspective); v = -view direction (orthographic)",
+                  "spec = 0 where n.l <= 0 when highlight_guard; x^0 = 1"
+                  + ("; spec times (alpha + 2)/(2 pi) (phong) or (alpha + 8)/(8 pi) (blinn): "
+                     "specular_normalization = energy" if r.specular_normalization == "energy" else "")),
+        "viewer": (f"render.viewer = {r.viewer}: "
+                   + ("v = normalize(eye - p), the viewer at the eye" if scene.local_viewer else
+                      "v = -view direction (normalize(target - eye) negated), the viewer at infinity")),
+        "flat_at": {"centroid": "flat: the model at the triangle's centroid (polygon: its area centroid)",
+                    "first": "flat: the model at the triangle's first vertex",
+                    "last": "flat: the model at the triangle's last vertex",
+                    "fragment": "flat: the model at every pixel's own (interpolated) position"}[r.flat_at]
+                   + " with the face normal (flat_per = polygon: the polygon's Newell normal)",
+        "two_sided": ("a back-facing triangle (clockwise in the window) is lit with -n; gouraud: the vertex "
+                      "colours for -n are interpolated across it" if scene.back_faces_lit else
+                      "one-sided: every triangle drawn is lit with its own normal n"),
         "lights": "point: l = normalize(position - p); directional: l = -normalize(direction)",
     }
 

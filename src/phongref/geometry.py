@@ -39,9 +39,13 @@ class Needs:
         Some diffuse or specular term is needed.
     positions : bool
         Shading needs surface positions: a point light with a diffuse or
-        specular term, or a specular term seen by a perspective (finite) viewer.
+        specular term, or a specular term seen by a viewer at the eye
+        (:attr:`~phongref.scene.Scene.local_viewer`: perspective, or ``render.viewer = "local"``).
     vertex_normals : bool
         Normals are needed and the shading mode interpolates them (Gouraud, Phong).
+    two_sided : bool
+        Normals are needed and back faces are drawn and lit with −n
+        (:attr:`~phongref.scene.Scene.back_faces_lit`): the facing of each sample is needed.
     """
 
     ambient: bool
@@ -49,11 +53,12 @@ class Needs:
     normals: bool
     positions: bool
     vertex_normals: bool
+    two_sided: bool = False
 
     def describe(self) -> dict:
         return {"ambient": self.ambient, "lights": [list(t) for t in self.lights],
                 "normals": self.normals, "positions": self.positions,
-                "vertex_normals": self.vertex_normals}
+                "vertex_normals": self.vertex_normals, "two_sided": self.two_sided}
 
 
 def _any_product(a, b) -> bool:
@@ -73,11 +78,12 @@ def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     normals = any(d or s for d, s in per_light)
     positions = any(
         (d or s) and L.kind == "point" for (d, s), L in zip(per_light, scene.lights)
-    ) or (scene.camera.projection == "perspective" and any(s for _, s in per_light))
+    ) or (scene.local_viewer and any(s for _, s in per_light))
     from .shade import SHADING_MODES
 
     return Needs(ambient, per_light, normals, positions,
-                 vertex_normals=normals and SHADING_MODES[shading].vertex_normals)
+                 vertex_normals=normals and SHADING_MODES[shading].vertex_normals,
+                 two_sided=normals and scene.back_faces_lit)
 
 
 @dataclass(frozen=True, eq=False)

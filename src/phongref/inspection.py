@@ -15,7 +15,13 @@ What a term means depends on where the shading mode evaluates the model
   light's ``l``, ``n_dot_l``, ``r``/``h`` are lists of three (vertex 0, 1, 2); ``ambient``,
   ``diffuse`` and ``specular`` are interpolated with the barycentrics, as the colour is;
 * ``phong`` (``"fragment"``): at the pixel — the interpolated position and normal
-  (renormalized unless ``render.renormalize`` is false).
+  (renormalized unless ``render.renormalize`` is false); flat shading with ``flat_at =
+  "fragment"`` is evaluated here too, with the face normal.
+
+``normal`` is the normal as shaded: −n on a back face under two-sided lighting
+(``render.two_sided`` with ``cull = "none"``; ``back_face`` says which); ``view`` the v used
+(``render.viewer``); a light's ``specular`` the term with ``render.specular_normalization``
+applied.
 
 The scene is shaded as the renderer shades it (relative to the eye under ``render.origin =
 "camera"``); ``position`` is given back in world coordinates.
@@ -44,7 +50,8 @@ def _load(scene):
 def _run(scene: Scene, pixels, *, device: str | None):
     """Shade the samples of ``pixels`` (linear indices, or None: every covered pixel).
 
-    Returns (shading mode, (sub-surface, device geometry, types, frame origin) or None when no pixel is covered,
+    Returns (where the model is evaluated: face | vertex | fragment, (sub-surface, device geometry, types,
+    frame origin) or None when no pixel is covered,
     colour Array3 [K], the terms dict of :func:`phongref.shade.evaluate`).
     """
     import drjit as dr
@@ -53,7 +60,7 @@ def _run(scene: Scene, pixels, *, device: str | None):
     from .geometry import DeviceGeometry, assemble, frame_origin, relative_to, requirements
     from .raster.interpolate import Surface
     from .raster.pipeline import rasterize
-    from .shade import SHADING_MODES, Lighting, shade_surface
+    from .shade import Lighting, evaluated_at, shade_surface
 
     scene = scene.with_render(ssaa=1)
     T = types(device or default_device(), scene.render.precision)
@@ -61,20 +68,21 @@ def _run(scene: Scene, pixels, *, device: str | None):
     origin = frame_origin(scene)  # as the renderer does: positions relative to the eye (render.origin)
     dg = DeviceGeometry.upload(T, assemble(scene, needs), origin)
     scene = relative_to(scene, origin)
-    surface, _ = rasterize(T, scene, dg)
+    surface, _ = rasterize(T, scene, dg, facing=needs.two_sided)
     covered = np.asarray(surface.pixel, dtype=np.int64)
     lanes = np.arange(len(covered)) if pixels is None else np.flatnonzero(np.isin(covered, pixels))
-    mode = SHADING_MODES[scene.render.shading]
+    evaluated = evaluated_at(scene.render)
     if len(lanes) == 0:
-        return mode, None, None, None
+        return evaluated, None, None, None
     idx = T.UInt32(lanes.astype(np.uint32))
     sub = Surface(pixel=dr.gather(T.UInt32, surface.pixel, idx), tri=dr.gather(T.UInt32, surface.tri, idx),
-                  bary=[dr.gather(T.Float, b, idx) for b in surface.bary])
+                  bary=[dr.gather(T.Float, b, idx) for b in surface.bary],
+                  back=None if surface.back is None else dr.gather(T.Bool, surface.back, idx))
     terms: dict = {}
     colour = shade_surface(T, dg, Lighting(scene, needs), sub, mode=scene.render.shading,
                            renormalize=scene.render.renormalize, terms=terms)
     dr.eval(colour)
-    return mode, (sub, dg, T, np.asarray(origin, dtype=np.float64)), colour, terms
+    return evaluated, (sub, dg, T, np.asarray(origin, dtype=np.float64)), colour, terms
 
 
 def triangle_ids(scene, *, device: str | None = None) -> np.ndarray:
@@ -103,8 +111,26 @@ def _np(a, width: int) -> np.ndarray:
     return np.broadcast_to(arr, (width,) + arr.shape[1:]) if arr.ndim == 2 else np.broadcast_to(arr, (width,))
 
 
-def _columns(mode, ctx, colour, terms) -> dict:
-    """Every term at the inspected samples: name -> numpy [K, c] (vertex-evaluated geometry: [K, 3·c])."""
+def _columns(evaluated: str, ctx, colour, terms) -> dict:
+    """Every term at the inspected samples: name -> numpy [K, c] (vertex-evaluated geometry: [K, 3·c]).
+
+    Under two-sided lighting a back-facing sample takes the terms of the −n evaluation
+    (``terms["back"]``, where the mode evaluates per face or vertex); ``back_face`` says which.
+    """
+    sub = ctx[0]
+    cols = _term_columns(evaluated, ctx, colour, terms)
+    if sub.back is not None:
+        back = np.asarray(sub.back, dtype=bool)
+        cols["back_face"] = back.astype(np.float64).reshape(-1, 1)
+        if "back" in terms:
+            flipped = _term_columns(evaluated, ctx, colour, terms["back"])
+            for name, values in flipped.items():
+                if name in cols:
+                    cols[name] = np.where(back[:, None], values, cols[name])
+    return cols
+
+
+def _term_columns(evaluated: str, ctx, colour, terms) -> dict:
     import drjit as dr
 
     from .shade import interpolate
@@ -116,9 +142,9 @@ def _columns(mode, ctx, colour, terms) -> dict:
         """A term's value at the samples: gathered (face), interpolated (vertex) or as is."""
         if a is None:
             return None
-        if mode.evaluated == "face":
+        if evaluated == "face":
             a = dr.gather(type(a), a, sub.tri) if dr.width(a) > 1 else a
-        elif mode.evaluated == "vertex" and dr.width(a) > 1:
+        elif evaluated == "vertex" and dr.width(a) > 1:
             a = interpolate(T, a, dg.faces, sub)
         return _np(a, K).reshape(K, -1)
 
@@ -126,7 +152,7 @@ def _columns(mode, ctx, colour, terms) -> dict:
         """Per-vertex geometry at the three corners of each sample's triangle: [K, 3·c]."""
         if a is None:
             return None
-        if mode.evaluated != "vertex":
+        if evaluated != "vertex":
             return sample(a)
         if dr.width(a) == 1:
             one = _np(a, K).reshape(K, -1)
@@ -134,7 +160,7 @@ def _columns(mode, ctx, colour, terms) -> dict:
         parts = [_np(dr.gather(type(a), a, dr.gather(T.UInt32, f, sub.tri)), K).reshape(K, -1) for f in dg.faces]
         return np.concatenate(parts, axis=1)
 
-    position = (sample(terms.get("position")) if mode.evaluated != "vertex" else
+    position = (sample(terms.get("position")) if evaluated != "vertex" else
                 _np(interpolate(T, dg.vertices, dg.faces, sub), K).reshape(K, -1))
     cols = {"triangle": np.asarray(sub.tri, dtype=np.float64).reshape(K, 1),
             "barycentrics": np.stack([np.asarray(b, dtype=np.float64) for b in sub.bary], axis=1),
@@ -157,12 +183,12 @@ def inspect_image(scene, *, device: str | None = None) -> dict:
     report embeds them for failing and demonstration cases.
     """
     scene = _load(scene)
-    mode, ctx, colour, terms = _run(scene, None, device=device)
+    evaluated, ctx, colour, terms = _run(scene, None, device=device)
     cam = scene.camera
     if ctx is None:
         return {"width": cam.width, "height": cam.height, "pixel": np.zeros(0, np.uint32), "columns": {}}
     return {"width": cam.width, "height": cam.height, "pixel": np.asarray(ctx[0].pixel, dtype=np.uint32),
-            "columns": _columns(mode, ctx, colour, terms)}
+            "columns": _columns(evaluated, ctx, colour, terms)}
 
 
 def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | None = None) -> dict:
@@ -180,9 +206,12 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
     -------
     dict
         ``pixel`` (x, y), ``shading``, ``evaluated_at`` (face | vertex | fragment),
+        ``viewer`` (``"local"`` or ``"infinite"``, as ``render.viewer`` resolves),
+        ``specular_normalization``, ``back_face`` (under two-sided lighting: whether the visible
+        triangle faces away, its normal then flipped; else None),
         ``triangle`` (index into the scene's concatenated triangles, or None for background),
-        ``barycentrics`` (weights of its vertices 0, 1, 2), ``position``, ``normal`` (as shaded),
-        ``view`` (v), ``lights`` (per light: ``l``, ``n_dot_l``, ``r`` (Phong) or ``h`` (Blinn),
+        ``barycentrics`` (weights of its vertices 0, 1, 2), ``position``, ``normal`` (as shaded: −n
+        on a two-sided back face), ``view`` (the v used), ``lights`` (per light: ``l``, ``n_dot_l``, ``r`` (Phong) or ``h`` (Blinn),
         ``ambient``, ``diffuse``, ``specular`` — RGB), ``colour`` (the model's sum) and ``pixel_value``
         (as the image stores it: clamped when ``render.clamp``, the background where nothing is hit).
         Vectors are tuples of floats. A light's ambient, diffuse or specular term the scene
@@ -196,14 +225,15 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
     for name, v, n in (("x", x, cam.width), ("y", y, cam.height)):
         if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < n:
             raise SceneError(name, v, f"expected a pixel index in 0 … {n - 1}")
-    mode, ctx, colour, terms = _run(scene, [int(y) * cam.width + int(x)], device=device)
-    out = {"pixel": (int(x), int(y)), "shading": scene.render.shading, "evaluated_at": mode.evaluated,
-           "renormalize": scene.render.renormalize, "triangle": None, "barycentrics": None, "position": None,
+    evaluated, ctx, colour, terms = _run(scene, [int(y) * cam.width + int(x)], device=device)
+    out = {"pixel": (int(x), int(y)), "shading": scene.render.shading, "evaluated_at": evaluated,
+           "renormalize": scene.render.renormalize, "viewer": "local" if scene.local_viewer else "infinite",
+           "specular_normalization": scene.render.specular_normalization, "back_face": None, "triangle": None, "barycentrics": None, "position": None,
            "normal": None, "view": None, "lights": [], "colour": None,
            "pixel_value": tuple(float(c) for c in scene.render.background)}
     if ctx is None:
         return out
-    cols = _columns(mode, ctx, colour, terms)
+    cols = _columns(evaluated, ctx, colour, terms)
 
     def vec(name):
         if name not in cols:
@@ -211,13 +241,15 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         v = [float(c) for c in cols[name][0]]
         if len(v) == 1:
             return v[0]
-        if mode.evaluated == "vertex" and name.split(".")[-1] in ("normal", "view", "l", "n_dot_l", "r", "h"):
+        if evaluated == "vertex" and name.split(".")[-1] in ("normal", "view", "l", "n_dot_l", "r", "h"):
             k = len(v) // 3
             return [tuple(v[i * k:(i + 1) * k]) if k > 1 else v[i] for i in range(3)]
         return tuple(v)
 
     out.update(triangle=int(cols["triangle"][0, 0]), barycentrics=vec("barycentrics"), position=vec("position"),
                normal=vec("normal"), view=vec("view"), colour=vec("colour"))
+    if "back_face" in cols:
+        out["back_face"] = bool(cols["back_face"][0, 0])
     for i, light in enumerate(scene.lights):
         rec = {"kind": light.kind}
         for name in ("l", "n_dot_l", "r", "h", "ambient", "diffuse", "specular"):

@@ -46,7 +46,9 @@ ORIENTS = ("keep", "outward")
 FLAT_PER = ("triangle", "polygon")
 CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
-FLAT_AT = ("centroid", "first", "last")
+FLAT_AT = ("centroid", "first", "last", "fragment")
+VIEWERS = ("auto", "local", "infinite")
+SPECULAR_NORMALIZATIONS = ("none", "energy")
 PIXEL_OFFSETS = (0.5, 0.0)
 FALLOFFS = ("none", "inverse_square")
 ORIGINS = ("camera", "world")
@@ -170,11 +172,20 @@ class RenderSettings:
     float64 before anything is cast to the working precision, so single precision
     only sees camera-scale numbers; ``"world"`` renders in world coordinates, which
     shows what single precision loses far from the origin — docs/stability.md).
-    Two conventions other renderers choose differently, modelled so that their images can
+    Conventions other renderers choose differently, modelled so that their images can
     be explained (``phongref compare --diagnose``): ``flat_at`` (where flat shading evaluates the model: ``"centroid"``, or the
-    triangle's ``"first"`` / ``"last"`` vertex, always with the face normal) and
+    triangle's ``"first"`` / ``"last"`` vertex, or ``"fragment"``: at every sample's own position,
+    as GLSL derivative normals and three.js ``flatShading`` do — always with the face normal, or
+    the polygon's Newell normal under ``flat_per = "polygon"``),
     ``pixel_offset`` (where a sample lies in its pixel: ``0.5`` its centre, ``0.0`` its
-    top-left corner).
+    top-left corner), ``two_sided`` (a sample of a back-facing triangle — clockwise in the
+    window, i.e. facing away from the viewer — is lit with −n, as OpenGL's
+    ``GL_LIGHT_MODEL_TWO_SIDE``; Gouraud evaluates the vertex colours for −n too and a back
+    face interpolates those; visible only with ``cull = "none"``), ``viewer`` (``"auto"``: at
+    the eye for a perspective camera, at infinity for an orthographic one; ``"local"``:
+    v = normalize(eye − p) under either projection; ``"infinite"``: v = −view direction under
+    either, OpenGL's fixed-function default) and ``specular_normalization`` (``"energy"``
+    multiplies the specular term by (α + 2)/(2π) for Phong's v·r, (α + 8)/(8π) for Blinn's n·h).
     """
 
     shading: str = "phong"
@@ -191,6 +202,9 @@ class RenderSettings:
     flat_at: str = "centroid"
     pixel_offset: float = 0.5
     origin: str = "camera"
+    two_sided: bool = False
+    viewer: str = "auto"
+    specular_normalization: str = "none"
 
     def __post_init__(self):
         p = "render"
@@ -212,6 +226,10 @@ class RenderSettings:
             raise SceneError(f"{p}.pixel_offset", self.pixel_offset, "expected 0.5 (pixel centres) or 0.0 (corners)")
         set_(self, "pixel_offset", offset)
         set_(self, "origin", _choice(f"{p}.origin", self.origin, ORIGINS))
+        set_(self, "two_sided", _bool(f"{p}.two_sided", self.two_sided))
+        set_(self, "viewer", _choice(f"{p}.viewer", self.viewer, VIEWERS))
+        set_(self, "specular_normalization", _choice(f"{p}.specular_normalization", self.specular_normalization,
+                                                     SPECULAR_NORMALIZATIONS))
         if not self.renormalize and "normal" not in SHADING_MODES[self.shading].interpolates:
             import warnings
 
@@ -398,6 +416,18 @@ class Scene:
                 f"{samples} samples exceed the memory bound of {MAX_SAMPLES} samples "
                 f"(and {MAX_SIDE} per side); lower the resolution or the SSAA factor",
             )
+
+    @property
+    def local_viewer(self) -> bool:
+        """Whether the viewer is at the eye, v = normalize(eye − p), rather than at infinity,
+        v = −view direction (``render.viewer``; ``"auto"``: at the eye for a perspective camera)."""
+        viewer = self.render.viewer
+        return viewer == "local" or (viewer == "auto" and self.camera.projection == "perspective")
+
+    @property
+    def back_faces_lit(self) -> bool:
+        """Whether back-facing triangles are drawn and lit with −n (``render.two_sided`` with ``cull = "none"``)."""
+        return self.render.two_sided and self.render.cull == "none"
 
     def changed(self, *, camera: Camera | None = None, lights=None, materials=None, **render) -> "Scene":
         """A copy with a per-frame change: another camera, lights, materials (one per object) or

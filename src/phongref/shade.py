@@ -5,20 +5,31 @@
          = max(0, n·h)^α, h = normalize(l + v)    ("blinn")
     spec = 0 where n·l ≤ 0;  x^0 = 1;  no shadows, linear colour;
     no attenuation unless a point light asks for ``falloff = "inverse_square"``
-    (its diffuse and specular terms · 1/d²).
+    (its diffuse and specular terms · 1/d²);
+    v = normalize(eye − p) for a viewer at the eye, −view direction at infinity
+    (``render.viewer``; :attr:`~phongref.scene.Scene.local_viewer`);
+    spec · (α + 2)/(2π) ("phong") or · (α + 8)/(8π) ("blinn") with
+    ``render.specular_normalization = "energy"``.
 
 Only what the scene needs is traced into the kernel: a term whose coefficient
 products are all zero, a light with nothing to add, positions where no light
 or viewer needs them — none of it is computed (see :mod:`phongref.geometry`).
 
 ``flat`` evaluates once per triangle at its centroid with its CCW face normal (or, with
-``flat_per = "polygon"``, at its polygon's area centroid with its Newell normal),
+``flat_per = "polygon"``, at its polygon's area centroid with its Newell normal; with
+``flat_at = "fragment"`` once per sample at its own position, with the same normal),
 ``gouraud`` once per vertex (colours interpolated), ``phong`` once per pixel
 with the interpolated normal renormalized.
+
+Two-sided lighting (``render.two_sided`` with ``cull = "none"``; ``Needs.two_sided``): a sample
+of a back-facing triangle (``Surface.back``, from its window-space winding) is lit with −n —
+``flat`` and ``gouraud`` evaluate their per-triangle or per-vertex colours for −n too, and a
+back-facing sample takes those (the ``terms`` of that second evaluation go to ``terms["back"]``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
@@ -33,7 +44,11 @@ if TYPE_CHECKING:  # the scene model imports this module for its table of modes
     from .scene import Scene
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
-           "interpolate", "material_fields", "normalize_safe", "vec3"]
+           "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR"]
+
+#: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
+#: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
+ENERGY_DIVISOR = {"phong": 2.0, "blinn": 8.0}
 
 
 def vec3(T: Types, v):
@@ -66,6 +81,10 @@ class Lighting:
     @property
     def perspective(self) -> bool:
         return self.scene.camera.projection == "perspective"
+
+    @property
+    def local_viewer(self) -> bool:
+        return self.scene.local_viewer
 
 
 @dataclass
@@ -137,11 +156,13 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
     width = dr.width(p) if p is not None else (dr.width(n) if n is not None else 0)
     const = (lambda v: uniform3(T, v)) if width else (lambda v: vec3(T, v))  # noqa: E731
 
-    def coef(field: str, light_value):
-        """R·L of one term: one uniform (the product taken on the host) for one material."""
+    def coef(field: str, light_value, scale=None):
+        """R·L(·scale) of one term: one uniform (the product taken on the host) for one material."""
         if width and mat.one is not None:
-            return const(np.multiply(getattr(mat.one, field), light_value))
-        return getattr(mat, field) * const(light_value)
+            product = np.multiply(getattr(mat.one, field), light_value)
+            return const(product if scale is None else product * scale)
+        product = getattr(mat, field) * const(light_value)
+        return product if scale is None else product * scale
 
     colour = T.Array3(0.0)
     rec = None
@@ -158,12 +179,16 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
         return colour
     v = None
     if any(s for _, s in needs.lights):
-        if ctx.perspective:
+        if ctx.local_viewer:
             v = normalize_safe(T, const(scene.camera.eye) - p)
-        else:  # orthographic: the viewer is at infinity
+        else:  # the viewer at infinity (orthographic, or render.viewer = "infinite")
             v = const(-view_direction(scene.camera))
         if terms is not None:
             terms["view"] = v
+    energy = None  # the specular term's energy normalization (α + k)/(k·π): a float, or per lane
+    if scene.render.specular_normalization == "energy":
+        k = ENERGY_DIVISOR[ctx.specular]
+        energy = (mat.shininess + k) * (1.0 / (k * math.pi))
     for i, (light, (want_d, want_s)) in enumerate(zip(scene.lights, needs.lights)):
         if not (want_d or want_s):
             continue
@@ -198,7 +223,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
                 s = dr.select(ndl > 0, s, 0.0)
             if att is not None:
                 s = s * att
-            specular = coef("specular", light.specular) * s
+            specular = coef("specular", light.specular, energy) * s
             colour += specular
             if rec is not None:
                 rec[i].update({"r" if ctx.specular == "phong" else "h": r, "specular": specular})
@@ -228,37 +253,62 @@ def interpolate(T: Types, attr, faces, surface):
     return out
 
 
+def _back_terms(terms):
+    """Where the −n evaluation of a two-sided back face records its terms (see :func:`evaluate`)."""
+    return None if terms is None else terms.setdefault("back", {})
+
+
 def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
-    # once per polygon: at the centroid (or the corner render.flat_at names), with the CCW face normal
+    # once per polygon: at the centroid (or the corner render.flat_at names), with the CCW face normal;
+    # flat_at = "fragment": once per sample at its own position, with the same normal
     needs = ctx.needs
     at = ctx.scene.render.flat_at
     polygon = dg.flat_points is not None  # flat_per = "polygon": its area centroid and Newell normal
+    per_sample = at == "fragment"
+    at_point = needs.positions and not per_sample
     corners = None
-    if (needs.normals and not polygon) or (needs.positions and not (polygon and at == "centroid")):
+    if (needs.normals and not polygon) or (at_point and not (polygon and at == "centroid")):
         corners = [dr.gather(T.Array3, dg.vertices, f) for f in dg.faces]
     n = c = None
     if needs.normals:
         p0, p1, p2 = corners or (None,) * 3
         n = dg.flat_normals if polygon else normalize_safe(T, dr.cross(p1 - p0, p2 - p0))
-    if needs.positions:
+    if at_point:
         if at == "first" or at == "last":  # a triangle's corner (render.flat_at), polygon or not
             c = corners[0] if at == "first" else corners[2]
         else:
             c = dg.flat_points if polygon else (corners[0] + corners[1] + corners[2]) * (1.0 / 3.0)
-    per_tri = evaluate(T, ctx, c, n, material_fields(T, dg.materials, dg.face_material), terms=terms)
-    return dr.gather(T.Array3, per_tri, surface.tri)
+    if per_sample:  # the face normal at every sample, the position interpolated (as Phong's)
+        if n is not None:
+            n = dr.gather(T.Array3, n, surface.tri)
+            if needs.two_sided:
+                n = dr.select(surface.back, -n, n)
+        p = interpolate(T, dg.vertices, dg.faces, surface) if needs.positions else None
+        mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, surface.tri)
+        return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat), terms=terms)
+    mat = material_fields(T, dg.materials, dg.face_material)
+    colour = dr.gather(T.Array3, evaluate(T, ctx, c, n, mat, terms=terms), surface.tri)
+    if needs.two_sided:  # the same point lit with −n, for the back-facing samples
+        back = evaluate(T, ctx, c, -n, mat, terms=_back_terms(terms))
+        colour = dr.select(surface.back, dr.gather(T.Array3, back, surface.tri), colour)
+    return colour
 
 
 def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
-    # once per vertex, colours interpolated
+    # once per vertex, colours interpolated (two-sided: the vertex colours for −n too, as fixed-function GL)
     needs = ctx.needs
-    per_vertex = evaluate(T, ctx, dg.vertices if needs.positions else None, dg.normals if needs.normals else None,
-                          material_fields(T, dg.materials, dg.vertex_material), terms=terms)
-    return interpolate(T, per_vertex, dg.faces, surface)
+    p = dg.vertices if needs.positions else None
+    mat = material_fields(T, dg.materials, dg.vertex_material)
+    colour = interpolate(T, evaluate(T, ctx, p, dg.normals if needs.normals else None, mat, terms=terms),
+                         dg.faces, surface)
+    if needs.two_sided:
+        back = evaluate(T, ctx, p, -dg.normals, mat, terms=_back_terms(terms))
+        colour = dr.select(surface.back, interpolate(T, back, dg.faces, surface), colour)
+    return colour
 
 
 def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
-    # once per sample: position and normal interpolated, the normal renormalized
+    # once per sample: position and normal interpolated, the normal renormalized (and −n on a two-sided back face)
     needs = ctx.needs
     p = interpolate(T, dg.vertices, dg.faces, surface) if needs.positions else None
     n = None
@@ -266,6 +316,8 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
         n = interpolate(T, dg.normals, dg.faces, surface)
         if renormalize:
             n = normalize_safe(T, n)
+        if needs.two_sided:
+            n = dr.select(surface.back, -n, n)
     mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, surface.tri)
     return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat), terms=terms)
 
@@ -296,6 +348,13 @@ SHADING_MODES = {m.name: m for m in (
     ShadingMode("gouraud", "vertex", ("colour",), True, "gouraud", _gouraud),
     ShadingMode("phong", "fragment", ("position", "normal"), True, "phong", _phong),
 )}
+
+
+def evaluated_at(render) -> str:
+    """Where ``render`` (:class:`~phongref.scene.RenderSettings`) evaluates the model: its mode's
+    ``evaluated``, except flat shading with ``flat_at = "fragment"``, which evaluates per sample."""
+    evaluated = SHADING_MODES[render.shading].evaluated
+    return "fragment" if evaluated == "face" and render.flat_at == "fragment" else evaluated
 
 
 def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True,

@@ -25,19 +25,24 @@ class Surface:
     """The visible surface at each covered pixel.
 
     ``pixel``: UInt32 [K] linear pixel index; ``tri``: UInt32 [K] original
-    triangle; ``bary``: list of 3 Float [K], weights of the triangle's vertices 0, 1, 2.
+    triangle; ``bary``: list of 3 Float [K], weights of the triangle's vertices 0, 1, 2;
+    ``back``: Bool [K], whether the visible triangle faces away from the viewer (clockwise in
+    the window), or None where the shading does not ask (two-sided lighting only).
     """
 
     pixel: object
     tri: object
     bary: list
+    back: object = None
 
 
-def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective") -> Surface:
+def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective",
+                 facing: bool = False) -> Surface:
     """Interpolation weights at the covered samples ``pixel`` where primitives ``prim`` are seen
-    (:func:`~phongref.raster.depth.visibility`; see the module docstring)."""
+    (:func:`~phongref.raster.depth.visibility`; see the module docstring); ``facing``: give
+    ``Surface.back`` too (the primitive's window-space winding: clockwise is back-facing)."""
     if dr.width(pixel) == 0:
-        return Surface(pixel=pixel, tri=T.UInt32(), bary=[T.Float()] * 3)
+        return Surface(pixel=pixel, tri=T.UInt32(), bary=[T.Float()] * 3, back=T.Bool() if facing else None)
     W = prims.width
     py = pixel // W
     px = pixel - py * W
@@ -63,4 +68,5 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
-    return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b)
+    back = dr.gather(T.Float, prims.sign, prim) > 0 if facing else None
+    return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b, back=back)

@@ -30,12 +30,13 @@ def _no_mark(stage: str, *outputs) -> None:
 
 
 def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark,
-              view_proj: np.ndarray | None = None):
+              view_proj: np.ndarray | None = None, facing: bool = False):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
 
     ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
     evaluates them there and books the kernels since the last mark to that stage).
     ``view_proj``: the camera's view-projection matrix, if the caller has it already.
+    ``facing``: the surface says which samples see a back face (``Surface.back``; two-sided lighting).
 
     Returns
     -------
@@ -56,7 +57,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     mark("coverage", sp.offset)
     pixel, prim = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
     mark("depth", pixel, prim)
-    surface = barycentrics(T, prims, pixel, prim, interpolation=scene.render.interpolation)
+    surface = barycentrics(T, prims, pixel, prim, interpolation=scene.render.interpolation, facing=facing)
     mark("interpolate", surface.pixel, surface.tri, surface.bary)
     stats = {"triangles": prims.triangles, "primitives": prims.count,
              "clipped_pieces": prims.pieces, "fragments": sp.total, "covered": dr.width(surface.pixel)}
@@ -167,7 +168,8 @@ class RasterRenderer(Renderer):
         needs = requirements(scene)
         dg = self._device_geometry(scene, needs, origin)
         scene = rel
-        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj)
+        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj,
+                                   facing=needs.two_sided)
         colour = None
         if stats["covered"]:
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,

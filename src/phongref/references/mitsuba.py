@@ -6,7 +6,10 @@ k×-larger image), visibility by Mitsuba's ray tracer; flat shading from the hit
 triangle's centroid and face normal, Gouraud from its three vertex colours
 weighted by ``prim_uv``, Phong from Mitsuba's own interpolated shading normal
 ``sh_frame.n`` and hit point ``p``. Barycentrics of a ray hit are exact in world
-space, i.e. perspective-correct: ``interpolation = "affine"`` is refused.
+space, i.e. perspective-correct: ``interpolation = "affine"`` is refused. The scene options
+flow through the same shading code: ``flat_at = "fragment"`` evaluates at the hit (its
+``prim_uv`` position) with the face normal, and ``render.two_sided`` (with ``cull = "none"``)
+takes a hit whose geometric (CCW) normal faces along the ray as back-facing, lit with −n.
 
 ``mitsuba-bsdf``: Mitsuba's own physics (:mod:`phongref.references.mitsuba_bsdf`).
 
@@ -162,12 +165,15 @@ class MitsubaRenderer(Renderer):
         # ---- shading ----
         tri = T.UInt32(dr.select(hit, pi.prim_index, 0))
         u, v = T.Float(pi.prim_uv.x), T.Float(pi.prim_uv.y)
-        surface = Surface(pixel=None, tri=tri, bary=[1.0 - u - v, u, v])
+        back = T.Bool(dr.dot(si.n, ray.d) > 0) if needs.two_sided else None  # the face turned away from the eye
+        surface = Surface(pixel=None, tri=tri, bary=[1.0 - u - v, u, v], back=back)
         if SHADING_MODES[r.shading].evaluated == "fragment":
             # Mitsuba's own hit point and interpolated shading normal
             n = T.Array3(si.sh_frame.n)
             if not r.renormalize:  # Mitsuba normalizes sh_frame.n; the raw interpolation is from prim_uv
                 n = interpolate(T, dg.normals, dg.faces, surface)
+            if needs.two_sided:
+                n = dr.select(back, -n, n)
             mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, tri)
             colour = evaluate(T, ctx, T.Array3(si.p) if needs.positions else None,
                               n if needs.normals else None, material_fields(T, dg.materials, mat))

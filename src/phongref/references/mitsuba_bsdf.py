@@ -23,8 +23,13 @@ What it can represent, and refuses otherwise with a SceneError:
   reflected by the specular lobe too);
 * Ra a multiple of Rd per channel, and Ls = q·Ld with one q for every light;
 * shading ``phong`` (Mitsuba shades with its interpolated normal), or ``flat``
-  with face normals when there is no specular term (then per-fragment and
-  per-centroid evaluation agree); perspective-correct interpolation.
+  with face normals per fragment (``flat_at = "fragment"``), or at any ``flat_at``
+  when there is no specular term (then per-fragment and per-centroid evaluation
+  agree); perspective-correct interpolation;
+* the viewer where Mitsuba's camera puts it (``render.viewer`` at the eye for a
+  perspective camera, at infinity for an orthographic one) when there is a specular
+  term; one-sided lighting (no ``two_sided`` with ``cull = "none"``: the BSDFs light
+  front sides only). ``specular_normalization = "energy"`` scales the Phong BSDF's lobe.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from ..errors import SceneError
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Scene
+from ..shade import ENERGY_DIVISOR
 from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
 
 __all__ = ["MitsubaBsdfRenderer", "check_supported"]
@@ -56,8 +62,14 @@ def check_supported(scene: Scene) -> None:
     if needs.ambient and specular:
         raise SceneError("objects[0].material", "ambient and specular",
                          "mitsuba-bsdf cannot show both (its sky would be reflected by the specular lobe)")
-    if r.shading == "flat" and specular:
-        raise SceneError("render.shading", r.shading, "mitsuba-bsdf shades per fragment: use phong (or flat without a specular term)")
+    if r.shading == "flat" and specular and r.flat_at != "fragment":
+        raise SceneError("render.shading", r.shading, "mitsuba-bsdf shades per fragment: use phong, flat with "
+                         "flat_at = 'fragment', or flat without a specular term")
+    if specular and scene.local_viewer != (scene.camera.projection == "perspective"):
+        raise SceneError("render.viewer", r.viewer, f"mitsuba-bsdf sees from its {scene.camera.projection} camera: "
+                         "the viewer at the eye for a perspective camera, at infinity for an orthographic one")
+    if scene.back_faces_lit:
+        raise SceneError("render.two_sided", r.two_sided, "mitsuba-bsdf's BSDFs light the front side only")
     materials = scene_materials(scene)
     if len(materials) != 1:
         raise SceneError("objects[0].material", f"{len(materials)} materials", "mitsuba-bsdf represents one material")
@@ -209,8 +221,12 @@ class MitsubaBsdfRenderer(Renderer):
         bsdf = diffuse
         if specular:
             _register(mi)
+            rs = np.asarray(m.specular) * _specular_ratio(scene)
+            if r.specular_normalization == "energy":  # the lobe's (α + k)/(k·π)
+                k = ENERGY_DIVISOR[r.specular]
+                rs = rs * (m.shininess + k) / (k * np.pi)
             bsdf = {"type": "phongref_phong", "rd": mi.ScalarColor3f(*map(float, m.diffuse)),
-                    "rs": mi.ScalarColor3f(*map(float, np.asarray(m.specular) * _specular_ratio(scene))),
+                    "rs": mi.ScalarColor3f(*map(float, rs)),
                     "alpha": float(m.shininess), "blinn": r.specular == "blinn", "guard": r.highlight_guard}
         sensor = mi.load_dict(sensor_dict(mi, scene, W, H))
         rays = pixel_rays(mi, sensor, W, H, scene.render.pixel_offset)

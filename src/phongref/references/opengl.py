@@ -145,7 +145,7 @@ def _mesh_objects(geo, flat: bool, flat_at: str = "centroid") -> list[dict]:
             else:  # flat_per = "polygon": the polygon's Newell normal and area centroid
                 mask = geo.face_material == slot
                 fn, centroid = geo.flat_normals[mask], geo.flat_points[mask]
-            if flat_at != "centroid":  # the corner render.flat_at names (the diagnosis of a common mistake)
+            if flat_at in ("first", "last"):  # the corner render.flat_at names (the diagnosis of a common mistake)
                 centroid = V[F[:, 0]] if flat_at == "first" else V[F[:, 2]]
             obj = {"positions": _f32(V[F].reshape(-1, 3)), "normals": _f32(np.repeat(fn, 3, axis=0)),
                    "tangents": _f32(np.repeat(np.c_[centroid, np.ones(len(F))], 3, axis=0)),
@@ -184,9 +184,11 @@ def _frame_payload(scene: Scene, seed: bool) -> dict:
                      seed_light_position=_f32(L.position))
         materials.append(u)
     defines = {"INTERP": "noperspective" if r.interpolation == "affine" else "smooth"}
-    for flag, on in (("BLINN", r.specular == "blinn"), ("ORTHO", cam.projection == "orthographic"),
+    for flag, on in (("BLINN", r.specular == "blinn"), ("VIEWER_AT_INFINITY", not scene.local_viewer),
                      ("GUARD", r.highlight_guard), ("NO_RENORMALIZE", not r.renormalize),
-                     ("FALLOFF", any(L.falloff != "none" for L in scene.lights))):
+                     ("FALLOFF", any(L.falloff != "none" for L in scene.lights)),
+                     ("ENERGY", r.specular_normalization == "energy"), ("TWO_SIDED", scene.back_faces_lit),
+                     ("FLAT_AT_FRAGMENT", r.flat_at == "fragment")):
         if on:
             defines[flag] = 1
     uniforms = _light_uniforms(scene.lights)
@@ -297,9 +299,16 @@ class SeedRenderer(OpenGLRenderer):
 
 
 def check_seed(scene: Scene) -> None:
-    """The seed's shaders take exactly one point light (the registry checks its kind, modes and projection)."""
+    """The seed's shaders take exactly one point light and none of the render options for other
+    renderers' conventions (the registry checks its kind, modes and projection)."""
     if len(scene.lights) != 1:
         raise SceneError("lights", f"{len(scene.lights)} lights", "the seed's shaders use one point light")
+    r = scene.render
+    for name, value, default in (("two_sided", r.two_sided, False), ("viewer", r.viewer, "auto"),
+                                 ("specular_normalization", r.specular_normalization, "none")):
+        if value != default:
+            shown = "false" if default is False else repr(default)
+            raise SceneError(f"render.{name}", value, f"the seed's shaders have fixed conventions ({name} = {shown} only)")
     if scene.lights[0].falloff != "none":
         raise SceneError("lights[0].falloff", scene.lights[0].falloff, "the seed's shaders have no distance falloff")
 

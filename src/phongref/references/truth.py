@@ -6,7 +6,9 @@
   (companion-matrix eigenvalues, then Newton steps), normal p − R·(p_x, 0, p_z)/‖(p_x, p_z)‖.
 
 The model is then evaluated per sample at the hit point with the exact normal:
-per-pixel Phong shading of the surface itself. Comparing a tessellated render
+per-pixel Phong shading of the surface itself (``render.viewer`` and
+``specular_normalization`` as the model says; ``two_sided`` with ``cull = "none"``: a hit whose
+normal faces along the ray is lit with −n). Comparing a tessellated render
 with it measures how far each shading mode on each tessellation is from the
 smooth surface (silhouette included).
 """
@@ -129,6 +131,8 @@ class TruthRenderer(Renderer):
         hit, p, n = _torus_hits(o, d, obj)
         T = types(self.device, "double")
         ctx, needs = _phong_lighting(scene)
+        if needs.two_sided:  # the inside seen: lit from its own side
+            n = np.where(np.sum(n * d, axis=1, keepdims=True) > 0, -n, n)
         as3 = lambda a: T.Array3(*(np.ascontiguousarray(a[:, j]) for j in range(3)))  # noqa: E731
         colour = evaluate(T, ctx, as3(p) if needs.positions else None, as3(n) if needs.normals else None,
                           material_fields(T, scene_materials(scene)[:1], None))
@@ -158,6 +162,8 @@ class TruthRenderer(Renderer):
         centre = dr.gather(T.Array3, T.Array3(*(np.array([c[j] for c, _ in spheres]) for j in range(3))), obj)
         n = dr.normalize(p - centre)
         ctx, needs = _phong_lighting(scene)
+        if needs.two_sided:  # the inside seen: lit from its own side
+            n = dr.select(dr.dot(n, T.Array3(rays.d)) > 0, -n, n)
         mats = scene_materials(scene)  # generators: one material per object
         colour = evaluate(T, ctx, p if needs.positions else None, n if needs.normals else None,
                           material_fields(T, mats, obj if len(mats) > 1 else None))

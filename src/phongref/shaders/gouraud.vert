@@ -1,13 +1,21 @@
-// gouraud: the model per vertex, the colour interpolated (INTERP: smooth or noperspective).
+// gouraud: the model per vertex, the colour interpolated (INTERP: smooth or noperspective);
+// TWO_SIDED: the vertex colour for −n too, which a back face interpolates (fixed-function GL's two-sided lighting).
 layout(location = 0) in vec3 position;
 layout(location = NORMAL_LOC) in vec3 normal;
 uniform mat4 M;
 uniform mat4 V;
 uniform mat4 P;
 INTERP out vec3 frag_color;
+#ifdef TWO_SIDED
+INTERP out vec3 frag_color_back;
+#endif
 
 void main() {
     vec4 p = M * vec4(position, 1.0);
-    frag_color = phong_model(p.xyz, safe_normalize(mat3(M) * normal));
+    vec3 n = safe_normalize(mat3(M) * normal);
+    frag_color = phong_model(p.xyz, n);
+#ifdef TWO_SIDED
+    frag_color_back = phong_model(p.xyz, -n);
+#endif
     gl_Position = P * V * p;
 }

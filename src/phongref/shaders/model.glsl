@@ -1,9 +1,12 @@
 // The Phong reflection model, as in docs/conventions.md. Included after the #version line.
-// Defines: BLINN (n·h instead of v·r), ORTHO (viewer at infinity), GUARD (spec = 0 where n·l <= 0),
-// FALLOFF (point lights with light_falloff[i] = 1 scale diffuse and specular by 1/d²).
+// Defines: BLINN (n·h instead of v·r), VIEWER_AT_INFINITY (v = view_to_viewer, not towards cam_pos),
+// GUARD (spec = 0 where n·l <= 0), FALLOFF (point lights with light_falloff[i] = 1 scale diffuse and
+// specular by 1/d²), ENERGY (spec · (α + 2)/(2π), Blinn (α + 8)/(8π)). The mode shaders read
+// TWO_SIDED (a back face, !gl_FrontFacing, lit with −n) and, flat, FLAT_AT_FRAGMENT.
 #define MAX_LIGHTS 8
+#define PI 3.14159265358979
 uniform vec3 cam_pos;                // set by pyrender
-uniform vec3 view_to_viewer;         // ORTHO: unit vector towards the viewer
+uniform vec3 view_to_viewer;         // VIEWER_AT_INFINITY: unit vector towards the viewer
 uniform int n_lights;
 uniform vec4 light_vec[MAX_LIGHTS];  // w = 1: point light position; w = 0: unit vector towards the light
 uniform vec3 light_ambient[MAX_LIGHTS];
@@ -23,7 +26,7 @@ vec3 safe_normalize(vec3 v) {
 }
 
 vec3 phong_model(vec3 p, vec3 n) {
-#ifdef ORTHO
+#ifdef VIEWER_AT_INFINITY
     vec3 v = view_to_viewer;
 #else
     vec3 v = safe_normalize(cam_pos - p);
@@ -50,6 +53,13 @@ vec3 phong_model(vec3 p, vec3 n) {
         float s = mat_shininess == 0.0 ? 1.0 : (x > 0.0 ? exp2(mat_shininess * log2(x)) : 0.0);
 #ifdef GUARD
         if (ndl <= 0.0) s = 0.0;
+#endif
+#ifdef ENERGY
+#ifdef BLINN
+        s *= (mat_shininess + 8.0) / (8.0 * PI);
+#else
+        s *= (mat_shininess + 2.0) / (2.0 * PI);
+#endif
 #endif
         c += mat_specular * light_specular[i] * s * att;
     }

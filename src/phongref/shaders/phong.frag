@@ -8,5 +8,8 @@ void main() {
 #else
     vec3 n = safe_normalize(frag_normal);
 #endif
+#ifdef TWO_SIDED
+    if (!gl_FrontFacing) n = -n;  // a back face lit from its other side
+#endif
     out_color = vec4(phong_model(frag_position, n), 1.0);
 }
