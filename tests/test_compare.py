@@ -291,7 +291,9 @@ def test17_vocabulary_is_the_issues():
     assert set(DIAGNOSES) == {
         "srgb_vs_linear", "gamma_2_2", "flipped_vertically", "bgr_order", "half_pixel_offset", "blinn_vs_phong",
         "phong_vs_blinn", "missing_highlight_guard", "not_renormalized", "gouraud_for_phong", "phong_for_gouraud",
-        "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting"}
+        "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting",
+        "flat_per_fragment", "two_sided_lighting", "one_sided_lighting", "local_viewer", "infinite_viewer",
+        "normalized_specular"}
 
 
 def test18_every_id_has_an_injection_test():
@@ -401,10 +403,19 @@ def test22_cli_verdict_names_the_conventions_and_how_to_reproduce_them(tmp_path)
 
 
 def test23_three_causes_at_once(tmp_path):
-    """Untagged linear values, per-pixel 'Gouraud' and Blinn's highlight in one image: one run names all three."""
+    """A renderer differing in its encoding (untagged linear values), its Gouraud (per pixel) and its
+    viewer (at infinity, OpenGL's fixed-function default): one run names all three, and their
+    flags reproduce it."""
+    import shlex
+
     scene = make(shading="gouraud")
-    path = untagged_png(tmp_path / "c.png", render(scene.with_render(shading="phong", specular="blinn")))
+    path = untagged_png(tmp_path / "c.png", render(scene.with_render(shading="phong", viewer="infinite")))
     c = compare_image(scene, path, diagnose=True)
     first = c.diagnosis[0]
-    assert set(first.causes) == {"srgb_vs_linear", "phong_for_gouraud", "blinn_vs_phong"} and first.explains, c.diagnosis
-    assert set(first.reproduce) == {"--encoding linear", "--set render.shading=phong", "--set render.specular=blinn"}
+    assert set(first.causes) == {"srgb_vs_linear", "phong_for_gouraud", "infinite_viewer"} and first.explains, c.diagnosis
+    assert not any(d.explains for d in c.diagnosis if len(d.causes) < 3), c.diagnosis
+    assert set(first.reproduce) == {"--encoding linear", "--set render.shading=phong", "--set render.viewer=infinite"}
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text(scene_toml(scene))
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(first.reproduce))])
+    assert out.exit_code == 0, out.output

@@ -64,6 +64,16 @@ DIAGNOSES = {
     "inverted_normals": "face normals from the clockwise cross product on counter-clockwise faces (the seed's formula)",
     "inverse_square_falloff": "diffuse and specular of point lights scaled by 1/d²",
     "other_normal_weighting": "vertex normals averaged with another weighting (uniform / area / angle)",
+    "flat_per_fragment": "flat shading lit per fragment (the face normal, the model at every sample's position: "
+                         "GLSL derivative normals, three.js flatShading) where the scene asks for one colour per face",
+    "two_sided_lighting": "back faces lit with −n (OpenGL's two-sided lighting) where the scene lights them with n",
+    "one_sided_lighting": "back faces lit with n where the scene asks for two-sided lighting (−n)",
+    "local_viewer": "a viewer at the eye, v = normalize(eye − p), where the scene's is at infinity "
+                    "(an orthographic camera, or render.viewer = \"infinite\")",
+    "infinite_viewer": "a viewer at infinity, v = −view direction (OpenGL's fixed-function default), where the "
+                       "scene's is at the eye",
+    "normalized_specular": "the energy-normalized specular lobe, ·(α + 2)/(2π) for v·r or ·(α + 8)/(8π) for n·h, "
+                           "as physically based engines scale it",
 }
 #: An entry is listed when its correction removes at least this fraction of the squared difference.
 MIN_EXPLAINED = 0.25
@@ -393,6 +403,20 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
     if r.shading == "flat" and r.flat_at == "centroid" and _positions_needed(scene):
         for corner in ("first", "last"):
             add("flat_at_vertex", {"flat_at"}, corner, **_render_changes(flat_at=corner))
+    if r.shading == "flat" and r.flat_at != "fragment" and _positions_needed(scene):
+        add("flat_per_fragment", {"flat_at"}, **_render_changes(flat_at="fragment"))
+    if normals and r.cull == "none":  # back faces are seen: lit from which side?
+        if r.two_sided:
+            add("one_sided_lighting", {"two_sided"}, **_render_changes(two_sided=False))
+        else:
+            add("two_sided_lighting", {"two_sided"}, **_render_changes(two_sided=True))
+    if normals and _specular_needed(scene):
+        if scene.local_viewer:
+            add("infinite_viewer", {"viewer"}, **_render_changes(viewer="infinite"))
+        else:
+            add("local_viewer", {"viewer"}, **_render_changes(viewer="local"))
+        if r.specular_normalization == "none":
+            add("normalized_specular", {"specular_normalization"}, **_render_changes(specular_normalization="energy"))
     if normals:
         winding = {i for i, o in enumerate(scene.objects)
                    if r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle")}
@@ -453,7 +477,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         N − 1 + 3 pairs and 3·(N − 2) triples are tried, each one render at most). An entry is
         listed when it removes at least :data:`MIN_EXPLAINED` of the squared difference, a pair
         only when it also halves what its best member leaves, a triple only when it halves what
-        its pair leaves. Best first: entries that explain
+        its pair and each of its members leave. Best first: entries that explain
         (the corrected comparison meets the thresholds) before those that do not, then by the
         squared difference that remains.
     """
@@ -513,7 +537,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(a.mse, b.mse):
             tries.append(t)
     # triples, greedily: the best pairs, each with every single it does not overlap; listed when
-    # the third cause halves what its pair leaves
+    # it halves what its pair leaves and what each of its causes leaves alone
     seen = set()
     for p in sorted(tried_pairs, key=lambda t: t.mse)[:TRIPLE_POOL]:
         for c in singles:
@@ -522,7 +546,8 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
                 continue
             seen.add(causes)
             t = attempt(p.fix + c.fix)
-            if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * p.mse:
+            bar = min([p.mse] + [best[x].mse for x in causes])  # its pair, and each of its causes alone
+            if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
                 tries.append(t)
     entries = []
     for t in tries:

@@ -31,7 +31,7 @@ def demo_scene(*, size: int = 64, normals: str = "angle", light=(1.5, 2.5, 1.0),
                       material=Material(ambient=(0.2, 0.1, 0.05), diffuse=(0.8, 0.4, 0.2), specular=(0.6, 0.6, 0.6),
                                         shininess=12.0))
     L = Light(kind="point", position=light, ambient=(0.3, 0.3, 0.3), diffuse=(0.9, 0.85, 0.8))
-    cam = Camera(eye=(0.0, 0.3, 3.0), width=size, height=size, fov_y=45.0, **(camera or {}))
+    cam = Camera(**{"eye": (0.0, 0.3, 3.0), "width": size, "height": size, "fov_y": 45.0, **(camera or {})})
     return Scene(camera=cam, render=RenderSettings(**render_settings), lights=(L,), objects=(obj,))
 
 
@@ -84,6 +84,13 @@ class Mistake:
     store: Callable[[Path, np.ndarray], Path] = _png
 
 
+#: An open cylinder seen from above, back faces drawn: its inside shows through the top.
+OPEN = {"mesh": {"generator": "cylinder", "radius": 0.7, "height": 1.2, "cols": 16}, "normals": "analytic",
+        "cull": "none", "camera": {"eye": (0.0, 2.2, 2.4)}}
+#: The demo's view under a parallel projection.
+ORTHOGRAPHIC = {"projection": "orthographic", "ortho_height": 2.4}
+
+
 def _mistakes(size: int) -> dict:
     from .imageio import encode, save_png
 
@@ -107,6 +114,12 @@ def _mistakes(size: int) -> dict:
         Mistake("inverse_square_falloff", d(), _falloff),
         Mistake("other_normal_weighting", d(mesh={"generator": "torus", "rows": 6, "cols": 10}),
                 lambda s: _objects(s, normals="uniform")),
+        Mistake("flat_per_fragment", d(shading="flat"), _render(flat_at="fragment")),
+        Mistake("two_sided_lighting", d(**OPEN), _render(two_sided=True)),
+        Mistake("one_sided_lighting", d(**OPEN, two_sided=True), _render(two_sided=False)),
+        Mistake("local_viewer", d(camera=ORTHOGRAPHIC), _render(viewer="local")),
+        Mistake("infinite_viewer", d(), _render(viewer="infinite")),
+        Mistake("normalized_specular", d(), _render(specular_normalization="energy")),
     )
     return {m.id: m for m in table}
 
