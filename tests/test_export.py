@@ -145,6 +145,10 @@ def test07_exported_references_pass_validate_candidates_and_a_flip_fails_exactly
     for r in ("pyrender", "mitsuba"):
         diagnosis = failed[f"cube/gouraud/{r}"]["diagnosis"]
         assert diagnosis and diagnosis[0]["causes"] == ["flipped_vertically"] and diagnosis[0]["explains"], diagnosis
+        assert failed[f"cube/gouraud/{r}"]["verdict"].startswith("FAIL: differs by known conventions: flipped_vertically")
+        assert f"cube/gouraud/{r}: FAIL: differs by known conventions: flipped_vertically" in res.output
+    assert all(c["within_1lsb_interior"] is not None for c in data["cases"] if c["error"] is None)
+    assert all(c["within_1lsb_interior"] >= 0.99 for c in data["cases"] if c["passed"])
     assert "--only 'cube*'" in (pack / "README.md").read_text() or ONLY in (pack / "README.md").read_text()
 
 

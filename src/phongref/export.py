@@ -15,7 +15,7 @@ plus ``DIR/index.json`` (cases, files, thresholds) and ``DIR/README.md``.
 :func:`run_candidates` is the way back: it compares ``DIR2/<case>/<shading>.png`` (or
 ``.exr`` / ``.npy``) from another renderer with each case's references, under the
 thresholds for a renderer that is not phongref (:data:`phongref.comparison.DEFAULT_THRESHOLDS`
-unless the case states ``candidate_threshold``), as :class:`~phongref.validate.CaseResult`.
+updated by the case's ``candidate_threshold``), as :class:`~phongref.validate.CaseResult`.
 """
 
 from __future__ import annotations
@@ -269,7 +269,7 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
     SceneError
         A bad suite or scene, an unwritable folder, or no agreement case matching ``only``.
     """
-    from .comparison import DEFAULT_THRESHOLDS
+    from .comparison import thresholds_with
     from .validate import DEFAULT_SUITE, case_scene, load_suite
 
     out_dir = Path(out_dir)
@@ -286,7 +286,7 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
             files = export_case(case_scene(cases[0]), out_dir / folder)
             entries.append({"case": name, "shading": shading, "folder": folder, "group": cases[0].group,
                             "references": [c.reference for c in cases],
-                            "thresholds": cases[0].candidate_threshold or dict(DEFAULT_THRESHOLDS),
+                            "thresholds": thresholds_with(cases[0].candidate_threshold),
                             "candidate": f"{folder}.png", "files": files})
         index = out_dir / "index.json"
         index.write_text(json.dumps({"format": "phongref reference pack 1", "cases": entries}, indent=1),
@@ -317,12 +317,12 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     is not phongref. A missing candidate is the failure ``missing: <path>``.
     """
     from . import render
-    from .comparison import DEFAULT_THRESHOLDS, measure, verdict
+    from .comparison import measure, thresholds_with, verdict
     from .metrics import RECORDED
     from .imageio import read_image
     from .validate import CaseResult, case_scene, judge
 
-    threshold = case.candidate_threshold or dict(DEFAULT_THRESHOLDS)
+    threshold = thresholds_with(case.candidate_threshold)
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
                         shading=case.shading, reference=case.reference, threshold=threshold,
                         reason="Another renderer's image against the reference, under the thresholds for a renderer "
