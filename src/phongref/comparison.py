@@ -582,7 +582,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     reference : str
         The backend that renders the reference: one of :data:`REFERENCES`.
     thresholds : dict, optional
-        metric → bound (default :data:`DEFAULT_THRESHOLDS`: ``ssim ≥ 0.99``, ``iou ≥ 0.99``).
+        metric → bound (default :data:`DEFAULT_THRESHOLDS`: ``ssim ≥ 0.99``, ``iou ≥ 0.99``, ``within_1lsb_interior ≥ 0.99``).
     diagnose : bool
         Also try the known mistakes (:func:`diagnose_image`).
 
