@@ -52,8 +52,11 @@ def unit(v):
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
-def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None):
-    """The Phong model in numpy, float64, written from the formula (not from phongref.shade)."""
+def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None, normalization="none"):
+    """The Phong model in numpy, float64, written from the formula (not from phongref.shade).
+
+    ``viewer_dir``: the view direction of a viewer at infinity (v = −viewer_dir), else v points at
+    ``eye``; ``normalization = "energy"``: spec · (α + 2)/(2π) (phong) or (α + 8)/(8π) (blinn)."""
     p, n = np.atleast_2d(p), unit(np.atleast_2d(n))
     out = np.zeros_like(p)
     v = unit(eye - p) if viewer_dir is None else np.broadcast_to(-unit(viewer_dir), p.shape)
@@ -67,6 +70,9 @@ def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None):
         else:
             x = np.sum(n * unit(l + v), axis=-1, keepdims=True)
         s = np.where(ndl > 0, np.maximum(x, 0) ** material.shininess, 0.0)
+        if normalization == "energy":
+            k = 2.0 if specular == "phong" else 8.0
+            s = s * (material.shininess + k) / (k * np.pi)
         out += np.multiply(material.specular, L.specular) * s
     return out
 
