@@ -79,10 +79,6 @@ class Lighting:
         return self.scene.render.highlight_guard
 
     @property
-    def perspective(self) -> bool:
-        return self.scene.camera.projection == "perspective"
-
-    @property
     def local_viewer(self) -> bool:
         return self.scene.local_viewer
 
