@@ -18,7 +18,8 @@ from .errors import BackendError, PlatformError, SceneError, SceneWarning
 from .imageio import load_image
 from .inspection import inspect
 from .meshes import Mesh
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform, load_scene, scene_from_dict
+from .loader import load_scene, scene_from_dict
+from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 from .trade import trade  # the function; the module's other names: ``from phongref.trade import ...``
 
 __version__ = "0.1.0"

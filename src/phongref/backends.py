@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError
-from .scene import INTERPOLATIONS, LIGHT_KINDS, PRECISIONS, PROJECTIONS, SHADINGS, Scene, load_scene
+from .loader import load_scene
+from .scene import INTERPOLATIONS, LIGHT_KINDS, PRECISIONS, PROJECTIONS, SHADINGS, Scene
 
 __all__ = ["Backend", "Renderer", "BACKENDS", "register", "get_backend", "prepare", "render", "render_with_info",
            "clear_cache", "CACHE_SIZE"]

@@ -1,8 +1,8 @@
 """Scene warnings: suspicious but renderable input, as :class:`~phongref.SceneWarning`.
 
 :func:`scene_warnings` lists them (pure); :func:`warn_scene` issues each with
-:func:`warnings.warn`. :func:`~phongref.scene.load_scene` and
-:func:`~phongref.scene.scene_from_dict` warn when they build a scene; a scene built in
+:func:`warnings.warn`. :func:`~phongref.loader.load_scene` and
+:func:`~phongref.loader.scene_from_dict` warn when they build a scene; a scene built in
 Python warns at its first render (a scene already checked is not checked again). What is
 warned about: no lights; a mesh file's notes (missing MTL, texture maps, other ``illum``
 values, corners without normals, faces with fewer than three corners); a material table
@@ -16,6 +16,8 @@ from __future__ import annotations
 import warnings
 
 from .errors import SceneWarning
+from .meshes import resolve_materials, winding
+from .sources import mesh_key, object_mesh
 
 __all__ = ["scene_warnings", "warn_scene"]
 
@@ -33,9 +35,6 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     ``tables``: the scene came from a file or dictionary, whose ``[objects.material]``
     tables hide the mesh file's materials (a Material passed in Python is taken as meant).
     """
-    from .geometry import object_mesh
-    from .meshes import resolve_materials
-
     out = []
     if not scene.lights:
         out.append("the scene has no lights: every object renders black (only the background shows)")
@@ -63,8 +62,6 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
 
 def _signature(scene) -> tuple:
     """What :func:`scene_warnings` reads: per object its mesh and options, and whether there are lights."""
-    from .geometry import mesh_key
-
     return (bool(scene.lights), tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
@@ -75,9 +72,6 @@ _WINDING: dict = {}
 
 
 def _winding(obj, base_dir, where, mesh):
-    from .geometry import mesh_key
-    from .meshes import winding
-
     key = mesh_key(obj, base_dir, where)
     if key not in _WINDING:
         if len(_WINDING) > 64:

@@ -92,7 +92,7 @@ def _set_option(f):
 
 def _load(scene_file: Path, sets):
     """The scene file with its ``--set`` values applied."""
-    from .scene import load_scene
+    from .loader import load_scene
     from .validate import parse_value, scene_with_overrides
 
     if not sets:
@@ -406,7 +406,7 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     from rich.console import Console
     from rich.table import Table
 
-    from . import load_scene
+    from .loader import load_scene
     from .bench import machine
     from .backend import default_device
     from .errors import CheckError

@@ -494,7 +494,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     SceneError
         A bad scene, image, reference or threshold; an image whose size is not the scene's.
     """
-    from . import load_scene, render
+    from .backends import render
+    from .loader import load_scene
     from .validate import judge
 
     name = None

@@ -5,7 +5,10 @@ attributes the shading needs; :func:`assemble` then loads and transforms only
 those (vertex normals are not even computed for flat shading, or for a scene
 whose only term is ambient). :class:`DeviceGeometry` is that geometry as Dr.Jit
 arrays; :func:`geometry_key` names what it depends on, so prepared renderers can
-reuse it across frames (a camera, light or material change keeps it).
+reuse it across frames (a camera, light or material change keeps it). Each object's
+mesh comes from :mod:`phongref.sources` (:func:`object_mesh`, :func:`mesh_key`, re-exported
+here); :func:`assemble` issues the scene's warnings (:mod:`phongref.checks`) for callers
+that assemble without a renderer.
 """
 
 from __future__ import annotations
@@ -16,10 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from .backend import device_array
+from .checks import warn_scene
 from .errors import SceneError
-from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, validate_mesh
+from .meshes import Mesh, orient_outward, resolve_materials
+from .modes import MODES
 from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
+from .sources import mesh_key, object_mesh  # re-exported: assembly's callers name them here
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
            "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
@@ -74,10 +80,8 @@ def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     positions = any(
         (d or s) and L.kind == "point" for (d, s), L in zip(per_light, scene.lights)
     ) or (scene.camera.projection == "perspective" and any(s for _, s in per_light))
-    from .shade import SHADING_MODES
-
     return Needs(ambient, per_light, normals, positions,
-                 vertex_normals=normals and SHADING_MODES[shading].vertex_normals)
+                 vertex_normals=normals and MODES[shading].vertex_normals)
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,55 +162,6 @@ def scene_materials(scene: Scene) -> tuple[Material, ...]:
                  for m in object_materials(o, scene.base_dir, f"objects[{i}]")[0])
 
 
-_CACHE: dict = {}
-
-
-_MTLLIBS: dict = {}  # (OBJ path, mtime) -> the material library files it names
-
-
-def _library_stamps(path: Path, stamp: int) -> tuple:
-    """An OBJ's ``mtllib`` files with their modification times (None: missing): its materials
-    depend on them too. The names are read once per version of the OBJ; the stats are per call."""
-    if path.suffix.lower() != ".obj":
-        return ()
-    key = (str(path), stamp)
-    if key not in _MTLLIBS:
-        libs = []
-        with open(path, "rb") as f:
-            for line in f:
-                if line.startswith(b"mtllib"):
-                    lib = line.decode("utf-8", errors="replace").split(None, 1)[1:]
-                    names = [lib[0].strip()] + (lib[0].split() if lib and " " in lib[0].strip() else []) if lib else []
-                    libs += [path.parent / n for n in names]
-        if len(_MTLLIBS) > 256:
-            _MTLLIBS.clear()
-        _MTLLIBS[key] = tuple(libs)
-    out = []
-    for lib in _MTLLIBS[key]:
-        try:
-            out.append((str(lib), lib.stat().st_mtime_ns))
-        except OSError:
-            out.append((str(lib), None))
-    return tuple(out)
-
-
-def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
-    """What an object's mesh depends on: the generator table, the file and its modification
-    time (with its OBJ material libraries'), or the identity of a :class:`Mesh` built in Python."""
-    if isinstance(obj.mesh, Mesh):
-        # the object itself (hashed by identity): a key that holds it cannot outlive it and be reused
-        return ("mesh", obj.mesh)
-    if isinstance(obj.mesh, dict):
-        return ("gen", repr(sorted(obj.mesh.items())))
-    path = Path(obj.mesh)
-    path = path if path.is_absolute() else Path(base_dir) / path
-    try:
-        stamp = path.stat().st_mtime_ns
-    except OSError:
-        raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
-    return ("file", str(path), stamp, _library_stamps(path, stamp))
-
-
 #: SceneObject fields that never change the geometry (materials are per frame).
 _NOT_GEOMETRY = ("mesh", "material", "name", "where")
 
@@ -220,22 +175,6 @@ def geometry_key(scene: Scene) -> tuple:
          tuple((f.name, getattr(o, f.name)) for f in fields(o) if f.name not in _NOT_GEOMETRY),
          len(object_materials(o, scene.base_dir, f"objects[{i}]")[0]))
         for i, o in enumerate(scene.objects))
-
-
-def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
-    """The validated mesh of one scene object, in object space (cached per file/generator)."""
-    if isinstance(obj.mesh, Mesh):
-        return validate_mesh(obj.mesh, f"{where}.mesh")
-    key = mesh_key(obj, base_dir, where)
-    if key[0] == "gen":
-        make = lambda: generate(obj.mesh, f"{where}.mesh")  # noqa: E731
-    else:
-        make = lambda: load_mesh_file(Path(key[1]), f"{where}.mesh")  # noqa: E731
-    if key not in _CACHE:
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        _CACHE[key] = make()
-    return _CACHE[key]
 
 
 _ORIENTED: dict = {}  # mesh key -> the mesh with outward winding
@@ -256,8 +195,6 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
     creases and faceted normals split vertices); a vertex shared by faces of different
     materials is split, so that per-vertex (Gouraud) shading has one material per vertex.
     """
-    from .checks import warn_scene
-
     warn_scene(scene)
     Vs, Fs, Ns, objs, mats, flats = [], [], [], [], [], []
     offset = slot = 0

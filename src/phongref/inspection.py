@@ -36,7 +36,7 @@ __all__ = ["inspect", "inspect_image", "triangle_ids"]
 def _load(scene):
     if isinstance(scene, Scene):
         return scene
-    from .scene import load_scene
+    from .loader import load_scene
 
     return load_scene(scene)
 

@@ -834,13 +834,12 @@ def _triangle(vertices=((-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (0.0, 1.0, 0.0))):
 
 
 def _implicit(surface: str = "sphere", resolution: int = 48):
-    from .surfaces import IMPLICIT_SURFACES, implicit_mesh
+    from .implicit import IMPLICIT_SURFACES, tessellate
 
     if surface not in IMPLICIT_SURFACES:
         raise ValueError(f"surface = {surface!r}: expected one of {', '.join(IMPLICIT_SURFACES)}")
     f, bounds = IMPLICIT_SURFACES[surface]
-    m = implicit_mesh(f, bounds, resolution)
-    return m.vertices, m.faces, m.analytic
+    return tessellate(f, bounds, resolution)
 
 
 #: name -> (function, {parameter: (kind, lower bound, upper bound)}); kind "int", "float" or "any".

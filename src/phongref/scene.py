@@ -1,16 +1,20 @@
-"""The scene model: camera, render settings, lights, objects and materials.
+"""The scene model: camera, render settings, lights, objects and materials (the nouns).
 
-A scene is plain frozen dataclasses. :func:`load_scene` reads a TOML file,
-:func:`scene_from_dict` a dictionary of the same shape; both validate every
-field and raise :class:`~phongref.errors.SceneError` (a ``ValueError``) that
-names the field and the value. Building the dataclasses directly in Python runs
-the same checks (``__post_init__``).
+Contract
+--------
+A scene is plain frozen dataclasses whose ``__post_init__`` validates every field and
+raises :class:`~phongref.errors.SceneError` (a ``ValueError``) naming the field and the
+value; :func:`check_number` is the one number check of the package. The nouns sit at the
+bottom of the package: this module imports no engine, no mesh reader and no warning
+(``import phongref.scene`` loads neither Dr.Jit nor trimesh). Reading a TOML file or a
+dictionary into these nouns, with the scene's warnings, is :mod:`phongref.loader`
+(``phongref.load_scene``, ``phongref.scene_from_dict``).
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
+import sys
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -18,14 +22,11 @@ from typing import Any
 import numpy as np
 
 from .errors import SceneError
-from .shade import SHADING_MODES
-
-#: The shading modes, owned by the model module's table.
-SHADINGS = tuple(SHADING_MODES)
+from .modes import MODES, SHADINGS
 
 __all__ = [
     "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
-    "load_scene", "scene_from_dict", "check_number", "MAX_SAMPLES", "MAX_SIDE",
+    "check_number", "MAX_SAMPLES", "MAX_SIDE",
 ]
 
 #: Largest number of samples (width × height × ssaa²) one frame may hold. The
@@ -97,6 +98,13 @@ def _bool(path: str, value) -> bool:
     if not isinstance(value, bool):
         raise SceneError(path, value, "expected true or false")
     return value
+
+
+def _is_mesh(value) -> bool:
+    """Whether ``value`` is a :class:`phongref.meshes.Mesh`. Looked up, not imported: mesh
+    reading sits above the nouns, and a Mesh can exist only once its module is loaded."""
+    meshes = sys.modules.get(f"{__package__}.meshes")
+    return meshes is not None and isinstance(value, meshes.Mesh)
 
 
 # ---- the nouns ---------------------------------------------------------------
@@ -212,7 +220,7 @@ class RenderSettings:
             raise SceneError(f"{p}.pixel_offset", self.pixel_offset, "expected 0.5 (pixel centres) or 0.0 (corners)")
         set_(self, "pixel_offset", offset)
         set_(self, "origin", _choice(f"{p}.origin", self.origin, ORIGINS))
-        if not self.renormalize and "normal" not in SHADING_MODES[self.shading].interpolates:
+        if not self.renormalize and "normal" not in MODES[self.shading].interpolates:
             import warnings
 
             from .errors import SceneWarning
@@ -344,11 +352,10 @@ class SceneObject:
     where: str = field(default="object", compare=False, repr=False)
 
     def __post_init__(self):
-        from .meshes import Mesh
-
         p = self.where
         set_ = object.__setattr__
-        if not isinstance(self.mesh, (str, dict, Mesh)) or (isinstance(self.mesh, str) and not self.mesh):
+        mesh = self.mesh
+        if not (isinstance(mesh, (str, dict)) or _is_mesh(mesh)) or (isinstance(mesh, str) and not mesh):
             raise SceneError(f"{p}.mesh", self.mesh, "expected a file path, a generator table or a Mesh")
         set_(self, "normals", _choice(f"{p}.normals", self.normals, NORMALS))
         if not isinstance(self.transform, Transform):
@@ -432,101 +439,3 @@ class Scene:
             if key not in known:
                 raise SceneError(f"render.{key}", value, "unknown render setting; allowed: " + ", ".join(sorted(known)))
         return replace(self, render=replace(self.render, **overrides)) if overrides else self
-
-
-# ---- reading dictionaries and TOML files -------------------------------------
-
-def _table(path: str, value) -> dict:
-    if not isinstance(value, dict):
-        raise SceneError(path, value, "expected a table")
-    return value
-
-
-def _known(path: str, table: dict, cls, extra=()) -> dict:
-    allowed = {f.name for f in fields(cls) if f.name not in ("where", "base_dir")} | set(extra)
-    for key in table:
-        if key not in allowed:
-            where = f"{path}.{key}" if path else str(key)
-            raise SceneError(where, table[key], "unknown key; allowed: " + ", ".join(sorted(allowed)))
-    return dict(table)
-
-
-def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str = "scene") -> Scene:
-    """Build and validate a :class:`Scene` from a dictionary shaped like the TOML file.
-
-    Suspicious but renderable input (no lights, a missing MTL, inconsistent winding, ...)
-    gives one :class:`~phongref.SceneWarning` each (see :mod:`phongref.checks`).
-
-    Raises
-    ------
-    SceneError
-        For any unknown key, wrong type or invalid value, naming the field.
-    """
-    data = _table("scene", data)
-    _known("", data, Scene, extra=("name",))
-    camera = Camera(**_known("camera", _table("camera", data.get("camera", {})), Camera))
-    render = RenderSettings(**_known("render", _table("render", data.get("render", {})), RenderSettings))
-    lights_in = data.get("lights", [])
-    if not isinstance(lights_in, list):
-        raise SceneError("lights", lights_in, "expected an array of tables ([[lights]])")
-    lights = [
-        Light(**_known(f"lights[{i}]", _table(f"lights[{i}]", t), Light), where=f"lights[{i}]")
-        for i, t in enumerate(lights_in)
-    ]
-    objects_in = data.get("objects", [])
-    if not isinstance(objects_in, list):
-        raise SceneError("objects", objects_in, "expected an array of tables ([[objects]])")
-    objects = []
-    for i, t in enumerate(objects_in):
-        p = f"objects[{i}]"
-        t = _known(p, _table(p, t), SceneObject)
-        if "mesh" not in t:
-            raise SceneError(f"{p}.mesh", None, "every object needs a mesh")
-        mat = t.pop("material", None)
-        if mat is not None and mat != "file":
-            mat = Material(**_known(f"{p}.material", _table(f"{p}.material", mat), Material), where=f"{p}.material")
-        xf = _known(f"{p}.transform", _table(f"{p}.transform", t.pop("transform", {})), Transform)
-        objects.append(SceneObject(
-            material=mat,
-            transform=Transform(**xf, where=f"{p}.transform"),
-            where=p, **t,
-        ))
-    scene_name = data.get("name", name)
-    if not isinstance(scene_name, str):
-        raise SceneError("name", scene_name, "expected a string")
-    base = Path(base_dir) if base_dir is not None else Path.cwd()
-    scene = Scene(camera=camera, render=render, lights=tuple(lights), objects=tuple(objects),
-                  base_dir=base, name=scene_name)
-    from .checks import warn_scene  # loads the meshes: their warnings come with the scene
-
-    warn_scene(scene, loaded=True)
-    return scene
-
-
-def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene file (TOML).
-
-    Parameters
-    ----------
-    path : str or Path
-        The scene file. Mesh paths inside it are relative to its folder.
-
-    Returns
-    -------
-    Scene
-
-    Raises
-    ------
-    SceneError
-        Missing or unreadable file, TOML syntax error, or any invalid field.
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError("scene file", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError("scene file", str(path), f"is not valid TOML ({exc})") from None
-    return scene_from_dict(data, base_dir=path.resolve().parent, name=path.stem)

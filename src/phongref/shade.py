@@ -19,7 +19,7 @@ with the interpolated normal renormalized.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Callable
 
 import drjit as dr
@@ -27,8 +27,9 @@ import numpy as np
 
 from .backend import Types, uniform3
 from .camera import view_direction
+from .modes import MODES, Mode
 
-if TYPE_CHECKING:  # the scene model imports this module for its table of modes
+if TYPE_CHECKING:
     from .geometry import DeviceGeometry, Needs
     from .scene import Scene
 
@@ -271,31 +272,22 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
 
 
 @dataclass(frozen=True)
-class ShadingMode:
-    """One shading approach: where the model is evaluated and what is interpolated.
+class ShadingMode(Mode):
+    """A row of :data:`phongref.modes.MODES` with its shading function attached.
 
-    ``evaluated``: ``"face"`` (once per triangle, at its centroid with its face normal),
-    ``"vertex"`` (once per vertex) or ``"fragment"`` (once per sample). ``interpolates``:
-    what the rasterizer interpolates to the samples. ``vertex_normals``: whether it reads
-    vertex normals. ``glsl``: the stem of its shader pair in ``phongref/shaders``.
     ``shade(T, dg, ctx, surface, renormalize, terms=None)``: the colour of each visible sample
     (``terms``: see :func:`evaluate`; its arrays are per ``evaluated`` unit: face, vertex or sample).
     """
 
-    name: str
-    evaluated: str
-    interpolates: tuple
-    vertex_normals: bool
-    glsl: str
     shade: Callable
 
 
-#: The three shading approaches of the seed. Adding a mode: a row here, its function, its GLSL pair.
-SHADING_MODES = {m.name: m for m in (
-    ShadingMode("flat", "face", (), False, "flat", _flat),
-    ShadingMode("gouraud", "vertex", ("colour",), True, "gouraud", _gouraud),
-    ShadingMode("phong", "fragment", ("position", "normal"), True, "phong", _phong),
-)}
+#: Each mode's shading function (the modes themselves, as data: :data:`phongref.modes.MODES`).
+_SHADE = {"flat": _flat, "gouraud": _gouraud, "phong": _phong}
+
+#: The modes of :data:`phongref.modes.MODES`, each with its function (same names, same order).
+SHADING_MODES = {name: ShadingMode(**{f.name: getattr(mode, f.name) for f in fields(Mode)}, shade=_SHADE[name])
+                 for name, mode in MODES.items()}
 
 
 def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True,

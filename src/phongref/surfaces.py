@@ -8,15 +8,18 @@
 
 Both return a :class:`~phongref.meshes.Mesh` whose ``analytic`` normals are those exact
 normals, so a scene object made from it can use ``normals = "analytic"``. Scene files reach
-the built-in implicit surfaces through ``{ generator = "implicit", surface = "torus" }``.
+the built-in implicit surfaces (:data:`~phongref.implicit.IMPLICIT_SURFACES`) through
+``{ generator = "implicit", surface = "torus" }``. This module sits above mesh reading (it
+builds Meshes); the tessellation the ``implicit`` generator needs is :mod:`phongref.implicit`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .implicit import IMPLICIT_SURFACES, tessellate  # IMPLICIT_SURFACES re-exported (implicit.py owns it)
 from .meshes import Mesh, validate_mesh
-from .normals import face_normals, implicit_normals, parametric_normals
+from .normals import parametric_normals
 
 __all__ = ["parametric_mesh", "implicit_mesh", "IMPLICIT_SURFACES"]
 
@@ -85,40 +88,7 @@ def implicit_mesh(f, bounds, resolution: int = 64, *, name: str = "implicit") ->
     Returns
     -------
     Mesh
-        Faces oriented outward (along ∇f).
+        Faces oriented outward (along ∇f); :func:`phongref.implicit.tessellate` made its arrays.
     """
-    import drjit.llvm.ad as ad
-    from skimage.measure import marching_cubes
-
-    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
-    axes = [np.linspace(lo[k], hi[k], resolution) for k in range(3)]
-    X, Y, Z = np.meshgrid(*axes, indexing="ij")
-    values = np.array(f(ad.Array3f64(X.ravel(), Y.ravel(), Z.ravel()))).reshape(X.shape)
-    spacing = tuple((hi - lo) / (resolution - 1))
-    verts, faces, _, _ = marching_cubes(values, level=0.0, spacing=spacing)
-    verts = verts + lo
-    normals = implicit_normals(f, verts)
-    faces = faces.astype(np.int64)
-    # orient every face along the gradient (outward for f < 0 inside)
-    fn = face_normals(verts, faces)
-    flip = np.einsum("ij,ij->i", fn, normals[faces].sum(axis=1)) < 0
-    faces[flip] = faces[flip][:, [0, 2, 1]]
+    verts, faces, normals = tessellate(f, bounds, resolution)
     return validate_mesh(Mesh(verts, faces, None, normals, name))
-
-
-def _sphere(p):
-    return p.x * p.x + p.y * p.y + p.z * p.z - 1.0
-
-
-def _torus(p, major=1.0, minor=0.4):
-    import drjit as dr
-
-    q = dr.sqrt(p.x * p.x + p.z * p.z) - major
-    return q * q + p.y * p.y - minor * minor
-
-
-#: Built-in implicit surfaces for scene files: name -> (f, bounds).
-IMPLICIT_SURFACES = {
-    "sphere": (_sphere, ((-1.2, -1.2, -1.2), (1.2, 1.2, 1.2))),
-    "torus": (_torus, ((-1.5, -0.5, -1.5), (1.5, 0.5, 1.5))),
-}

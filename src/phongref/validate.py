@@ -295,7 +295,7 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
     not fit the scene's data is a :class:`SceneError` naming ``what`` and the path; the scene
     parser then checks the result as strictly as any scene file (an unknown key names the allowed ones).
     """
-    from .scene import scene_from_dict
+    from .loader import scene_from_dict
 
     path = Path(path)
     try:
