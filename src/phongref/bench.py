@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
@@ -43,29 +44,6 @@ def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phon
         objects=(SceneObject(mesh=mesh, normals="analytic", transform=transform,
                              material=Material(ambient=(0.7, 0.3, 0.3), diffuse=(0.7, 0.3, 0.3))),),
     )
-
-
-def _renderer(scene: Scene, backend: str):
-    """``render() -> image`` of one prepared backend, and its own frame time where it reports one."""
-    from .backends import prepare
-
-    r = prepare(scene, backend=backend)
-    return r.render, ((lambda: r.last_seconds) if hasattr(r, "last_seconds") else None)
-
-
-def time_frames(scene: Scene, backend: str, *, runs: int = 5):
-    """(first-frame seconds incl. preparation, median warm-frame seconds, last image)."""
-    t0 = time.perf_counter()
-    render, own_time = _renderer(scene, backend)
-    image = render()
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        image = render()
-        elapsed = time.perf_counter() - t
-        times.append(own_time() if own_time else elapsed)
-    return first, float(np.median(times)), image
 
 
 #: The stages of a raster frame, in order (the keys of ``CellResult.stage_ms``).
@@ -168,7 +146,7 @@ def grid_cell(spec: tuple) -> CellResult:
     of its spec apart from the timings (it may run on a Dask worker)."""
     import drjit as dr
 
-    from . import prepare, render
+    from .backends import prepare, render
     from .backend import is_transfer
     from .metrics import ssim
 
@@ -330,36 +308,6 @@ def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("singl
                                   progress=(lambda msg: progress(f"{surface}: {msg}")) if progress else None)
         rows += [{"surface": surface, "subdivisions": order[r["level"]], **r} for r in measured]
     return rows
-
-
-def pareto(rows: list[dict], *, time_key: str = "ms", error_key: str = "flip") -> list[dict]:
-    """The settings no other setting beats in both time and error (lower is better for both)."""
-    front, best = [], np.inf
-    for r in sorted(rows, key=lambda r: (r[time_key], r[error_key])):
-        if r[error_key] < best:
-            front.append(r)
-            best = r[error_key]
-    return front
-
-
-def parse_budget(text: str) -> tuple[str, float]:
-    """``"SSIM=0.99"`` → ("ssim", 0.99); metrics: ssim (a minimum), flip and max_abs (maxima)."""
-    from .errors import SceneError
-
-    name, _, value = text.partition("=")
-    name = name.strip().lower()
-    if name not in ("ssim", "flip", "max_abs") or not value:
-        raise SceneError("--budget", text, "expected SSIM=x, FLIP=x or MAX_ABS=x")
-    try:
-        return name, float(value)
-    except ValueError:
-        raise SceneError("--budget", text, "the bound must be a number") from None
-
-
-def fastest_within(rows: list[dict], metric: str, bound: float) -> dict | None:
-    """The fastest setting whose error meets the budget (SSIM ≥ bound, FLIP or max_abs ≤ bound)."""
-    ok = [r for r in rows if (r[metric] >= bound if metric == "ssim" else r[metric] <= bound)]
-    return min(ok, key=lambda r: r["ms"]) if ok else None
 
 
 def scaling(*, subdivisions=(3, 4, 5, 6, 7, 8), sizes=(256, 512, 1024, 2048), runs: int = 3, progress=None):

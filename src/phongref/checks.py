@@ -83,7 +83,7 @@ def _winding(obj, base_dir, where, mesh):
 def warn_scene(scene, *, loaded: bool = False) -> None:
     """Issue :func:`scene_warnings` as :class:`~phongref.SceneWarning`.
 
-    ``loaded``: the scene was just read (:func:`~phongref.scene.scene_from_dict`): warn,
+    ``loaded``: the scene was just read (:func:`~phongref.loader.scene_from_dict`): warn,
     material tables included. Otherwise (a render) a scene whose meshes and options were
     already checked — loaded, or rendered before, or a frame's change of camera, lights or
     materials — is not checked again.

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import click
 
-from . import __version__
 from .errors import PlatformError, SceneError, SceneWarning
+from .version import __version__
 
 class _LiveChoice(click.Choice):
     """A choice read from a registry when used (a backend registered later is offered too)."""
@@ -36,9 +36,9 @@ def _backend_names():
 
 
 def _shading_names():
-    from .shade import SHADING_MODES
+    from .modes import MODES
 
-    return list(SHADING_MODES)
+    return list(MODES)
 
 
 SHADINGS = _LiveChoice(_shading_names)
@@ -107,12 +107,12 @@ def _load(scene_file: Path, sets):
 
 
 def _shading_list(text: str) -> tuple:
-    from .shade import SHADING_MODES
+    from .modes import MODES
 
     names = tuple(s.strip() for s in text.split(",") if s.strip())
     for s in names:
-        if s not in SHADING_MODES:
-            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(SHADING_MODES))
+        if s not in MODES:
+            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(MODES))
     return names
 
 
@@ -129,7 +129,7 @@ def _shading_list(text: str) -> tuple:
 @_set_option
 def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, sets):
     """Render SCENE_FILE (TOML) to a PNG."""
-    from . import render as render_scene
+    from .backends import render as render_scene
     from .imageio import save_exr, save_png
 
     import warnings

@@ -402,11 +402,11 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         (the corrected comparison meets the thresholds) before those that do not, then by the
         squared difference that remains.
     """
-    from .validate import judge
+    from .verdict import judge
 
     thresholds = _check_thresholds(thresholds)
     if render is None:
-        from . import render as render_scene
+        from .backends import render as render_scene
 
         render = render_scene
     base = _mse(candidate.pixels, reference)
@@ -496,7 +496,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     """
     from .backends import render
     from .loader import load_scene
-    from .validate import judge
+    from .verdict import judge
 
     name = None
     if not isinstance(scene, Scene):

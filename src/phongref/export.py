@@ -94,7 +94,7 @@ measures it and names the convention mistakes that explain a difference
 def is_agreement(case) -> bool:
     """A case that must match its reference: declared ``kind = "agreement"`` in the suite, no
     reference-only changes, bounds only in the agreeing direction."""
-    from .validate import MAXIMA, MINIMA
+    from .verdict import MAXIMA, MINIMA
 
     if case.kind != "agreement":
         return False
@@ -204,7 +204,7 @@ def _conventions(scene: Scene) -> dict:
 
 def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = None) -> dict:
     """Write one pack folder for ``scene``; returns the files written (name → relative path)."""
-    from . import render
+    from .backends import render
     from .camera import projection_matrix, view_matrix
     from .geometry import assemble, requirements
     from .imageio import save_exr, save_png
@@ -299,10 +299,11 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     The candidate replaces phongref's own render; the thresholds are those for a renderer that
     is not phongref. A missing candidate is the failure ``missing: <path>``.
     """
-    from . import render
+    from .backends import render
     from .comparison import DEFAULT_THRESHOLDS, measure
     from .imageio import read_image
-    from .validate import CaseResult, case_scene, judge
+    from .validate import CaseResult, case_scene
+    from .verdict import judge
 
     threshold = case.candidate_threshold or dict(DEFAULT_THRESHOLDS)
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),

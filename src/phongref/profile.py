@@ -35,7 +35,7 @@ def row_profile(scene: Scene, row: int, *, shadings=SHADINGS, reference: str | N
         ``row``, ``x`` [W] int, ``triangle`` [W] int (−1: background), ``modes`` {shading: [W] float},
         ``reference`` [W] float or None, ``reference_name``.
     """
-    from . import render
+    from .backends import render
     from .inspection import triangle_ids
 
     if not isinstance(row, (int, np.integer)) or isinstance(row, bool) or not 0 <= row < scene.camera.height:

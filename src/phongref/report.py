@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from .imageio import save_png, srgb_encode
+from .verdict import KINDS, MINIMA, judge
+from .version import __version__
 
 __all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
@@ -82,8 +84,6 @@ def _anchor(text: str) -> str:
 
 
 def _bound_text(metric: str, bound) -> str:
-    from .validate import MINIMA
-
     if isinstance(bound, dict):
         return ", ".join(f"{'≥' if d == 'min' else '≤'} {b:g}" for d, b in bound.items())
     return f"{'≥' if metric in MINIMA else '≤'} {bound:g}"
@@ -95,8 +95,6 @@ def _threshold_text(th: dict) -> str:
 
 def _metric_rows(r) -> list[dict]:
     """Each metric's measured value beside its threshold (if the case has one) and whether it holds."""
-    from .validate import judge
-
     rows = []
     for metric, digits in METRICS:
         value = getattr(r, metric)
@@ -379,9 +377,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     """
     import jinja2
 
-    from . import __version__
     from .studies import convergence_order, normal_error_study
-    from .validate import KINDS
 
     out_dir = Path(out_dir)
     img_dir = out_dir / "img"

@@ -67,7 +67,7 @@ class StressRow:
 
 
 def _render(scene: Scene, precision: str, **kw):
-    from . import render
+    from .backends import render
 
     return render(scene, precision=precision, **kw)
 

@@ -29,8 +29,9 @@ differ or either one's coverage has an edge (:func:`~phongref.metrics.silhouette
 pixels off by more than 1/255). The silhouette is the outline against the background: an
 occlusion edge inside the outline (a leg in front of a body) counts as interior.
 
-Time: as ``bench`` measures it — a prepared renderer, the median of ``runs`` warm frames read
-back to numpy, the first frame (preparation and JIT compilation) reported apart.
+Time: as ``bench`` measures it (:func:`phongref.frontier.time_frames`) — a prepared renderer,
+the median of ``runs`` warm frames read back to numpy, the first frame (preparation and JIT
+compilation) reported apart.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BackendError, CheckError, SceneError
+from .frontier import fastest_within, parse_budget, pareto, time_frames
 from .meshes import Mesh, generator_defaults
 from .metrics import LSB, compare, silhouette_band
 from .scene import PRECISIONS, SHADINGS, Scene, SceneObject
@@ -275,10 +277,10 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
     """
     import warnings
 
-    from . import render
+    from .backends import render
     from .errors import SceneWarning
     from .references import coverage_mask
-    from .validate import MIN_COVERAGE
+    from .verdict import MIN_COVERAGE
 
     shadings = _choices("shadings", shadings, SHADINGS)
     precisions = _choices("precisions", precisions, PRECISIONS)
@@ -350,8 +352,6 @@ def sweep(scene: Scene, levels, *, reference: str = "auto", shadings=SHADINGS, s
 def measure_setting(scene: Scene, backend: str, *, runs: int, reference: np.ndarray, mask: np.ndarray,
                     mask_reference: np.ndarray) -> dict:
     """One setting: ``ms`` and ``first_ms`` (timed as bench times), and its errors against ``reference``."""
-    from .bench import time_frames
-
     first, warm, image = time_frames(scene, backend, runs=runs)
     return {"ms": 1000 * warm, "first_ms": 1000 * first, **_errors(image, reference, mask, mask_reference)}
 
@@ -382,7 +382,7 @@ def front_steps(front: list[dict], *, error_key: str = "flip") -> list[dict]:
 
 def check_answer(answer: dict, context: dict) -> dict:
     """Render the answer once more through the public API and re-measure it; a mismatch raises CheckError."""
-    from . import render
+    from .backends import render
 
     scene = replace(context["scene"], objects=context["levels"][answer["level"]].objects)
     image = render(scene, backend=answer["backend"], shading=answer["shading"], ssaa=answer["ssaa"],
@@ -479,8 +479,6 @@ def trade(scene: Scene, *, budget=None, reference: str = "auto", shadings=SHADIN
     -------
     TradeResult
     """
-    from .bench import fastest_within, parse_budget, pareto
-
     if not isinstance(scene, Scene):
         raise SceneError("scene", type(scene).__name__, "expected a phongref.Scene (see load_scene)")
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:

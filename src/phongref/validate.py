@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import BackendError, SceneError
 from .metrics import compare, silhouette_band
+from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
 __all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
            "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
@@ -26,13 +27,6 @@ __all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))
-#: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
-MIN_COVERAGE = 0.005
-MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
-MAXIMA = ("flip", "max_abs", "mean_abs")
-#: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
-#: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
-KINDS = ("agreement", "demonstration", "accuracy")
 #: The keys a ``[[cases]]`` table (and ``[defaults]``) may have; anything else is an error that lists them.
 CASE_KEYS = ("name", "scene", "kind", "figure", "sweep", "overrides", "reference_overrides", "shadings", "references",
              "threshold", "thresholds", "candidate_threshold", "reason")
@@ -189,7 +183,7 @@ def select(cases, only) -> list[Case]:
 def _check_case(c: dict, where: str) -> None:
     from .backends import BACKENDS
     from .report import FIGURES
-    from .shade import SHADING_MODES
+    from .modes import MODES
 
     for key in ("name", "scene"):
         if key not in c:
@@ -203,12 +197,12 @@ def _check_case(c: dict, where: str) -> None:
         if ref not in BACKENDS:
             raise SceneError(f"{where}.references", ref, "expected one of " + ", ".join(BACKENDS))
     for shading in c.get("shadings", []):
-        if shading not in SHADING_MODES:
-            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(SHADING_MODES))
+        if shading not in MODES:
+            raise SceneError(f"{where}.shadings", shading, "expected one of " + ", ".join(MODES))
     for shading in c.get("thresholds", {}):
-        if shading not in SHADING_MODES:
+        if shading not in MODES:
             raise SceneError(f"{where}.thresholds.{shading}", c["thresholds"][shading],
-                             "per-mode thresholds are keyed by " + ", ".join(SHADING_MODES))
+                             "per-mode thresholds are keyed by " + ", ".join(MODES))
     for metric, bound in {**c.get("threshold", {}), **c.get("candidate_threshold", {}),
                           **{k: v for t in c.get("thresholds", {}).values() for k, v in t.items()}}.items():
         if metric not in MINIMA + MAXIMA:
@@ -321,29 +315,9 @@ def case_scene(case: Case, *, reference: bool = False):
 
 # ---- running and judging ---------------------------------------------------------------
 
-def judge(metrics: dict, threshold: dict) -> list[str]:
-    """The failed conditions (empty when the case passes), blank images included."""
-    failures = []
-    if metrics.get("coverage", 1.0) < MIN_COVERAGE or metrics.get("coverage_test", 1.0) < MIN_COVERAGE:
-        failures.append(f"blank: coverage {metrics.get('coverage_test', 0):.4f} / {metrics.get('coverage', 0):.4f} "
-                        f"below {MIN_COVERAGE}")
-    for metric, bound in threshold.items():
-        value = metrics.get(metric)
-        if value is None:
-            failures.append(f"{metric} not measured")
-            continue
-        lo = bound.get("min") if isinstance(bound, dict) else (bound if metric in MINIMA else None)
-        hi = bound.get("max") if isinstance(bound, dict) else (bound if metric in MAXIMA else None)
-        if lo is not None and not value >= lo:
-            failures.append(f"{metric} = {value:.6g} < {lo:g}")
-        if hi is not None and not value <= hi:
-            failures.append(f"{metric} = {value:.6g} > {hi:g}")
-    return failures
-
-
 def _render_pair(case: Case, raster_overrides: dict):
     """(test image, reference image, test scene, reference scene)."""
-    from . import render
+    from .backends import render
     from .references.opengl import seed_equivalent
 
     scene = _scene(case, {})

@@ -1,0 +1,46 @@
+"""Verdicts: which way each metric must go, what a case is for, and whether measurements pass.
+
+Contract
+--------
+:func:`judge` takes measured metrics and a threshold table and returns the failed
+conditions, one line each (empty: it passes); a comparison whose images cover less than
+:data:`MIN_COVERAGE` of the pixels fails as blank. A bound is a number (its direction from
+:data:`MINIMA` / :data:`MAXIMA`) or ``{min = x}`` / ``{max = y}``. :data:`KINDS` are what a
+suite case is for. Plain data and one pure function: the suite (:mod:`phongref.validate`),
+the report, ``phongref compare`` and the exports judge with the same rules, and none of
+them needs another for it.
+"""
+
+from __future__ import annotations
+
+__all__ = ["judge", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS"]
+
+#: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
+MIN_COVERAGE = 0.005
+#: Metrics whose bound is a minimum (higher is better).
+MINIMA = ("ssim", "psnr", "within_1lsb", "iou")
+#: Metrics whose bound is a maximum (lower is better).
+MAXIMA = ("flip", "max_abs", "mean_abs")
+#: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
+#: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
+KINDS = ("agreement", "demonstration", "accuracy")
+
+
+def judge(metrics: dict, threshold: dict) -> list[str]:
+    """The failed conditions (empty when the case passes), blank images included."""
+    failures = []
+    if metrics.get("coverage", 1.0) < MIN_COVERAGE or metrics.get("coverage_test", 1.0) < MIN_COVERAGE:
+        failures.append(f"blank: coverage {metrics.get('coverage_test', 0):.4f} / {metrics.get('coverage', 0):.4f} "
+                        f"below {MIN_COVERAGE}")
+    for metric, bound in threshold.items():
+        value = metrics.get(metric)
+        if value is None:
+            failures.append(f"{metric} not measured")
+            continue
+        lo = bound.get("min") if isinstance(bound, dict) else (bound if metric in MINIMA else None)
+        hi = bound.get("max") if isinstance(bound, dict) else (bound if metric in MAXIMA else None)
+        if lo is not None and not value >= lo:
+            failures.append(f"{metric} = {value:.6g} < {lo:g}")
+        if hi is not None and not value <= hi:
+            failures.append(f"{metric} = {value:.6g} > {hi:g}")
+    return failures
