@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parents[1] / "src" / "phongref"
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "phongref"
 
 #: The layers of the package, bottom to top (docs/architecture.md draws them). A module may
 #: import from its own layer and the layers below it, never from one above.
@@ -150,7 +152,7 @@ def test02_every_module_imports_only_from_its_layer_or_below():
     graph = import_graph()
     unplaced = sorted(m for m in graph if layer_of(m) is None)
     assert not unplaced, f"modules in no layer (add them to LAYERS and docs/architecture.md): {unplaced}"
-    upward = sorted(f"{a} (layer {layer_of(a)}) imports {b} (layer {layer_of(b)})"
+    upward = sorted(f"{a} (layer {layer_of(a) + 1}) imports {b} (layer {layer_of(b) + 1})"
                     for a, targets in graph.items() for b in targets if layer_of(b) > layer_of(a))
     assert not upward, "imports from a higher layer:\n" + "\n".join(upward)
 
@@ -190,3 +192,11 @@ def test04_the_nouns_load_without_the_engine():
     for when, modules in (("import phongref.scene", nouns), ("phongref.load_scene", loaded)):
         engine = sorted(m for m in modules if m.split(".")[0] in ENGINE)
         assert not engine, f"{when} loaded {engine}"
+
+
+def test05_the_architecture_doc_draws_these_layers():
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| (\d+)(?: \((?:bottom|top)\))? \| ([^|]+) \|", text, flags=re.M)
+    drawn = {int(n): tuple("phongref" if m == "phongref" else "phongref." + m.rstrip("/")
+                           for m in re.findall(r"`([^`]+)`", cell)) for n, cell in rows}
+    assert drawn == {i + 1: layer for i, layer in enumerate(LAYERS)}
