@@ -146,8 +146,8 @@ def grid_cell(spec: tuple) -> CellResult:
     of its spec apart from the timings (it may run on a Dask worker)."""
     import drjit as dr
 
-    from .backends import prepare, render
     from .backend import is_transfer
+    from .backends import prepare, render
     from .metrics import ssim
 
     subdivisions, size, runs, with_references = spec

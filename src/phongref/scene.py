@@ -5,8 +5,8 @@ Contract
 A scene is plain frozen dataclasses whose ``__post_init__`` validates every field and
 raises :class:`~phongref.errors.SceneError` (a ``ValueError``) naming the field and the
 value; :func:`check_number` is the one number check of the package. The nouns sit at the
-bottom of the package: this module imports no engine, no mesh reader and no warning
-(``import phongref.scene`` loads neither Dr.Jit nor trimesh). Reading a TOML file or a
+bottom of the package: this module imports no engine, no mesh reader and not the scene
+checks (``import phongref.scene`` loads neither Dr.Jit nor trimesh). Reading a TOML file or a
 dictionary into these nouns, with the scene's warnings, is :mod:`phongref.loader`
 (``phongref.load_scene``, ``phongref.scene_from_dict``).
 """
