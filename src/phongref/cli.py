@@ -10,8 +10,8 @@ from pathlib import Path
 
 import click
 
-from . import __version__
 from .errors import PlatformError, SceneError, SceneWarning
+from .version import __version__
 
 class _LiveChoice(click.Choice):
     """A choice read from a registry when used (a backend registered later is offered too)."""
@@ -36,9 +36,9 @@ def _backend_names():
 
 
 def _shading_names():
-    from .shade import SHADING_MODES
+    from .modes import MODES
 
-    return list(SHADING_MODES)
+    return list(MODES)
 
 
 SHADINGS = _LiveChoice(_shading_names)
@@ -92,7 +92,7 @@ def _set_option(f):
 
 def _load(scene_file: Path, sets):
     """The scene file with its ``--set`` values applied."""
-    from .scene import load_scene
+    from .loader import load_scene
     from .validate import parse_value, scene_with_overrides
 
     if not sets:
@@ -107,12 +107,12 @@ def _load(scene_file: Path, sets):
 
 
 def _shading_list(text: str) -> tuple:
-    from .shade import SHADING_MODES
+    from .modes import MODES
 
     names = tuple(s.strip() for s in text.split(",") if s.strip())
     for s in names:
-        if s not in SHADING_MODES:
-            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(SHADING_MODES))
+        if s not in MODES:
+            raise SceneError("--shadings", s, "expected a comma list of " + ", ".join(MODES))
     return names
 
 
@@ -129,7 +129,7 @@ def _shading_list(text: str) -> tuple:
 @_set_option
 def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, sets):
     """Render SCENE_FILE (TOML) to a PNG."""
-    from . import render as render_scene
+    from .backends import render as render_scene
     from .imageio import save_exr, save_png
 
     import warnings
@@ -284,9 +284,9 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     failed = [r for r in results if not r.passed]
     for r in failed:
         if candidates is not None:  # another renderer's image: its verdict names the known conventions
-            from .comparison import verdict
+            from .verdict import verdict_line
 
-            click.echo(f"{r.id}: {verdict(r.failures, r.diagnosis)}")
+            click.echo(f"{r.id}: {verdict_line(r.failures, r.diagnosis)}")
         else:
             click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
     if stress_data is not None:
@@ -412,7 +412,7 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     from rich.console import Console
     from rich.table import Table
 
-    from . import load_scene
+    from .loader import load_scene
     from .bench import machine
     from .backend import default_device
     from .errors import CheckError

@@ -37,9 +37,10 @@ from .errors import SceneError, SceneWarning
 from .imageio import LoadedImage, encode, from_array, quantize, read_image
 from .metrics import LSB, METRICS, RECORDED, compare, interior, share
 from .scene import Scene
+from .verdict import judge, verdict_line
 
 __all__ = ["compare_image", "diagnose_image", "measure", "Comparison", "Diagnosis", "DEFAULT_THRESHOLDS", "DIAGNOSES",
-           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "verdict", "MIN_EXPLAINED", "PAIR_POOL", "TRIPLE_POOL"]
+           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "PAIR_POOL", "TRIPLE_POOL"]
 
 #: Thresholds for a renderer that is not phongref: structure, coverage, and 99 % of the interior
 #: pixels within one code of the candidate's own encoding (other fill rules legitimately differ
@@ -225,9 +226,10 @@ class Comparison:
 
     @property
     def verdict(self) -> str:
-        """One line: ``PASS``, ``FAIL: differs by known conventions: a + b (the failed bounds)`` when
-        an entry of the diagnosis explains the difference, else ``FAIL: `` and the failed bounds."""
-        return verdict(self.failures, self.diagnosis)
+        """One line (:func:`phongref.verdict.verdict_line`): ``PASS``, ``FAIL: differs by known
+        conventions: a + b (the failed bounds)`` when an entry of the diagnosis explains the
+        difference, else ``FAIL: `` and the failed bounds."""
+        return verdict_line(self.failures, self.diagnosis)
 
     def with_diagnosis(self, scene: Scene) -> "Comparison":
         """This comparison with its diagnosis (:func:`diagnose_image`) filled in."""
@@ -259,17 +261,6 @@ class Comparison:
                 "metrics": _json_metrics(self.metrics), "thresholds": self.thresholds, "passed": self.passed,
                 "failures": list(self.failures), "verdict": self.verdict,
                 "diagnosis": [d.as_json() for d in self.diagnosis]}
-
-
-def verdict(failures, diagnosis) -> str:
-    """The verdict line of a comparison from its failures and its diagnosis (entries or their JSON)."""
-    if not failures:
-        return "PASS"
-    first = next((d for d in diagnosis if (d["explains"] if isinstance(d, dict) else d.explains)), None)
-    if first is None:
-        return "FAIL: " + "; ".join(failures)
-    causes = first["causes"] if isinstance(first, dict) else first.causes
-    return f"FAIL: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
 
 
 def _json_metrics(m: dict) -> dict:
@@ -481,11 +472,9 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         (the corrected comparison meets the thresholds) before those that do not, then by the
         squared difference that remains.
     """
-    from .validate import judge
-
     thresholds = _check_thresholds(thresholds)
     if render is None:
-        from . import render as render_scene
+        from .backends import render as render_scene
 
         render = render_scene
     base = _mse(candidate.pixels, reference)
@@ -591,9 +580,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     SceneError
         A bad scene, image, reference or threshold; an image whose size is not the scene's.
     """
-    from . import load_scene, render
-    from .validate import judge
-
+    from .backends import render
+    from .loader import load_scene
     name = None
     if not isinstance(scene, Scene):
         name, scene = str(scene), load_scene(scene)

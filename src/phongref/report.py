@@ -25,6 +25,8 @@ import numpy as np
 
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS
+from .verdict import KINDS, MINIMA, judge
+from .version import __version__
 
 __all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
@@ -84,8 +86,6 @@ def _anchor(text: str) -> str:
 
 
 def _bound_text(metric: str, bound) -> str:
-    from .validate import MINIMA
-
     if isinstance(bound, dict):
         return ", ".join(f"{'≥' if d == 'min' else '≤'} {b:g}" for d, b in bound.items())
     return f"{'≥' if metric in MINIMA else '≤'} {bound:g}"
@@ -97,8 +97,6 @@ def _threshold_text(th: dict) -> str:
 
 def _metric_rows(r) -> list[dict]:
     """Each metric's measured value beside its threshold (if the case has one) and whether it holds."""
-    from .validate import judge
-
     rows = []
     for metric in METRICS:
         digits = DIGITS.get(metric, 4)
@@ -387,9 +385,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     import jinja2
 
     page_title = title or "phongref validation"
-    from . import __version__
     from .studies import convergence_order, normal_error_study
-    from .validate import KINDS
 
     out_dir = Path(out_dir)
     img_dir = out_dir / "img"
