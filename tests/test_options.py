@@ -354,7 +354,7 @@ def test18_the_reference_pack_carries_the_options(tmp_path):
     import json
 
     from phongref.export import export_case
-    from phongref.scene import load_scene
+    from phongref import load_scene
 
     scene = replace(make_scene(mesh={"generator": "icosphere", "subdivisions": 1}, shading="flat"), name="opts")
     scene = scene.with_render(flat_at="fragment", cull="none", two_sided=True, viewer="infinite",
