@@ -1,0 +1,99 @@
+"""Bulk parsing of text mesh files (OBJ, OFF, ASCII PLY): whole blocks of lines at numpy speed.
+
+Contract. :class:`Lines` indexes a file's lines once (their byte ranges, vectorized).
+:func:`tokens_per_line` counts each line's whitespace-separated tokens in a block of
+consecutive lines, :func:`numbers` converts a block of text to one flat array and says
+whether every token was a number (never a partial array taken as whole), :func:`blocks`
+cuts a set of line indices into runs of consecutive lines of bounded size. Nothing here
+raises on malformed text: callers decide, and name the file's line (:meth:`Lines.number`).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+__all__ = ["Lines", "WHITESPACE", "tokens_per_line", "numbers", "blocks", "BLOCK_LINES"]
+
+#: Bytes that separate tokens (C ``isspace``: what the number parser skips).
+WHITESPACE = np.zeros(256, dtype=bool)
+WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
+
+#: Lines parsed per block: bounds the temporary arrays (a few MB) whatever the file's size.
+BLOCK_LINES = 1 << 17
+
+
+class Lines:
+    """The lines of ``data`` (bytes): ``starts[i]`` and ``ends[i]`` (the position of the line's
+    newline, or the end of the data) per line, and the first three bytes of each line
+    (``head``, [n, 3] uint8, zero-padded) for classifying lines by their first token.
+
+    ``joined``: positions of line continuations (a backslash before the newline) that the
+    caller replaced by spaces; :meth:`number` counts them back into file line numbers.
+    """
+
+    def __init__(self, data: bytes, joined: np.ndarray | None = None):
+        buf = np.frombuffer(data, dtype=np.uint8)
+        nl = np.flatnonzero(buf == 10)
+        self.data = data
+        self.starts = np.concatenate([[0], nl + 1]).astype(np.int64)
+        self.ends = np.concatenate([nl, [len(buf)]]).astype(np.int64)
+        padded = np.concatenate([buf, np.full(3, 10, dtype=np.uint8)])
+        self.head = np.stack([padded[self.starts + k] for k in range(3)], axis=1)
+        self.joined = np.zeros(0, dtype=np.int64) if joined is None else joined
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def text(self, i: int) -> str:
+        """Line ``i`` decoded (invalid UTF-8 replaced)."""
+        return self.data[self.starts[i]:self.ends[i]].decode("utf-8", errors="replace")
+
+    def block(self, a: int, b: int) -> bytes:
+        """Lines ``a`` … ``b`` (inclusive) as one bytes object."""
+        return self.data[self.starts[a]:self.ends[b]]
+
+    def number(self, i: int) -> int:
+        """The 1-based line number in the file of line ``i``."""
+        return int(i) + 1 + int(np.searchsorted(self.joined, self.starts[i]))
+
+
+def tokens_per_line(lines: Lines, a: int, b: int) -> np.ndarray:
+    """Whitespace-separated tokens on each of the lines ``a`` … ``b``: [b − a + 1] int64."""
+    buf = np.frombuffer(lines.block(a, b), dtype=np.uint8)
+    ws = WHITESPACE[buf]
+    start = ~ws
+    start[1:] &= ws[:-1]
+    first = np.flatnonzero(start)
+    newlines = lines.ends[a:b] - lines.starts[a]
+    return np.bincount(np.searchsorted(newlines, first), minlength=b - a + 1).astype(np.int64)
+
+
+def numbers(text: bytes, expected: int, dtype=np.float64) -> np.ndarray | None:
+    """All of ``text``'s whitespace-separated numbers as one [expected] array, or None when
+    the text does not hold exactly ``expected`` numbers (a word, a malformed number)."""
+    if expected == 0:
+        return np.zeros(0, dtype=dtype)
+    with warnings.catch_warnings():
+        # numpy warns (and stops) at the first token that is not a number: that is a None here
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            out = np.fromstring(text, dtype=dtype, sep=" ")
+        except ValueError:
+            return None
+    return out if len(out) == expected else None
+
+
+def blocks(index: np.ndarray, size: int = BLOCK_LINES):
+    """Runs of consecutive line indices in ``index`` (sorted), each at most ``size`` lines:
+    yields (position in ``index`` of the run's first line, first line, last line)."""
+    if len(index) == 0:
+        return
+    breaks = np.flatnonzero(np.diff(index) != 1) + 1
+    run_starts = np.concatenate([[0], breaks])
+    run_ends = np.concatenate([breaks, [len(index)]])
+    for s, e in zip(run_starts.tolist(), run_ends.tolist()):
+        for p in range(s, e, size):
+            q = min(p + size, e)
+            yield p, int(index[p]), int(index[q - 1])
