@@ -70,19 +70,20 @@ def tokens_per_line(lines: Lines, a: int, b: int) -> np.ndarray:
     return np.bincount(np.searchsorted(newlines, first), minlength=b - a + 1).astype(np.int64)
 
 
-def numbers(text: bytes, expected: int, dtype=np.float64) -> np.ndarray | None:
-    """All of ``text``'s whitespace-separated numbers as one [expected] array, or None when
-    the text does not hold exactly ``expected`` numbers (a word, a malformed number)."""
+def numbers(text: bytes, expected: int | None, dtype=np.float64) -> np.ndarray | None:
+    """All of ``text``'s whitespace-separated numbers as one flat array, or None when some token
+    is not a number of ``dtype`` (a word, a malformed number) or, with ``expected``, when the
+    text does not hold exactly that many."""
     if expected == 0:
         return np.zeros(0, dtype=dtype)
     with warnings.catch_warnings():
-        # numpy warns (and stops) at the first token that is not a number: that is a None here
-        warnings.simplefilter("ignore", DeprecationWarning)
+        # numpy < 2.3 warns (and stops) at the first token that is not a number; later ones raise
+        warnings.simplefilter("error", DeprecationWarning)
         try:
             out = np.fromstring(text, dtype=dtype, sep=" ")
-        except ValueError:
+        except (ValueError, DeprecationWarning):
             return None
-    return out if len(out) == expected else None
+    return out if expected is None or len(out) == expected else None
 
 
 def blocks(index: np.ndarray, size: int = BLOCK_LINES):
