@@ -97,7 +97,10 @@ def _face_block(lines: Lines, a: int, b: int, where: str, path: Path):
     fields, sep = (1, b"/") if len(first) <= 1 else _corner_fields(block[first[1]:].split(None, 1)[0])
     nc = int(corners.sum())
     raw = None
-    slashes = np.add.reduceat((buf == ord("/")).astype(np.int32), first) if len(first) else np.zeros(0, np.int32)
+    if len(first) and b"/" in block:
+        slashes = np.add.reduceat((buf == ord("/")).astype(np.int32), first)
+    else:
+        slashes = np.zeros(len(first), dtype=np.int32)
     slashes[tag] = fields - 1 if sep == b"/" else 2  # the "f" tokens take the common count
     if fields <= 3 and (slashes == (fields - 1 if sep == b"/" else 2)).all() \
             and block.count(b"//") == (nc if sep == b"//" else 0):
@@ -125,10 +128,15 @@ def _face_block(lines: Lines, a: int, b: int, where: str, path: Path):
     return corners.astype(np.int64), raw
 
 
-def _resolve(raw: np.ndarray, before: np.ndarray, optional: bool) -> np.ndarray:
+def _resolve(raw: np.ndarray, before, optional: bool) -> np.ndarray:
     """0-based indices from the file's 1-based ones; negative ones count back from the last
-    one read before the face (``before``); 0 is "none" (−1) where the index is optional."""
-    out = np.where(raw > 0, raw - 1, before + raw)
+    one read before the face (``before()``: per corner, computed only when some index is
+    negative); 0 is "none" (−1) where the index is optional."""
+    if optional and not raw.any():
+        return np.full(len(raw), -1, dtype=np.int64)
+    if (raw > 0).all():
+        return raw - 1
+    out = np.where(raw > 0, raw - 1, before() + raw)
     if optional:
         out[raw == 0] = -1
     return out
@@ -192,10 +200,13 @@ def read_obj(path: Path, where: str) -> Mesh:
         ns.append(n)
     counts = np.concatenate(counts)
     # what was read before each face: negative indices count back from there
-    before = [np.repeat(np.searchsorted(x, f_lines), counts) for x in (v_lines, vt_lines, vn_lines)]
-    keys = np.stack([_resolve(np.concatenate(vs), before[0], False), _resolve(np.concatenate(ts), before[1], True),
-                     _resolve(np.concatenate(ns), before[2], True)], axis=1)
-    del vs, ts, ns, before
+    def before(x):
+        return lambda: np.repeat(np.searchsorted(x, f_lines), counts)
+
+    keys = np.empty((int(counts.sum()), 3), dtype=np.int64)
+    for j, (raw, x) in enumerate(((vs, v_lines), (ts, vt_lines), (ns, vn_lines))):
+        keys[:, j] = _resolve(np.concatenate(raw), before(x), j > 0)
+        raw.clear()
     bad = (keys[:, 0] < 0) | (keys[:, 0] >= len(V))
     if bad.any():
         raise SceneError(where, str(path), f"a face refers to vertex {int(keys[np.argmax(bad), 0]) + 1}, "

@@ -38,6 +38,13 @@ def triangulate(corners: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np
     """
     corners = np.asarray(corners, dtype=np.int64)
     counts = np.asarray(counts, dtype=np.int64)
+    if len(counts) and counts[0] >= 3 and (counts == counts[0]).all():  # one polygon size: a reshape
+        k = int(counts[0])
+        C = corners.reshape(-1, k)
+        polygon = np.repeat(np.arange(len(counts), dtype=np.int64), k - 2)
+        if k == 3:
+            return C.copy(), polygon
+        return np.stack([np.repeat(C[:, :1], k - 2, axis=1), C[:, 1:-1], C[:, 2:]], axis=2).reshape(-1, 3), polygon
     starts = np.cumsum(counts) - counts
     tris = np.maximum(counts - 2, 0)
     polygon = np.repeat(np.arange(len(counts), dtype=np.int64), tris)
