@@ -70,20 +70,10 @@ def _signature(scene) -> tuple:
         for i, o in enumerate(scene.objects)))
 
 
-#: mesh key -> Winding (a mesh's winding is measured once).
-_WINDING: dict = {}
-
-
 def _winding(obj, base_dir, where, mesh):
-    from .geometry import mesh_key
-    from .meshes import winding
+    from .meshes import winding  # measured once per mesh, cached with it
 
-    key = mesh_key(obj, base_dir, where)
-    if key not in _WINDING:
-        if len(_WINDING) > 64:
-            _WINDING.clear()
-        _WINDING[key] = winding(mesh)
-    return _WINDING[key]
+    return winding(mesh)
 
 
 def warn_scene(scene, *, loaded: bool = False) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from .backend import device_array
 from .errors import SceneError
-from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, validate_mesh
+from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, topology, validate_mesh
 from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
 
@@ -276,7 +276,7 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
         N = None
         if needs.vertex_normals:
             source, F, N = object_normals(mesh, obj.normals, weld_positions=obj.weld, crease_deg=obj.crease_deg,
-                                          where=where)
+                                          where=where, welded=lambda m=mesh: topology(m).welded)  # cached per mesh
             if source is not None:
                 V = V[source]
         materials, face_material = object_materials(obj, scene.base_dir, where)

@@ -73,8 +73,16 @@ def weld(V: np.ndarray) -> np.ndarray:
         Vertices with bit-for-bit equal coordinates (after parsing) share an index.
     """
     V = np.asarray(V, dtype=np.float64) + 0.0  # −0.0 + 0.0 = +0.0: one position
-    _, ids = np.unique(V, axis=0, return_inverse=True)
-    return ids.ravel().astype(np.int64)
+    if len(V) == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort((V[:, 2], V[:, 1], V[:, 0]))  # the order of np.unique(V, axis=0), without its row copies
+    S = V[order]
+    new = np.empty(len(V), dtype=bool)
+    new[0] = True
+    np.any(S[1:] != S[:-1], axis=1, out=new[1:])
+    ids = np.empty(len(V), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
 
 
 def _weights(V: np.ndarray, F: np.ndarray, weighting: str):
@@ -99,11 +107,13 @@ def _average(keys: np.ndarray, count: int, unit: np.ndarray, double_area: np.nda
     ‖sum‖ ≤ 1e-12 × the summed weights) takes the unit normal of its largest face; a key no
     non-degenerate face reaches gets the zero vector.
     """
-    total = np.zeros((count, 3))
-    weight = np.zeros(count)
-    for k in range(3):  # fixed order: deterministic sums
-        np.add.at(total, keys[:, k], w[:, k, None] * unit)
-        np.add.at(weight, keys[:, k], w[:, k])
+    # one bincount per component over the corners in a fixed order (corner 0 of every face,
+    # then corner 1, then 2): deterministic sums, the order np.add.at per corner had
+    flat = np.ascontiguousarray(keys.T).reshape(-1)
+    wt = np.ascontiguousarray(w.T)                          # [3 corners, m]
+    total = np.stack([np.bincount(flat, weights=(wt * unit[:, c]).reshape(-1), minlength=count)
+                      for c in range(3)], axis=1)
+    weight = np.bincount(flat, weights=wt.reshape(-1), minlength=count)
     out, norm = _unit(total)
     cancelled = (weight > 0) & (norm <= 1e-12 * np.maximum(weight, 1e-300))
     if cancelled.any():
@@ -116,7 +126,8 @@ def _average(keys: np.ndarray, count: int, unit: np.ndarray, double_area: np.nda
     return out
 
 
-def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", weld_positions: bool = False) -> np.ndarray:
+def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", weld_positions: bool = False,
+                   welded: np.ndarray | None = None) -> np.ndarray:
     """Vertex normals averaged from the incident faces.
 
     ``"uniform"`` is the seed's n = (n1 + … + nk) / ‖n1 + … + nk‖ over unit face
@@ -129,7 +140,8 @@ def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", 
     Fallbacks (finite, never NaN): where the weighted sum cancels (a knife edge,
     ‖sum‖ ≤ 1e-12 × the summed weights) the vertex takes the unit normal of its
     largest incident face; a vertex that no non-degenerate face uses gets the
-    zero vector (shading then gives it the ambient term only).
+    zero vector (shading then gives it the ambient term only). ``welded``: :func:`weld` of
+    ``V`` when the caller has it already (a mesh's cached topology).
 
     Returns
     -------
@@ -140,7 +152,7 @@ def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", 
     unit, double_area, w = _weights(V, F, weighting)
     if not weld_positions:
         return _average(F, len(V), unit, double_area, w)
-    ids = weld(V)
+    ids = weld(V) if welded is None else welded
     return _average(ids[F], int(ids.max()) + 1, unit, double_area, w)[ids]
 
 
@@ -186,7 +198,7 @@ def edge_angles(V: np.ndarray, F: np.ndarray, keys: np.ndarray | None = None):
 
 
 def corner_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "angle", weld_positions: bool = True,
-                   crease_deg: float | None = None) -> np.ndarray:
+                   crease_deg: float | None = None, welded: np.ndarray | None = None) -> np.ndarray:
     """Averaged normals per face corner, optionally split at crease edges.
 
     Without ``crease_deg`` each corner gets its vertex's :func:`vertex_normals`. With it,
@@ -204,9 +216,11 @@ def corner_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "angle", we
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    keys = weld(V)[F] if weld_positions else F
+    if weld_positions and welded is None:
+        welded = weld(V)
+    keys = welded[F] if weld_positions else F
     if crease_deg is None:
-        return vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)[F]
+        return vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions, welded=welded)[F]
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -284,7 +298,7 @@ def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
 
 
 def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: float | None = None,
-                   where: str = "object"):
+                   where: str = "object", welded=None):
     """The vertex normals one object shades with, and the vertices they need.
 
     ``mode`` is a ``normals`` option: ``"auto"`` (the file's normals when every corner has
@@ -292,6 +306,8 @@ def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: 
     ``"angle"`` where the file has none: a warning at scene load), ``"face"`` (faceted:
     every triangle its own three vertices), ``"analytic"``, or a weighting of
     :func:`corner_normals`. Creases split vertices: one per distinct (vertex, normal).
+    ``welded``: a function returning :func:`weld` of the mesh's vertices, called only where
+    averages over positions are needed (the caller's cached weld, :func:`phongref.meshes.topology`).
 
     Returns
     -------
@@ -314,10 +330,11 @@ def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: 
     if mode in ("auto", "file") and mesh.normals is not None and crease_deg is None:
         return None, F, mesh.normals
     weighting = "angle" if mode in ("auto", "file") else mode
+    welded = welded() if welded is not None and weld_positions else None
     if crease_deg is None:
-        return None, F, vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)
+        return None, F, vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions, welded=welded)
     return split_by_normals(V, F, corner_normals(V, F, weighting=weighting, weld_positions=weld_positions,
-                                                  crease_deg=crease_deg))
+                                                  crease_deg=crease_deg, welded=welded))
 
 
 # ---- AD normals ------------------------------------------------------------------

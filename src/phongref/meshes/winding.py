@@ -1,15 +1,24 @@
 """Face orientation: :func:`winding` measures how a mesh's faces are wound (measured on the
-mesh welded by position), :func:`orient_outward` makes them consistent and outward."""
+mesh welded by position), :func:`orient_outward` makes them consistent and outward.
+
+Both read the mesh's :func:`topology`: welded position ids and one sorted pass over its
+undirected edges, computed once per mesh and cached with it (a mesh is immutable; the cache
+holds it weakly). A closed, consistently wound mesh — the common case — costs one
+``np.sort`` of its edge keys; only a mesh with an edge whose two faces run it the same way
+pays for the face graph (connected components of the faces doubled by orientation, scipy).
+"""
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..normals import weld
 from .mesh import Mesh
 
-__all__ = ["Winding", "winding", "orient_outward"]
+__all__ = ["Winding", "Topology", "topology", "winding", "orient_outward"]
 
 
 @dataclass(frozen=True)
@@ -20,7 +29,8 @@ class Winding:
     ----------
     disagree : int
         Faces whose winding disagrees with the majority of their connected piece (faces
-        joined through shared edges).
+        joined through edges shared by exactly two faces). A piece no winding makes
+        consistent (a Möbius strip) counts the edges its faces run the same way.
     closed : bool
         Every edge (after welding) is shared by exactly two faces.
     volume : float
@@ -36,57 +46,160 @@ class Winding:
         return self.closed and self.disagree == 0 and self.volume < 0
 
 
-def _welded(mesh: Mesh):
-    import trimesh
+@dataclass(frozen=True, eq=False)
+class Topology:
+    """A mesh's connectivity after welding by position.
 
-    from ..normals import weld
+    Attributes
+    ----------
+    welded : ndarray, [n] int64
+        Each vertex's position id (:func:`phongref.normals.weld`).
+    positions : int
+        Distinct positions.
+    closed : bool
+        Every undirected edge is shared by exactly two faces.
+    consistent : bool
+        Every edge shared by exactly two faces is run in opposite directions by them.
+    """
 
-    ids = weld(mesh.vertices)
-    P = np.zeros((int(ids.max()) + 1, 3))
-    P[ids] = mesh.vertices
-    return trimesh.Trimesh(P, ids[mesh.faces], process=False, validate=False)
+    welded: np.ndarray
+    positions: int
+    closed: bool
+    consistent: bool
 
 
-def _flipped(before: np.ndarray, after: np.ndarray) -> np.ndarray:
-    """Faces whose corner order was reversed (not just rotated)."""
-    same = np.zeros(len(before), dtype=bool)
-    for r in range(3):
-        same |= (np.roll(before, r, axis=1) == after).all(axis=1)
-    return ~same
+_TOPOLOGY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_PIECES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_WINDING: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _edge_keys(welded: np.ndarray, positions: int, faces: np.ndarray):
+    """Per half-edge (face f's corner k to corner k+1, index 3f + k): its undirected key and
+    whether it runs from the lower position id to the higher."""
+    K = welded[faces]
+    a, b = K.reshape(-1), K[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    return lo * positions + hi, a < b, lo == hi
+
+
+def topology(mesh: Mesh) -> Topology:
+    """``mesh``'s :class:`Topology` (cached per mesh)."""
+    got = _TOPOLOGY.get(mesh)
+    if got is not None:
+        return got
+    welded = weld(mesh.vertices)
+    positions = int(welded.max()) + 1
+    key, up, _ = _edge_keys(welded, positions, mesh.faces)
+    key <<= 1
+    key |= up
+    del up
+    key.sort()
+    # closed and consistent: every key in exactly one pair (lower → higher, higher → lower)
+    even, odd = key[0::2], key[1::2]
+    tight = len(key) % 2 == 0 and bool((even & 1 == 0).all()) and bool((odd == even + 1).all()) \
+        and bool((even[1:] > odd[:-1]).all())
+    if tight:
+        got = Topology(welded, positions, True, True)
+    else:
+        u = key >> 1
+        new = np.empty(len(u), dtype=bool)
+        new[0] = True
+        np.not_equal(u[1:], u[:-1], out=new[1:])
+        start = np.flatnonzero(new)
+        size = np.diff(np.append(start, len(u)))
+        pair = start[size == 2]
+        got = Topology(welded, positions, bool((size == 2).all()), bool(((key[pair] ^ key[pair + 1]) & 1).all()))
+    _TOPOLOGY[mesh] = got
+    return got
+
+
+def _pieces(mesh: Mesh):
+    """Per face: its piece (faces joined through edges shared by exactly two faces), whether it is
+    wound against its piece's reference side, and per piece whether it is orientable and tight
+    (none of its faces touches a boundary or non-manifold edge)."""
+    got = _PIECES.get(mesh)
+    if got is not None:
+        return got
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    top = topology(mesh)
+    m = len(mesh.faces)
+    key, up, degenerate = _edge_keys(top.welded, top.positions, mesh.faces)
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    new = np.concatenate([[True], sorted_key[1:] != sorted_key[:-1]])
+    start = np.flatnonzero(new)
+    size = np.diff(np.append(start, len(key)))
+    loose = np.zeros(m, dtype=bool)  # faces on a boundary or non-manifold edge
+    loose[order[np.repeat(size != 2, size)] // 3] = True
+    two = start[size == 2]
+    h1, h2 = order[two], order[two + 1]
+    keep = ~degenerate[h1]
+    h1, h2 = h1[keep], h2[keep]
+    f1, f2 = h1 // 3, h2 // 3
+    same = up[h1] == up[h2]  # both faces run the edge the same way: one of them is flipped
+    # faces doubled by orientation: (f, 0) is f as wound, (f, 1) f flipped
+    src = np.concatenate([f1, f1 + m])
+    dst = np.concatenate([np.where(same, f2 + m, f2), np.where(same, f2, f2 + m)])
+    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(2 * m, 2 * m))
+    _, label = connected_components(graph, directed=False)
+    c0, c1 = label[:m], label[m:]
+    piece = np.minimum(c0, c1)
+    flipped = c0 > c1  # on the side of its piece that does not hold the piece's lowest label
+    pieces = np.unique(piece, return_inverse=True)[1].ravel()
+    count = int(pieces.max()) + 1 if m else 0
+    orientable = np.bincount(pieces, weights=(c0 == c1), minlength=count) == 0
+    tight = np.bincount(pieces, weights=loose, minlength=count) == 0
+    bad_edges = np.bincount(pieces[f1[same]], minlength=count)  # edges run the same way, per piece
+    got = (pieces, flipped, orientable, tight, bad_edges)
+    _PIECES[mesh] = got
+    return got
+
+
+def _volume(V: np.ndarray, F: np.ndarray, which=None) -> np.ndarray:
+    """Signed volume contribution p0 · (p1 × p2) / 6 of each face (of ``which`` faces)."""
+    F = F if which is None else F[which]
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return np.einsum("ij,ij->i", p0, np.cross(p1, p2)) / 6.0
 
 
 def winding(mesh: Mesh) -> Winding:
-    """Measure ``mesh``'s orientation (see :class:`Winding`), with trimesh's graph tools."""
-    import trimesh
-
-    tm = _welded(mesh)
-    fixed = tm.copy()
-    trimesh.repair.fix_winding(fixed)
-    flipped = _flipped(np.asarray(tm.faces), np.asarray(fixed.faces))
+    """Measure ``mesh``'s orientation (see :class:`Winding`); cached per mesh."""
+    got = _WINDING.get(mesh)
+    if got is not None:
+        return got
+    top = topology(mesh)
     disagree = 0
-    if flipped.any():
-        labels = trimesh.graph.connected_component_labels(tm.face_adjacency, node_count=len(tm.faces))
-        size = np.bincount(labels)
-        flip = np.bincount(labels, weights=flipped.astype(float)).astype(np.int64)
-        disagree = int(np.minimum(flip, size - flip).sum())
-    T = tm.vertices[tm.faces]
-    volume = float(np.einsum("ij,ij->i", T[:, 0], np.cross(T[:, 1], T[:, 2])).sum() / 6.0)
-    return Winding(disagree, bool(tm.is_watertight), volume)
+    if not top.consistent:
+        pieces, flipped, orientable, _, bad_edges = _pieces(mesh)
+        size = np.bincount(pieces)
+        flip = np.bincount(pieces, weights=flipped, minlength=len(size)).astype(np.int64)
+        disagree = int(np.where(orientable, np.minimum(flip, size - flip), bad_edges).sum())
+    got = Winding(disagree, top.closed, float(_volume(mesh.vertices, mesh.faces).sum()))
+    _WINDING[mesh] = got
+    return got
 
 
 def orient_outward(mesh: Mesh) -> Mesh:
-    """``mesh`` with consistent, outward winding: trimesh's repair (``fix_winding``, then
-    ``fix_inversion`` per closed body) on the welded mesh, applied to the file's faces.
-    Per-face data (polygons, materials) and vertex normals stay as they are."""
-    import trimesh
-
-    tm = _welded(mesh)
-    before = np.asarray(tm.faces).copy()
-    trimesh.repair.fix_normals(tm, multibody=True)
-    flipped = _flipped(before, np.asarray(tm.faces))
-    if not flipped.any():
-        return mesh
+    """``mesh`` with consistent, outward winding, measured on the mesh welded by position: each
+    piece's faces are turned to its majority winding (ties: the side of its first face), then
+    each tight piece (a closed body, at least 4 faces) with a negative signed volume is turned
+    inside out. Per-face data (polygons, materials) and vertex normals stay as they are."""
+    pieces, flipped, orientable, tight, _ = _pieces(mesh)
+    count = len(tight)
+    size = np.bincount(pieces, minlength=count)
+    flip_count = np.bincount(pieces, weights=flipped, minlength=count)
+    first_flipped = flipped[np.unique(pieces, return_index=True)[1]]
+    # turn the minority side; on a tie, the side the piece's first face is not on
+    turn_side = np.where(2 * flip_count == size, ~first_flipped, 2 * flip_count < size)
+    flip = np.where(orientable[pieces], flipped == turn_side[pieces], False)
     F = mesh.faces.copy()
-    F[flipped] = F[flipped][:, [0, 2, 1]]
+    F[flip] = F[flip][:, [0, 2, 1]]
+    volume = np.bincount(pieces, weights=_volume(mesh.vertices, F), minlength=count)
+    inverted = tight & orientable & (size >= 4) & (volume < 0)
+    flip2 = inverted[pieces]
+    F[flip2] = F[flip2][:, [0, 2, 1]]
+    if not (flip | flip2).any():
+        return mesh
     return replace(mesh, faces=F)
-
