@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import phongref
+from phongref.backends import clear_cache
 from phongref.metrics import compare, coverage_iou
 from phongref.references import coverage_mask
 from phongref.stress import OFFSET_SETTINGS, offset_scene, run_stress, study_depth, study_offset
@@ -153,6 +154,7 @@ def test07_references_agree_far_from_the_origin_camera_relative(backend):
 def test08_a_camera_change_rebases_positions_only(assemble_calls):
     """A prepared renderer re-bases its positions for a new eye without assembling the geometry again."""
     calls = assemble_calls
+    clear_cache()  # geometry an earlier test assembled is shared: start without it
     scene = offset_scene(1e6, size=64)
     with phongref.prepare(scene) as r:
         assert calls["n"] == 1
@@ -161,4 +163,4 @@ def test08_a_camera_change_rebases_positions_only(assemble_calls):
             cam = replace(scene.camera, eye=eye)
             frame = r.render(camera=cam)
             assert frame.tobytes() == phongref.prepare(replace(scene, camera=cam)).render().tobytes()
-        assert calls["n"] == 1 + 3  # the fresh renderers assemble; the prepared one did not again
+        assert calls["n"] == 1  # neither the prepared renderer nor the fresh ones (sharing its geometry) assemble again

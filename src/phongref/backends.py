@@ -23,6 +23,7 @@ it again on an unchanged scene costs about a prepared frame.
 from __future__ import annotations
 
 import importlib
+import sys
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,11 +44,15 @@ def _names(values) -> str:
     return ", ".join(repr(v) for v in values)
 
 
+def _module_name(path: str) -> str:
+    """The module of a ``"module:attribute"`` path, relative to the ``phongref`` package."""
+    module = path.partition(":")[0]
+    return module if not module.startswith(".") else "phongref" + module
+
+
 def _resolve(path: str):
     """``"module:attribute"`` relative to the ``phongref`` package (an absolute module works too)."""
-    module, _, attr = path.partition(":")
-    mod = importlib.import_module(module if not module.startswith(".") else "phongref" + module)
-    return getattr(mod, attr)
+    return getattr(importlib.import_module(_module_name(path)), path.partition(":")[2])
 
 
 @dataclass(frozen=True)
@@ -237,9 +242,15 @@ _PREPARED: OrderedDict = OrderedDict()
 
 
 def clear_cache() -> None:
-    """Close and forget the renderers :func:`render` keeps."""
+    """Close and forget the renderers :func:`render` keeps, and the geometry they share."""
+    from .geometry import clear_assembled
+
     while _PREPARED:
         _PREPARED.popitem(last=False)[1].close()
+    clear_assembled()
+    for b in BACKENDS.values():  # a backend module that shares device geometry between renderers forgets it
+        module = sys.modules.get(_module_name(b.factory))
+        getattr(module, "clear_shared", lambda: None)()
 
 
 def _cached(scene: Scene, backend: str, device: str | None) -> Renderer:

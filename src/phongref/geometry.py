@@ -10,6 +10,7 @@ reuse it across frames (a camera, light or material change keeps it).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_mate
 from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
 
-__all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "object_mesh", "mesh_key",
+__all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "clear_assembled", "object_mesh", "mesh_key",
            "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
 
 
@@ -248,6 +249,17 @@ def _split_by_material(F: np.ndarray, face_material: np.ndarray):
     return F.reshape(-1)[first], inverse.reshape(-1, 3).astype(np.int64)
 
 
+#: Assembled geometries kept by :func:`assemble` (least recently used dropped), keyed by
+#: :func:`geometry_key` (which holds the files' modification times) and the needed normals.
+ASSEMBLED = 2
+_ASSEMBLED: OrderedDict = OrderedDict()
+
+
+def clear_assembled() -> None:
+    """Forget the geometries :func:`assemble` keeps."""
+    _ASSEMBLED.clear()
+
+
 def assemble(scene: Scene, needs: Needs) -> Geometry:
     """Load, transform and concatenate the scene's objects; compute normals only if ``needs`` says so.
 
@@ -255,10 +267,24 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
     ``normals``, ``weld`` and ``crease_deg`` (:func:`phongref.normals.object_normals`;
     creases and faceted normals split vertices); a vertex shared by faces of different
     materials is split, so that per-vertex (Gouraud) shading has one material per vertex.
+    The last :data:`ASSEMBLED` results are kept: the same geometry asked again (another
+    backend, a second ``prepare``) is not assembled again; an edited mesh file is.
     """
     from .checks import warn_scene
 
     warn_scene(scene)
+    key = (geometry_key(scene), needs.vertex_normals)
+    got = _ASSEMBLED.get(key)
+    if got is None:
+        got = _ASSEMBLED[key] = _assemble(scene, needs)
+        while len(_ASSEMBLED) > ASSEMBLED:
+            _ASSEMBLED.popitem(last=False)
+    _ASSEMBLED.move_to_end(key)
+    materials = scene_materials(scene)
+    return got if got.materials == materials else replace(got, materials=materials)
+
+
+def _assemble(scene: Scene, needs: Needs) -> Geometry:
     Vs, Fs, Ns, objs, mats, flats = [], [], [], [], [], []
     offset = slot = 0
     polygons = any(o.flat_per == "polygon" for o in scene.objects)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
+    "cross_rows", "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
     "polygon_flat", "object_normals", "implicit_normals", "parametric_normals", "angular_error", "WEIGHTINGS",
 ]
 
@@ -32,6 +32,21 @@ def _unit(v: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     out = np.zeros_like(v)
     out[ok] = v[ok] / norm[ok, None]
     return out, norm
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two [m, 3] float64 arrays: the arithmetic of ``np.cross`` (the
+    same bits), without its axis moves and copies (several times faster on millions of rows)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b, np.float64))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
 
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -53,15 +68,17 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return _unit(np.cross(p1 - p0, p2 - p0))[0]
+    return _unit(cross_rows(p1 - p0, p2 - p0))[0]
 
 
-def _corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """[m, 3] interior angle (radians) of each triangle at each of its corners."""
-    P = V[F]                                   # [m, 3, 3]
-    a = np.roll(P, -1, axis=1) - P             # to the next corner
-    b = np.roll(P, 1, axis=1) - P              # to the previous corner
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("mkc,mkc->mk", a, b))
+def _corner_angles(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, double_area: np.ndarray) -> np.ndarray:
+    """[m, 3] interior angle (radians) of each triangle at each of its corners: atan2 of the
+    doubled area (the cross product's length, the same at every corner) and the dot product of
+    the corner's two edges."""
+    e01, e02, e12 = p1 - p0, p2 - p0, p2 - p1
+    dots = np.stack([np.einsum("ij,ij->i", e01, e02), -np.einsum("ij,ij->i", e01, e12),
+                     np.einsum("ij,ij->i", e02, e12)], axis=1)
+    return np.arctan2(double_area[:, None], dots)
 
 
 def weld(V: np.ndarray) -> np.ndarray:
@@ -90,13 +107,13 @@ def _weights(V: np.ndarray, F: np.ndarray, weighting: str):
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting = {weighting!r}: expected one of {', '.join(WEIGHTINGS)}")
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    unit, double_area = _unit(np.cross(p1 - p0, p2 - p0))
+    unit, double_area = _unit(cross_rows(p1 - p0, p2 - p0))
     if weighting == "uniform":
         w = np.repeat((double_area > 0).astype(np.float64)[:, None], 3, axis=1)
     elif weighting == "area":
         w = np.repeat(0.5 * double_area[:, None], 3, axis=1)
     else:
-        w = _corner_angles(V, F) * (double_area > 0)[:, None]
+        w = _corner_angles(p0, p1, p2, double_area) * (double_area > 0)[:, None]
     return unit, double_area, w
 
 
@@ -276,7 +293,7 @@ def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
     F = np.asarray(F, dtype=np.int64)
     polygon = np.asarray(polygon, dtype=np.int64)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    cross = 0.5 * np.cross(p1 - p0, p2 - p0)
+    cross = 0.5 * cross_rows(p1 - p0, p2 - p0)
     centre = (p0 + p1 + p2) / 3.0
     n_poly = int(polygon.max()) + 1
     area_vec = np.zeros((n_poly, 3))

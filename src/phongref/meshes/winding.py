@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..normals import weld
+from ..normals import cross_rows, weld
 from .mesh import Mesh
 
 __all__ = ["Winding", "Topology", "topology", "winding", "orient_outward"]
@@ -161,7 +161,7 @@ def _volume(V: np.ndarray, F: np.ndarray, which=None) -> np.ndarray:
     """Signed volume contribution p0 · (p1 × p2) / 6 of each face (of ``which`` faces)."""
     F = F if which is None else F[which]
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return np.einsum("ij,ij->i", p0, np.cross(p1, p2)) / 6.0
+    return np.einsum("ij,ij->i", p0, cross_rows(p1, p2)) / 6.0
 
 
 def winding(mesh: Mesh) -> Winding:

@@ -7,6 +7,8 @@ buffer) → interpolate (barycentrics) → shade → resolve (background, clamp,
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import drjit as dr
 import numpy as np
 
@@ -113,14 +115,27 @@ def resolve(T: Types, scene: Scene, pixel, colour):
     return np.asarray(out).reshape(cam.height, cam.width, 3)
 
 
+#: Device geometries shared by all of the rasterizer's prepared renderers (least recently used
+#: dropped): a second ``prepare`` of a scene, after ``render`` or beside another renderer, reuses
+#: the assembled and uploaded geometry. Bounded: each entry of a scan-sized mesh holds hundreds of MB.
+SHARED = 2
+_SHARED: OrderedDict = OrderedDict()
+
+
+def clear_shared() -> None:
+    """Forget the device geometries the rasterizer's renderers share."""
+    _SHARED.clear()
+
+
 class RasterRenderer(Renderer):
     """The rasterizer prepared for one scene (:func:`phongref.prepare` with ``backend="raster"``).
 
-    Device geometry is kept per geometry key and precision (at most :data:`KEEP` of them):
-    a camera, light or material change reuses it; a change that needs vertex normals it was
-    prepared without (flat → Phong, say) uploads it again with them. With
-    ``render.origin = "camera"`` a camera change re-uploads the positions relative to the new
-    eye (float64 subtraction, then cast) and nothing else.
+    Device geometry is kept per geometry key and precision (at most :data:`KEEP` of them), and
+    shared between renderers on one device (:data:`SHARED` of them): a camera, light or
+    material change reuses it, and so does a second renderer of the same geometry; a change
+    that needs vertex normals it was prepared without (flat → Phong, say) uploads it again with
+    them. With ``render.origin = "camera"`` a camera change re-uploads the positions relative
+    to the new eye (float64 subtraction, then cast) and nothing else.
     """
 
     #: Device geometries a renderer keeps (the scene's, and a few per-frame variants).
@@ -140,9 +155,15 @@ class RasterRenderer(Renderer):
         if got is None or (needs.vertex_normals and got[1].normals is None):
             if len(self._geometry) >= self.KEEP:
                 self._geometry.pop(next(iter(self._geometry)))
-            geo = assemble(scene, needs)
-            got = (geo, DeviceGeometry.upload(T, geo, origin), origin)
-        elif got[2] != origin:  # a new eye under origin = "camera": re-base the positions only
+            shared = (key, self.device)
+            got = _SHARED.get(shared)
+            if got is None or (needs.vertex_normals and got[1].normals is None):
+                geo = assemble(scene, needs)
+                got = _SHARED[shared] = (geo, DeviceGeometry.upload(T, geo, origin), origin)
+                while len(_SHARED) > SHARED:
+                    _SHARED.popitem(last=False)
+            _SHARED.move_to_end(shared)
+        if got[2] != origin:  # a new eye under origin = "camera": re-base the positions only
             got = (got[0], got[1].rebased(T, got[0], origin), origin)
         self._geometry[key] = got
         return got[1].with_materials(scene_materials(scene))
