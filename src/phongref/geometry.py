@@ -18,6 +18,7 @@ import numpy as np
 
 from .backend import device_array
 from .errors import SceneError
+from .progress import step
 from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_materials, topology, validate_mesh
 from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
@@ -276,7 +277,8 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
     key = (geometry_key(scene), needs.vertex_normals)
     got = _ASSEMBLED.get(key)
     if got is None:
-        got = _ASSEMBLED[key] = _assemble(scene, needs)
+        with step("assembly", f"{len(scene.objects)} objects"):
+            got = _ASSEMBLED[key] = _assemble(scene, needs)
         while len(_ASSEMBLED) > ASSEMBLED:
             _ASSEMBLED.popitem(last=False)
     _ASSEMBLED.move_to_end(key)
@@ -310,15 +312,15 @@ def _assemble(scene: Scene, needs: Needs) -> Geometry:
             source, F = _split_by_material(F, face_material)
             V, N = V[source], None if N is None else N[source]
         M = obj.transform.matrix()
-        Vw = V @ M[:3, :3].T + M[:3, 3]
-        if not np.isfinite(Vw).all():
+        identity = bool((M == np.eye(4)).all())  # a scan placed as it is: no pass over its vertices
+        Vw = V if identity else V @ M[:3, :3].T + M[:3, 3]
+        if not identity and not np.isfinite(Vw).all():
             raise SceneError(f"{where}.transform", obj.transform, "makes vertex positions overflow")
         if np.linalg.det(M[:3, :3]) < 0:
             F = F[:, [0, 2, 1]]  # a mirroring transform flips the winding: keep CCW outward
         if N is not None:
-            normal_matrix = np.linalg.inv(M[:3, :3]).T
-            Nw = N @ normal_matrix.T
-            norm = np.linalg.norm(Nw, axis=1, keepdims=True)
+            Nw = N if identity else N @ np.linalg.inv(M[:3, :3])
+            norm = np.sqrt(np.add.reduce(Nw * Nw, axis=1))[:, None]
             Ns.append(np.divide(Nw, norm, out=np.zeros_like(Nw), where=norm > 0))
         if polygons:
             # world space: the area centroid is affine-covariant, the vector area transforms as a normal
@@ -326,21 +328,26 @@ def _assemble(scene: Scene, needs: Needs) -> Geometry:
                 else np.arange(len(F))
             flats.append(polygon_flat(Vw, F, poly))
         Vs.append(Vw)
-        Fs.append(F + offset)
+        Fs.append(F + offset if offset else F)
         objs.append(np.full(len(F), i, dtype=np.int32))
         mats.append(slot + (np.zeros(len(F), dtype=np.int32) if face_material is None
                             else face_material.astype(np.int32)))
         offset += len(V)
         slot += len(materials)
     return Geometry(
-        vertices=np.concatenate(Vs), faces=np.concatenate(Fs),
-        normals=np.concatenate(Ns) if Ns else None,
-        face_object=np.concatenate(objs),
-        face_material=np.concatenate(mats),
+        vertices=_joined(Vs), faces=_joined(Fs),
+        normals=_joined(Ns) if Ns else None,
+        face_object=_joined(objs),
+        face_material=_joined(mats),
         materials=scene_materials(scene),
-        flat_points=np.concatenate([p for p, _ in flats]) if flats else None,
-        flat_normals=np.concatenate([n for _, n in flats]) if flats else None,
+        flat_points=_joined([p for p, _ in flats]) if flats else None,
+        flat_normals=_joined([n for _, n in flats]) if flats else None,
     )
+
+
+def _joined(parts: list) -> np.ndarray:
+    """The objects' arrays one after another (one object's array as it is: no copy of a scan)."""
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -365,6 +372,11 @@ class DeviceGeometry:
     @classmethod
     def upload(cls, T, geo: Geometry, origin=(0.0, 0.0, 0.0)) -> "DeviceGeometry":
         """Upload ``geo`` with its vertices relative to ``origin`` (subtracted in float64, then cast)."""
+        with step("upload", f"{len(geo.faces)} triangles"):
+            return cls._upload(T, geo, origin)
+
+    @classmethod
+    def _upload(cls, T, geo: Geometry, origin) -> "DeviceGeometry":
         dtype = np.float64 if T.double else np.float32
         V = cls.positions(geo, origin, dtype)
         several = len(geo.materials) > 1

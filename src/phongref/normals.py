@@ -27,10 +27,10 @@ WEIGHTINGS = ("uniform", "area", "angle")
 
 def _unit(v: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Rows of ``v`` normalized; zero (not NaN) where the norm is ≤ ``eps``. Returns (unit, norm)."""
-    norm = np.linalg.norm(v, axis=-1)
+    norm = np.sqrt(np.add.reduce(v * v, axis=-1))  # what np.linalg.norm computes, the same bits
     ok = norm > eps
     out = np.zeros_like(v)
-    out[ok] = v[ok] / norm[ok, None]
+    np.divide(v, norm[..., None], out=out, where=ok[..., None])
     return out, norm
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..progress import step
 from .mesh import Mesh, validate_mesh
 from .obj import read_obj
 from .off import read_off
@@ -33,13 +34,15 @@ def load_mesh_file(path: str | Path, where: str = "mesh") -> Mesh:
         raise SceneError(where, str(path), "mesh file not found")
     file_type = path.suffix.lower().lstrip(".")
     if file_type in _READERS:
-        try:
-            mesh = _READERS[file_type](path, where)
-        except SceneError:
-            raise
-        except (ValueError, IndexError, KeyError, TypeError, UnicodeDecodeError) as exc:
-            raise SceneError(where, str(path), f"cannot be read as a mesh ({exc.__class__.__name__}: {exc})") from None
-        return validate_mesh(mesh, where)
+        with step("read", f"{path.name} ({path.stat().st_size / 1e6:.0f} MB)"):
+            try:
+                mesh = _READERS[file_type](path, where)
+            except SceneError:
+                raise
+            except (ValueError, IndexError, KeyError, TypeError, UnicodeDecodeError) as exc:
+                raise SceneError(where, str(path), f"cannot be read as a mesh ({exc.__class__.__name__}: {exc})") \
+                    from None
+            return validate_mesh(mesh, where)
     import trimesh
     from trimesh.exchange.load import mesh_loaders
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..normals import cross_rows, weld
+from ..progress import step
 from .mesh import Mesh
 
 __all__ = ["Winding", "Topology", "topology", "winding", "orient_outward"]
@@ -169,14 +170,15 @@ def winding(mesh: Mesh) -> Winding:
     got = _WINDING.get(mesh)
     if got is not None:
         return got
-    top = topology(mesh)
-    disagree = 0
-    if not top.consistent:
-        pieces, flipped, orientable, _, bad_edges = _pieces(mesh)
-        size = np.bincount(pieces)
-        flip = np.bincount(pieces, weights=flipped, minlength=len(size)).astype(np.int64)
-        disagree = int(np.where(orientable, np.minimum(flip, size - flip), bad_edges).sum())
-    got = Winding(disagree, top.closed, float(_volume(mesh.vertices, mesh.faces).sum()))
+    with step("checks", f"winding of {mesh.name} ({len(mesh.faces)} faces)"):
+        top = topology(mesh)
+        disagree = 0
+        if not top.consistent:
+            pieces, flipped, orientable, _, bad_edges = _pieces(mesh)
+            size = np.bincount(pieces)
+            flip = np.bincount(pieces, weights=flipped, minlength=len(size)).astype(np.int64)
+            disagree = int(np.where(orientable, np.minimum(flip, size - flip), bad_edges).sum())
+        got = Winding(disagree, top.closed, float(_volume(mesh.vertices, mesh.faces).sum()))
     _WINDING[mesh] = got
     return got
 
