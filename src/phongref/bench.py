@@ -22,7 +22,8 @@ from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, 
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "startup", "trade_study", "pareto", "fastest_within",
-           "scaling", "memory_probe", "parse_budget"]
+           "scaling", "memory_probe", "parse_budget", "write_scan", "scan_first_image", "SCAN_TRIANGLES",
+           "SCAN_VIEW"]
 
 
 def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phong", ssaa: int = 1,
@@ -457,3 +458,170 @@ def write_bench_report(data: dict, out_dir) -> Path:
     (out / "index.html").write_text(html, encoding="utf-8")
     (out / "bench.json").write_text(json.dumps(data, indent=1))
     return out / "index.html"
+
+
+# ---- scan-sized meshes: from file to first image ----------------------------------------------
+
+#: The scan case's full size: 2 · 1024 · 2560 triangles, a closed torus grid (100 MB of binary PLY).
+SCAN_TRIANGLES = 5_242_880
+
+#: The scan case's view (both sides render it): the torus from above and in front, 1024².
+SCAN_VIEW = {"eye": (0.0, 1.5, 3.2), "target": (0.0, 0.0, 0.0), "fov_y": 45.0, "near": 0.1, "far": 100.0}
+
+
+def write_scan(stem: Path, triangles: int = SCAN_TRIANGLES, formats=("ply", "obj")) -> dict:
+    """A closed torus grid of about ``triangles`` triangles (rows × 2.5·rows quads, vectorized)
+    written as ``stem.ply`` (binary little-endian, float x y z, uchar/int faces) and ``stem.obj``
+    (``v x y z``, ``f a b c``), no normals: what a scanner or a remesher writes. Returns
+    {format: path} and the counts."""
+    rows = max(3, int(round(math.sqrt(triangles / 5.0))))
+    cols = max(3, triangles // (2 * rows))
+    u = np.arange(cols) / cols * 2 * np.pi
+    v = np.arange(rows) / rows * 2 * np.pi
+    U, W = np.meshgrid(u, v)
+    ring = 1.0 + 0.35 * np.cos(W)
+    P = np.stack([ring * np.sin(U), 0.35 * np.sin(W), ring * np.cos(U)], axis=-1).reshape(-1, 3).astype(np.float32)
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    a, b = i * cols + j, i * cols + (j + 1) % cols
+    c, d = ((i + 1) % rows) * cols + (j + 1) % cols, ((i + 1) % rows) * cols + j
+    F = np.stack([np.stack([a, b, c], -1), np.stack([a, c, d], -1)], 2).reshape(-1, 3)
+    out = {"triangles": len(F), "vertices": len(P)}
+    if "ply" in formats:
+        head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(P)}\nproperty float x\nproperty float y\n"
+                f"property float z\nelement face {len(F)}\nproperty list uchar int vertex_indices\nend_header\n")
+        faces = np.zeros(len(F), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+        faces["n"], faces["i"] = 3, F
+        path = stem.with_suffix(".ply")
+        with open(path, "wb") as f:
+            f.write(head.encode("ascii"))
+            f.write(P.astype("<f4").tobytes())
+            f.write(faces.tobytes())
+        out["ply"] = path
+    if "obj" in formats:
+        path = stem.with_suffix(".obj")
+        with open(path, "w") as f:
+            for k in range(0, len(P), 1 << 18):  # in slices: the text of a slice at a time
+                f.write(("v %.9g %.9g %.9g\n" * len(P[k:k + (1 << 18)])) % tuple(P[k:k + (1 << 18)].astype(float).ravel()))
+            for k in range(0, len(F), 1 << 18):
+                f.write(("f %d %d %d\n" * len(F[k:k + (1 << 18)])) % tuple((F[k:k + (1 << 18)] + 1).ravel()))
+        out["obj"] = path
+    return out
+
+
+#: The phongref side: fresh process, import to the first image in memory (load_scene + render).
+_SCAN_PHONGREF = r"""
+import json, resource, sys, time
+t0 = time.perf_counter()
+import phongref
+from phongref.progress import timings
+from phongref.scene import scene_from_dict
+t1 = time.perf_counter()
+path, size, view = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
+scene = scene_from_dict({"camera": {"width": size, "height": size, **view},
+                         "lights": [{"kind": "directional", "direction": [-0.4, -1.0, -0.6], "ambient": [0.1] * 3}],
+                         "objects": [{"mesh": path}]})
+t2 = time.perf_counter()
+image = phongref.render(scene)
+t3 = time.perf_counter()
+steps = {}
+for name, s in timings():
+    steps[name] = steps.get(name, 0.0) + s
+print(json.dumps({"import_s": t1 - t0, "load_scene_s": t2 - t1, "render_s": t3 - t2, "total_s": t3 - t0,
+                  "steps": steps, "covered": float((image.max(axis=2) > 0).mean()),
+                  "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+#: The anchor: the leanest honest trimesh.load + pyrender OSMesa first frame of the same file
+#: (no processing, trimesh's vertex normals, one primitive, pyrender's stock shader).
+_SCAN_ANCHOR = r"""
+import json, os, resource, sys, time
+t0 = time.perf_counter()
+os.environ["PYOPENGL_PLATFORM"] = "osmesa"
+import numpy as np
+if not hasattr(np, "infty"):  # pyrender still uses np.infty (removed in numpy 2)
+    np.infty = np.inf
+import trimesh, pyrender
+t1 = time.perf_counter()
+path, size, pose, view = sys.argv[1], int(sys.argv[2]), np.array(json.loads(sys.argv[3])), json.loads(sys.argv[4])
+tm = trimesh.load(path, process=False, force="mesh")
+t2 = time.perf_counter()
+prim = pyrender.Primitive(positions=tm.vertices, normals=tm.vertex_normals, indices=tm.faces)
+scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 1.0], ambient_light=[0.1, 0.1, 0.1])
+scene.add(pyrender.Mesh([prim]))
+scene.add(pyrender.PerspectiveCamera(yfov=np.radians(view["fov_y"]), znear=view["near"], zfar=view["far"],
+                                     aspectRatio=1.0), pose=pose)
+scene.add(pyrender.DirectionalLight(intensity=3.0), pose=pose)
+renderer = pyrender.OffscreenRenderer(size, size)
+colour, _ = renderer.render(scene)
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "load_s": t2 - t1, "frame_s": t3 - t2, "total_s": t3 - t0,
+                  "covered": float((colour.max(axis=2) > 0).mean()),
+                  "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _child(code: str, *args) -> dict:
+    import json
+    import subprocess
+    import sys
+
+    env = {**__import__("os").environ, "PHONGREF_PROGRESS": "0"}
+    run = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, env=env)
+    if run.returncode != 0:
+        raise RuntimeError(f"the timed process failed ({run.returncode}): {run.stderr.strip()[-2000:]}")
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def scan_first_image(triangles: int = SCAN_TRIANGLES, *, size: int = 1024, formats=("ply", "obj"), runs: int = 1,
+                     progress=None) -> dict:
+    """Import to first image of a scan-sized mesh file, phongref against trimesh + pyrender.
+
+    The mesh (:func:`write_scan`) goes to a temporary folder, read once so both sides find it in
+    the OS file cache; one small untimed phongref run warms Dr.Jit's kernel cache (a user's
+    second scan finds it warm too). Then per format and run, each side in a fresh process,
+    side by side: phongref ``scene_from_dict`` + ``render`` (with its steps: read, checks,
+    assembly, upload; first frame = the render's rest), and the anchor ``trimesh.load`` +
+    a pyrender OSMesa first frame. Ratios are phongref / anchor of the medians; peak memory
+    is each process's maximum resident set.
+    """
+    import json
+    import tempfile
+
+    from .camera import view_matrix
+
+    cam = Camera(width=size, height=size, **SCAN_VIEW)
+    pose = np.linalg.inv(view_matrix(cam)).tolist()
+    view = {k: list(v) if isinstance(v, tuple) else v for k, v in SCAN_VIEW.items()}
+    out = {"size": size, "runs": runs, "rows": []}
+    with tempfile.TemporaryDirectory(prefix="phongref-scan") as tmp:
+        if progress:
+            progress(f"writing a {triangles}-triangle mesh")
+        files = write_scan(Path(tmp) / "scan", triangles, formats)
+        warm = write_scan(Path(tmp) / "warm", 20_000, ("ply",))
+        _child(_SCAN_PHONGREF, warm["ply"], size, json.dumps(view))
+        out.update(triangles=files["triangles"], vertices=files["vertices"])
+        for fmt in formats:
+            path = files[fmt]
+            path.read_bytes()  # into the OS file cache
+            ours, theirs = [], []
+            for k in range(runs):
+                if progress:
+                    progress(f"{fmt}: run {k + 1} of {runs}")
+                ours.append(_child(_SCAN_PHONGREF, path, size, json.dumps(view)))
+                theirs.append(_child(_SCAN_ANCHOR, path, size, json.dumps(pose), json.dumps(view)))
+            med = lambda rows, key: float(np.median([r[key] for r in rows]))  # noqa: E731
+            steps = {name: float(np.median([r["steps"].get(name, 0.0) for r in ours]))
+                     for name in ("read", "checks", "assembly", "upload")}
+            first_frame = med(ours, "render_s") - steps["assembly"] - steps["upload"]
+            row = {"format": fmt, "megabytes": path.stat().st_size / 1e6,
+                   "phongref": {"total_s": med(ours, "total_s"), "import_s": med(ours, "import_s"),
+                                "load_scene_s": med(ours, "load_scene_s"), "render_s": med(ours, "render_s"),
+                                **{f"{n}_s": s for n, s in steps.items()}, "first_frame_s": first_frame,
+                                "peak_rss_mib": med(ours, "peak_rss_mib"), "covered": med(ours, "covered")},
+                   "anchor": {"total_s": med(theirs, "total_s"), "import_s": med(theirs, "import_s"),
+                              "load_s": med(theirs, "load_s"), "frame_s": med(theirs, "frame_s"),
+                              "peak_rss_mib": med(theirs, "peak_rss_mib"), "covered": med(theirs, "covered")}}
+            row["time_ratio"] = row["phongref"]["total_s"] / row["anchor"]["total_s"]
+            row["memory_ratio"] = row["phongref"]["peak_rss_mib"] / row["anchor"]["peak_rss_mib"]
+            out["rows"].append(row)
+    return out

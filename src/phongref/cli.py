@@ -293,6 +293,28 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     sys.exit(1 if failed else 0)
 
 
+def _scan_table(scan: dict) -> dict:
+    """Print the scan case (:func:`phongref.bench.scan_first_image`) as one table; return it."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"scan case: {scan['triangles']} triangles, fresh process, import to first {scan['size']}² image "
+                        f"(median of {scan['runs']}); seconds, peak RSS MiB; ratio = phongref / trimesh + pyrender "
+                        "(targets: time ≤ 1.0, memory ≤ 1.5)")
+    for col in ("file", "phongref", "import", "read", "checks", "assembly", "upload", "first frame", "peak",
+                "trimesh+pyrender", "import", "load", "frame", "peak", "time ratio", "memory ratio"):
+        table.add_column(col, justify="right")
+    for r in scan["rows"]:
+        p, a = r["phongref"], r["anchor"]
+        table.add_row(f"{r['format']} {r['megabytes']:.1f} MB", f"{p['total_s']:.2f}", f"{p['import_s']:.2f}",
+                      f"{p['read_s']:.2f}", f"{p['checks_s']:.2f}", f"{p['assembly_s']:.2f}", f"{p['upload_s']:.2f}",
+                      f"{p['first_frame_s']:.2f}", f"{p['peak_rss_mib']:.0f}", f"{a['total_s']:.2f}",
+                      f"{a['import_s']:.2f}", f"{a['load_s']:.2f}", f"{a['frame_s']:.2f}", f"{a['peak_rss_mib']:.0f}",
+                      f"{r['time_ratio']:.2f}", f"{r['memory_ratio']:.2f}")
+    Console(width=None if sys.stdout.isatty() else 220).print(table)
+    return scan
+
+
 @main.command()
 @click.option("--quick", is_flag=True, help="A few minutes: the anchor grid with fewer runs, a smaller trade study.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("reports/bench"),
@@ -301,7 +323,11 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
 @click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99 or FLIP=0.05.")
 @click.option("--runs", type=click.IntRange(1, 100), help="Warm frames per timing (default 3 quick, 7 full).")
 @click.option("--scheduler", metavar="ADDRESS", help="Run the grid's cells on a Dask cluster: tcp://host:port or local:N.")
-def bench(quick, out_dir, json_file, budget, runs, scheduler):
+@click.option("--scan-triangles", type=click.IntRange(0), metavar="N",
+              help="Triangles of the scan case (file to first image against trimesh + pyrender; default "
+                   "5242880, 262144 with --quick; 0 skips it).")
+@click.option("--scan-only", is_flag=True, help="Run only the scan case.")
+def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, scan_only):
     """Measure the speed/accuracy trade and the speed grid against OpenGL and Mitsuba."""
     import json
 
@@ -316,6 +342,15 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler):
     console = Console(stderr=True)
     say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
     data = {"quick": quick, "runs": runs, "device": default_device(), "machine": b.machine()}
+    if scan_triangles is None:
+        scan_triangles = 262_144 if quick else b.SCAN_TRIANGLES
+    if scan_triangles:
+        data["scan"] = _scan_table(b.scan_first_image(scan_triangles, runs=min(runs, 3), progress=say))
+    if scan_only:
+        if json_file:
+            json_file.parent.mkdir(parents=True, exist_ok=True)
+            json_file.write_text(json.dumps(data, indent=1, default=str))
+        return
     cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
     data["grid"] = [c.as_json() for c in cells]
     lean = list(b.lean_anchors())
