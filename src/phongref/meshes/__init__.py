@@ -3,7 +3,7 @@
 One module per concern: :mod:`.mesh` (the noun and :func:`validate_mesh`), :mod:`.files`
 (:func:`load_mesh_file`, dispatching to :mod:`.obj`, :mod:`.ply`, :mod:`.off` or trimesh),
 :mod:`.polygons` (:func:`triangulate`), :mod:`.text` (bulk text parsing), :mod:`.mtl` (materials),
-:mod:`.winding` (topology and orientation) and :mod:`.generators`. The names below are the package's public interface.
+:mod:`.orientation` (topology, winding) and :mod:`.generators`. The names below are the package's public interface.
 """
 
 from .files import load_mesh_file
@@ -11,7 +11,7 @@ from .generators import GENERATORS, generate, generator_defaults
 from .mesh import Mesh, validate_mesh
 from .mtl import read_mtl, resolve_materials
 from .polygons import triangulate
-from .winding import Topology, Winding, orient_outward, topology, winding
+from .orientation import Topology, Winding, orient_outward, topology, winding
 
 __all__ = ["Mesh", "validate_mesh", "load_mesh_file", "read_mtl", "triangulate", "Winding", "winding",
            "orient_outward", "resolve_materials", "generate", "generator_defaults", "GENERATORS", "Topology",
