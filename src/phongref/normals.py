@@ -82,23 +82,43 @@ def _corner_angles(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, double_area: 
 
 
 def weld(V: np.ndarray) -> np.ndarray:
-    """Index of each vertex's position among the distinct positions (exact equality, −0 = +0).
+    """Index of each vertex's position among the distinct positions (exact equality, −0 = +0),
+    the positions numbered in the order they first occur.
+
+    One ``argsort`` of a 64-bit hash of each position's bits; equal positions hash equally, and
+    a hash shared by different positions (checked) falls back to a lexicographic sort.
 
     Returns
     -------
     ndarray, [n] int64
         Vertices with bit-for-bit equal coordinates (after parsing) share an index.
     """
-    V = np.asarray(V, dtype=np.float64) + 0.0  # −0.0 + 0.0 = +0.0: one position
-    if len(V) == 0:
+    V = np.ascontiguousarray(np.asarray(V, dtype=np.float64) + 0.0)  # −0.0 + 0.0 = +0.0: one position
+    n = len(V)
+    if n == 0:
         return np.zeros(0, dtype=np.int64)
-    order = np.lexsort((V[:, 2], V[:, 1], V[:, 0]))  # the order of np.unique(V, axis=0), without its row copies
-    S = V[order]
-    new = np.empty(len(V), dtype=bool)
+    bits = V.view(np.uint64).reshape(n, 3)
+    with np.errstate(over="ignore"):
+        h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+        h ^= bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
+        h ^= bits[:, 2] * np.uint64(0x165667B19E3779F9)
+        h ^= h >> np.uint64(29)
+    order = np.argsort(h)
+    hs = h[order]
+    new = np.empty(n, dtype=bool)
     new[0] = True
-    np.any(S[1:] != S[:-1], axis=1, out=new[1:])
-    ids = np.empty(len(V), dtype=np.int64)
-    ids[order] = np.cumsum(new) - 1
+    np.not_equal(hs[1:], hs[:-1], out=new[1:])
+    S = bits[order]
+    if (S[1:][~new[1:]] != S[:-1][~new[1:]]).any():  # two positions share a hash: sort the positions
+        order = np.lexsort((V[:, 2], V[:, 1], V[:, 0]))
+        S = bits[order]
+        new[1:] = (S[1:] != S[:-1]).any(axis=1)
+    first = np.minimum.reduceat(order, np.flatnonzero(new))  # the first vertex of each position
+    group = np.cumsum(new) - 1  # per sorted vertex: its position, in hash order
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))  # renumber by first occurrence
+    ids = np.empty(n, dtype=np.int64)
+    ids[order] = rank[group]
     return ids
 
 
