@@ -2,8 +2,9 @@
 
 One module per concern: :mod:`.mesh` (the noun and :func:`validate_mesh`), :mod:`.files`
 (:func:`load_mesh_file`, dispatching to :mod:`.obj`, :mod:`.ply`, :mod:`.off` or trimesh),
-:mod:`.polygons` (:func:`triangulate`), :mod:`.text` (bulk text parsing), :mod:`.mtl` (materials),
-:mod:`.orientation` (topology, winding) and :mod:`.generators`. The names below are the package's public interface.
+:mod:`.polygons` (:func:`triangulate`), :mod:`.text` (bulk text parsing), :mod:`.mtl`
+(materials), :mod:`.orientation` (topology, winding) and :mod:`.generators`. The names below
+are the package's public interface.
 """
 
 from .files import load_mesh_file
