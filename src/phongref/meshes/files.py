@@ -39,7 +39,7 @@ def load_mesh_file(path: str | Path, where: str = "mesh") -> Mesh:
                 mesh = _READERS[file_type](path, where)
             except SceneError:
                 raise
-            except (ValueError, IndexError, KeyError, TypeError, UnicodeDecodeError) as exc:
+            except (ValueError, IndexError, KeyError, TypeError, OverflowError, UnicodeDecodeError) as exc:
                 raise SceneError(where, str(path), f"cannot be read as a mesh ({exc.__class__.__name__}: {exc})") \
                     from None
             return validate_mesh(mesh, where)
