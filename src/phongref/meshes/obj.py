@@ -165,6 +165,7 @@ def _corner_vertices(keys: np.ndarray, n_vertices: int):
 
 
 def read_obj(path: Path, where: str) -> Mesh:
+    """The OBJ at ``path`` as a :class:`~phongref.meshes.Mesh` (see the module's contract)."""
     from ..scene import Material
 
     data = path.read_bytes()
@@ -199,8 +200,9 @@ def read_obj(path: Path, where: str) -> Mesh:
         ts.append(t)
         ns.append(n)
     counts = np.concatenate(counts)
-    # what was read before each face: negative indices count back from there
+
     def before(x):
+        """Per corner, how many of the lines ``x`` came before its face: negative indices count back from there."""
         return lambda: np.repeat(np.searchsorted(x, f_lines), counts)
 
     keys = np.empty((int(counts.sum()), 3), dtype=np.int64)

@@ -24,6 +24,7 @@ __all__ = ["read_off"]
 
 
 def read_off(path: Path, where: str) -> Mesh:
+    """The OFF at ``path`` as a :class:`~phongref.meshes.Mesh` (see the module's contract)."""
     data = path.read_bytes()
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")

@@ -317,6 +317,7 @@ def _ascii_tokens(body: bytes, where: str, path: Path, first_line: int) -> np.nd
 
 
 def read_ply(path: Path, where: str) -> Mesh:
+    """The PLY at ``path`` as a :class:`~phongref.meshes.Mesh` (see the module's contract)."""
     data = path.read_bytes()
     fmt, elements, offset = _ply_header(data, where, path)
     if fmt == "ascii":
