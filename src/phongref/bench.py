@@ -500,10 +500,13 @@ def write_scan(stem: Path, triangles: int = SCAN_TRIANGLES, formats=("ply", "obj
     if "obj" in formats:
         path = stem.with_suffix(".obj")
         with open(path, "w") as f:
-            for k in range(0, len(P), 1 << 18):  # in slices: the text of a slice at a time
-                f.write(("v %.9g %.9g %.9g\n" * len(P[k:k + (1 << 18)])) % tuple(P[k:k + (1 << 18)].astype(float).ravel()))
-            for k in range(0, len(F), 1 << 18):
-                f.write(("f %d %d %d\n" * len(F[k:k + (1 << 18)])) % tuple((F[k:k + (1 << 18)] + 1).ravel()))
+            step = 1 << 18  # in slices: the text of one slice at a time
+            for k in range(0, len(P), step):
+                part = P[k:k + step]
+                f.write(("v %.9g %.9g %.9g\n" * len(part)) % tuple(part.astype(float).ravel()))
+            for k in range(0, len(F), step):
+                part = F[k:k + step] + 1
+                f.write(("f %d %d %d\n" * len(part)) % tuple(part.ravel()))
         out["obj"] = path
     return out
 

@@ -298,7 +298,8 @@ def _scan_table(scan: dict) -> dict:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"scan case: {scan['triangles']} triangles, fresh process, import to first {scan['size']}² image "
+    table = Table(title=f"scan case: {scan['triangles']} triangles, fresh process, import to first "
+                        f"{scan['size']}² image "
                         f"(median of {scan['runs']}); seconds, peak RSS MiB; ratio = phongref / trimesh + pyrender "
                         "(targets: time ≤ 1.0, memory ≤ 1.5)")
     for col in ("file", "phongref", "import", "read", "checks", "assembly", "upload", "first frame", "peak",

@@ -23,8 +23,8 @@ from .meshes import Mesh, generate, load_mesh_file, orient_outward, resolve_mate
 from .normals import object_normals, polygon_flat
 from .scene import Material, Scene
 
-__all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "clear_assembled", "object_mesh", "mesh_key",
-           "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
+__all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "clear_assembled", "object_mesh",
+           "mesh_key", "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
 
 
 @dataclass(frozen=True)

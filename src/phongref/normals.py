@@ -81,12 +81,24 @@ def _corner_angles(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, double_area: 
     return np.arctan2(double_area[:, None], dots)
 
 
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's finalizer, in place on uint64: every input bit reaches every output bit (the
+    low mantissa bits of float32 data read as float64 are all zero; a plain product keeps them so)."""
+    z ^= z >> np.uint64(30)
+    z *= np.uint64(0xBF58476D1CE4E5B9)
+    z ^= z >> np.uint64(27)
+    z *= np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return z
+
+
 def weld(V: np.ndarray) -> np.ndarray:
     """Index of each vertex's position among the distinct positions (exact equality, −0 = +0),
     the positions numbered in the order they first occur.
 
-    One ``argsort`` of a 64-bit hash of each position's bits; equal positions hash equally, and
-    a hash shared by different positions (checked) falls back to a lexicographic sort.
+    One ``argsort`` of a 64-bit hash of each position's bits (SplitMix64's finalizer); equal
+    positions hash equally, and a hash shared by different positions (checked) falls back to a
+    lexicographic sort.
 
     Returns
     -------
@@ -98,11 +110,7 @@ def weld(V: np.ndarray) -> np.ndarray:
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     bits = V.view(np.uint64).reshape(n, 3)
-    with np.errstate(over="ignore"):
-        h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
-        h ^= bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
-        h ^= bits[:, 2] * np.uint64(0x165667B19E3779F9)
-        h ^= h >> np.uint64(29)
+    h = _mix(_mix(_mix(bits[:, 0].copy()) ^ bits[:, 1]) ^ bits[:, 2])
     order = np.argsort(h)
     hs = h[order]
     new = np.empty(n, dtype=bool)

@@ -77,10 +77,14 @@ _WINDING: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 def _edge_keys(welded: np.ndarray, positions: int, faces: np.ndarray):
     """Per half-edge (face f's corner k to corner k+1, index 3f + k): its undirected key and
     whether it runs from the lower position id to the higher."""
-    K = welded[faces]
-    a, b = K.reshape(-1), K[:, [1, 2, 0]].reshape(-1)
+    ids = welded.astype(np.int32) if positions < 2 ** 31 else welded  # half the memory traffic
+    K = ids[faces]
+    a, b = K.reshape(-1), np.roll(K, -1, axis=1).reshape(-1)
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    return lo * positions + hi, a < b, lo == hi
+    key = lo.astype(np.int64)
+    key *= positions
+    key += hi
+    return key, a < b, lo == hi
 
 
 def topology(mesh: Mesh) -> Topology:
