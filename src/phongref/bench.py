@@ -23,7 +23,7 @@ from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "startup", "trade_study", "pareto", "fastest_within",
            "scaling", "memory_probe", "parse_budget", "write_scan", "scan_first_image", "SCAN_TRIANGLES",
-           "SCAN_VIEW"]
+           "SCAN_QUICK_TRIANGLES", "SCAN_VIEW"]
 
 
 def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phong", ssaa: int = 1,
@@ -464,6 +464,8 @@ def write_bench_report(data: dict, out_dir) -> Path:
 
 #: The scan case's full size: 2 · 1024 · 2560 triangles, a closed torus grid (100 MB of binary PLY).
 SCAN_TRIANGLES = 5_242_880
+#: Its size under ``phongref bench --quick``.
+SCAN_QUICK_TRIANGLES = 262_144
 
 #: The scan case's view (both sides render it): the torus from above and in front, 1024².
 SCAN_VIEW = {"eye": (0.0, 1.5, 3.2), "target": (0.0, 0.0, 0.0), "fov_y": 45.0, "near": 0.1, "far": 100.0}

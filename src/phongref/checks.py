@@ -34,7 +34,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     tables hide the mesh file's materials (a Material passed in Python is taken as meant).
     """
     from .geometry import object_mesh
-    from .meshes import resolve_materials
+    from .meshes import resolve_materials, winding
 
     out = []
     if not scene.lights:
@@ -51,7 +51,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
             out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
                        "angle-weighted averages are used (normals = 'auto' says so without a warning)")
         if obj.orient == "keep" and not isinstance(obj.mesh, dict):  # generators wind CCW outward by construction
-            w = _winding(obj, scene.base_dir, where, mesh)
+            w = winding(mesh)  # measured once per mesh, cached with it
             if w.disagree:
                 out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "
                            "with the majority orientation (orient = 'outward' repairs it)")
@@ -68,12 +68,6 @@ def _signature(scene) -> tuple:
     return (bool(scene.lights), tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
-
-
-def _winding(obj, base_dir, where, mesh):
-    from .meshes import winding  # measured once per mesh, cached with it
-
-    return winding(mesh)
 
 
 def warn_scene(scene, *, loaded: bool = False) -> None:

@@ -325,8 +325,8 @@ def _scan_table(scan: dict) -> dict:
 @click.option("--runs", type=click.IntRange(1, 100), help="Warm frames per timing (default 3 quick, 7 full).")
 @click.option("--scheduler", metavar="ADDRESS", help="Run the grid's cells on a Dask cluster: tcp://host:port or local:N.")
 @click.option("--scan-triangles", type=click.IntRange(0), metavar="N",
-              help="Triangles of the scan case (file to first image against trimesh + pyrender; default "
-                   "5242880, 262144 with --quick; 0 skips it).")
+              help="Triangles of the scan case (file to first image against trimesh + pyrender; default: "
+                   "bench.SCAN_TRIANGLES, bench.SCAN_QUICK_TRIANGLES with --quick; 0 skips it).")
 @click.option("--scan-only", is_flag=True, help="Run only the scan case.")
 def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, scan_only):
     """Measure the speed/accuracy trade and the speed grid against OpenGL and Mitsuba."""
@@ -344,7 +344,7 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
     data = {"quick": quick, "runs": runs, "device": default_device(), "machine": b.machine()}
     if scan_triangles is None:
-        scan_triangles = 262_144 if quick else b.SCAN_TRIANGLES
+        scan_triangles = b.SCAN_QUICK_TRIANGLES if quick else b.SCAN_TRIANGLES
     if scan_triangles:
         data["scan"] = _scan_table(b.scan_first_image(scan_triangles, runs=min(runs, 3), progress=say))
     if scan_only:
