@@ -348,9 +348,11 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     if scan_triangles:
         data["scan"] = _scan_table(b.scan_first_image(scan_triangles, runs=min(runs, 3), progress=say))
     if scan_only:
+        index = b.write_bench_report(data, out_dir)
         if json_file:
             json_file.parent.mkdir(parents=True, exist_ok=True)
             json_file.write_text(json.dumps(data, indent=1, default=str))
+        click.echo(f"report: {index}")
         return
     cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
     data["grid"] = [c.as_json() for c in cells]
