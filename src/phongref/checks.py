@@ -54,7 +54,7 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
             out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
                        "angle-weighted averages are used (normals = 'auto' says so without a warning)")
         if obj.orient == "keep" and not isinstance(obj.mesh, dict):  # generators wind CCW outward by construction
-            w = _winding(obj, scene.base_dir, where, mesh)
+            w = winding(mesh)  # measured once per mesh, cached with it
             if w.disagree:
                 out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "
                            "with the majority orientation (orient = 'outward' repairs it)")
@@ -70,19 +70,6 @@ def _signature(scene) -> tuple:
     return (bool(scene.lights), scene.render.two_sided and scene.render.cull == "back", tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
-
-
-#: mesh key -> Winding (a mesh's winding is measured once).
-_WINDING: dict = {}
-
-
-def _winding(obj, base_dir, where, mesh):
-    key = mesh_key(obj, base_dir, where)
-    if key not in _WINDING:
-        if len(_WINDING) > 64:
-            _WINDING.clear()
-        _WINDING[key] = winding(mesh)
-    return _WINDING[key]
 
 
 def warn_scene(scene, *, loaded: bool = False) -> None:

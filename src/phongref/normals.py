@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
+    "cross_rows", "face_normals", "vertex_normals", "weld", "edge_angles", "corner_normals", "split_by_normals",
     "polygon_flat", "object_normals", "implicit_normals", "parametric_normals", "angular_error", "WEIGHTINGS",
 ]
 
@@ -27,11 +27,26 @@ WEIGHTINGS = ("uniform", "area", "angle")
 
 def _unit(v: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Rows of ``v`` normalized; zero (not NaN) where the norm is ≤ ``eps``. Returns (unit, norm)."""
-    norm = np.linalg.norm(v, axis=-1)
+    norm = np.sqrt(np.add.reduce(v * v, axis=-1))  # what np.linalg.norm computes, the same bits
     ok = norm > eps
     out = np.zeros_like(v)
-    out[ok] = v[ok] / norm[ok, None]
+    np.divide(v, norm[..., None], out=out, where=ok[..., None])
     return out, norm
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two [m, 3] float64 arrays: the arithmetic of ``np.cross`` (the
+    same bits), without its axis moves and copies (several times faster on millions of rows)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b, np.float64))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
 
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -53,28 +68,66 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return _unit(np.cross(p1 - p0, p2 - p0))[0]
+    return _unit(cross_rows(p1 - p0, p2 - p0))[0]
 
 
-def _corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """[m, 3] interior angle (radians) of each triangle at each of its corners."""
-    P = V[F]                                   # [m, 3, 3]
-    a = np.roll(P, -1, axis=1) - P             # to the next corner
-    b = np.roll(P, 1, axis=1) - P              # to the previous corner
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("mkc,mkc->mk", a, b))
+def _corner_angles(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, double_area: np.ndarray) -> np.ndarray:
+    """[m, 3] interior angle (radians) of each triangle at each of its corners: atan2 of the
+    doubled area (the cross product's length, the same at every corner) and the dot product of
+    the corner's two edges."""
+    e01, e02, e12 = p1 - p0, p2 - p0, p2 - p1
+    dots = np.stack([np.einsum("ij,ij->i", e01, e02), -np.einsum("ij,ij->i", e01, e12),
+                     np.einsum("ij,ij->i", e02, e12)], axis=1)
+    return np.arctan2(double_area[:, None], dots)
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's finalizer, in place on uint64: every input bit reaches every output bit (the
+    low mantissa bits of float32 data read as float64 are all zero; a plain product keeps them so)."""
+    z ^= z >> np.uint64(30)
+    z *= np.uint64(0xBF58476D1CE4E5B9)
+    z ^= z >> np.uint64(27)
+    z *= np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return z
 
 
 def weld(V: np.ndarray) -> np.ndarray:
-    """Index of each vertex's position among the distinct positions (exact equality, −0 = +0).
+    """Index of each vertex's position among the distinct positions (exact equality, −0 = +0),
+    the positions numbered in the order they first occur.
+
+    One ``argsort`` of a 64-bit hash of each position's bits (SplitMix64's finalizer); equal
+    positions hash equally, and a hash shared by different positions (checked) falls back to a
+    lexicographic sort.
 
     Returns
     -------
     ndarray, [n] int64
         Vertices with bit-for-bit equal coordinates (after parsing) share an index.
     """
-    V = np.asarray(V, dtype=np.float64) + 0.0  # −0.0 + 0.0 = +0.0: one position
-    _, ids = np.unique(V, axis=0, return_inverse=True)
-    return ids.ravel().astype(np.int64)
+    V = np.ascontiguousarray(np.asarray(V, dtype=np.float64) + 0.0)  # −0.0 + 0.0 = +0.0: one position
+    n = len(V)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    bits = V.view(np.uint64).reshape(n, 3)
+    h = _mix(_mix(_mix(bits[:, 0].copy()) ^ bits[:, 1]) ^ bits[:, 2])
+    order = np.argsort(h)
+    hs = h[order]
+    new = np.empty(n, dtype=bool)
+    new[0] = True
+    np.not_equal(hs[1:], hs[:-1], out=new[1:])
+    S = bits[order]
+    if (S[1:][~new[1:]] != S[:-1][~new[1:]]).any():  # two positions share a hash: sort the positions
+        order = np.lexsort((V[:, 2], V[:, 1], V[:, 0]))
+        S = bits[order]
+        new[1:] = (S[1:] != S[:-1]).any(axis=1)
+    first = np.minimum.reduceat(order, np.flatnonzero(new))  # the first vertex of each position
+    group = np.cumsum(new) - 1  # per sorted vertex: its position, in hash order
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))  # renumber by first occurrence
+    ids = np.empty(n, dtype=np.int64)
+    ids[order] = rank[group]
+    return ids
 
 
 def _weights(V: np.ndarray, F: np.ndarray, weighting: str):
@@ -82,13 +135,13 @@ def _weights(V: np.ndarray, F: np.ndarray, weighting: str):
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting = {weighting!r}: expected one of {', '.join(WEIGHTINGS)}")
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    unit, double_area = _unit(np.cross(p1 - p0, p2 - p0))
+    unit, double_area = _unit(cross_rows(p1 - p0, p2 - p0))
     if weighting == "uniform":
         w = np.repeat((double_area > 0).astype(np.float64)[:, None], 3, axis=1)
     elif weighting == "area":
         w = np.repeat(0.5 * double_area[:, None], 3, axis=1)
     else:
-        w = _corner_angles(V, F) * (double_area > 0)[:, None]
+        w = _corner_angles(p0, p1, p2, double_area) * (double_area > 0)[:, None]
     return unit, double_area, w
 
 
@@ -99,11 +152,13 @@ def _average(keys: np.ndarray, count: int, unit: np.ndarray, double_area: np.nda
     ‖sum‖ ≤ 1e-12 × the summed weights) takes the unit normal of its largest face; a key no
     non-degenerate face reaches gets the zero vector.
     """
-    total = np.zeros((count, 3))
-    weight = np.zeros(count)
-    for k in range(3):  # fixed order: deterministic sums
-        np.add.at(total, keys[:, k], w[:, k, None] * unit)
-        np.add.at(weight, keys[:, k], w[:, k])
+    # one bincount per component over the corners in a fixed order (corner 0 of every face,
+    # then corner 1, then 2): deterministic sums, the order np.add.at per corner had
+    flat = np.ascontiguousarray(keys.T).reshape(-1)
+    wt = np.ascontiguousarray(w.T)                          # [3 corners, m]
+    total = np.stack([np.bincount(flat, weights=(wt * unit[:, c]).reshape(-1), minlength=count)
+                      for c in range(3)], axis=1)
+    weight = np.bincount(flat, weights=wt.reshape(-1), minlength=count)
     out, norm = _unit(total)
     cancelled = (weight > 0) & (norm <= 1e-12 * np.maximum(weight, 1e-300))
     if cancelled.any():
@@ -116,7 +171,8 @@ def _average(keys: np.ndarray, count: int, unit: np.ndarray, double_area: np.nda
     return out
 
 
-def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", weld_positions: bool = False) -> np.ndarray:
+def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", weld_positions: bool = False,
+                   welded: np.ndarray | None = None) -> np.ndarray:
     """Vertex normals averaged from the incident faces.
 
     ``"uniform"`` is the seed's n = (n1 + … + nk) / ‖n1 + … + nk‖ over unit face
@@ -129,7 +185,8 @@ def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", 
     Fallbacks (finite, never NaN): where the weighted sum cancels (a knife edge,
     ‖sum‖ ≤ 1e-12 × the summed weights) the vertex takes the unit normal of its
     largest incident face; a vertex that no non-degenerate face uses gets the
-    zero vector (shading then gives it the ambient term only).
+    zero vector (shading then gives it the ambient term only). ``welded``: :func:`weld` of
+    ``V`` when the caller has it already (a mesh's cached topology).
 
     Returns
     -------
@@ -140,7 +197,7 @@ def vertex_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "uniform", 
     unit, double_area, w = _weights(V, F, weighting)
     if not weld_positions:
         return _average(F, len(V), unit, double_area, w)
-    ids = weld(V)
+    ids = weld(V) if welded is None else welded
     return _average(ids[F], int(ids.max()) + 1, unit, double_area, w)[ids]
 
 
@@ -186,7 +243,7 @@ def edge_angles(V: np.ndarray, F: np.ndarray, keys: np.ndarray | None = None):
 
 
 def corner_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "angle", weld_positions: bool = True,
-                   crease_deg: float | None = None) -> np.ndarray:
+                   crease_deg: float | None = None, welded: np.ndarray | None = None) -> np.ndarray:
     """Averaged normals per face corner, optionally split at crease edges.
 
     Without ``crease_deg`` each corner gets its vertex's :func:`vertex_normals`. With it,
@@ -204,9 +261,11 @@ def corner_normals(V: np.ndarray, F: np.ndarray, *, weighting: str = "angle", we
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    keys = weld(V)[F] if weld_positions else F
+    if weld_positions and welded is None:
+        welded = weld(V)
+    keys = welded[F] if weld_positions else F
     if crease_deg is None:
-        return vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)[F]
+        return vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions, welded=welded)[F]
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -262,7 +321,7 @@ def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
     F = np.asarray(F, dtype=np.int64)
     polygon = np.asarray(polygon, dtype=np.int64)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    cross = 0.5 * np.cross(p1 - p0, p2 - p0)
+    cross = 0.5 * cross_rows(p1 - p0, p2 - p0)
     centre = (p0 + p1 + p2) / 3.0
     n_poly = int(polygon.max()) + 1
     area_vec = np.zeros((n_poly, 3))
@@ -284,7 +343,7 @@ def polygon_flat(V: np.ndarray, F: np.ndarray, polygon: np.ndarray):
 
 
 def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: float | None = None,
-                   where: str = "object"):
+                   where: str = "object", welded=None):
     """The vertex normals one object shades with, and the vertices they need.
 
     ``mode`` is a ``normals`` option: ``"auto"`` (the file's normals when every corner has
@@ -292,6 +351,8 @@ def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: 
     ``"angle"`` where the file has none: a warning at scene load), ``"face"`` (faceted:
     every triangle its own three vertices), ``"analytic"``, or a weighting of
     :func:`corner_normals`. Creases split vertices: one per distinct (vertex, normal).
+    ``welded``: a function returning :func:`weld` of the mesh's vertices, called only where
+    averages over positions are needed (the caller's cached weld, :func:`phongref.meshes.topology`).
 
     Returns
     -------
@@ -314,10 +375,11 @@ def object_normals(mesh, mode: str, *, weld_positions: bool = True, crease_deg: 
     if mode in ("auto", "file") and mesh.normals is not None and crease_deg is None:
         return None, F, mesh.normals
     weighting = "angle" if mode in ("auto", "file") else mode
+    welded = welded() if welded is not None and weld_positions else None
     if crease_deg is None:
-        return None, F, vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions)
+        return None, F, vertex_normals(V, F, weighting=weighting, weld_positions=weld_positions, welded=welded)
     return split_by_normals(V, F, corner_normals(V, F, weighting=weighting, weld_positions=weld_positions,
-                                                  crease_deg=crease_deg))
+                                                  crease_deg=crease_deg, welded=welded))
 
 
 # ---- AD normals ------------------------------------------------------------------
