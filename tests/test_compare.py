@@ -11,7 +11,8 @@ from click.testing import CliRunner
 
 from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject, render
 from phongref.cli import main
-from phongref.comparison import DEFAULT_THRESHOLDS, DIAGNOSES, compare_image, parse_threshold, thresholds_with
+from phongref.comparison import (DEFAULT_THRESHOLDS, DIAGNOSES, UNREPRODUCIBLE, compare_image, parse_threshold,
+                                 thresholds_with)
 from phongref.mistakes import MISTAKES, candidate, demo_scene, untagged_png
 from phongref.imageio import (decode, encode, from_array, load_image, png_tags, read_image, save_exr, save_npy,
                               save_png, srgb_decode, srgb_encode, to_uint8)
@@ -218,7 +219,9 @@ def test11_every_mistake_fails_the_default_verdict_and_is_named_first(tmp_path, 
     and its own correction is the first entry, explaining the difference."""
     mistake = MISTAKES[cause]
     c = compare_image(mistake.scene, candidate(mistake, tmp_path / "c.png"), diagnose=True)
-    assert not c.passed and any(f.startswith("within_1lsb_interior") for f in c.failures), c.failures
+    assert not c.passed
+    # every mistake shows inside the surface, but antialiasing, which changes only silhouettes (coverage)
+    assert any(f.startswith("iou" if cause == "supersampled" else "within_1lsb_interior") for f in c.failures), c.failures
     assert c.diagnosis[0].causes == (cause,) and c.diagnosis[0].explains, c.diagnosis
     assert c.verdict.startswith(f"FAIL: differs by known conventions: {cause} (")
 
@@ -232,14 +235,15 @@ def test12_the_reproduce_flags_make_the_candidate_pass(tmp_path, cause):
     mistake = MISTAKES[cause]
     path = candidate(mistake, tmp_path / "c.png")
     flags = compare_image(mistake.scene, path, diagnose=True).diagnosis[0].reproduce
-    if cause in ("flipped_vertically", "bgr_order", "inverted_normals"):  # not scene options: nothing to set
+    if cause in UNREPRODUCIBLE:  # not scene options: nothing to set
         assert flags == ()
         return
     assert flags
     scene_file = tmp_path / "scene.toml"
     scene_file.write_text(scene_toml(mistake.scene))
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(flags))])
-    assert out.exit_code == 0 and out.output.strip().endswith("PASS"), out.output
+    # a pass under the candidate's conventions says so: it is not a pass of the scene as written
+    assert out.exit_code == 0 and out.output.strip().splitlines()[-1] == "PASS under " + " ".join(flags), out.output
 
 
 def test13_pair_srgb_and_blinn_is_named_first(tmp_path):
@@ -293,7 +297,7 @@ def test17_vocabulary_is_the_issues():
         "phong_vs_blinn", "missing_highlight_guard", "not_renormalized", "gouraud_for_phong", "phong_for_gouraud",
         "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting",
         "flat_per_fragment", "two_sided_lighting", "one_sided_lighting", "local_viewer", "infinite_viewer",
-        "normalized_specular"}
+        "normalized_specular", "flat_for_smooth", "smooth_for_flat", "supersampled"}
 
 
 def test18_every_id_has_an_injection_test():
@@ -419,3 +423,70 @@ def test23_three_causes_at_once(tmp_path):
     scene_file.write_text(scene_toml(scene))
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(first.reproduce))])
     assert out.exit_code == 0, out.output
+
+
+def test24_a_correction_of_the_image_pairs_with_every_convention(tmp_path):
+    """Rows flipped and back faces lit two-sided: each correction alone makes the difference
+    worse, together they explain it (every image correction is paired with every cause)."""
+    scene = MISTAKES["two_sided_lighting"].scene
+    path = save_png(render(scene.with_render(two_sided=True))[::-1], tmp_path / "c.png")
+    c = compare_image(scene, path, diagnose=True)
+    assert set(c.diagnosis[0].causes) == {"flipped_vertically", "two_sided_lighting"} and c.diagnosis[0].explains
+    out = CliRunner().invoke(main, ["compare", str(_file(tmp_path, scene)), str(path)])
+    assert "flipped_vertically: no scene option reproduces it" in out.output
+    assert "to check everything else under these conventions: --set render.two_sided=true" in out.output
+
+
+def _file(tmp_path, scene):
+    p = tmp_path / "scene.toml"
+    p.write_text(scene_toml(scene))
+    return p
+
+
+def test25_a_background_one_code_off_is_background():
+    """Coverage is a difference from the background of more than one code: a renderer whose clear
+    colour is one code off (or dithered by one code) covers the same pixels."""
+    from phongref.imageio import encode
+
+    scene = make()
+    img = render(scene)
+    codes = np.round(encode(np.clip(img, 0, 1), "srgb") * 255).astype(np.uint8)
+    rng = np.random.default_rng(5)
+    bg = img.max(-1) == 0
+    codes[bg] = rng.integers(0, 2, size=(int(bg.sum()), 3), dtype=np.uint8)  # 0 or 1: dithered
+    c = compare_image(scene, from_array(codes, encoding="srgb"))
+    assert c.metrics["iou"] == 1.0 and c.metrics["within_1lsb"] == 1.0, c.metrics
+
+
+def test26_threshold_and_encoding_input(tmp_path):
+    for bad in ("ssim=2", "iou=-0.1", "psnr=-3"):
+        with pytest.raises(SceneError, match="threshold"):
+            parse_threshold(bad)
+    scene = make()
+    scene_file = _file(tmp_path, scene)
+    path = save_png(render(scene), tmp_path / "c.png")
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--threshold", "ssim=2"])
+    assert out.exit_code == 2 and out.output.count("\n") == 1, out.output
+    # an sRGB file read with another curve: both readings are tried, the sRGB one named
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--encoding", "GAMMA 2.2",
+                                    "--json", str(tmp_path / "c.json")])
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert out.exit_code == 1 and data["encoding"] == "gamma 2.2" and data["conventions"] == ['--encoding "gamma 2.2"']
+    first = data["diagnosis"][0]
+    assert first["causes"] == ["srgb_vs_linear"] and first["detail"] == "decoded as srgb" and first["explains"]
+    assert first["reproduce"] == ["--encoding srgb"]
+    # a passing image asked to be diagnosed: nothing to explain
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--diagnose"])
+    assert out.exit_code == 0 and "nothing to explain" in out.output and out.output.strip().endswith("PASS")
+
+
+def test27_an_antialiased_image_is_named_with_its_samples(tmp_path):
+    """A correct renderer that antialiases (SSAA 4): its interior agrees, its silhouettes do not;
+    the diagnosis names it with the sample count that reproduces it."""
+    scene = make(size=96)
+    path = save_png(render(scene.with_render(ssaa=4)), tmp_path / "c.png")
+    c = compare_image(scene, path, diagnose=True)
+    assert c.metrics["within_1lsb_interior"] >= 0.99 and not c.passed
+    first = c.diagnosis[0]
+    assert first.causes == ("supersampled",) and first.detail == "ssaa 4" and first.explains
+    assert first.reproduce == ("--set render.ssaa=4",)

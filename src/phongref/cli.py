@@ -515,14 +515,21 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     import json
     import time
 
-    from .comparison import compare_image, thresholds_with
+    from dataclasses import replace
+
+    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
+    from .metrics import percent
 
     t0 = time.perf_counter()
     scene = _load(scene_file, sets)
+    encoding = encoding.strip().lower()
     c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
                       diagnose=bool(diagnose), encoding=encoding)
     if diagnose is None and not c.passed:
         c = c.with_diagnosis(scene)
+    under = tuple(f"--set {s}" for s in sets) + ((f'--encoding "{encoding}"' if " " in encoding else
+                                                   f"--encoding {encoding}",) if encoding != "auto" else ())
+    c = replace(c, conventions=under)
     m = c.metrics
     click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
                + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb",
@@ -530,12 +537,15 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     for d in c.diagnosis:
         click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
                    f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
-                   f"{100 * d.metrics['within_1lsb_interior']:.1f} % of the interior within one code, "
-                   f"{100 * d.explained:.1f} % of the squared difference)")
+                   f"{percent(d.metrics['within_1lsb_interior'])} % of the interior within one code, "
+                   f"removes {percent(d.explained)} % of the squared difference)")
         if d.explains and d.reproduce:
             click.echo(f"    to check everything else under these conventions: {' '.join(d.reproduce)}")
+        for cause in (x for x in d.causes if x in UNREPRODUCIBLE) if d.explains else ():
+            click.echo(f"    {cause}: no scene option reproduces it (correct it in the image or the mesh)")
     if c.diagnosed and not c.diagnosis:
-        click.echo("  diagnosis: no known mistake explains a difference")
+        click.echo("  diagnosis: " + ("nothing to explain (the image passes)" if c.passed
+                                      else "no known mistake explains a difference"))
     if json_file:
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps(c.as_json(), indent=1))
@@ -544,7 +554,7 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
 
         index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
                              out_dir, seconds=time.perf_counter() - t0, normal_rows=[],
-                             title=f"phongref comparison of {c.image} — {'pass' if c.passed else 'FAIL'}")
+                             title=f"phongref comparison of {c.image} — {'PASS' if c.passed else 'FAIL'}")
         click.echo(f"report: {index}")
     click.echo(c.verdict)
     sys.exit(0 if c.passed else 1)

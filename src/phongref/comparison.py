@@ -18,9 +18,10 @@ are scene options or encodings says which ``phongref compare`` flags reproduce t
 (:attr:`Diagnosis.reproduce`).
 
 Coverage (for ``iou``) is what each image shows: the pixels whose value, in the
-candidate's encoding and bit depth, differs from the scene's background. A covered
-pixel exactly as dark as the background cannot be told apart in either image and
-counts as uncovered in both.
+candidate's encoding and bit depth, differs from the scene's background by more than one
+code (the tolerance of the verdict itself: a background one code off, or dithered, is
+background). A covered pixel within one code of the background cannot be told apart in
+either image and counts as uncovered in both.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from .scene import Scene
 from .verdict import judge, verdict_line
 
 __all__ = ["compare_image", "diagnose_image", "measure", "Comparison", "Diagnosis", "DEFAULT_THRESHOLDS", "DIAGNOSES",
-           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "PAIR_POOL", "TRIPLE_POOL"]
+           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "UNREPRODUCIBLE", "PAIR_POOL", "TRIPLE_POOL"]
 
 #: Thresholds for a renderer that is not phongref: structure, coverage, and 99 % of the interior
 #: pixels within one code of the candidate's own encoding (other fill rules legitimately differ
@@ -75,7 +76,12 @@ DIAGNOSES = {
                        "scene's is at the eye",
     "normalized_specular": "the energy-normalized specular lobe, ·(α + 2)/(2π) for v·r or ·(α + 8)/(8π) for n·h, "
                            "as physically based engines scale it",
+    "flat_for_smooth": "one colour per face (flat) where the scene asks for smooth shading (Gouraud or Phong)",
+    "smooth_for_flat": "smooth shading (Gouraud or Phong) where the scene asks for flat",
+    "supersampled": "an antialiased image (k×k samples a pixel, box-filtered) where the scene asks for fewer",
 }
+#: The ids no scene option or encoding reproduces (fix them in the image or the mesh).
+UNREPRODUCIBLE = ("flipped_vertically", "bgr_order", "inverted_normals")
 #: An entry is listed when its correction removes at least this fraction of the squared difference.
 MIN_EXPLAINED = 0.25
 #: Besides the best single cause with every other, pairs are formed among this many best singles.
@@ -96,6 +102,10 @@ def parse_threshold(text: str) -> tuple[str, float]:
         raise SceneError(f"threshold {metric}", value, "expected a number") from None
     if not math.isfinite(v):
         raise SceneError(f"threshold {metric}", value, "must be finite")
+    if metric == "psnr" and v < 0:
+        raise SceneError(f"threshold {metric}", value, "must be ≥ 0 (dB)")
+    if metric != "psnr" and not 0.0 <= v <= 1.0:
+        raise SceneError(f"threshold {metric}", value, "must be within [0, 1]")
     return metric, v
 
 
@@ -127,11 +137,12 @@ def _codes(linear: np.ndarray, encoding: str, bits: int) -> np.ndarray:
 
 
 def _shown(candidate: LoadedImage, image: np.ndarray, background) -> np.ndarray:
-    """[H, W] bool: pixels of ``image`` (linear) that differ from the background as the candidate would store them."""
+    """[H, W] bool: pixels of ``image`` (linear) that differ from the background by more than one
+    code as the candidate would store them (a background one code off, or dithered, is background)."""
     bg = np.asarray(background, dtype=np.float64).reshape(1, 1, 3)
     if candidate.bits:
-        return (np.abs(_codes(image, candidate.encoding, candidate.bits) - _codes(bg, candidate.encoding, candidate.bits)) >= 1).any(-1)
-    return (np.abs(np.clip(image, 0.0, 1.0) - np.clip(bg, 0.0, 1.0)) > 0.5 * LSB).any(-1)
+        return (np.abs(_codes(image, candidate.encoding, candidate.bits) - _codes(bg, candidate.encoding, candidate.bits)) > 1).any(-1)
+    return (np.abs(np.clip(image, 0.0, 1.0) - np.clip(bg, 0.0, 1.0)) > LSB + 1e-9).any(-1)
 
 
 def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0, 0.0), *, maps: bool = False) -> dict:
@@ -205,6 +216,10 @@ class Comparison:
         Best first; empty unless diagnosed.
     maps : dict
         ``candidate`` and ``reference`` (linear [H, W, 3]), ``error`` and ``ssim`` ([H, W]).
+    conventions : tuple of str
+        The ``phongref compare`` flags (``--set``, ``--encoding``) the candidate was checked
+        under, when they change the scene file or the file's tags (a diagnosis's reproduce
+        flags, say): the verdict says so. Empty: the scene as written, the file as tagged.
     """
 
     scene: str
@@ -219,6 +234,7 @@ class Comparison:
     maps: dict = field(default_factory=dict, repr=False)
     candidate: LoadedImage | None = field(default=None, repr=False)
     diagnosed: bool = False
+    conventions: tuple[str, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -229,7 +245,7 @@ class Comparison:
         """One line (:func:`phongref.verdict.verdict_line`): ``PASS``, ``FAIL: differs by known
         conventions: a + b (the failed bounds)`` when an entry of the diagnosis explains the
         difference, else ``FAIL: `` and the failed bounds."""
-        return verdict_line(self.failures, self.diagnosis)
+        return verdict_line(self.failures, self.diagnosis, under=self.conventions)
 
     def with_diagnosis(self, scene: Scene) -> "Comparison":
         """This comparison with its diagnosis (:func:`diagnose_image`) filled in."""
@@ -247,7 +263,8 @@ class Comparison:
         r = CaseResult(id=f"{name}/{shading}/{self.reference}", name=name, group="compare",
                        scene=self.scene, shading=shading, reference=self.reference, threshold=self.thresholds,
                        reason=f"{self.image} (read as {self.encoding}) against phongref's {self.reference} reference, "
-                              "under the thresholds for a renderer that is not phongref.",
+                              "under the thresholds for a renderer that is not phongref"
+                              + (f", checked under {' '.join(self.conventions)}." if self.conventions else "."),
                        passed=self.passed, failures=list(self.failures), seconds=seconds, label=self.image,
                        diagnosis=[d.as_json() for d in self.diagnosis], verdict=self.verdict,
                        images={"test": self.maps["candidate"], "reference": self.maps["reference"],
@@ -259,7 +276,7 @@ class Comparison:
     def as_json(self) -> dict:
         return {"scene": self.scene, "image": self.image, "reference": self.reference, "encoding": self.encoding,
                 "metrics": _json_metrics(self.metrics), "thresholds": self.thresholds, "passed": self.passed,
-                "failures": list(self.failures), "verdict": self.verdict,
+                "failures": list(self.failures), "verdict": self.verdict, "conventions": list(self.conventions),
                 "diagnosis": [d.as_json() for d in self.diagnosis]}
 
 
@@ -366,9 +383,10 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
         out.append(_Fix((cause,), detail, frozenset(touches), render_key=key, **kw))
 
     # ---- image space ----
-    other = "srgb" if candidate.encoding == "linear" else "linear"
-    add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c: c.decoded_as(other),
-        reproduce=_encoding_flag(other))
+    for other in ("linear", "srgb"):  # the other of the two, or either for a file read with another curve
+        if candidate.encoding != other:
+            add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c, o=other: c.decoded_as(o),
+                reproduce=_encoding_flag(other))
     if candidate.encoding != "gamma 2.2":
         add("gamma_2_2", {"encoding"}, "decoded as gamma 2.2", candidate=lambda c: c.decoded_as("gamma 2.2"),
             reproduce=_encoding_flag("gamma 2.2"))
@@ -391,6 +409,14 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
         add("gouraud_for_phong", {"shading"}, **_render_changes(shading="gouraud"))
     if r.shading == "gouraud":
         add("phong_for_gouraud", {"shading"}, **_render_changes(shading="phong"))
+    if r.shading in ("gouraud", "phong"):
+        add("flat_for_smooth", {"shading"}, **_render_changes(shading="flat"))
+    else:
+        for smooth in ("gouraud", "phong"):
+            add("smooth_for_flat", {"shading"}, smooth, **_render_changes(shading=smooth))
+    for k in (2, 3, 4):  # another renderer's antialiasing (more would be lost in 8 bits at silhouettes alike)
+        if k > r.ssaa:
+            add("supersampled", {"ssaa"}, f"ssaa {k}", **_render_changes(ssaa=k))
     if r.shading == "flat" and r.flat_at == "centroid" and _positions_needed(scene):
         for corner in ("first", "last"):
             add("flat_at_vertex", {"flat_at"}, corner, **_render_changes(flat_at=corner))
@@ -462,10 +488,12 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
     Returns
     -------
     tuple of Diagnosis
-        Single causes, then pairs: the best single with each other, and the :data:`PAIR_POOL`
-        best singles among themselves; then triples: the :data:`TRIPLE_POOL` best pairs, each
-        with every single cause it does not overlap (with N applicable single causes, at most
-        N − 1 + 3 pairs and 3·(N − 2) triples are tried, each one render at most). An entry is
+        Single causes, then pairs: the best single with each other, the :data:`PAIR_POOL`
+        best singles among themselves, and each correction of the image (encoding, rows,
+        channels: I of them) with every other cause; then triples: the :data:`TRIPLE_POOL` best
+        pairs, each with every single cause it does not overlap. With N applicable single
+        causes, at most N − 1 + 3 + I·(N − 1) pairs and 3·(N − 2) triples are tried; a pair
+        with an image correction renders nothing new, any other try one image. An entry is
         listed when it removes at least :data:`MIN_EXPLAINED` of the squared difference, a pair
         only when it also halves what its best member leaves, a triple only when it halves what
         its pair and each of its members leave. Best first: entries that explain
@@ -512,13 +540,17 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
             best[cause] = t
     singles = sorted(best.values(), key=lambda t: t.mse)
     tries = [t for t in singles if t.explained >= MIN_EXPLAINED]
-    # pairs: the best single with every other, and the next best among themselves
+    # pairs: the best single with every other, the next best among themselves, and every
+    # correction of the image with every other cause (these render nothing new: a flipped image
+    # can hide a convention whose correction alone makes the difference worse)
     pairs = [(singles[0], b) for b in singles[1:]] if singles else []
     pairs += [(a, b) for i, a in enumerate(singles[1:PAIR_POOL]) for b in singles[i + 2:PAIR_POOL]]
-    tried_pairs = []
+    pairs += [(a, b) for a in singles if a.fix.scene is None for b in singles if b is not a]
+    tried_pairs, paired = [], set()
     for a, b in pairs:
-        if a.fix.touches & b.fix.touches:
+        if a.fix.touches & b.fix.touches or frozenset((id(a), id(b))) in paired:
             continue
+        paired.add(frozenset((id(a), id(b))))
         t = attempt(a.fix + b.fix)
         if t is None:
             continue

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "LSB", "METRICS", "RECORDED"]
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED"]
 
 #: The metrics of a comparison (and of each diagnosis entry), in JSON order.
 METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou")
@@ -80,6 +80,14 @@ def silhouette_band(mask: np.ndarray) -> np.ndarray:
     m = np.pad(np.asarray(mask, bool), 1, mode="edge")
     inner = m[1:-1, 1:-1]
     return (inner != m[:-2, 1:-1]) | (inner != m[2:, 1:-1]) | (inner != m[1:-1, :-2]) | (inner != m[1:-1, 2:])
+
+
+def percent(fraction: float) -> str:
+    """A share as a percentage with one decimal, rounded down: 0.99996 is ``"99.9"``, never
+    ``"100.0"`` unless it is all (so a share that falls short never reads as complete)."""
+    import math
+
+    return f"{math.floor(1000 * fraction + 1e-9) / 10:.1f}"
 
 
 def share(close: np.ndarray, where: np.ndarray) -> float:

@@ -120,6 +120,9 @@ def _mistakes(size: int) -> dict:
         Mistake("local_viewer", d(camera=ORTHOGRAPHIC), _render(viewer="local")),
         Mistake("infinite_viewer", d(), _render(viewer="infinite")),
         Mistake("normalized_specular", d(), _render(specular_normalization="energy")),
+        Mistake("flat_for_smooth", d(), _render(shading="flat")),
+        Mistake("smooth_for_flat", d(shading="flat"), _render(shading="phong")),
+        Mistake("supersampled", d(), _render(ssaa=3)),
     )
     return {m.id: m for m in table}
 

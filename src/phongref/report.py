@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .imageio import save_png, srgb_encode
-from .metrics import METRICS
+from .metrics import METRICS, percent
 from .verdict import KINDS, MINIMA, judge
 from .version import __version__
 
@@ -425,7 +425,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
-        summary=_summary(results, seconds), title=page_title, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
+        summary=_summary(results, seconds), title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))
     index = out_dir / "index.html"

@@ -47,15 +47,18 @@ def judge(metrics: dict, threshold: dict) -> list[str]:
     return failures
 
 
-def verdict_line(failures, diagnosis) -> str:
+def verdict_line(failures, diagnosis, *, under=()) -> str:
     """The verdict line of another renderer's image from its failed conditions and its diagnosis
     (:class:`~phongref.comparison.Diagnosis` entries or their JSON, best first): ``PASS``;
     ``FAIL: differs by known conventions: a + b (the failed conditions)`` when an entry explains
-    the difference; else ``FAIL: `` and the failed conditions."""
+    the difference; else ``FAIL: `` and the failed conditions. ``under``: the compare flags
+    that changed the scene or the file's reading, said after ``PASS`` / ``FAIL`` (a pass
+    under the candidate's own conventions is not a pass of the scene as written)."""
+    said = f" under {' '.join(under)}" if under else ""
     if not failures:
-        return "PASS"
+        return "PASS" + said
     first = next((d for d in diagnosis if (d["explains"] if isinstance(d, dict) else d.explains)), None)
     if first is None:
-        return "FAIL: " + "; ".join(failures)
+        return f"FAIL{said}: " + "; ".join(failures)
     causes = first["causes"] if isinstance(first, dict) else first.causes
-    return f"FAIL: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
+    return f"FAIL{said}: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
