@@ -35,6 +35,9 @@ MAX_SAMPLES = 1 << 26
 MAX_SIDE = 16384
 #: Largest magnitude of any number in a scene (products of two stay far from overflow).
 MAX_MAGNITUDE = 1e18
+#: Smallest magnitude of a number the camera or a transform divides by (fov_y, ortho_height,
+#: near, each scale factor): its reciprocal stays within MAX_MAGNITUDE (5e-324 once divided by zero).
+MIN_MAGNITUDE = 1.0 / MAX_MAGNITUDE
 
 SPECULARS = ("phong", "blinn")
 INTERPOLATIONS = ("perspective", "affine")
@@ -71,6 +74,12 @@ def check_number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=F
     if hi is not None and value > hi:
         raise SceneError(path, given, f"must be <= {hi:g}")
     return int(value) if integer else value
+
+
+def _not_tiny(path: str, value: float) -> None:
+    """A non-zero number (checked by :func:`check_number`) that is divided by: at least MIN_MAGNITUDE in magnitude."""
+    if abs(value) < MIN_MAGNITUDE:
+        raise SceneError(path, value, f"must be at least {MIN_MAGNITUDE:g} in magnitude (its reciprocal is used)")
 
 
 def _vec3(path: str, value, *, nonneg=False) -> tuple[float, float, float]:
@@ -134,6 +143,8 @@ class Camera:
         set_(self, "ortho_height", check_number(f"{p}.ortho_height", self.ortho_height, lo=0.0, lo_open=True))
         set_(self, "near", check_number(f"{p}.near", self.near, lo=0.0, lo_open=True))
         set_(self, "far", check_number(f"{p}.far", self.far, lo=0.0, lo_open=True))
+        for name in ("fov_y", "ortho_height", "near"):
+            _not_tiny(f"{p}.{name}", getattr(self, name))
         if not self.far > self.near:
             raise SceneError(f"{p}.far", self.far, f"must be greater than camera.near = {self.near:g}")
         for name in ("width", "height"):
@@ -299,6 +310,8 @@ class Transform:
             s = (check_number(f"{p}.scale", self.scale),) * 3
         if any(c == 0.0 for c in s):
             raise SceneError(f"{p}.scale", self.scale, "must be non-zero")
+        for i, c in enumerate(s):
+            _not_tiny(f"{p}.scale" if not isinstance(self.scale, (list, tuple, np.ndarray)) else f"{p}.scale[{i}]", c)
         set_(self, "scale", s)
 
     def matrix(self) -> np.ndarray:
