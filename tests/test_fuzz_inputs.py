@@ -125,7 +125,8 @@ normals = "{normals}"
 # ---- mutations ----------------------------------------------------------------------------------
 
 #: What a number may be replaced by: extreme, non-finite, negative, fractional, off-by-one counts.
-NUMBERS = ["nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "5e-324", "1e-300", "1e-18", "0", "-0.0", "1e18", "1e19", "-1", "0.5", "2",
+NUMBERS = ["nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "5e-324", "1e-300", "1e-18", "0", "-0.0", "1e18",
+           "1e19", "-1", "0.5", "2",
            "99999999999999999999", "4294967295", "4294967296", "-2147483649", "3e9", "16385", "9", "13", "1.5e2",
            "0x10", "1_000", "+1", ".5", "5.", "1e", "--1"]
 NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
@@ -248,9 +249,9 @@ def test01_every_source_file_renders_unmutated():
 
 @_profile()
 @given(source=st.sampled_from(SCENES), edits=mutations)
-# found by a sweep of extreme numbers, now drawn here too: camera numbers too small to divide by (ZeroDivisionError building the
-# orthographic matrix for ortho_height = 5e-324; overflow and inf·0 = NaN in the matrices for
-# 1e-320): now one SceneError naming the field
+# found by a sweep of extreme numbers, now drawn here too: camera numbers too small to divide by
+# (ZeroDivisionError building the orthographic matrix for ortho_height = 5e-324; overflow and
+# inf·0 = NaN in the matrices for 1e-320): now one SceneError naming the field
 @example(source="quad.toml", edits=[("number", 3.5 / 20, "5e-324")])
 @example(source="quad.toml", edits=[("number", 3.5 / 20, "1e-320")])
 @example(source="cube.toml", edits=[("number", 3.5 / 20, "1e-320")])
@@ -332,8 +333,9 @@ def test05_bad_indices(source, index):
                                           ("camera.near", 1e-300), ("objects[0].transform.scale", 1e-300),
                                           ("objects[0].transform.scale[1]", [1.0, -1e-19, 1.0])])
 def test06_numbers_too_small_to_divide_by(field, value):
-    """Found by a sweep of extreme scene numbers (test02 now draws them too): a positive camera number or a non-zero scale so small that its reciprocal
-    overflows (or is a division by zero) is one SceneError naming it; 1e-18 still renders."""
+    """Found by a sweep of extreme scene numbers (test02 now draws them too): a positive camera
+    number or a non-zero scale so small that its reciprocal overflows (or is a division by zero)
+    is one SceneError naming it; 1e-18 still renders."""
     camera = {"projection": "orthographic" if "ortho" in field else "perspective", "width": 8, "height": 6}
     data = {"camera": camera, "lights": [{"kind": "directional", "direction": [0, 0, -1], "ambient": 0.2}],
             "objects": [{"mesh": {"generator": "cube"}, "normals": "face"}]}

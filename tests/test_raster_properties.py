@@ -213,7 +213,8 @@ def triangle(draw, W: int, H: int, coord):
     elif kind == "collinear":
         d = (draw(coord(-W, W)), draw(coord(-H, H)))
         s, t = draw(st.integers(-3, 3)), draw(st.integers(-3, 3))
-        pts += [(pts[0][0] + s * d[0] / 2, pts[0][1] + s * d[1] / 2), (pts[0][0] + t * d[0] / 4, pts[0][1] + t * d[1] / 4)]
+        pts += [(pts[0][0] + s * d[0] / 2, pts[0][1] + s * d[1] / 2),
+                (pts[0][0] + t * d[0] / 4, pts[0][1] + t * d[1] / 4)]
     elif kind == "repeated":
         pts += [pts[0], (draw(coord(-2, W + 2)), draw(coord(-2, H + 2)))]
     elif kind == "sliver":  # a long thin triangle: the third vertex a little off the first two's line

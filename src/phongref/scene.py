@@ -77,7 +77,7 @@ def check_number(path: str, value, *, lo=None, hi=None, lo_open=False, integer=F
 
 
 def _not_tiny(path: str, value: float) -> None:
-    """A non-zero number (checked by :func:`check_number`) that is divided by: at least MIN_MAGNITUDE in magnitude."""
+    """A non-zero number (checked by :func:`check_number`) that is divided by: at least MIN_MAGNITUDE."""
     if abs(value) < MIN_MAGNITUDE:
         raise SceneError(path, value, f"must be at least {MIN_MAGNITUDE:g} in magnitude (its reciprocal is used)")
 
@@ -310,8 +310,9 @@ class Transform:
             s = (check_number(f"{p}.scale", self.scale),) * 3
         if any(c == 0.0 for c in s):
             raise SceneError(f"{p}.scale", self.scale, "must be non-zero")
+        per_axis = isinstance(self.scale, (list, tuple, np.ndarray))
         for i, c in enumerate(s):
-            _not_tiny(f"{p}.scale" if not isinstance(self.scale, (list, tuple, np.ndarray)) else f"{p}.scale[{i}]", c)
+            _not_tiny(f"{p}.scale[{i}]" if per_axis else f"{p}.scale", c)
         set_(self, "scale", s)
 
     def matrix(self) -> np.ndarray:
