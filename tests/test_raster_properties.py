@@ -186,8 +186,10 @@ def check_image(img, cam: Camera, k: int, covered, unsure):
 # ---- strategies --------------------------------------------------------------------------------
 
 def grid(lo: float, hi: float):
-    """Numbers on the 1/16 grid in [lo, hi]."""
-    return st.integers(int(lo * 16), int(hi * 16)).map(lambda v: v / 16.0)
+    """Numbers on the 1/16 grid in [lo, hi], pixel centres (i + 0.5) often: ties on every edge kind."""
+    sixteenths = st.integers(math.ceil(lo * 16), math.floor(hi * 16)).map(lambda v: v / 16.0)
+    a, b = math.ceil(lo - 0.5), math.floor(hi - 0.5)
+    return st.one_of(sixteenths, st.integers(a, b).map(lambda v: v + 0.5)) if a <= b else sixteenths
 
 
 def off_grid(lo: float, hi: float):
@@ -196,15 +198,17 @@ def off_grid(lo: float, hi: float):
 
 @st.composite
 def triangle(draw, W: int, H: int, coord):
-    """One awkward triangle in window space (pixels): generic, tiny (sub-pixel), needle, zero-area
-    (collinear or repeated vertices), a sliver or huge (vertices far off screen)."""
-    kind = draw(st.sampled_from(["generic", "tiny", "needle", "collinear", "repeated", "sliver", "huge"]))
+    """One awkward triangle in window space (pixels): generic, axis-aligned edges, tiny (sub-pixel),
+    needle, zero-area (collinear or repeated vertices), a sliver or huge (vertices far off screen)."""
+    kind = draw(st.sampled_from(["generic", "aligned", "tiny", "needle", "collinear", "repeated", "sliver", "huge"]))
     if kind == "huge":
         pts = [(draw(coord(-40 * W, 41 * W)), draw(coord(-40 * H, 41 * H))) for _ in range(3)]
     else:
         pts = [(draw(coord(-2, W + 2)), draw(coord(-2, H + 2)))]
     if kind == "generic":
         pts += [(draw(coord(-2, W + 2)), draw(coord(-2, H + 2))) for _ in range(2)]
+    elif kind == "aligned":  # a horizontal and a vertical edge (through pixel centres, often)
+        pts += [(draw(coord(-2, W + 2)), pts[0][1]), (pts[0][0], draw(coord(-2, H + 2)))]
     elif kind == "tiny":  # smaller than a pixel
         pts += [(pts[0][0] + draw(coord(-1, 1)), pts[0][1] + draw(coord(-1, 1))) for _ in range(2)]
     elif kind == "needle":  # two vertices (almost) together, the third far
@@ -240,22 +244,28 @@ sizes = st.tuples(st.integers(4, 24), st.integers(4, 24))
 exact_sizes = st.tuples(st.sampled_from([4, 8, 16, 32]), st.sampled_from([4, 8, 16, 32]))
 
 
-def _window_to_world_ortho(pts, H: int):
-    return [(x, H - y, Z0) for x, y in pts]
+def _window_to_world_ortho(pts, H: int, zs=(Z0, Z0, Z0)):
+    return [(x, H - y, z) for (x, y), z in zip(pts, zs)]
 
 
 def _ortho_case(data, coord):
     W, H = data.draw(exact_sizes if coord is grid else sizes, label="size")
     tris = data.draw(st.lists(triangle(W, H, coord), min_size=1, max_size=4), label="triangles")
+    # the same triangles again (up to 12 layers: the depth pass's atomic fallback for deep overlap)
+    tris = tris * data.draw(st.sampled_from([1, 1, 1, 2, 12]), label="layers")
+    # depths per vertex (tilted and edge-on-in-depth triangles; the coverage does not depend on them)
+    depths = data.draw(st.lists(st.tuples(*[st.sampled_from([Z0, -3.0, 2.5, -8.0])] * 3),
+                                min_size=len(tris), max_size=len(tris)), label="depths")
     opts = data.draw(render_options, label="render")
     chunk = data.draw(chunks, label="chunk")
-    return W, H, tris, opts, chunk
+    return W, H, tris, opts, chunk, depths
 
 
-def _check_ortho(W, H, tris, opts, chunk, *, on_grid: bool):
+def _check_ortho(W, H, tris, opts, chunk, depths=None, *, on_grid: bool):
     cam = ortho_camera(W, H)
     k = opts["ssaa"]
-    P = [p for t in tris for p in _window_to_world_ortho(t, H)]
+    depths = depths or [(Z0, Z0, Z0)] * len(tris)
+    P = [p for t, zs in zip(tris, depths) for p in _window_to_world_ortho(t, H, zs)]
     img, info = render_scene(scene_of(P, cam, **opts), chunk)
     shift = 0.5 - opts["pixel_offset"]  # samples at pixel corners: the geometry moves by half a pixel
     win = [([(x + shift / k) * k for x, _ in t], [(y + shift / k) * k for _, y in t]) for t in tris]
@@ -375,14 +385,14 @@ def test04_anywhere_the_image_is_finite_and_in_range(case):
 # ---- conformance (piglit-style): shared edges once, whole-pixel translations ---------------------
 
 @st.composite
-def quad(draw, W: int, H: int):
-    """Four points on the 1/16 grid forming a convex quad (counter-clockwise on screen or not)."""
+def quad(draw, W: int, H: int, on_grid: bool = True):
+    """Four points on the 1/16 grid (or anywhere) forming a convex quad (either orientation)."""
     cx, cy = draw(grid(2, W - 2)), draw(grid(2, H - 2))
     angles = sorted(draw(st.lists(st.floats(0, 2 * math.pi, exclude_max=True), min_size=4, max_size=4,
                                   unique=True)))
     radii = [draw(grid(0.5, max(W, H))) for _ in range(4)]
-    pts = [(round((cx + r * math.cos(a)) * 16) / 16, round((cy + r * math.sin(a)) * 16) / 16)
-           for r, a in zip(radii, angles)]
+    snap = (lambda v: round(v * 16) / 16) if on_grid else (lambda v: v)
+    pts = [(snap(cx + r * math.cos(a)), snap(cy + r * math.sin(a))) for r, a in zip(radii, angles)]
     if draw(st.booleans()):
         pts = pts[::-1]
     return pts
@@ -395,13 +405,15 @@ def _strictly_convex(pts) -> bool:
     return all(t > 0 for t in turns) or all(t < 0 for t in turns)
 
 
-def _inside_quad(pts, W, H):
-    """Pixel centres strictly inside the convex quad (every edge function non-zero, one sign)."""
+def _inside_quad(pts, W, H, margin: float = 0.0):
+    """Pixel centres strictly inside the convex quad, farther than ``margin`` pixels from its sides."""
     p = np.asarray(pts, np.float64)
     py, px = np.mgrid[0:H, 0:W].astype(np.float64) + 0.5
-    es = [(p[(i + 1) % 4, 0] - p[i, 0]) * (py - p[i, 1]) - (p[(i + 1) % 4, 1] - p[i, 1]) * (px - p[i, 0])
-          for i in range(4)]
-    return np.logical_and.reduce([e > 0 for e in es]) | np.logical_and.reduce([e < 0 for e in es])
+    es = []
+    for i in range(4):
+        d = p[(i + 1) % 4] - p[i]
+        es.append((d[0] * (py - p[i, 1]) - d[1] * (px - p[i, 0])) / math.hypot(*d))
+    return np.logical_and.reduce([e > margin for e in es]) | np.logical_and.reduce([e < -margin for e in es])
 
 
 def _counts(P, cam, precision):
@@ -501,7 +513,38 @@ def test08_the_reference_fill_rule_in_closed_form(precision):
     assert np.array_equal(counts, total)
 
 
+@examples(ci=40, slow=1500)
+@given(data=st.data())
+def test09_a_shared_edge_off_the_grid_is_watertight(data):
+    """The same off the grid (any float vertices): the shared diagonal has no crack and no double
+    hit at all — both triangles evaluate it from the same endpoints in the same order — and inside
+    the quad, away from its outer sides by more than rounding, every pixel centre is covered once."""
+    W, H = data.draw(sizes)
+    if data.draw(st.booleans()):
+        pts = data.draw(quad(W, H, on_grid=False))
+        diagonal = data.draw(st.sampled_from([0, 1]))
+        a, b, c, d = pts[diagonal:] + pts[:diagonal]
+    else:  # the diagonal through pixel centres (a line of rational slope), its endpoints anywhere on it
+        px, py = data.draw(st.integers(0, W - 1)) + 0.5, data.draw(st.integers(0, H - 1)) + 0.5
+        u = (data.draw(st.integers(-3, 3)), data.draw(st.integers(1, 3)))
+        u = u if data.draw(st.booleans()) else (u[1], u[0])
+        t0, t1 = data.draw(st.floats(-4 * max(W, H), -0.5)), data.draw(st.floats(0.5, 4 * max(W, H)))
+        a, c = (px + t0 * u[0], py + t0 * u[1]), (px + t1 * u[0], py + t1 * u[1])
+        n = (-u[1], u[0])
+        s0, s1 = data.draw(st.floats(0.3, 2 * max(W, H))), data.draw(st.floats(0.3, 2 * max(W, H)))
+        m0, m1 = data.draw(st.floats(0.2, 0.8)), data.draw(st.floats(0.2, 0.8))
+        b = (a[0] + m0 * (c[0] - a[0]) + s0 * n[0], a[1] + m0 * (c[1] - a[1]) + s0 * n[1])
+        d = (a[0] + m1 * (c[0] - a[0]) - s1 * n[0], a[1] + m1 * (c[1] - a[1]) - s1 * n[1])
+        pts = [a, b, c, d]
+    if not _strictly_convex(pts):
+        return
+    precision = data.draw(st.sampled_from(["single", "double"]))
+    counts = _counts([(x, H - y, Z0) for t in ((a, b, c), (a, c, d)) for x, y in t], ortho_camera(W, H), precision)
+    assert counts.max() <= 1
+    assert np.all(counts[_inside_quad(pts, W, H, margin=1e-3)] == 1)
+
+
 @pytest.mark.slow
-def test09_exhaustive_profile_is_active():
+def test10_exhaustive_profile_is_active():
     """PHONGREF_SLOW=1 switches the properties above to the many-example profile."""
     assert SLOW and examples().max_examples == N_SLOW
