@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, example, given, settings, strategies as st
+from hypothesis import HealthCheck, currently_in_test_context, event, example, given, settings, strategies as st
 
 import phongref
 from phongref import SceneError
@@ -213,13 +213,19 @@ def contract(load) -> str:
         except SceneError as exc:
             assert isinstance(exc.field, str) and exc.field.strip(), repr(exc)
             assert str(exc).startswith(exc.field)
-            event("SceneError: " + exc.field.split("[")[0].split(".")[0])
+            _event("SceneError: " + exc.field.split("[")[0].split(".")[0])
             return "error"
     cam = scene.camera
     assert image.shape == (cam.height, cam.width, 3)
     assert np.isfinite(image).all()
-    event("image")
+    _event("image")
     return "image"
+
+
+def _event(text: str) -> None:
+    """Count an outcome in Hypothesis' statistics (``--hypothesis-show-statistics``), inside a property."""
+    if currently_in_test_context():
+        event(text)
 
 
 def _workspace(tmp: Path) -> Path:
@@ -267,6 +273,14 @@ def test02_mutated_scene_files(source, edits):
 @_profile()
 @given(source=st.sampled_from(sorted(MESHES)), edits=mutations,
        normals=st.sampled_from(["auto", "file", "face", "angle"]))
+# found by this test (PHONGREF_SLOW=1): an OFF polygon count of 4294967295 (a 32 GiB allocation,
+# MemoryError, in the fan triangulation); integers beyond int64 in OBJ, OFF and ASCII PLY faces
+# and a PLY element count beyond ssize_t (OverflowError): now one SceneError naming the mesh
+@example(source="cube.off", edits=[("number", 0.75, "4294967295")], normals="auto")
+@example(source="cube.off", edits=[("number", 0.5, "99999999999999999999")], normals="auto")
+@example(source="cube.obj", edits=[("number", 0.5, "99999999999999999999")], normals="auto")
+@example(source="big.ply", edits=[("number", 0.5, "99999999999999999999")], normals="auto")
+@example(source="ascii.ply", edits=[("number", 0.75, "99999999999999999999")], normals="auto")
 def test03_mutated_mesh_files(source, edits, normals):
     """A mutated OBJ, PLY (ASCII, binary either endian) or OFF file, read alone and through a scene."""
     data = mutate(MESHES[source], edits)
@@ -308,7 +322,7 @@ def test04_non_finite_and_extreme_coordinates(source, value):
         assert outcome == ("error" if value in ("nan", "inf", "-inf") else outcome)
 
 
-@pytest.mark.parametrize("index", ["0", "-1", "9", "99999999999", "-99999999999", "1.5"])
+@pytest.mark.parametrize("index", ["0", "-1", "9", "99999999999", "-99999999999", "1.5", "99999999999999999999"])
 @pytest.mark.parametrize("source", ["cube.obj", "cube.off", "ascii.ply"])
 def test05_bad_indices(source, index):
     """A face corner replaced by a bad index (0 is OBJ's invalid one; -1 is OBJ's last vertex):
@@ -326,6 +340,34 @@ def test05_bad_indices(source, index):
         (folder / source).write_text("\n".join(text))
         (folder / "m.toml").write_text(MESH_SCENE.format(mesh=source, normals="auto"))
         contract(lambda: phongref.load_scene(folder / "m.toml"))
+
+
+@pytest.mark.parametrize("count", ["4294967295", "99999999999999999999", "-1", "5", "2", "0"])
+@pytest.mark.parametrize("source, where", [("cube.off", "face"), ("ascii.ply", "face"), ("cube.off", "header"),
+                                           ("ascii.ply", "header"), ("little.ply", "header")])
+def test08_bad_counts(source, where, count):
+    """A polygon's corner count, or a header's element count, made wrong (found by test03: an OFF
+    count of 4294967295 allocated 32 GiB; −1 would shift every later polygon's corners): an image
+    where the rest of the file still makes sense of it, else one SceneError naming the mesh."""
+    data = MESHES[source]
+    if where == "face":
+        lines = data.decode().split("\n")
+        i = next(i for i, line in enumerate(lines) if line.startswith("4 "))
+        lines[i] = count + lines[i][1:]
+        data = "\n".join(lines).encode()
+    elif source.endswith(".ply"):
+        data = data.replace(b"element vertex 8", b"element vertex " + count.encode())
+    else:
+        data = data.replace(b"8 6 0", count.encode() + b" 6 0")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        (folder / source).write_bytes(data)
+        (folder / "m.toml").write_text(MESH_SCENE.format(mesh=source, normals="auto"))
+        outcome = contract(lambda: phongref.load_scene(folder / "m.toml"))
+        if source == "cube.off" and where == "face" and count in ("4294967295", "-1", "5"):
+            with pytest.raises(SceneError, match="promises") as err:
+                load_mesh_file(folder / source, where="objects[0].mesh")
+            assert err.value.field == "objects[0].mesh" and outcome == "error"
 
 
 @pytest.mark.parametrize("field, value", [("camera.ortho_height", 5e-324), ("camera.ortho_height", 1e-320),

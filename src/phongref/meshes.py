@@ -387,8 +387,10 @@ def _read_off(path: Path, where: str) -> Mesh:
     if "N" in head:
         normals = _floats([ln[3:6] for ln in body[:nv]], where, str(path))
     counts, corners = [], []
-    for ln in body[nv:nv + nf]:
+    for i, ln in enumerate(body[nv:nv + nf]):
         k = int(ln[0])
+        if not 0 <= k <= len(ln) - 1:  # 4294967295 would be a fan of billions of triangles; −1 shifts the rest
+            raise SceneError(where, str(path), f"face {i} promises {k} corners, its line holds {len(ln) - 1}")
         counts.append(k)
         corners += [int(x) for x in ln[1:1 + k]]
     faces, polygon = triangulate(np.array(corners, dtype=np.int64), np.array(counts, dtype=np.int64))
@@ -541,7 +543,7 @@ def load_mesh_file(path: str | Path, where: str = "mesh") -> Mesh:
             mesh = _READERS[file_type](path, where)
         except SceneError:
             raise
-        except (ValueError, IndexError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        except (ValueError, IndexError, KeyError, TypeError, OverflowError, UnicodeDecodeError) as exc:
             raise SceneError(where, str(path), f"cannot be read as a mesh ({exc.__class__.__name__}: {exc})") from None
         return validate_mesh(mesh, where)
     import trimesh
