@@ -486,9 +486,13 @@ def test07_fans_of_a_convex_polygon_are_watertight(data):
     tris = [(pts[0], pts[i], pts[i + 1]) for i in range(1, len(pts) - 1)]
     cam = ortho_camera(W, H)
     counts = _counts([(x, H - y, Z0) for t in tris for x, y in t], cam, "single")
-    assert counts.max() <= 1
     want = sum(reference_coverage([p[0] for p in t], [p[1] for p in t], W, H)[0].astype(np.int64) for t in tris)
     assert np.array_equal(counts, want)
+    # snapped to the grid, close points can make a reflex vertex: then the fan may overlap itself
+    u = np.roll(pts, -1, axis=0) - pts
+    turns = u[:, 0] * np.roll(u, -1, axis=0)[:, 1] - u[:, 1] * np.roll(u, -1, axis=0)[:, 0]
+    if (turns > 0).all():
+        assert counts.max() <= 1
 
 
 @pytest.mark.parametrize("precision", ["single", "double"])
