@@ -281,6 +281,9 @@ def test02_mutated_scene_files(source, edits):
 @example(source="cube.obj", edits=[("number", 0.5, "99999999999999999999")], normals="auto")
 @example(source="big.ply", edits=[("number", 0.5, "99999999999999999999")], normals="auto")
 @example(source="ascii.ply", edits=[("number", 0.75, "99999999999999999999")], normals="auto")
+# and (a second PHONGREF_SLOW=1 run) a file normal of 1e308: its norm overflowed (RuntimeWarning, an
+# error under the test suite's warning filter); the normals are scaled before they are normalized
+@example(source="ascii.ply", edits=[("number", 0.625, "1e308")], normals="auto")
 def test03_mutated_mesh_files(source, edits, normals):
     """A mutated OBJ, PLY (ASCII, binary either endian) or OFF file, read alone and through a scene."""
     data = mutate(MESHES[source], edits)
@@ -320,6 +323,29 @@ def test04_non_finite_and_extreme_coordinates(source, value):
         (folder / "m.toml").write_text(MESH_SCENE.format(mesh=source, normals="auto"))
         outcome = contract(lambda: phongref.load_scene(folder / "m.toml"))
         assert outcome == ("error" if value in ("nan", "inf", "-inf") else outcome)
+
+
+@pytest.mark.parametrize("value", ["1e308", "-1e308", "1e-320", "0"])
+@pytest.mark.parametrize("normals", ["auto", "file"])
+def test09_extreme_file_normals(value, normals):
+    """A vertex normal of any finite length (found by test03: 1e308 overflowed its norm) is a
+    direction: the image equals the one with that normal at unit length (a zero normal stays zero)."""
+    def image(n):
+        text = MESHES["ascii.ply"].decode().replace("0.5 0.5 0.5 1.0 1.0 1.0", "0.5 0.5 0.5 " + n)
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            (folder / "n.ply").write_text(text)
+            (folder / "m.toml").write_text(MESH_SCENE.format(mesh="n.ply", normals=normals) +
+                                           '\n[render]\nshading = "phong"\n')
+            assert contract(lambda: phongref.load_scene(folder / "m.toml")) == "image"
+            return phongref.render(phongref.load_scene(folder / "m.toml"))
+
+    assert "0.5 0.5 0.5 1.0 1.0 1.0" in MESHES["ascii.ply"].decode()
+    got = image(f"{value} 0.0 0.0")
+    v = float(value)
+    assert np.allclose(got, image(f"{np.sign(v)} 0.0 0.0" if v else "0.0 0.0 0.0"), atol=1e-6)
+    if abs(v) > 1:  # (1e308, 1, 1) points along x, as (1, 0, 0) does
+        assert np.allclose(image(f"{value} 1.0 1.0"), got, atol=1e-6)
 
 
 @pytest.mark.parametrize("index", ["0", "-1", "9", "99999999999", "-99999999999", "1.5", "99999999999999999999"])

@@ -290,6 +290,10 @@ def assemble(scene: Scene, needs: Needs) -> Geometry:
         if np.linalg.det(M[:3, :3]) < 0:
             F = F[:, [0, 2, 1]]  # a mirroring transform flips the winding: keep CCW outward
         if N is not None:
+            # (a file's normals are directions of any finite length: at most 1 in each component
+            # first, so that neither the transform nor the norm overflows — 1e308 once did)
+            big = np.abs(N).max(axis=1, keepdims=True)
+            N = np.divide(N, big, out=np.zeros_like(N), where=big > 0)
             normal_matrix = np.linalg.inv(M[:3, :3]).T
             Nw = N @ normal_matrix.T
             norm = np.linalg.norm(Nw, axis=1, keepdims=True)
