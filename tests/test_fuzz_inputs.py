@@ -423,6 +423,23 @@ def test06_numbers_too_small_to_divide_by(field, value):
     assert np.isfinite(image).all()
 
 
+@_profile()
+@given(which=st.sampled_from(["cube_materials.obj", "cube_materials.mtl"]), edits=mutations,
+       material=st.sampled_from([None, "file"]), shading=st.sampled_from(["flat", "gouraud", "phong"]))
+def test10_mutated_obj_with_materials(which, edits, material, shading):
+    """The suite's OBJ with an MTL (two materials, usemtl groups): either file mutated."""
+    with tempfile.TemporaryDirectory() as tmp:
+        scenes = _workspace(Path(tmp))
+        target = scenes.parent / "meshes" / which
+        target.write_bytes(mutate(target.read_bytes(), edits))
+        text = (SCENES_DIR / "real_materials.toml").read_text()
+        text = text.replace("[[objects]]", f'[render]\nshading = "{shading}"\n\n[[objects]]')
+        if material:
+            text += f'material = "{material}"\n'
+        (scenes / "m.toml").write_text(text)
+        contract(lambda: phongref.load_scene(scenes / "m.toml"))
+
+
 @pytest.mark.slow
 def test07_exhaustive_profile_is_active():
     assert _profile().max_examples == N_SLOW
