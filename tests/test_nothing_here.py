@@ -1,4 +1,4 @@
-""""Nothing here" is an ordinary case (issue 21): frames with no covered sample, and what reads them.
+"""An empty frame is an ordinary case (issue 21): frames with no covered sample, and what reads them.
 
 Every stage of the rasterizer handles an empty set — no primitive after culling, primitives that
 cover no sample centre — in one chunk or many, single and double precision, every depth mode,
@@ -12,8 +12,8 @@ passes because both sides are blank), ``trade`` (one SceneError: nothing in view
 from __future__ import annotations
 
 import csv
-import json
 import itertools
+import json
 
 import numpy as np
 import pytest

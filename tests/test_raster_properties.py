@@ -37,7 +37,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import phongref
-from phongref import Camera, Light, Material, SceneObject, Transform
+from phongref import Camera, Light, Material, SceneObject
 from phongref.meshes import Mesh
 from phongref.raster.pipeline import RasterRenderer, coverage_counts
 
