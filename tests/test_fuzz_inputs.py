@@ -129,6 +129,10 @@ NUMBERS = ["nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "5e-324", "1e-300"
            "1e19", "-1", "0.5", "2",
            "99999999999999999999", "4294967295", "4294967296", "-2147483649", "3e9", "16385", "9", "13", "1.5e2",
            "0x10", "1_000", "+1", ".5", "5.", "1e", "--1"]
+#: Text worth inserting: TOML's escapes and structure, OBJ and PLY keywords.
+SNIPPETS = [b"\\u0000", b"\\U0010FFFF", b'"', b"'", b"[", b"]]", b"\n[[objects]]\n", b"\n[render]\n", b" = ",
+            b"\nf 1 2 3\n", b"\nv 1e308 0 0\n", b"\nmtllib \x00\n", b"\nusemtl nowhere\n", b"\nelement face 1\n",
+            b"\n3 0 1 2\n", b"#"]
 NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 ops = st.one_of(
@@ -138,7 +142,8 @@ ops = st.one_of(
     st.tuples(st.just("drop"), st.floats(0, 1, exclude_max=True)),
     st.tuples(st.just("repeat"), st.floats(0, 1, exclude_max=True)),
     st.tuples(st.just("swap"), st.floats(0, 1, exclude_max=True), st.floats(0, 1, exclude_max=True)),
-    st.tuples(st.just("insert"), st.floats(0, 1, exclude_max=True), st.binary(min_size=1, max_size=8)),
+    st.tuples(st.just("insert"), st.floats(0, 1, exclude_max=True),
+              st.one_of(st.binary(min_size=1, max_size=8), st.sampled_from(SNIPPETS))),
 )
 mutations = st.lists(ops, min_size=1, max_size=3)
 
@@ -368,6 +373,16 @@ def test05_bad_indices(source, index):
         contract(lambda: phongref.load_scene(folder / "m.toml"))
 
 
+@pytest.mark.parametrize("mesh", ["cube\\u0000.obj", "../meshes/cube_materials.obj\\u0000", "\\u0000"])
+def test11_a_nul_character_in_a_mesh_path(mesh, tmp_path):
+    """TOML can spell a NUL character (\\u0000): in a mesh path it is one SceneError naming the
+    field (it was ValueError: embedded null byte, from the file's modification time)."""
+    (tmp_path / "s.toml").write_text(f'[[objects]]\nmesh = "{mesh}"\n')
+    with pytest.raises(SceneError) as err:
+        phongref.load_scene(tmp_path / "s.toml")
+    assert err.value.field == "objects[0].mesh" and "NUL" in err.value.reason
+
+
 @pytest.mark.parametrize("count", ["4294967295", "99999999999999999999", "-1", "5", "2", "0"])
 @pytest.mark.parametrize("source, where", [("cube.off", "face"), ("ascii.ply", "face"), ("cube.off", "header"),
                                            ("ascii.ply", "header"), ("little.ply", "header")])
@@ -426,6 +441,9 @@ def test06_numbers_too_small_to_divide_by(field, value):
 @_profile()
 @given(which=st.sampled_from(["cube_materials.obj", "cube_materials.mtl"]), edits=mutations,
        material=st.sampled_from([None, "file"]), shading=st.sampled_from(["flat", "gouraud", "phong"]))
+# found by this test (PHONGREF_SLOW=1): a NUL byte in the mtllib name (ValueError: embedded null
+# byte, from the material library's modification time in the cache key)
+@example(which="cube_materials.obj", edits=[("insert", 0.375, b"\x00")], material=None, shading="flat")
 def test10_mutated_obj_with_materials(which, edits, material, shading):
     """The suite's OBJ with an MTL (two materials, usemtl groups): either file mutated."""
     with tempfile.TemporaryDirectory() as tmp:

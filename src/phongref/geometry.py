@@ -185,7 +185,7 @@ def _library_stamps(path: Path, stamp: int) -> tuple:
     for lib in _MTLLIBS[key]:
         try:
             out.append((str(lib), lib.stat().st_mtime_ns))
-        except OSError:
+        except (OSError, ValueError):  # missing, or not a path at all (a NUL byte in the name)
             out.append((str(lib), None))
     return tuple(out)
 
@@ -202,7 +202,7 @@ def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
     path = path if path.is_absolute() else Path(base_dir) / path
     try:
         stamp = path.stat().st_mtime_ns
-    except OSError:
+    except (OSError, ValueError):  # (ValueError: not a path this system can name)
         raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
     return ("file", str(path), stamp, _library_stamps(path, stamp))
 

@@ -364,6 +364,8 @@ class SceneObject:
         set_ = object.__setattr__
         if not isinstance(self.mesh, (str, dict, Mesh)) or (isinstance(self.mesh, str) and not self.mesh):
             raise SceneError(f"{p}.mesh", self.mesh, "expected a file path, a generator table or a Mesh")
+        if isinstance(self.mesh, str) and "\x00" in self.mesh:
+            raise SceneError(f"{p}.mesh", self.mesh, "a file path cannot hold a NUL character")
         set_(self, "normals", _choice(f"{p}.normals", self.normals, NORMALS))
         if not isinstance(self.transform, Transform):
             raise SceneError(f"{p}.transform", self.transform, "expected a Transform")
