@@ -269,3 +269,19 @@ def test11_render_cli_says_nothing_is_in_view(blank, tmp_path):
 
     img = np.asarray(Image.open(tmp_path / "b.png"))
     assert img.shape == (16, 24, 3) and (img == img[0, 0]).all()
+
+
+@pytest.mark.parametrize("reference", ["pyrender", "mitsuba", "truth"])
+def test12_references_render_nothing_as_the_background(reference):
+    """The references agree on an empty frame (a sphere behind the eye), and a comparison against
+    any of them fails as blank rather than passing."""
+    from phongref import Transform
+
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                      transform=Transform(translate=(0.0, 0.0, 10.0)))
+    scene = make_scene(objects=(obj,), camera=Camera(width=16, height=12), background=BG)
+    ref = phongref.render(scene, backend=reference)
+    lsb = 1 / 255 if reference == "pyrender" else 1e-6  # (an 8-bit framebuffer)
+    assert ref.shape == (12, 16, 3) and np.allclose(ref, _background(ref.shape), atol=lsb)
+    c = phongref.compare_image(scene, phongref.render(scene), reference=reference)
+    assert not c.passed and any(f.startswith("blank") for f in c.failures)
