@@ -406,7 +406,7 @@ def test08_bad_counts(source, where, count):
         (folder / "m.toml").write_text(MESH_SCENE.format(mesh=source, normals="auto"))
         outcome = contract(lambda: phongref.load_scene(folder / "m.toml"))
         if source == "cube.off" and where == "face" and count in ("4294967295", "-1", "5"):
-            with pytest.raises(SceneError, match="promises") as err:
+            with pytest.raises(SceneError, match="is not a face") as err:
                 load_mesh_file(folder / source, where="objects[0].mesh")
             assert err.value.field == "objects[0].mesh" and outcome == "error"
 

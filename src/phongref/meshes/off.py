@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import SceneError
 from .mesh import Mesh
 from .polygons import triangulate
-from .text import Lines, blocks, numbers, tokens_per_line
+from .text import Lines, blocks, indices, numbers, tokens_per_line
 
 __all__ = ["read_off"]
 
@@ -87,8 +87,6 @@ def read_off(path: Path, where: str) -> Mesh:
     counts = k.astype(np.int64)
     first_corner = np.repeat(offset[nv:] + 1, counts)
     within = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
-    corners = tokens[first_corner + within]
-    if not (corners == np.round(corners)).all():
-        raise SceneError(where, str(path), "a face holds a vertex index that is not an integer")
-    faces, polygon = triangulate(corners.astype(np.int64), counts)
+    corners = indices(tokens[first_corner + within], where, path, "a face")
+    faces, polygon = triangulate(corners, counts)
     return Mesh(V, faces, normals, None, path.stem, None if (counts == 3).all() else polygon)

@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import SceneError
 from .mesh import Mesh
 from .polygons import triangulate
-from .text import numbers
+from .text import indices, numbers
 
 __all__ = ["read_ply"]
 
@@ -340,10 +340,10 @@ def read_ply(path: Path, where: str) -> Mesh:
     lists = face.get("vertex_indices", face.get("vertex_index"))
     counts, corners = lists if isinstance(lists, tuple) else (np.zeros(0, np.int64), np.zeros(0, np.int64))
     strips = read.get("tristrips", {}).get("vertex_indices")
-    for what, values in (("face", corners), ("tristrips", strips[1] if isinstance(strips, tuple) else None)):
-        if values is not None and values.dtype.kind == "f" and not (values == np.round(values)).all():
-            raise SceneError(where, str(path), f"element {what!r} holds a vertex index that is not an integer")
-    faces, polygon = triangulate(corners.astype(np.int64), counts)
+    corners = indices(corners, where, path, "element 'face'")
+    if isinstance(strips, tuple):
+        strips = (strips[0], indices(strips[1], where, path, "element 'tristrips'"))
+    faces, polygon = triangulate(corners, counts)
     strips = _strips(*strips) if isinstance(strips, tuple) else np.zeros((0, 3), dtype=np.int64)
     if len(strips):
         n_poly = len(counts)

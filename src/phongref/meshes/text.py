@@ -14,7 +14,9 @@ import warnings
 
 import numpy as np
 
-__all__ = ["Lines", "WHITESPACE", "tokens_per_line", "numbers", "blocks", "BLOCK_LINES"]
+from ..errors import SceneError
+
+__all__ = ["Lines", "WHITESPACE", "tokens_per_line", "numbers", "indices", "blocks", "BLOCK_LINES"]
 
 #: Bytes that separate tokens (C ``isspace``: what the number parser skips).
 WHITESPACE = np.zeros(256, dtype=bool)
@@ -98,3 +100,16 @@ def blocks(index: np.ndarray, size: int = BLOCK_LINES):
         for p in range(s, e, size):
             q = min(p + size, e)
             yield p, int(index[p]), int(index[q - 1])
+
+
+def indices(values: np.ndarray, where: str, path, what: str) -> np.ndarray:
+    """Vertex indices read as numbers, as int64: SceneError (naming ``what``) for one that is not
+    an integer or is beyond any mesh (|i| ≥ 2⁶², where a cast would wrap)."""
+    values = np.asarray(values)
+    if values.dtype.kind == "f":
+        ok = np.isfinite(values) & (values == np.round(values))
+        if not ok.all():
+            raise SceneError(where, str(path), f"{what} holds a vertex index that is not an integer")
+        if len(values) and np.abs(values).max() >= 2.0 ** 62:
+            raise SceneError(where, str(path), f"{what} holds a vertex index beyond any mesh ({np.abs(values).max():g})")
+    return values.astype(np.int64)
