@@ -490,3 +490,22 @@ def test27_an_antialiased_image_is_named_with_its_samples(tmp_path):
     first = c.diagnosis[0]
     assert first.causes == ("supersampled",) and first.detail == "ssaa 4" and first.explains
     assert first.reproduce == ("--set render.ssaa=4",)
+
+
+def test28_against_an_8_bit_reference_one_code_allows_for_its_step(tmp_path):
+    """OpenGL's framebuffer is 8-bit linear: near black one of its steps spans several sRGB codes,
+    so phongref's exact image, stored as sRGB, is held to one code of every value the
+    reference's step allows — it passes against pyrender (it fell to 89 % of the interior on this
+    scene before), while a wrong shading mode still fails against it."""
+    from phongref import load_scene
+    from phongref.backends import BACKENDS
+    from phongref.validate import DEFAULT_SUITE
+
+    assert BACKENDS["pyrender"].framebuffer_bits == 8 and BACKENDS["raster"].framebuffer_bits is None
+    scene = load_scene(DEFAULT_SUITE.parent / "scenes" / "two_lights.toml").with_render(shading="gouraud")
+    exact = save_png(render(scene), tmp_path / "exact.png")
+    c = compare_image(scene, exact, reference="pyrender")
+    assert c.passed and c.metrics["within_1lsb_interior"] >= 0.99, c.failures
+    wrong = save_png(render(scene.with_render(shading="phong")), tmp_path / "wrong.png")
+    c = compare_image(scene, wrong, reference="pyrender", diagnose=True)
+    assert not c.passed and c.diagnosis[0].causes == ("phong_for_gouraud",) and c.diagnosis[0].explains, c.diagnosis

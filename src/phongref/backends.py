@@ -79,6 +79,9 @@ class Backend:
     limits: str | None = None
     #: The backend whose coverage mask stands for this one's (same triangles, other shaders).
     coverage: str | None = None
+    #: Bits of the linear framebuffer its images come from (OpenGL's 8), None for float images:
+    #: another renderer's image is judged against such a reference to within its own step.
+    framebuffer_bits: int | None = None
 
     def device(self, device: str | None) -> str:
         """The device a call runs on: ``device``, else ``$PHONGREF_DEVICE`` if supported, else the first listed."""
@@ -133,11 +136,12 @@ for _b in (
     Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda")),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
-            precisions=("single",), limits=".references.opengl:check_limits"),
+            precisions=("single",), limits=".references.opengl:check_limits", framebuffer_bits=8),
     Backend("pyrender-seed", ".references.opengl:SeedRenderer",
             "OpenGL running the seed's own Gouraud and Phong shaders (one point light)", ("cpu",),
             shadings=("gouraud", "phong"), light_kinds=("point",), precisions=("single",),
-            projections=("perspective",), limits=".references.opengl:check_seed", coverage="pyrender"),
+            projections=("perspective",), limits=".references.opengl:check_seed", coverage="pyrender",
+            framebuffer_bits=8),
     Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
             "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
             interpolations=("perspective",), precisions=("single",)),

@@ -37,6 +37,7 @@ import numpy as np
 from .errors import SceneError, SceneWarning
 from .imageio import LoadedImage, encode, from_array, quantize, read_image
 from .metrics import LSB, METRICS, RECORDED, compare, interior, share
+from .backends import BACKENDS
 from .scene import Scene
 from .verdict import judge, verdict_line
 
@@ -145,7 +146,8 @@ def _shown(candidate: LoadedImage, image: np.ndarray, background) -> np.ndarray:
     return (np.abs(np.clip(image, 0.0, 1.0) - np.clip(bg, 0.0, 1.0)) > LSB + 1e-9).any(-1)
 
 
-def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0, 0.0), *, maps: bool = False) -> dict:
+def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0, 0.0), *, maps: bool = False,
+            reference_bits: int | None = None) -> dict:
     """Every metric of ``candidate`` against the linear ``reference`` [H, W, 3].
 
     ``within_1lsb``: for an integer file, the fraction of pixels whose every channel is within
@@ -154,16 +156,29 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     and not next to a silhouette in either (:func:`phongref.metrics.interior`), the default
     verdict's strict test. ``iou`` and ``coverage`` / ``coverage_test`` use what each image
     shows (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``.
+
+    ``reference_bits``: the reference was itself quantized in linear values to this many bits
+    (OpenGL's 8-bit framebuffer, :attr:`phongref.backends.Backend.framebuffer_bits`): its true
+    value is known to half a step, so "within one code" is within one code of every value that
+    step allows (in an sRGB file one linear step near black spans several codes).
     """
     mask_c = _shown(candidate, candidate.pixels, background)
     mask_r = _shown(candidate, reference, background)
     m = compare(candidate.pixels, reference, mask_test=mask_c, mask_reference=mask_r, maps=maps)
     m["coverage_test"] = float(mask_c.mean())
+    half = 0.5 / ((1 << reference_bits) - 1) if reference_bits else 0.0
     if candidate.bits:
-        ref_codes = _codes(reference, candidate.encoding, candidate.bits)
-        close = (np.abs(quantize(candidate.stored, candidate.bits) - ref_codes) <= 1).all(-1)
-        m["within_1lsb"] = float(np.mean(close))
-        m["within_1lsb_interior"] = share(close, interior(mask_c, mask_r))
+        codes = quantize(candidate.stored, candidate.bits)
+        lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, candidate.bits)
+        hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, candidate.bits)
+        close = ((codes >= lo - 1) & (codes <= hi + 1)).all(-1)
+    elif half:
+        err = np.abs(np.clip(candidate.pixels, 0.0, 1.0) - np.clip(reference, 0.0, 1.0)).max(-1)
+        close = err <= LSB + half + 1e-9
+    else:
+        return m
+    m["within_1lsb"] = float(np.mean(close))
+    m["within_1lsb_interior"] = share(close, interior(mask_c, mask_r))
     return m
 
 
@@ -251,7 +266,8 @@ class Comparison:
         """This comparison with its diagnosis (:func:`diagnose_image`) filled in."""
         if self.diagnosed:
             return self
-        entries = diagnose_image(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds)
+        entries = diagnose_image(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds,
+                                 reference_bits=BACKENDS[self.reference].framebuffer_bits)
         return replace(self, diagnosis=entries, diagnosed=True)
 
     def case_result(self, *, shading: str, seconds: float = 0.0):
@@ -470,7 +486,8 @@ class _Try:
 
 
 def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thresholds: dict | None = None,
-                   render: Callable[[Scene], np.ndarray] | None = None) -> tuple[Diagnosis, ...]:
+                   render: Callable[[Scene], np.ndarray] | None = None,
+                   reference_bits: int | None = None) -> tuple[Diagnosis, ...]:
     """Try each known mistake (:data:`DIAGNOSES`) and rank the tries by how much of the difference they explain.
 
     Parameters
@@ -484,6 +501,8 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
         Judge of ``explains`` (default :data:`DEFAULT_THRESHOLDS`).
     render : callable, optional
         Scene → linear image, for the model's alternative conventions (default: phongref's rasterizer).
+    reference_bits : int, optional
+        The reference's own linear quantization (:func:`measure`).
 
     Returns
     -------
@@ -572,7 +591,7 @@ def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, 
                 tries.append(t)
     entries = []
     for t in tries:
-        m = measure(t.candidate, t.reference, scene.render.background)
+        m = measure(t.candidate, t.reference, scene.render.background, reference_bits=reference_bits)
         entries.append((t.mse, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained, t.fix.detail,
                                          t.fix.reproduce)))
     entries.sort(key=lambda e: (not e[1].explains, e[0]))
@@ -627,9 +646,10 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
         raise SceneError("image", f"{cand.source}: {w}×{h}",
                          f"the scene renders {cam.width}×{cam.height} (camera.width × camera.height)")
     ref = render(scene, backend=reference)
-    m = measure(cand, ref, scene.render.background, maps=True)
+    m = measure(cand, ref, scene.render.background, maps=True, reference_bits=BACKENDS[reference].framebuffer_bits)
     failures = tuple(judge(m, thresholds))
-    entries = diagnose_image(scene, cand, ref, thresholds=thresholds) if diagnose else ()
+    entries = (diagnose_image(scene, cand, ref, thresholds=thresholds,
+                              reference_bits=BACKENDS[reference].framebuffer_bits) if diagnose else ())
     maps = {"candidate": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     return Comparison(scene=name or scene.name, image=cand.source, reference=reference, encoding=cand.encoding, bits=cand.bits,
                       metrics={k: v for k, v in m.items() if not k.endswith("_map")}, thresholds=thresholds,

@@ -316,7 +316,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     The candidate replaces phongref's own render; the thresholds are those for a renderer that
     is not phongref. A missing candidate is the failure ``missing: <path>``.
     """
-    from .backends import render
+    from .backends import BACKENDS, render
     from .comparison import measure, thresholds_with
     from .metrics import RECORDED
     from .imageio import read_image
@@ -344,7 +344,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         if (w, h) != (scene.camera.width, scene.camera.height):
             raise SceneError(str(path), f"{w}×{h}", f"the scene renders {scene.camera.width}×{scene.camera.height}")
         ref = render(scene, backend=case.reference)
-        m = measure(cand, ref, scene.render.background, maps=True)
+        bits = BACKENDS[case.reference].framebuffer_bits
+        m = measure(cand, ref, scene.render.background, maps=True, reference_bits=bits)
         for k in RECORDED:
             setattr(result, k, m[k])
         result.failures = judge(m, threshold)
@@ -352,7 +353,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         if not result.passed:  # a failing comparison is always diagnosed (docs/checking-your-renderer.md)
             from .comparison import diagnose_image
 
-            result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold)]
+            result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold,
+                                                                    reference_bits=bits)]
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
