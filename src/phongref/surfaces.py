@@ -77,18 +77,9 @@ def _evaluate(p, U, V) -> np.ndarray:
 def implicit_mesh(f, bounds, resolution: int = 64, *, name: str = "implicit") -> Mesh:
     """Tessellate f(p) = 0 inside ``bounds`` with marching cubes; exact normals by AD.
 
-    Parameters
-    ----------
-    f : callable
-        ``f(p) -> Float`` on an ``Array3f64``, negative inside, positive outside.
-    bounds : ((x0, y0, z0), (x1, y1, z1))
-    resolution : int
-        Grid samples per axis.
-
-    Returns
-    -------
-    Mesh
-        Faces oriented outward (along ∇f); :func:`phongref.implicit.tessellate` made its arrays.
+    ``f``, ``bounds`` and ``resolution`` as :func:`phongref.implicit.tessellate`, which makes the
+    arrays; returns them as a validated :class:`~phongref.meshes.Mesh` (faces oriented outward,
+    along ∇f; the exact normals as its ``analytic`` normals).
     """
     verts, faces, normals = tessellate(f, bounds, resolution)
     return validate_mesh(Mesh(verts, faces, None, normals, name))
