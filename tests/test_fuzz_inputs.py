@@ -289,6 +289,10 @@ def test02_mutated_scene_files(source, edits):
 # and (a second PHONGREF_SLOW=1 run) a file normal of 1e308: its norm overflowed (RuntimeWarning, an
 # error under the test suite's warning filter); the normals are scaled before they are normalized
 @example(source="ascii.ply", edits=[("number", 0.625, "1e308")], normals="auto")
+# and (PHONGREF_SLOW=1 on the bulk readers) an ASCII PLY list length of nan: cast to an integer
+# before the run of equal lengths was checked (RuntimeWarning); lengths other than the run's are
+# now marked without a cast
+@example(source="ascii.ply", edits=[("number", 0.703125, "nan")], normals="auto")
 def test03_mutated_mesh_files(source, edits, normals):
     """A mutated OBJ, PLY (ASCII, binary either endian) or OFF file, read alone and through a scene."""
     data = mutate(MESHES[source], edits)

@@ -179,7 +179,10 @@ class _Ascii:
                 out[name] = arr[:, j]
                 j += 1
             else:
-                out[name] = (arr[:, j].astype(np.int64), arr[:, j + 1:j + 1 + k].reshape(-1))
+                # the lengths as k where they are k, else −1 (the caller ends the run there): a
+                # NaN or huge token never reaches an integer cast
+                lengths = np.where(arr[:, j] == k, k, -1).astype(np.int64)
+                out[name] = (lengths, arr[:, j + 1:j + 1 + k].reshape(-1))
                 j += 1 + k
         return out
 
