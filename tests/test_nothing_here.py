@@ -114,7 +114,9 @@ def test04_a_scene_with_an_empty_object_beside_a_visible_one():
                        cull="none", background=BG)
     alone = make_scene(objects=(SceneObject(mesh=triangle_mesh(visible), normals="face"),),
                        camera=_camera("orthographic"), cull="none", background=BG)
-    assert np.array_equal(phongref.render(scene), phongref.render(alone))
+    image = phongref.render(alone)
+    assert (image != np.float32(BG)).any(-1).sum() > 100  # the visible triangle shows
+    assert np.array_equal(phongref.render(scene), image)
 
 
 # ---- what reads an image ---------------------------------------------------------------------------

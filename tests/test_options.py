@@ -169,7 +169,9 @@ def test08_two_sided_lights_a_back_face_with_minus_n(shading, flat_at):
     assert np.abs(lit - away).max() > 0.3
     # seen from the front, two-sided lighting changes nothing (bit for bit)
     front = make_scene(objects=(obj,), lights=(POINT,), camera=CAMERA, shading=shading, flat_at=flat_at, cull="none")
-    np.testing.assert_array_equal(phongref.render(front.with_render(two_sided=True)), phongref.render(front))
+    seen = phongref.render(front)
+    assert len(_covered(seen)) > 100  # (not two blank frames)
+    np.testing.assert_array_equal(phongref.render(front.with_render(two_sided=True)), seen)
 
 
 def test09_two_sided_gouraud_interpolates_the_vertex_colours_for_minus_n():
@@ -213,6 +215,7 @@ def test11_energy_normalization_scales_the_specular_term(specular, k):
     c = P.mean(axis=0)
     expected = model(c, N_FACE, eye=EYE, lights=(POINT,), material=MAT, specular=specular, normalization="energy")[0]
     px = _covered(phongref.render(scene))
+    assert len(px) > 100
     np.testing.assert_allclose(px, np.broadcast_to(expected, px.shape), atol=2e-6)
     dull = replace(MAT, specular=(0.0, 0.0, 0.0))
     rest = model(c, N_FACE, eye=EYE, lights=(POINT,), material=dull)[0]
@@ -292,8 +295,10 @@ def test14_mitsuba_bsdf_and_truth_take_what_they_can_represent():
     fine = SceneObject(mesh={"generator": "icosphere", "subdivisions": 6}, normals="analytic", material=shiny)
     for render in ({"specular_normalization": "energy"}, {"viewer": "infinite"}):
         scene = make_scene(objects=(fine,), lights=(light,), **render)
-        m = compare(phongref.render(scene), phongref.render(scene, backend="truth"))
-        assert m["within_1lsb"] >= 0.99 and m["ssim"] >= 0.999, (render, m)
+        ours, truth = phongref.render(scene), phongref.render(scene, backend="truth")
+        m = compare(ours, truth, mask_test=ours.max(-1) > 0, mask_reference=truth.max(-1) > 0)
+        assert m["within_1lsb"] >= 0.99 and m["ssim"] >= 0.999 and m["iou"] >= 0.99, (render, m)
+        assert m["coverage"] > 0.1, (render, m)  # (not two blank frames)
 
 
 def test15_bad_values_of_the_new_options_name_the_field():

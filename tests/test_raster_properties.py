@@ -34,7 +34,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st, target
+from hypothesis.control import currently_in_test_context
 
 import phongref
 from phongref import Camera, Light, Material, SceneObject
@@ -102,7 +103,24 @@ def reference_coverage(xs, ys, W: int, H: int, *, eps: float = 0.0, rounding: fl
         unsure |= (np.abs(e) <= slack) & (e != 0 if eps == 0.0 else True)
     if sign == 0:
         inside[:] = False  # zero area: set up as nothing (the rasterizer drops it)
+    perimeter = sum(math.hypot(xs[(i + 1) % 3] - xs[i], ys[(i + 1) % 3] - ys[i]) for i in range(3))
+    if eps > 0 and abs(area) <= 4.0 * eps * perimeter:
+        # (near) zero area: a vertex moved by eps can give it a sliver's coverage, but only within
+        # a few eps of its edges — the edge functions' bound (e ≡ 0 for a repeated vertex) would
+        # mark the whole frame unsure and leave the triangles beside it unchecked
+        unsure = _near_segments(xs, ys, px, py, 4.0 * eps + 1e-6)
     return inside, unsure
+
+
+def _near_segments(xs, ys, px, py, d):
+    """[H, W] bool: samples within ``d`` pixels of any of the triangle's three edges (as segments)."""
+    near = np.zeros(px.shape, bool)
+    for i in range(3):
+        ax, ay, bx, by = xs[i], ys[i], xs[(i + 1) % 3], ys[(i + 1) % 3]
+        L2 = (bx - ax) ** 2 + (by - ay) ** 2
+        t = 0.0 if L2 == 0 else np.clip(((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / L2, 0.0, 1.0)
+        near |= np.hypot(px - (ax + t * (bx - ax)), py - (ay + t * (by - ay))) <= d
+    return near
 
 
 def _union(tris, W, H, **kw):
@@ -180,6 +198,10 @@ def check_image(img, cam: Camera, k: int, covered, unsure):
     bad = np.argwhere(sure & (got != want))
     assert len(bad) == 0, f"{len(bad)} pixels differ, first (row, col) {bad[:5].tolist()}: " \
                           f"got {got[tuple(bad[0])]}, want {want[tuple(bad[0])]}"
+    # steer generation toward frames with covered samples the check can decide (most awkward
+    # triangles cover nothing; a property that only ever sees blank frames checks little)
+    if currently_in_test_context():
+        target(float(np.count_nonzero(sure & (want > 0))), label="checked covered pixels")
     return int(sure.sum())
 
 
@@ -429,8 +451,7 @@ def test05_two_triangles_sharing_an_edge_cover_their_quad_once(data):
     covered exactly once, none twice, and each triangle covers what the reference says."""
     W, H = data.draw(exact_sizes)
     pts = data.draw(quad(W, H))
-    if not _strictly_convex(pts):
-        return
+    assume(_strictly_convex(pts))
     diagonal = data.draw(st.sampled_from([0, 1]))
     a, b, c, d = pts[diagonal:] + pts[:diagonal]
     tris = [(a, b, c), (a, c, d)]
@@ -455,6 +476,7 @@ def test06_whole_pixel_translation_translates_coverage(data):
     cam = ortho_camera(W + 16, H + 16)  # 8 pixels of margin on every side
     P = [(x + 8, (H + 16) - (y + 8), Z0) for x, y in tri]
     base = _counts(P, cam, precision)
+    assume(base.any())  # a blank frame translated is blank: nothing to compare
     moved = _counts([(x + dx, y - dy, z) for x, y, z in P], cam, precision)
     shifted = np.zeros_like(base)
     src = base[max(0, -dy):base.shape[0] - max(0, dy), max(0, -dx):base.shape[1] - max(0, dx)]
@@ -540,8 +562,7 @@ def test09_a_shared_edge_off_the_grid_is_watertight(data):
         b = (a[0] + m0 * (c[0] - a[0]) + s0 * n[0], a[1] + m0 * (c[1] - a[1]) + s0 * n[1])
         d = (a[0] + m1 * (c[0] - a[0]) - s1 * n[0], a[1] + m1 * (c[1] - a[1]) - s1 * n[1])
         pts = [a, b, c, d]
-    if not _strictly_convex(pts):
-        return
+    assume(_strictly_convex(pts))
     precision = data.draw(st.sampled_from(["single", "double"]))
     counts = _counts([(x, H - y, Z0) for t in ((a, b, c), (a, c, d)) for x, y in t], ortho_camera(W, H), precision)
     assert counts.max() <= 1

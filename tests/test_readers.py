@@ -4,6 +4,7 @@ closed-mesh checks against trimesh, caches, progress lines and the scan case's m
 
 from __future__ import annotations
 
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -227,15 +228,17 @@ def test07_winding_and_closed_checks_agree_with_trimesh(name):
 
 def test08_a_mesh_is_welded_and_checked_once_and_the_normals_reuse_its_weld(tmp_path, monkeypatch):
     import phongref.meshes.orientation as wmod
+    import phongref.normals as nmod
 
     calls = {"n": 0}
-    original = wmod.weld
+    original = nmod.weld
 
     def counting(V):
         calls["n"] += 1
         return original(V)
 
-    monkeypatch.setattr(wmod, "weld", counting)
+    for module in (wmod, nmod):  # the check's weld and the normals' own: one of them, once
+        monkeypatch.setattr(module, "weld", counting)
     files = write_scan(tmp_path / "s", 3000, ("ply",))
     scene = phongref.scene_from_dict({"camera": {"width": 32, "height": 32}, "lights": [{"position": [0, 3, 3]}],
                                       "objects": [{"mesh": str(files["ply"])}]})
@@ -270,7 +273,7 @@ def test10_slow_steps_are_announced_on_stderr_only_when_progress_is_on(monkeypat
     with progress.step("checks", "fast"):
         pass
     err = capsys.readouterr().err
-    assert "phongref: read big.ply (100 MB)…" in err and "… 0.1 s" in err and "fast" not in err
+    assert "phongref: read big.ply (100 MB)…" in err and re.search(r"… \d+\.\d s", err) and "fast" not in err
     assert progress.timings()[-2][0] == "read" and progress.timings()[-2][1] >= 0.1
     monkeypatch.setenv("PHONGREF_PROGRESS", "0")
     with progress.step("read", "quiet"):
@@ -286,11 +289,28 @@ def test11_scan_mesh_is_a_closed_torus_of_the_asked_size_in_both_formats(tmp_pat
     assert ply.face_polygon is None and obj.face_polygon is None
 
 
-@pytest.mark.slow
 def test12_scan_case_runs_both_sides_in_fresh_processes():
+    """The bench's scan case end to end at a small size (its child scripts are strings: an import
+    they name that moved is found here, not by the layer test)."""
     from phongref.bench import scan_first_image
 
     out = scan_first_image(2000, size=64, formats=("ply",))
     row = out["rows"][0]
     assert row["phongref"]["covered"] > 0.05 and abs(row["phongref"]["covered"] - row["anchor"]["covered"]) < 0.05
     assert row["time_ratio"] > 0 and row["memory_ratio"] > 0
+
+
+@pytest.mark.parametrize("length", ["nan", "inf", "2.5", "-1"])
+@pytest.mark.parametrize("where", ["first", "later"])
+def test13_an_ascii_ply_list_length_that_is_not_a_count(tmp_path, length, where):
+    """A face's list length that is no count (nan, inf, fractional, negative), first or after a
+    run of good faces: one SceneError naming the element, not a cast's ValueError."""
+    faces = ["3 0 1 2"] * 3
+    faces[0 if where == "first" else 2] = f"{length} 0 1 2"
+    text = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 3\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+            + "\n".join(faces) + "\n")
+    (tmp_path / "m.ply").write_text(text)
+    with pytest.raises(SceneError, match="element 'face'") as err:
+        load_mesh_file(tmp_path / "m.ply")
+    assert "ValueError" not in str(err.value) and "OverflowError" not in str(err.value)

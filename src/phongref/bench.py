@@ -467,7 +467,7 @@ import json, resource, sys, time
 t0 = time.perf_counter()
 import phongref
 from phongref.progress import timings
-from phongref.scene import scene_from_dict
+from phongref import scene_from_dict
 t1 = time.perf_counter()
 path, size, view = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
 scene = scene_from_dict({"camera": {"width": size, "height": size, **view},
@@ -515,10 +515,11 @@ print(json.dumps({"import_s": t1 - t0, "load_s": t2 - t1, "frame_s": t3 - t2, "t
 
 def _child(code: str, *args) -> dict:
     import json
+    import os
     import subprocess
     import sys
 
-    env = {**__import__("os").environ, "PHONGREF_PROGRESS": "0"}
+    env = {**os.environ, "PHONGREF_PROGRESS": "0"}
     run = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, env=env)
     if run.returncode != 0:
         raise RuntimeError(f"the timed process failed ({run.returncode}): {run.stderr.strip()[-2000:]}")

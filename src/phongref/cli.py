@@ -517,7 +517,7 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
 
     from dataclasses import replace
 
-    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
+    from .comparison import UNREPRODUCIBLE, compare_image, encoding_flag, thresholds_with
     from .metrics import percent
 
     t0 = time.perf_counter()
@@ -527,8 +527,7 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
                       diagnose=bool(diagnose), encoding=encoding)
     if diagnose is None and not c.passed:
         c = c.with_diagnosis(scene)
-    under = tuple(f"--set {s}" for s in sets) + ((f'--encoding "{encoding}"' if " " in encoding else
-                                                   f"--encoding {encoding}",) if encoding != "auto" else ())
+    under = tuple(f"--set {s}" for s in sets) + (encoding_flag(encoding) if encoding != "auto" else ())
     c = replace(c, conventions=under)
     m = c.metrics
     click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "

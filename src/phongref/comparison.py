@@ -34,15 +34,16 @@ from typing import Callable
 
 import numpy as np
 
+from .backends import BACKENDS
 from .errors import SceneError, SceneWarning
 from .imageio import LoadedImage, encode, from_array, quantize, read_image
 from .metrics import LSB, METRICS, RECORDED, compare, interior, share
-from .backends import BACKENDS
 from .scene import Scene
 from .verdict import judge, verdict_line
 
 __all__ = ["compare_image", "diagnose_image", "measure", "Comparison", "Diagnosis", "DEFAULT_THRESHOLDS", "DIAGNOSES",
-           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "UNREPRODUCIBLE", "PAIR_POOL", "TRIPLE_POOL"]
+           "REFERENCES", "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "UNREPRODUCIBLE",
+           "PAIR_POOL", "TRIPLE_POOL", "encoding_flag"]
 
 #: Thresholds for a renderer that is not phongref: structure, coverage, and 99 % of the interior
 #: pixels within one code of the candidate's own encoding (other fill rules legitimately differ
@@ -349,7 +350,8 @@ def _render_changes(**changes) -> dict:
     return {"scene": lambda s: s.with_render(**changes), "reproduce": _sets("render.", **changes)}
 
 
-def _encoding_flag(encoding: str) -> tuple[str, ...]:
+def encoding_flag(encoding: str) -> tuple[str, ...]:
+    """The ``phongref compare`` flag that reads a file with ``encoding`` (quoted when it has a space)."""
     return (f'--encoding "{encoding}"' if " " in encoding else f"--encoding {encoding}",)
 
 
@@ -402,10 +404,10 @@ def _fixes(scene: Scene, candidate: LoadedImage) -> list[_Fix]:
     for other in ("linear", "srgb"):  # the other of the two, or either for a file read with another curve
         if candidate.encoding != other:
             add("srgb_vs_linear", {"encoding"}, f"decoded as {other}", candidate=lambda c, o=other: c.decoded_as(o),
-                reproduce=_encoding_flag(other))
+                reproduce=encoding_flag(other))
     if candidate.encoding != "gamma 2.2":
         add("gamma_2_2", {"encoding"}, "decoded as gamma 2.2", candidate=lambda c: c.decoded_as("gamma 2.2"),
-            reproduce=_encoding_flag("gamma 2.2"))
+            reproduce=encoding_flag("gamma 2.2"))
     add("flipped_vertically", {"rows"}, candidate=lambda c: c.transformed(lambda a: a[::-1]))
     add("bgr_order", {"channels"}, candidate=lambda c: c.transformed(lambda a: a[..., ::-1]))
     # ---- the model ----

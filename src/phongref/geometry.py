@@ -262,10 +262,6 @@ def _assemble(scene: Scene, needs: Needs) -> Geometry:
         if np.linalg.det(M[:3, :3]) < 0:
             F = F[:, [0, 2, 1]]  # a mirroring transform flips the winding: keep CCW outward
         if N is not None:
-            # (a file's normals are directions of any finite length: at most 1 in each component
-            # first, so that neither the transform nor the norm overflows — 1e308 once did)
-            big = np.abs(N).max(axis=1, keepdims=True)
-            N = np.divide(N, big, out=np.zeros_like(N), where=big > 0)
             Nw = N if identity else N @ np.linalg.inv(M[:3, :3])
             norm = np.sqrt(np.add.reduce(Nw * Nw, axis=1))[:, None]
             Ns.append(np.divide(Nw, norm, out=np.zeros_like(Nw), where=norm > 0))

@@ -19,7 +19,7 @@ import time
 from collections import deque
 from contextlib import contextmanager
 
-__all__ = ["step", "timings", "clear_timings", "enabled", "SLOW_S", "KEEP"]
+__all__ = ["step", "timings", "enabled", "SLOW_S", "KEEP"]
 
 #: A step running longer than this (seconds) is announced.
 SLOW_S = 2.0
@@ -43,10 +43,6 @@ def enabled() -> bool:
 def timings() -> list[tuple[str, float]]:
     """The recorded steps: (name, seconds), oldest first."""
     return list(_TIMINGS)
-
-
-def clear_timings() -> None:
-    _TIMINGS.clear()
 
 
 @contextmanager

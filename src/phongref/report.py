@@ -377,7 +377,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
 
     ``title``: what the page is (default: a phongref validation run); a comparison of another
     renderer's image says so. A case with a diagnosis shows the verdict it implies
-    (:func:`phongref.comparison.verdict`) beside its status.
+    (:func:`phongref.verdict.verdict_line`) beside its status.
 
     Per-pixel inspections (``CaseResult.images["inspect"]``, kept by ``run_case`` for failing and
     demonstration cases) are embedded while the folder stays within ``budget`` bytes.

@@ -45,11 +45,19 @@ if TYPE_CHECKING:
     from .scene import Scene
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
-           "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR"]
+           "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR",
+           "specular_energy"]
 
 #: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
 #: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
 ENERGY_DIVISOR = {"phong": 2.0, "blinn": 8.0}
+
+
+def specular_energy(shininess, specular: str):
+    """The energy normalization (α + k)/(k·π) of the specular lobe, k = :data:`ENERGY_DIVISOR`
+    of ``specular`` (``"phong"`` or ``"blinn"``); ``shininess`` a number or a per-lane Float."""
+    k = ENERGY_DIVISOR[specular]
+    return (shininess + k) * (1.0 / (k * math.pi))
 
 
 def vec3(T: Types, v):
@@ -184,8 +192,7 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
             terms["view"] = v
     energy = None  # the specular term's energy normalization (α + k)/(k·π): a float, or per lane
     if scene.render.specular_normalization == "energy":
-        k = ENERGY_DIVISOR[ctx.specular]
-        energy = (mat.shininess + k) * (1.0 / (k * math.pi))
+        energy = specular_energy(mat.shininess, ctx.specular)
     for i, (light, (want_d, want_s)) in enumerate(zip(scene.lights, needs.lights)):
         if not (want_d or want_s):
             continue

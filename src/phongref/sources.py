@@ -25,7 +25,14 @@ _CACHE: dict = {}  # mesh key -> the validated Mesh
 _MTLLIBS: dict = {}  # (OBJ path, mtime) -> the material library files it names
 
 
-def _library_stamps(path: Path, stamp: int) -> tuple:
+def _stamp(path: Path) -> tuple:
+    """What says a file changed: its modification time and its size (one stat; the size catches
+    an edit within a coarse clock's tick)."""
+    st = path.stat()
+    return st.st_mtime_ns, st.st_size
+
+
+def _library_stamps(path: Path, stamp: tuple) -> tuple:
     """An OBJ's ``mtllib`` files with their modification times (None: missing): its materials
     depend on them too. The names are read once per version of the OBJ; the stats are per call."""
     if path.suffix.lower() != ".obj":
@@ -35,6 +42,7 @@ def _library_stamps(path: Path, stamp: int) -> tuple:
         libs = []
         with open(path, "rb") as f:
             for line in f:
+                line = line.lstrip()  # (indented, as the OBJ reader accepts it)
                 if line.startswith(b"mtllib"):
                     lib = line.decode("utf-8", errors="replace").split(None, 1)[1:]
                     names = [lib[0].strip()] + (lib[0].split() if lib and " " in lib[0].strip() else []) if lib else []
@@ -45,7 +53,7 @@ def _library_stamps(path: Path, stamp: int) -> tuple:
     out = []
     for lib in _MTLLIBS[key]:
         try:
-            out.append((str(lib), lib.stat().st_mtime_ns))
+            out.append((str(lib), _stamp(lib)))
         except (OSError, ValueError):  # missing, or not a path at all (a NUL byte in the name)
             out.append((str(lib), None))
     return tuple(out)
@@ -62,7 +70,7 @@ def mesh_key(obj, base_dir: Path, where: str = "object") -> tuple:
     path = Path(obj.mesh)
     path = path if path.is_absolute() else Path(base_dir) / path
     try:
-        stamp = path.stat().st_mtime_ns
+        stamp = _stamp(path)
     except (OSError, ValueError):  # (ValueError: not a path this system can name)
         raise SceneError(f"{where}.mesh", str(path), "mesh file not found") from None
     return ("file", str(path), stamp, _library_stamps(path, stamp))
@@ -78,6 +86,9 @@ def object_mesh(obj, base_dir: Path, where: str) -> Mesh:
     else:
         make = lambda: load_mesh_file(Path(key[1]), f"{where}.mesh")  # noqa: E731
     if key not in _CACHE:
+        if key[0] == "file":  # an edited file: its older versions are dropped, not kept beside it
+            for old in [k for k in _CACHE if k[0] == "file" and k[1] == key[1]]:
+                del _CACHE[old]
         if len(_CACHE) > 64:
             _CACHE.clear()
         _CACHE[key] = make()

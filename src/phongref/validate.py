@@ -95,7 +95,7 @@ class CaseResult:
     label: str | None = None
     #: Diagnosis entries (:meth:`phongref.comparison.Diagnosis.as_json`) of a candidate image.
     diagnosis: list = field(default_factory=list)
-    #: A candidate image's verdict line (:func:`phongref.comparison.verdict`), None for phongref's own cases.
+    #: A candidate image's verdict line (:func:`phongref.verdict.verdict_line`), None for phongref's own cases.
     verdict: str | None = None
 
     def as_json(self) -> dict:

@@ -65,6 +65,9 @@ def _finite_rows(where: str, array: np.ndarray, what: str) -> None:
 def validate_mesh(mesh: Mesh, where: str = "mesh") -> Mesh:
     """Check a mesh and return a copy with contiguous float64/int64 arrays.
 
+    File normals of extreme length (beyond 1e±100 in their largest component) are rescaled
+    to a largest component of 1: the same directions, whose norm can be taken.
+
     Raises
     ------
     SceneError
@@ -107,6 +110,12 @@ def validate_mesh(mesh: Mesh, where: str = "mesh") -> Mesh:
         if N.shape != V.shape:
             raise SceneError(f"{where}.{what}", f"shape {N.shape}", f"expected one normal per vertex, {V.shape}")
         _finite_rows(where, N, what)
+        if what == "normals":  # a file's directions may have any finite length: keep each one's
+            big = np.abs(N).max(axis=1)  # length where its norm neither overflows nor underflows (1e308 did)
+            odd = (big > 1e100) | ((big > 0) & (big < 1e-100))
+            if odd.any():
+                N = N.copy()  # (never the caller's array)
+                N[odd] /= big[odd, None]
         normals[what] = N
     per_face = {}
     for what, count in (("face_polygon", None), ("face_material", len(mesh.materials))):

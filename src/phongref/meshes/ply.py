@@ -165,7 +165,7 @@ class _Ascii:
         if pos >= self.end:
             return None
         k = self.tokens[pos]
-        return int(k) if k == int(k) else -1
+        return int(k) if np.isfinite(k) and k == np.floor(k) else -1  # −1: not a length (nan, inf, 2.5)
 
     def at(self, offsets: np.ndarray, t: str) -> np.ndarray:
         return self.tokens[offsets]
@@ -194,7 +194,7 @@ class _Ascii:
             if o + pre >= end:
                 break
             k = tokens[o + pre]
-            if k < 0 or k != int(k):
+            if not np.isfinite(k) or k < 0 or k != np.floor(k):
                 break
             k = int(k)
             starts.append(o)
@@ -272,7 +272,7 @@ def _element(src, pos: int, element, where: str, path: Path):
     li = lists[0]
     ct, lt = props[li][1], props[li][2]
     pre = sum(sizes[:li])
-    base = sum(sizes) + 0  # the scalars and the count
+    base = sum(sizes)  # the scalars and the count
     step = src.size(lt)
     pieces, done, window = [], 0, _RUN
     while done < count:

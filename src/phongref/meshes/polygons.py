@@ -1,14 +1,11 @@
 """Polygons to triangles, shared by the file readers: :func:`triangulate` (a fan from each
-polygon's first corner, each triangle remembering its polygon) and :func:`float_rows` (a
-block of numbers as ``(n, 3)`` float64 rows, or one :class:`~phongref.SceneError`)."""
+polygon's first corner, each triangle remembering its polygon)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SceneError
-
-__all__ = ["triangulate", "float_rows"]
+__all__ = ["triangulate"]
 
 
 def triangulate(corners: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -54,12 +51,3 @@ def triangulate(corners: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np
     faces = np.stack([corners[s], corners[s + i], corners[s + i + 1]], axis=1) if len(polygon) else \
         np.zeros((0, 3), dtype=np.int64)
     return faces, polygon
-
-
-
-def float_rows(values, where: str, what: str) -> np.ndarray:
-    try:
-        return np.array(values, dtype=np.float64).reshape(-1, 3)
-    except ValueError:
-        raise SceneError(where, what, "holds a vertex that is not three numbers") from None
-

@@ -44,7 +44,7 @@ from ..errors import SceneError
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Scene
-from ..shade import ENERGY_DIVISOR
+from ..shade import specular_energy
 from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
 
 __all__ = ["MitsubaBsdfRenderer", "check_supported"]
@@ -223,8 +223,7 @@ class MitsubaBsdfRenderer(Renderer):
             _register(mi)
             rs = np.asarray(m.specular) * _specular_ratio(scene)
             if r.specular_normalization == "energy":  # the lobe's (α + k)/(k·π)
-                k = ENERGY_DIVISOR[r.specular]
-                rs = rs * (m.shininess + k) / (k * np.pi)
+                rs = rs * specular_energy(m.shininess, r.specular)
             bsdf = {"type": "phongref_phong", "rd": mi.ScalarColor3f(*map(float, m.diffuse)),
                     "rs": mi.ScalarColor3f(*map(float, rs)),
                     "alpha": float(m.shininess), "blinn": r.specular == "blinn", "guard": r.highlight_guard}
