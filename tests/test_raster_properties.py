@@ -34,8 +34,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st, target
-from hypothesis.control import currently_in_test_context
+from hypothesis import HealthCheck, assume, given, settings, strategies as st, target, currently_in_test_context
 
 import phongref
 from phongref import Camera, Light, Material, SceneObject
@@ -337,7 +336,7 @@ def test02_coverage_off_the_grid(data):
 def perspective_case(draw):
     """Triangles in front of a perspective camera at the origin looking down −z: awkward ones in
     window space lifted to a random depth each, and edge-on planes (through the eye)."""
-    W, H = draw(sizes, label="size")
+    W, H = draw(sizes)
     fov = draw(st.sampled_from([20.0, 60.0, 120.0]))
     cam = persp_camera(W, H, fov)
     t = 1.0 / math.tan(math.radians(fov) / 2)
@@ -357,7 +356,7 @@ def perspective_case(draw):
             e = np.array([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), 0.0])
             tri = [tuple(draw(st.floats(0.5, 30.0)) * d + draw(st.floats(-5, 5)) * e) for _ in range(3)]
         tris.append(tri)
-    return cam, tris, draw(render_options, label="render"), draw(chunks, label="chunk")
+    return cam, tris, draw(render_options), draw(chunks)
 
 
 @examples()
