@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 
 import drjit as dr
 import numpy as np
@@ -12,6 +14,28 @@ from phongref import Camera, Light, RenderSettings, Scene, SceneObject
 from phongref.meshes import Mesh
 
 SLOW = os.environ.get("PHONGREF_SLOW") == "1"
+
+# The reference cache (phongref.cache): never the user's own, and off unless a test turns it on
+# (the ``reference_cache`` fixture): a test that changes phongref's behaviour in-process (a
+# monkeypatched renderer) would otherwise read an image its change cannot reach. Subprocesses
+# inherit both.
+_CACHE_ROOT = tempfile.mkdtemp(prefix="phongref-test-cache-")
+os.environ["PHONGREF_CACHE_DIR"] = _CACHE_ROOT
+os.environ["PHONGREF_NO_CACHE"] = "1"
+os.environ.pop("PHONGREF_CACHE_SIZE", None)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    shutil.rmtree(_CACHE_ROOT, ignore_errors=True)
+
+
+@pytest.fixture
+def reference_cache(tmp_path, monkeypatch):
+    """The reference cache on, in a fresh folder of its own (returned)."""
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("PHONGREF_CACHE_DIR", str(folder))
+    monkeypatch.delenv("PHONGREF_NO_CACHE", raising=False)
+    return folder
 
 
 def pytest_collection_modifyitems(config, items):

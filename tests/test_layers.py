@@ -35,8 +35,8 @@ LAYERS = (
     ("phongref.sources", "phongref.checks", "phongref.loader"),
     # the engine: Dr.Jit types, assembly, the reflection model
     ("phongref.backend", "phongref.geometry", "phongref.shade"),
-    # renderers: the registry, the rasterizer, the references, a pixel's terms
-    ("phongref.backends", "phongref.raster", "phongref.references", "phongref.inspection"),
+    # renderers: the registry, the rasterizer, the references, a pixel's terms, the reference cache
+    ("phongref.backends", "phongref.raster", "phongref.references", "phongref.inspection", "phongref.cache"),
     # verdicts and the report's pages
     ("phongref.verdict", "phongref.studies", "phongref.report"),
     # validation and comparison

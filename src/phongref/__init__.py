@@ -12,16 +12,19 @@ Dr.Jit rasterizer and checked against independent references.
 The package is the top of its layers (docs/architecture.md): each public name below is
 imported from its module when first used, so ``import phongref.scene`` (which runs this
 file first) loads the nouns, not the renderers. ``phongref.trade`` is the function (its
-module's other names: ``from phongref.trade import ...``), so its module loads with the package.
+module's other names: ``from phongref.trade import ...``), imported on first use like the rest:
+the package's module type keeps the import system from replacing it with the submodule of the
+same name when that loads.
 """
 
 from __future__ import annotations
 
+import sys
+import types
 from importlib import import_module
 from importlib.util import find_spec
 from typing import TYPE_CHECKING
 
-from .trade import trade  # eager: the submodule of the same name would otherwise shadow the function
 from .version import __version__
 
 #: module -> the public names the package takes from it (imported on first use).
@@ -34,10 +37,11 @@ _EXPORTS = {
     "errors": ("SceneError", "SceneWarning", "PlatformError", "BackendError"),
     "comparison": ("compare_image", "Comparison"),
     "imageio": ("load_image",),
+    "trade": ("trade",),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
-__all__ = [*_WHERE, "trade", "__version__"]
+__all__ = [*_WHERE, "__version__"]
 
 if TYPE_CHECKING:  # what static tools see; at run time __getattr__ imports each on first use
     from .backends import BACKENDS, Backend, Renderer, prepare, register, render, render_with_info
@@ -48,6 +52,21 @@ if TYPE_CHECKING:  # what static tools see; at run time __getattr__ imports each
     from .loader import load_scene, scene_from_dict
     from .meshes import Mesh
     from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+    from .trade import trade
+
+
+class _Package(types.ModuleType):
+    """The package's module type: a submodule named like a public function (``trade``) does not
+    replace the function as the package's attribute when the import system loads it (the
+    submodule stays reachable as ``sys.modules["phongref.trade"]`` and by ``from phongref.trade import``)."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if isinstance(value, types.ModuleType) and _WHERE.get(name) == name:
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name: str):

@@ -93,10 +93,11 @@ def _set_option(f):
 def _load(scene_file: Path, sets):
     """The scene file with its ``--set`` values applied."""
     from .loader import load_scene
-    from .validate import parse_value, scene_with_overrides
 
     if not sets:
         return load_scene(scene_file)
+    from .validate import parse_value, scene_with_overrides
+
     overrides = {}
     for item in sets:
         path, eq, value = item.partition("=")
@@ -104,6 +105,13 @@ def _load(scene_file: Path, sets):
             raise SceneError("--set", item, "expected PATH=VALUE, e.g. render.renormalize=false")
         overrides[path.strip()] = parse_value(value.strip())
     return scene_with_overrides(scene_file, overrides, what="--set")
+
+
+def _no_cache_option(f):
+    """``--no-cache``: render every reference (and read no stored result) for this command."""
+    return click.option("--no-cache", is_flag=True,
+                        help="Render every image again: neither read nor write the reference cache "
+                             "(phongref cache info: where it is).")(f)
 
 
 def _shading_list(text: str) -> tuple:
@@ -232,11 +240,19 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
               help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
                    "agreement case's references instead of phongref's own render (see export-suite; "
                    "runs in this process, without --jobs and the stress study).")
-def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates):
+@_no_cache_option
+def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates, no_cache):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
     Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
     """
+    from .cache import disabled
+
+    with disabled(no_cache):
+        _validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates)
+
+
+def _validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates):
     import time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -270,9 +286,17 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
     if with_stress:
         from .stress import run_stress
 
+        from .cache import entry_key, load_entry, store_entry
+
         t_stress = time.perf_counter()
-        stress_data = run_stress(quick=True)
-        click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
+        key = entry_key("stress", {"quick": True})
+        stress_data = load_entry("stress", key)
+        if stress_data is None:
+            stress_data = run_stress(quick=True)
+            store_entry("stress", key, stress_data)
+            click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
+        else:
+            click.echo("stress study: from the cache (phongref and its libraries unchanged)")
     seconds = time.perf_counter() - t0
     # the normal-vector study belongs to a run of phongref's whole suite, not to a filtered run or
     # to another renderer's images
@@ -294,6 +318,12 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
                    "(single and double precision)")
         if stress_data["nan_total"]:
             failed.append("stress")
+    if candidates is None:
+        reused = sum("result" in r.from_cache for r in results)
+        refs = sum("reference" in r.from_cache for r in results)
+        tests = sum("test" in r.from_cache for r in results)
+        click.echo(f"cache: {reused} of {len(results)} cases unchanged (reused); references from the cache "
+                   f"{refs} of {len(results)}, images under test {tests} of {len(results)}")
     n_failed = sum(not r.passed for r in results)
     click.echo(f"{len(results) - n_failed} passed, {n_failed} failed in {seconds:.1f} s — report: {index}")
     sys.exit(1 if failed else 0)
@@ -506,33 +536,48 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
 @_set_option
-def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
+@_no_cache_option
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, no_cache):
     """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
 
     Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input. A failing IMAGE
     is diagnosed unless --no-diagnose; the last line is the verdict.
     """
+    from .cache import disabled
+
+    with disabled(no_cache):
+        _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets)
+
+
+def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
     import json
     import time
 
     from dataclasses import replace
 
+    from .cache import tally
     from .comparison import UNREPRODUCIBLE, compare_image, encoding_flag, thresholds_with
-    from .metrics import percent
+    from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
     scene = _load(scene_file, sets)
     encoding = encoding.strip().lower()
-    c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
-                      diagnose=bool(diagnose), encoding=encoding)
-    if diagnose is None and not c.passed:
-        c = c.with_diagnosis(scene)
+    bounds = thresholds_with(thresholds)
+    before = tally()["hit"]
+    # FLIP only where it is judged, recorded or reported (it costs as much as the rest)
+    with without_flip(not (json_file or out_dir or "flip" in bounds)):
+        c = compare_image(scene, image, reference=reference, thresholds=bounds, diagnose=bool(diagnose),
+                          encoding=encoding)
+        if diagnose is None and not c.passed:
+            c = c.with_diagnosis(scene)
+    cached = tally()["hit"] > before  # the reference came from the cache
     under = tuple(f"--set {s}" for s in sets) + (encoding_flag(encoding) if encoding != "auto" else ())
     c = replace(c, conventions=under)
     m = c.metrics
-    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
+    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}"
+               f"{' (from the cache)' if cached else ''}: "
                + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb",
-                                                       "within_1lsb_interior", "iou")))
+                                                       "within_1lsb_interior", "iou") if m.get(k) is not None))
     for d in c.diagnosis:
         click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
                    f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
@@ -547,11 +592,13 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
                                       else "no known mistake explains a difference"))
     if json_file:
         json_file.parent.mkdir(parents=True, exist_ok=True)
-        json_file.write_text(json.dumps(c.as_json(), indent=1))
+        json_file.write_text(json.dumps({**c.as_json(), "reference_from_cache": cached}, indent=1))
     if out_dir is not None:
         from .report import write_report
 
-        index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
+        record = c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)
+        record.from_cache = ["reference"] if cached else []
+        index = write_report([record],
                              out_dir, seconds=time.perf_counter() - t0, normal_rows=[],
                              title=f"phongref comparison of {c.image} — {'PASS' if c.passed else 'FAIL'}")
         click.echo(f"report: {index}")
@@ -571,3 +618,26 @@ def export_suite(out_dir, suites, only):
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
     click.echo(f"wrote {index}")
+
+
+@main.group()
+def cache():
+    """The reference cache: rendered references and measured cases, reused while nothing they depend on changes."""
+
+
+@cache.command("info")
+def cache_info():
+    """Where the cache is, what it holds, and its size bound ($PHONGREF_CACHE_SIZE)."""
+    from .cache import info
+
+    i = info()
+    entries = ", ".join(f"{n} {kind}" for kind, n in i["entries"].items()) or "nothing"
+    click.echo(f"{i['directory']}: {entries}; {i['bytes'] / 2**20:.1f} MiB of {i['bound'] / 2**20:.0f} MiB")
+
+
+@cache.command("clear")
+def cache_clear():
+    """Delete every entry of the cache."""
+    from .cache import clear, directory
+
+    click.echo(f"removed {clear()} files from {directory()}")

@@ -633,7 +633,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     SceneError
         A bad scene, image, reference or threshold; an image whose size is not the scene's.
     """
-    from .backends import render
+    from .cache import render
     from .loader import load_scene
     name = None
     if not isinstance(scene, Scene):

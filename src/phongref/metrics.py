@@ -7,9 +7,13 @@ Images are [H, W, 3] float arrays in linear colour, compared as they are
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+
 import numpy as np
 
-__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED"]
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED",
+           "without_flip"]
 
 #: The metrics of a comparison (and of each diagnosis entry), in JSON order.
 METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou")
@@ -18,6 +22,22 @@ RECORDED = METRICS + ("coverage", "coverage_test")
 
 #: One step of an 8-bit framebuffer.
 LSB = 1.0 / 255.0
+
+#: Whether :func:`compare` measures FLIP (:func:`without_flip` says it is not needed).
+_FLIP = contextvars.ContextVar("phongref_measure_flip", default=True)
+
+
+@contextlib.contextmanager
+def without_flip(skip: bool = True):
+    """Within the block (when ``skip``), :func:`compare` leaves FLIP out (``flip`` and ``flip_map``
+    are None): for a caller that neither judges, prints nor records it. FLIP's evaluation costs as
+    much as a whole start of Dr.Jit at 256², so ``phongref compare`` measures it only when asked for
+    (a ``flip`` threshold, ``--json``, ``--out``)."""
+    token = _FLIP.set(not skip)
+    try:
+        yield
+    finally:
+        _FLIP.reset(token)
 
 
 def _prep(a: np.ndarray, b: np.ndarray):
@@ -28,22 +48,59 @@ def _prep(a: np.ndarray, b: np.ndarray):
     return a, b
 
 
+#: SSIM's parameters (Wang et al. 2004, as scikit-image's ``structural_similarity`` takes them with
+#: ``gaussian_weights=True, sigma=1.5, use_sample_covariance=False, data_range=1``): the Gaussian
+#: window's σ, its truncation (σ multiples: a radius of 5, an 11×11 window) and the constants K1, K2.
+SSIM_SIGMA, SSIM_TRUNCATE, SSIM_K1, SSIM_K2 = 1.5, 3.5, 0.01, 0.03
+SSIM_RADIUS = int(SSIM_TRUNCATE * SSIM_SIGMA + 0.5)
+
+
+def _gaussian_window(a: np.ndarray) -> np.ndarray:
+    """``a`` [H, W, C] filtered over its two image axes by the normalized 1-D Gaussian of
+    :data:`SSIM_SIGMA` (radius :data:`SSIM_RADIUS`), separably, with the border reflected about
+    the edge (``d c b a | a b c d | d c b a``): scipy.ndimage's ``gaussian_filter(mode="reflect")``."""
+    r = SSIM_RADIUS
+    x = np.arange(-r, r + 1, dtype=np.float64)
+    w = np.exp(-0.5 / (SSIM_SIGMA * SSIM_SIGMA) * x ** 2)
+    w /= w.sum()
+    h, wd = a.shape[:2]
+    p = np.pad(a, ((r, r), (0, 0), (0, 0)), mode="symmetric")
+    rows = w[0] * p[0:h]
+    for k in range(1, 2 * r + 1):
+        rows += w[k] * p[k:k + h]
+    p = np.pad(rows, ((0, 0), (r, r), (0, 0)), mode="symmetric")
+    out = w[0] * p[:, 0:wd]
+    for k in range(1, 2 * r + 1):
+        out += w[k] * p[:, k:k + wd]
+    return out
+
+
 def ssim(a: np.ndarray, b: np.ndarray, *, full: bool = False):
     """Mean SSIM (Wang et al. 2004: Gaussian weights σ = 1.5, data_range = 1), and the map if ``full``.
+
+    Computed here with numpy (separable Gaussian windows, the border reflected), so a comparison
+    imports no SciPy; it equals scikit-image's ``structural_similarity(a, b, data_range=1.0,
+    channel_axis=2, gaussian_weights=True, sigma=1.5, use_sample_covariance=False)`` (to 1e-6,
+    tests/test_metrics.py), including the mean over the map without its 5-pixel border.
+    Images narrower than the 11×11 window fall back to 1 − MAE.
 
     Returns
     -------
     float, or (float, ndarray [H, W]) with ``full=True`` (the map averaged over channels).
     """
-    from skimage.metrics import structural_similarity
-
     a, b = _prep(a, b)
-    if min(a.shape[:2]) < 7:
+    r = SSIM_RADIUS
+    if min(a.shape[:2]) < 2 * r + 1:
         value = float(1.0 - np.abs(a - b).mean())  # too small for the 11×11 window: fall back to 1 − MAE
         return (value, 1.0 - np.abs(a - b).mean(-1)) if full else value
-    mean, smap = structural_similarity(a, b, data_range=1.0, channel_axis=2, gaussian_weights=True, sigma=1.5,
-                                       use_sample_covariance=False, full=True)
-    return (float(mean), smap.mean(axis=-1)) if full else float(mean)
+    ux, uy = _gaussian_window(a), _gaussian_window(b)
+    vx = _gaussian_window(a * a) - ux * ux
+    vy = _gaussian_window(b * b) - uy * uy
+    vxy = _gaussian_window(a * b) - ux * uy
+    c1, c2 = SSIM_K1 ** 2, SSIM_K2 ** 2
+    smap = ((2 * ux * uy + c1) * (2 * vxy + c2)) / ((ux ** 2 + uy ** 2 + c1) * (vx + vy + c2))
+    mean = float(smap[r:-r, r:-r].mean(dtype=np.float64))
+    return (mean, smap.mean(axis=-1)) if full else mean
 
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
@@ -129,7 +186,7 @@ def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_ref
     Returns
     -------
     dict
-        ``ssim``, ``psnr``, ``flip``, ``max_abs``, ``mean_abs``, ``within_1lsb`` (fraction of
+        ``ssim``, ``psnr``, ``flip`` (None under :func:`without_flip`), ``max_abs``, ``mean_abs``, ``within_1lsb`` (fraction of
         pixels whose every channel is within 1/255), and, when masks are given, ``iou``,
         ``coverage`` (covered fraction of the reference) and ``within_1lsb_interior`` (the
         same fraction over the :func:`interior` pixels; 0 where none is covered in both).
@@ -137,7 +194,7 @@ def compare(test: np.ndarray, reference: np.ndarray, *, mask_test=None, mask_ref
     a, b = _prep(test, reference)
     err = np.abs(a - b).max(axis=-1)
     s, smap = ssim(a, b, full=True)
-    f, fmap = flip(b, a, full=True)
+    f, fmap = flip(b, a, full=True) if _FLIP.get() else (None, None)
     out = {
         "ssim": s, "psnr": psnr(a, b), "flip": f,
         "max_abs": float(err.max()), "mean_abs": float(np.abs(a - b).mean()),

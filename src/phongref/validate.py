@@ -97,6 +97,9 @@ class CaseResult:
     diagnosis: list = field(default_factory=list)
     #: A candidate image's verdict line (:func:`phongref.verdict.verdict_line`), None for phongref's own cases.
     verdict: str | None = None
+    #: What came from the reference cache (:mod:`phongref.cache`): ``"reference"``, ``"test"`` (the
+    #: images), ``"result"`` (the whole measured case: nothing it depends on changed).
+    from_cache: list = field(default_factory=list)
 
     def as_json(self) -> dict:
         """Every field but the images, with infinities spelled for JSON."""
@@ -318,34 +321,65 @@ def case_scene(case: Case, *, reference: bool = False):
 
 # ---- running and judging ---------------------------------------------------------------
 
-def _render_pair(case: Case, raster_overrides: dict):
-    """(test image, reference image, test scene, reference scene)."""
-    from .backends import render
+def _case_scenes(case: Case):
+    """(test scene, reference scene)."""
     from .references.opengl import seed_equivalent
 
     scene = _scene(case, {})
     ref_scene = _scene(case, case.reference_overrides) if case.reference_overrides else scene
     test_scene = seed_equivalent(scene) if case.reference == "pyrender-seed" else scene
-    test = render(test_scene, **raster_overrides)
-    reference = render(ref_scene, backend=case.reference)
-    return test, reference, test_scene, ref_scene
+    return test_scene, ref_scene
+
+
+def _result_key(case: Case, test_scene, ref_scene, keep_images: bool) -> str:
+    """The key of a case's measured result: the case, both images' keys, and phongref's whole code."""
+    from dataclasses import asdict
+
+    from .cache import entry_key, image_key
+
+    return entry_key("case", {"case": {k: v for k, v in asdict(case).items() if k != "scene_file"},
+                              "test": image_key(test_scene, "raster"), "reference": image_key(ref_scene, case.reference),
+                              "keep_images": keep_images})
+
+
+def _from_cache(stored: dict, result: CaseResult) -> CaseResult:
+    for f in fields(CaseResult):
+        if f.name in stored:
+            setattr(result, f.name, tuple(stored[f.name]) if f.name == "figures" else stored[f.name])
+    return result
 
 
 def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: bool = False) -> CaseResult:
-    """Render, measure and judge one case. Reference failures become the case's ``error``."""
+    """Render, measure and judge one case. Reference failures become the case's ``error``.
+
+    Through the reference cache (:mod:`phongref.cache`): a case whose images and phongref's code
+    are unchanged is its stored result (``from_cache`` holds ``"result"``); otherwise each image
+    that is unchanged comes from the cache (``"reference"``, ``"test"``) and the case is measured again.
+    """
+    from .cache import coverage_mask, load_entry, lookup, store_entry
     from .geometry import object_mesh
-    from .references import coverage_mask
 
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
                         shading=case.shading, reference=case.reference, threshold=case.threshold,
                         reason=case.reason, variant=case.variant, kind=case.kind, figures=case.figures)
     t0 = time.perf_counter()
     try:
-        test, ref, test_scene, ref_scene = _render_pair(case, raster_overrides or {})
+        test_scene, ref_scene = _case_scenes(case)
+        drawn = test_scene.with_render(**(raster_overrides or {}))  # the image under test
+        key = _result_key(case, drawn, ref_scene, keep_images)
+        stored = load_entry("case", key)
+        if stored is not None:
+            result = _from_cache(stored, result)
+            result.from_cache = ["result", "test", "reference"]
+            result.seconds = time.perf_counter() - t0
+            return result
+        test, test_hit = lookup(drawn, backend="raster")
+        ref, ref_hit = lookup(ref_scene, backend=case.reference)
+        result.from_cache = [name for name, hit in (("test", test_hit), ("reference", ref_hit)) if hit]
         result.triangles = sum(len(object_mesh(o, test_scene.base_dir, f"objects[{i}]").faces)
                                for i, o in enumerate(test_scene.objects))
-        mask_t = coverage_mask(test_scene, "raster")
-        mask_r = coverage_mask(ref_scene, "raster" if case.reference == "raster" else case.reference)
+        mask_t, _ = coverage_mask(test_scene, "raster")
+        mask_r, _ = coverage_mask(ref_scene, "raster" if case.reference == "raster" else case.reference)
         m = compare(test, ref, mask_test=mask_t, mask_reference=mask_r, maps=True)
         m["coverage_test"] = float(mask_t.mean())
         bad = m["error_map"] > 1.0 / 255.0 + 1e-9
@@ -360,7 +394,9 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
             if case.kind == "demonstration" or not result.passed:  # the report's per-pixel terms
                 from .inspection import inspect_image
 
-                result.images["inspect"] = inspect_image(test_scene.with_render(**(raster_overrides or {})))
+                result.images["inspect"] = inspect_image(drawn)
+        store_entry("case", key, {f.name: getattr(result, f.name) for f in fields(CaseResult)
+                                  if f.name not in ("seconds", "from_cache")})
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]

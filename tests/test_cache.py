@@ -1,0 +1,210 @@
+"""The reference cache (issue 30): keys that change with everything that draws the image, hits that
+equal a fresh render bit for bit, a bounded folder, and writers that cannot tear an entry."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from phongref import cache
+from phongref.errors import SceneError
+from phongref.scene import Material
+
+from conftest import make_scene
+
+OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"
+
+
+def _obj_scene(folder: Path):
+    """A quad read from ``folder``/quad.obj, 32×32."""
+    from phongref.scene import Camera, Scene, SceneObject
+
+    return Scene(camera=Camera(eye=(0.5, 0.5, 3.0), target=(0.5, 0.5, 0.0), width=32, height=32),
+                 lights=make_scene().lights, objects=(SceneObject(mesh="quad.obj", normals="face"),), base_dir=folder)
+
+
+def test01_the_folder_and_the_bound_come_from_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("PHONGREF_CACHE_DIR", str(tmp_path / "a"))
+    assert cache.directory() == tmp_path / "a"
+    monkeypatch.delenv("PHONGREF_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.directory() == tmp_path / "xdg" / "phongref"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache.directory() == tmp_path / "home" / ".cache" / "phongref"
+    monkeypatch.delenv("PHONGREF_CACHE_SIZE", raising=False)
+    assert cache.size_bound() == cache.DEFAULT_BOUND == 2 << 30
+    for text, value in (("500M", 500 << 20), ("4G", 4 << 30), ("1234", 1234), ("1.5K", 1536), ("2GiB", 2 << 30)):
+        monkeypatch.setenv("PHONGREF_CACHE_SIZE", text)
+        assert cache.size_bound() == value, text
+    for bad in ("lots", "-1M", "inf"):
+        monkeypatch.setenv("PHONGREF_CACHE_SIZE", bad)
+        with pytest.raises(SceneError, match="PHONGREF_CACHE_SIZE"):
+            cache.size_bound()
+
+
+def test02_the_key_changes_with_what_draws_the_image_and_nothing_else(tmp_path, monkeypatch):
+    (tmp_path / "quad.obj").write_text(OBJ)
+    scene = _obj_scene(tmp_path)
+    key = cache.image_key(scene, "raster")
+    assert key == cache.image_key(replace(scene, name="another name"), "raster")  # the file's name: not drawn
+    other = tmp_path / "copy"
+    other.mkdir()
+    shutil.copy(tmp_path / "quad.obj", other / "quad.obj")
+    assert cache.image_key(replace(scene, base_dir=other), "raster") == key  # the same content elsewhere
+    # a mesh file edited in place: the same size and modification time, other content
+    st = (tmp_path / "quad.obj").stat()
+    (tmp_path / "quad.obj").write_text(OBJ.replace("v 1 1 0", "v 1 1 1"))
+    os.utime(tmp_path / "quad.obj", ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert (tmp_path / "quad.obj").stat().st_size == st.st_size
+    assert cache.image_key(scene, "raster") != key
+    (tmp_path / "quad.obj").write_text(OBJ)
+    assert cache.image_key(scene, "raster") == key
+    # a material, a render option, the backend, the device's backend row, a library's version
+    obj = scene.objects[0]
+    changed = {
+        "material": replace(scene, objects=(replace(obj, material=Material(shininess=8.0)),)),
+        "render option": scene.with_render(specular="blinn"),
+        "shading": scene.with_render(shading="flat"),
+        "light": replace(scene, lights=(replace(scene.lights[0], diffuse=(0.5, 0.5, 0.5)),)),
+    }
+    keys = {what: cache.image_key(s, "raster") for what, s in changed.items()}
+    keys["backend"] = cache.image_key(scene, "mitsuba")
+    from phongref.backends import BACKENDS
+
+    monkeypatch.setitem(BACKENDS, "raster", replace(BACKENDS["raster"], precisions=("single",)))
+    keys["backend row"] = cache.image_key(scene, "raster")
+    monkeypatch.undo()
+    real = cache.library_versions()
+    assert real["drjit"] and real["numpy"]
+    monkeypatch.setattr(cache, "library_versions", lambda: {**real, "drjit": "0.0.1"})
+    keys["drjit version"] = cache.image_key(scene, "raster")
+    assert key not in keys.values() and len(set(keys.values())) == len(keys), keys
+
+
+def test03_a_mesh_built_in_python_is_keyed_by_its_arrays():
+    from phongref.meshes import Mesh
+    from phongref.scene import SceneObject
+
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    F = np.array([[0, 1, 2]])
+    a = make_scene(objects=(SceneObject(mesh=Mesh(V, F), normals="face"),))
+    b = make_scene(objects=(SceneObject(mesh=Mesh(V.copy(), F.copy()), normals="face"),))
+    V2 = V.copy()
+    V2[2, 1] = 1.0 + 1e-12
+    c = make_scene(objects=(SceneObject(mesh=Mesh(V2, F), normals="face"),))
+    assert cache.image_key(a) == cache.image_key(b) != cache.image_key(c)
+
+
+def test04_a_hit_is_bit_identical_to_a_fresh_render(reference_cache):
+    from phongref.backends import render
+
+    scene = make_scene(camera=None)
+    fresh = render(scene)
+    image, hit = cache.lookup(scene)
+    assert not hit and np.array_equal(image, fresh)
+    again, hit = cache.lookup(scene)
+    assert hit and again.dtype == fresh.dtype and again.tobytes() == fresh.tobytes()
+    assert fresh.max() > 0  # not a blank image
+    assert cache.info()["entries"] == {"image": 1} and cache.info()["bytes"] >= fresh.nbytes
+    with cache.disabled():  # neither read nor written
+        before = cache.tally()
+        image, hit = cache.lookup(scene.with_render(shading="flat"))
+        assert not hit and cache.tally()["off"] == before["off"] + 1
+    assert cache.info()["entries"] == {"image": 1}
+    assert cache.clear() == 1 and cache.info()["entries"] == {}
+
+
+def test05_the_rasterizer_s_code_keys_only_what_the_rasterizer_drew(tmp_path, monkeypatch):
+    package = Path(cache.__file__).parent
+    copy = tmp_path / "phongref"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__", "validation", "templates"))
+    whole, others = cache.package_digest(copy), cache.package_digest(copy, without=("raster",))
+    assert whole != others
+    with open(copy / "raster" / "pipeline.py", "a") as f:
+        f.write("\n# an edit of the rasterizer\n")
+    assert cache.package_digest.__wrapped__(copy, without=("raster",)) == others
+    assert cache.package_digest.__wrapped__(copy) != whole
+    (copy / "raster" / "pipeline.py").touch()  # a touch alone changes nothing (content, not time)
+    with open(copy / "shade.py", "a") as f:
+        f.write("\n# an edit of the model\n")
+    assert cache.package_digest.__wrapped__(copy, without=("raster",)) != others
+    # and the image keys use them: a raster image depends on raster/, a reference's does not
+    scene = make_scene()
+    before = {b: cache.image_key(scene, b) for b in ("raster", "mitsuba")}
+    real = cache.package_digest
+    monkeypatch.setattr(cache, "package_digest",
+                        lambda root=None, *, without=(): real(root, without=without) + ("" if without else "edited"))
+    assert cache.image_key(scene, "raster") != before["raster"]
+    assert cache.image_key(scene, "mitsuba") == before["mitsuba"]
+
+
+def test06_the_least_recently_used_entries_go_first_within_the_bound(reference_cache, monkeypatch):
+    arrays = {f"{i:040x}": np.full((64, 64), i, np.float64) for i in range(6)}  # 32 KiB each
+    size = next(iter(arrays.values())).nbytes
+    monkeypatch.setenv("PHONGREF_CACHE_SIZE", str(int(4.5 * size)))
+    keys = list(arrays)
+    for k in keys[:4]:
+        cache.store_entry("test", k, {"a": arrays[k]})
+    t = 1_000_000_000
+    for i, k in enumerate(keys[:4]):  # ages: 0 oldest ... 3 newest
+        os.utime(cache.entry_path("test", k, ".npz"), (t + i, t + i))
+    assert cache.load_entry("test", keys[0])["a"][0, 0] == 0  # a use: 0 becomes the newest
+    cache.store_entry("test", keys[4], {"a": arrays[keys[4]]})
+    cache.store_entry("test", keys[5], {"a": arrays[keys[5]]})
+    kept = {k for k in keys if cache.entry_path("test", k, ".npz").exists()}
+    assert kept == {keys[0], keys[3], keys[4], keys[5]}  # 1 and 2 were the least recently used
+    assert cache.info()["bytes"] <= 4.5 * size
+
+
+def test07_a_damaged_entry_is_a_miss_and_is_removed(reference_cache):
+    scene = make_scene()
+    image, _ = cache.lookup(scene)
+    path = cache.entry_path("image", cache.image_key(scene), ".npy")
+    path.write_bytes(path.read_bytes()[:100])  # cut short
+    again, hit = cache.lookup(scene)
+    assert not hit and np.array_equal(again, image) and path.stat().st_size > 100  # rendered and stored again
+
+
+def test08_stored_entries_keep_nested_records_and_arrays(reference_cache):
+    value = {"a": 1.5, "b": [1, "x", None], "c": {"d": np.arange(3.0), "e": {"f": np.zeros((2, 2), np.uint32)}},
+             "nan": float("nan")}
+    assert cache.load_entry("test", "ab" * 20) is None
+    cache.store_entry("test", "ab" * 20, value)
+    back = cache.load_entry("test", "ab" * 20)
+    assert back["a"] == 1.5 and back["b"] == [1, "x", None] and np.isnan(back["nan"])
+    assert np.array_equal(back["c"]["d"], np.arange(3.0)) and back["c"]["e"]["f"].dtype == np.uint32
+
+
+def _writer(args):
+    folder, seed = args
+    os.environ["PHONGREF_CACHE_DIR"] = folder
+    os.environ.pop("PHONGREF_NO_CACHE", None)
+    os.environ["PHONGREF_CACHE_SIZE"] = str(6 * 200_000)  # evictions race the writes
+    bad = 0
+    for i in range(40):
+        k = (seed + i) % 10
+        key = f"{k:040x}"
+        want = np.full(25_000, k, np.float64)  # 200 kB
+        if i % 2:
+            cache.store_entry("race", key, {"v": want, "k": k})
+        got = cache.load_entry("race", key)
+        if got is not None and not (got["k"] == k and np.array_equal(got["v"], want)):
+            bad += 1
+    return bad
+
+
+def test09_concurrent_writers_never_leave_a_torn_entry(tmp_path):
+    folder = str(tmp_path / "shared")
+    with mp.get_context("spawn").Pool(4) as pool:
+        bad = pool.map(_writer, [(folder, s) for s in range(4)])
+    assert bad == [0, 0, 0, 0]
+    files = [p for p in Path(folder).rglob("*") if p.is_file()]
+    assert files and not [p for p in files if p.name.endswith(".tmp")]  # something was written, nothing left half
+    assert sum(p.stat().st_size for p in files) <= 6 * 200_000 + 4 * 200_500  # within the bound (+ one in flight each)
