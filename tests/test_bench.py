@@ -66,3 +66,13 @@ def test05_startup_measures_a_whole_process_with_its_import_profile():
     assert 0 < st["min_s"] <= st["median_s"] and st["imports_s"] > 0  # (the profile is a run of its own)
     modules = [d["module"] for d in st["slowest_imports"]]
     assert "phongref" in modules and "trimesh" not in modules and "mitsuba" not in modules
+
+
+def test06_compare_startup_pairs_compare_with_a_bare_start_with_and_without_bytecode_writing():
+    from phongref.bench import compare_startup
+
+    cs = compare_startup(runs=1, size=64)
+    assert [r["dont_write_bytecode"] for r in cs["rows"]] == [False, True]
+    for r in cs["rows"]:
+        assert r["bare_s"] > 0 and r["cached_s"] > 0 and r["uncached_s"] > 0
+        assert r["cached_ratio"] == r["cached_s"] / r["bare_s"] and r["uncached_ratio"] == r["uncached_s"] / r["bare_s"]

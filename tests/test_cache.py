@@ -121,28 +121,49 @@ def test04_a_hit_is_bit_identical_to_a_fresh_render(reference_cache):
     assert cache.clear() == 1 and cache.info()["entries"] == {}
 
 
-def test05_the_rasterizer_s_code_keys_only_what_the_rasterizer_drew(tmp_path, monkeypatch):
-    package = Path(cache.__file__).parent
-    copy = tmp_path / "phongref"
-    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__", "validation", "templates"))
-    whole, others = cache.package_digest(copy), cache.package_digest(copy, without=("raster",))
-    assert whole != others
-    with open(copy / "raster" / "pipeline.py", "a") as f:
-        f.write("\n# an edit of the rasterizer\n")
-    assert cache.package_digest.__wrapped__(copy, without=("raster",)) == others
-    assert cache.package_digest.__wrapped__(copy) != whole
-    (copy / "raster" / "pipeline.py").touch()  # a touch alone changes nothing (content, not time)
-    with open(copy / "shade.py", "a") as f:
-        f.write("\n# an edit of the model\n")
-    assert cache.package_digest.__wrapped__(copy, without=("raster",)) != others
-    # and the image keys use them: a raster image depends on raster/, a reference's does not
+def _package_copy(tmp_path, name: str, edit: str | None = None) -> Path:
+    """A copy of the package's code in ``tmp_path/name``, with a comment appended to ``edit``."""
+    copy = tmp_path / name
+    shutil.copytree(Path(cache.__file__).parent, copy,
+                    ignore=shutil.ignore_patterns("__pycache__", "validation", "templates"))
+    if edit:
+        with open(copy / edit, "a") as f:
+            f.write("\n# an edit\n")
+    return copy
+
+
+RASTER = ("phongref.backends", "phongref.raster.pipeline")
+OPENGL = ("phongref.backends", "phongref.references.opengl", "phongref.references.opengl")
+MITSUBA = ("phongref.backends", "phongref.references.mitsuba")
+
+
+def test05_an_image_s_key_holds_the_code_its_backend_runs(tmp_path, reference_cache):
+    def digests(copy):
+        return {name: cache.source_digest(*roots, package=copy)
+                for name, roots in (("raster", RASTER), ("opengl", OPENGL), ("mitsuba", MITSUBA))}
+
+    base = digests(_package_copy(tmp_path, "base"))
+    assert len(set(base.values())) == 3
+    assert digests(_package_copy(tmp_path, "same")) == base  # content, not place or time
+    edited = {f: digests(_package_copy(tmp_path, f.replace("/", "-"), f))
+              for f in ("raster/pipeline.py", "raster/depth.py", "raster/interpolate.py", "shade.py", "geometry.py",
+                        "report.py", "cli.py", "bench.py", "shaders/phong.frag")}
+    changed = {f: {b for b in base if d[b] != base[b]} for f, d in edited.items()}
+    assert changed["raster/pipeline.py"] == changed["raster/depth.py"] == {"raster"}  # the rasterizer's own stages
+    assert changed["raster/interpolate.py"] == {"raster", "mitsuba"}  # its Surface record is Mitsuba's too
+    assert changed["shade.py"] == changed["geometry.py"] == {"raster", "opengl", "mitsuba"}
+    assert changed["report.py"] == changed["cli.py"] == changed["bench.py"] == set()  # they draw nothing
+    assert changed["shaders/phong.frag"] == {"raster", "opengl", "mitsuba"}  # (shaders: every key, to be safe)
+    # and image_key uses it: an edit of the rasterizer keys raster images anew, not the others'
     scene = make_scene()
-    before = {b: cache.image_key(scene, b) for b in ("raster", "mitsuba")}
-    real = cache.package_digest
-    monkeypatch.setattr(cache, "package_digest",
-                        lambda root=None, *, without=(): real(root, without=without) + ("" if without else "edited"))
-    assert cache.image_key(scene, "raster") != before["raster"]
-    assert cache.image_key(scene, "mitsuba") == before["mitsuba"]
+    before = {b: cache.image_key(scene, b) for b in ("raster", "mitsuba", "pyrender")}
+    copy = _package_copy(tmp_path, "for-keys", "raster/pipeline.py")
+    real = cache.source_digest
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(cache, "source_digest", lambda *roots, package=None: real(*roots, package=copy))
+        after = {b: cache.image_key(scene, b) for b in before}
+    assert after["raster"] != before["raster"]
+    assert after["mitsuba"] == before["mitsuba"] and after["pyrender"] == before["pyrender"]
 
 
 def test06_the_least_recently_used_entries_go_first_within_the_bound(reference_cache, monkeypatch):
@@ -208,3 +229,87 @@ def test09_concurrent_writers_never_leave_a_torn_entry(tmp_path):
     files = [p for p in Path(folder).rglob("*") if p.is_file()]
     assert files and not [p for p in files if p.name.endswith(".tmp")]  # something was written, nothing left half
     assert sum(p.stat().st_size for p in files) <= 6 * 200_000 + 4 * 200_500  # within the bound (+ one in flight each)
+
+
+SUITE = """
+[[cases]]
+name = "small-sphere"
+scene = "scenes/sphere.toml"
+shadings = ["phong"]
+references = ["{reference}"]
+{extra}
+"""
+
+
+def _suite(tmp_path, reference: str, extra: str = "") -> Path:
+    from phongref.validate import DEFAULT_SUITE
+
+    (tmp_path / "scenes").mkdir(exist_ok=True)
+    text = (DEFAULT_SUITE.parent / "scenes" / "sphere.toml").read_text()
+    (tmp_path / "scenes" / "sphere.toml").write_text(text.replace("width = 160", "width = 48")
+                                                     .replace("height = 160", "height = 48"))
+    path = tmp_path / f"suite-{reference}.toml"
+    path.write_text(SUITE.format(reference=reference, extra=extra))
+    return path
+
+
+def test10_validate_reuses_an_unchanged_case_and_after_a_raster_edit_only_the_references(tmp_path, reference_cache,
+                                                                                       monkeypatch):
+    from phongref.validate import load_suite, run_suite
+
+    cases = load_suite([_suite(tmp_path, "truth")])
+    assert len(cases) == 1
+    first = run_suite(cases, keep_images=True)[0]
+    assert first.passed and first.from_cache == [] and first.ssim > 0.9 and first.images["test"].max() > 0
+    second = run_suite(cases, keep_images=True)[0]
+    assert second.from_cache == ["result", "test", "reference"]
+    assert {k: v for k, v in second.as_json().items() if k not in ("seconds", "from_cache")} == \
+        {k: v for k, v in first.as_json().items() if k not in ("seconds", "from_cache")}
+    assert all(np.array_equal(second.images[k], first.images[k]) for k in ("test", "reference", "error", "ssim"))
+    # phongref's rasterizer edited (a copy of the package, its pipeline.py changed, stands for this
+    # one): the image under test is drawn again and the case measured again, the reference is reused
+    real = cache.source_digest
+    copies = {"as is": _package_copy(tmp_path, "as-is"), "edited": _package_copy(tmp_path, "edited", "raster/pipeline.py")}
+    results = {}
+    for name, copy in copies.items():
+        monkeypatch.setattr(cache, "source_digest", lambda *roots, package=None, copy=copy: real(*roots, package=copy))
+        results[name] = run_suite(cases, keep_images=True)[0]
+    assert results["as is"].from_cache == ["result", "test", "reference"]  # the copy's code is the package's
+    assert results["edited"].from_cache == ["reference"] and results["edited"].ssim == first.ssim
+    monkeypatch.setattr(cache, "source_digest", real)
+    with cache.disabled():
+        assert run_suite(cases, keep_images=False)[0].from_cache == []
+
+
+def test11_the_command_line_says_what_came_from_the_cache(tmp_path, reference_cache):
+    import json
+
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    runner = CliRunner()
+    suite = _suite(tmp_path, "raster", 'reference_overrides = { "render.ssaa" = 2 }\nthreshold = { ssim = 0.9 }')
+    out = []
+    for flags in ((), (), ("--no-cache",)):
+        r = runner.invoke(main, ["validate", str(suite), "--out", str(tmp_path / "rep"), "--json",
+                                 str(tmp_path / "r.json"), *flags])
+        assert r.exit_code == 0, r.output
+        out.append((r.output, json.loads((tmp_path / "r.json").read_text())["cases"][0]["from_cache"]))
+    assert "cache: 0 of 1 cases unchanged" in out[0][0] and out[0][1] == []
+    assert "cache: 1 of 1 cases unchanged (reused); references from the cache 1 of 1" in out[1][0]
+    assert out[1][1] == ["result", "test", "reference"] and out[2][1] == []
+    # compare: its reference is the image validate drew under test (the same scene, raster), then its own
+    scene = tmp_path / "scenes" / "sphere.toml"
+    image = tmp_path / "x.png"
+    assert runner.invoke(main, ["render", str(scene), "-o", str(image)]).exit_code == 0
+    runs = [runner.invoke(main, ["compare", str(scene), str(image), "--json", str(tmp_path / f"c{i}.json"), *flags])
+            for i, flags in enumerate(((), (), ("--no-cache",)))]
+    assert [r.exit_code for r in runs] == [0, 0, 0], [r.output for r in runs]
+    shown = ["against raster (from the cache)" in r.output for r in runs]
+    recorded = [json.loads((tmp_path / f"c{i}.json").read_text())["reference_from_cache"] for i in range(3)]
+    assert shown == recorded == [True, True, False]
+    r = runner.invoke(main, ["cache", "info"])
+    assert r.exit_code == 0 and str(reference_cache) in r.output and "image" in r.output and "case" in r.output
+    r = runner.invoke(main, ["cache", "clear"])
+    assert r.exit_code == 0 and "removed" in r.output and cache.info()["entries"] == {}

@@ -40,3 +40,26 @@ def test02_a_mesh_format_phongref_does_not_read_itself_loads_trimesh_when_read(t
     code = "from phongref.meshes import load_mesh_file\nm = load_mesh_file('m.stl')\nassert len(m.faces) == 80\n"
     loaded = _modules_after(code, tmp_path)
     assert "trimesh" in loaded and "mitsuba" not in loaded and "pyrender" not in loaded
+
+
+def test03_a_passing_compare_imports_neither_scipy_nor_what_it_does_not_use(tmp_path):
+    """``phongref compare`` of a passing image: no SciPy (SSIM is numpy), no FLIP (not judged or
+    recorded), no diagnosis, trade, validate, reference library or report; with the reference
+    from the cache, not even Dr.Jit."""
+    scene = tmp_path / "s.toml"
+    scene.write_text('[camera]\nwidth = 40\nheight = 40\n[[lights]]\nposition = [2, 2, 3]\n'
+                     '[[objects]]\nmesh = { generator = "icosphere", subdivisions = 2 }\nnormals = "analytic"\n')
+    code = ("import os\n"
+            "os.environ.pop('PHONGREF_NO_CACHE', None)\n"
+            "os.environ['PHONGREF_CACHE_DIR'] = 'cache'\n"
+            "from phongref.cli import main\n"
+            "for args in (['render', 's.toml', '-o', 'x.png'], ['compare', 's.toml', 'x.png'],):\n"
+            "    try:\n        main(args)\n    except SystemExit as e:\n        assert not e.code, args\n")
+    rendered = _modules_after(code, tmp_path)  # the reference drawn: phongref's rasterizer ran
+    assert "phongref.raster.pipeline" in rendered and "phongref.comparison" in rendered
+    cached = _modules_after(code.replace("['render', 's.toml', '-o', 'x.png'], ", ""), tmp_path)
+    assert "phongref.comparison" in cached and "phongref.cache" in cached and "drjit" not in cached
+    lean = {"scipy", "skimage", "flip_evaluator", "trimesh", "mitsuba", "pyrender", "OpenGL", "matplotlib", "jinja2",
+            "dask", "distributed", "phongref.trade", "phongref.validate", "phongref.report", "phongref.mistakes"}
+    for loaded in (rendered, cached):
+        assert not {m for m in lean if m in loaded}, sorted(m for m in lean if m in loaded)

@@ -256,6 +256,55 @@ def startup(*, runs: int = 5, scene_file=None) -> dict:
                                       key=lambda d: -d["ms"])[:12]}
 
 
+#: The bare start ``compare_startup`` pairs phongref compare with: Dr.Jit and numpy imported, one kernel.
+BARE_START = "import drjit, numpy; drjit.llvm.Float(1.0) + 1"
+
+
+def compare_startup(*, runs: int = 7, size: int = 256) -> dict:
+    """Whole-process wall time of ``phongref compare`` on a passing ``size``² image of the suite's
+    sphere, against a bare start (:data:`BARE_START`) measured beside it (one of each in turn),
+    with and without ``PYTHONDONTWRITEBYTECODE=1``: medians of ``runs``, and their ratios.
+
+    ``cached``: the reference from the reference cache (a fresh folder that a first call fills,
+    as the second call of a user's loop finds it); ``uncached``: ``--no-cache``, the reference
+    rendered (Dr.Jit's own kernel cache warm)."""
+    import os
+    import re
+    import subprocess
+    import sys
+    import tempfile
+    from importlib import resources
+
+    source = (resources.files("phongref") / "validation" / "scenes" / "sphere.toml").read_text(encoding="utf-8")
+    with tempfile.TemporaryDirectory(prefix="phongref-compare-startup") as tmp:
+        scene = Path(tmp) / "sphere.toml"
+        scene.write_text(re.sub(r"(?m)^(width|height) = \d+", lambda m: f"{m[1]} = {size}", source), encoding="utf-8")
+        image = Path(tmp) / "candidate.png"
+        env = {k: v for k, v in os.environ.items() if k not in ("PHONGREF_NO_CACHE", "PYTHONDONTWRITEBYTECODE")}
+        env["PHONGREF_CACHE_DIR"] = str(Path(tmp) / "cache")
+        phongref = [sys.executable, "-m", "phongref"]
+        subprocess.run([*phongref, "render", str(scene), "-o", str(image)], check=True, capture_output=True, env=env)
+        commands = {"bare": [sys.executable, "-c", BARE_START],
+                    "cached": [*phongref, "compare", str(scene), str(image)],
+                    "uncached": [*phongref, "compare", "--no-cache", str(scene), str(image)]}
+        rows = []
+        for flag in (False, True):
+            run_env = dict(env, PYTHONDONTWRITEBYTECODE="1") if flag else env
+            for cmd in commands.values():  # warm the OS file cache, the reference cache and Dr.Jit's kernels
+                subprocess.run(cmd, check=True, capture_output=True, env=run_env)
+            times: dict = {name: [] for name in commands}
+            for _ in range(runs):
+                for name, cmd in commands.items():
+                    t = time.perf_counter()
+                    subprocess.run(cmd, check=True, capture_output=True, env=run_env)  # (compare: exit 0, it passes)
+                    times[name].append(time.perf_counter() - t)
+            med = {name: float(np.median(t)) for name, t in times.items()}
+            rows.append({"dont_write_bytecode": flag, **{f"{k}_s": v for k, v in med.items()},
+                         "cached_ratio": med["cached"] / med["bare"], "uncached_ratio": med["uncached"] / med["bare"]})
+    return {"command": f"phongref compare sphere.toml ({size}²) candidate.png", "bare": BARE_START, "runs": runs,
+            "size": size, "rows": rows}
+
+
 def rebase_cost(*, subdivisions: int = 7, size: int = 512, runs: int = 5, offset: float = 1e6) -> dict:
     """What a camera change costs a prepared renderer with ``render.origin = "camera"`` (positions
     re-based in float64 and uploaded) against the same frame without a change and against

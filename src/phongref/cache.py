@@ -14,11 +14,14 @@ never a stale one:
 - the backend's registry row (:class:`~phongref.backends.Backend`: what it supports, its
   options) and the device;
 - the versions of the libraries that draw (:func:`phongref.environment.versions`);
-- phongref's own source that draws (:func:`package_digest`): the package's code and shaders,
-  without ``raster/`` for every backend but ``raster``. Editing the rasterizer re-renders the
-  images phongref's rasterizer drew — the image under test, and the ``raster`` references —
-  and nothing else; any other edit of the package re-renders everything (the cache does not
-  follow imports, so it errs on the side of rendering again).
+- phongref's own code that draws it (:func:`source_digest`): the backend's module (its registry
+  row's factory and limits) and every module it imports, transitively (read with :mod:`ast`,
+  imports inside functions too), with the shaders. An edit of the rasterizer's stages
+  (``raster/pipeline.py``, ``coverage.py``, ``depth.py``) re-renders the images phongref's
+  rasterizer drew — the image under test, the ``raster`` references — and no pyrender, Mitsuba
+  or exact-surface reference; an edit of what a reference runs too (``shade.py``,
+  ``geometry.py``, ``raster/interpolate.py`` whose ``Surface`` record the Mitsuba backends
+  share) re-renders those as well; an edit of the report, the CLI or the benchmark re-renders nothing.
 
 :func:`render` is :func:`phongref.backends.render` through the cache; :func:`coverage_mask` is
 :func:`phongref.references.coverage_mask` through it; :func:`load_entry` / :func:`store_entry`
@@ -52,10 +55,10 @@ import numpy as np
 
 from .errors import SceneError
 
-__all__ = ["directory", "size_bound", "enabled", "disabled", "image_key", "package_digest", "library_versions",
+__all__ = ["directory", "size_bound", "enabled", "disabled", "image_key", "source_digest", "library_versions",
            "scene_data", "digest", "render", "lookup", "coverage_mask", "entry_path", "entry_key", "load_entry",
            "store_entry", "info", "clear", "tally", "DEFAULT_BOUND", "DIR_ENV", "SIZE_ENV", "OFF_ENV", "CODE_SUFFIXES",
-           "RASTER_PART", "LAYOUT"]
+           "LAYOUT"]
 
 #: The environment variables: the folder, the size bound, and "off" (``1``).
 DIR_ENV, SIZE_ENV, OFF_ENV = "PHONGREF_CACHE_DIR", "PHONGREF_CACHE_SIZE", "PHONGREF_NO_CACHE"
@@ -64,8 +67,6 @@ DIR_ENV, SIZE_ENV, OFF_ENV = "PHONGREF_CACHE_DIR", "PHONGREF_CACHE_SIZE", "PHONG
 DEFAULT_BOUND = 2 << 30
 #: The files of the package that draw: its code and its shaders.
 CODE_SUFFIXES = (".py", ".vert", ".frag", ".glsl")
-#: The rasterizer's folder in the package: only the images it drew depend on it.
-RASTER_PART = "raster"
 #: The folder of this layout inside the cache directory (a new layout starts empty beside it).
 LAYOUT = "v1"
 #: Temporary files older than this (seconds) are a writer that died; eviction removes them.
@@ -197,20 +198,85 @@ def scene_data(scene) -> dict:
     return {"scene": {k: v for k, v in _normal(scene)["Scene"].items() if k != "name"}, "files": _mesh_files(scene)}
 
 
+def _module_of(rel: str) -> str:
+    """``raster/pipeline.py`` → ``phongref.raster.pipeline`` (a package's ``__init__.py`` is the package)."""
+    parts = ["phongref", *rel[:-3].split("/")]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
 @lru_cache(maxsize=8)
-def package_digest(root: Path | None = None, *, without: tuple = ()) -> str:
-    """A digest of the package's code and shaders (:data:`CODE_SUFFIXES`) under ``root`` (default:
-    this package), leaving out the top-level folders ``without``. Computed once per process."""
-    root = Path(__file__).resolve().parent if root is None else Path(root)
-    h = hashlib.blake2b(digest_size=20)
+def _code(root: Path) -> dict:
+    """rel path → (content digest, text) of the package's code files (:data:`CODE_SUFFIXES`) under ``root``."""
+    out = {}
     for path in sorted(root.rglob("*")):
-        if path.suffix not in CODE_SUFFIXES or "__pycache__" in path.parts or not path.is_file():
+        if path.suffix in CODE_SUFFIXES and "__pycache__" not in path.parts and path.is_file():
+            data = path.read_bytes()
+            out[path.relative_to(root).as_posix()] = (_blake(data), data)
+    return out
+
+
+def _imports(rel: str, data: bytes, modules: set) -> list:
+    """The package's modules that the module in ``rel`` imports, anywhere in it but under
+    ``if TYPE_CHECKING:`` (relative imports resolved)."""
+    import ast
+
+    module = _module_of(rel)
+    package = module if rel.endswith("__init__.py") else module.rpartition(".")[0]
+    found = set()
+    stack = [ast.parse(data, rel)]
+    while stack:  # every node but those under ``if TYPE_CHECKING:`` (they never run)
+        node = stack.pop()
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING":
+            stack += node.orelse
             continue
-        rel = path.relative_to(root).as_posix()
-        if rel.split("/", 1)[0] in without:
+        stack += ast.iter_child_nodes(node)
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package.split(".")[:len(package.split(".")) - (node.level - 1)] if node.level else []
+            source = ".".join(base + ([node.module] if node.module else [])) if node.level else (node.module or "")
+            found.add(source)
+            found |= {f"{source}.{a.name}" for a in node.names}
+    return sorted(m for m in found if m in modules and m != module)
+
+
+@lru_cache(maxsize=8)
+def _graph(root: Path) -> dict:
+    """module → the package's modules it imports (read with :mod:`ast`), kept in the cache under the
+    digest of every code file (a first call after an edit reads the package; later ones do not)."""
+    code = _code(root)
+    modules = {_module_of(rel) for rel in code if rel.endswith(".py")}
+    key = digest({"kind": "imports", "files": {rel: d for rel, (d, _) in code.items()}})
+    stored = load_entry("imports", key, count=False)
+    if stored is None:
+        stored = {_module_of(rel): _imports(rel, data, modules) for rel, (_, data) in code.items()
+                  if rel.endswith(".py")}
+        store_entry("imports", key, stored)
+    return stored
+
+
+def source_digest(*roots: str, package: Path | None = None) -> str:
+    """A digest of phongref's code that the modules ``roots`` run: their files, those of every module
+    they import (transitively, imports inside functions too) and of the packages holding them, and
+    the shaders (``.vert``, ``.frag``, ``.glsl``). ``package``: the package folder (default: this one)."""
+    root = Path(__file__).resolve().parent if package is None else Path(package)
+    code, graph = _code(root), _graph(root)
+    files = {_module_of(rel): rel for rel in code if rel.endswith(".py")}
+    seen, stack = set(), list(roots)
+    while stack:
+        m = stack.pop()
+        if m in seen or m not in files:
             continue
-        h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
+        seen.add(m)
+        stack += graph.get(m, [])
+        stack += [".".join(m.split(".")[:i]) for i in range(1, m.count(".") + 1)]  # the packages holding it
+    drawn = sorted({files[m] for m in seen} | {rel for rel in code if not rel.endswith(".py")})
+    return _blake("\n".join(f"{rel} {code[rel][0]}" for rel in drawn).encode())
+
+
+def _factory_module(path: str) -> str:
+    module = path.partition(":")[0]
+    return "phongref" + module if module.startswith(".") else module
 
 
 @lru_cache(maxsize=1)
@@ -233,10 +299,9 @@ def image_key(scene, backend: str = "raster", device: str | None = None) -> str:
     from .backends import get_backend
 
     spec = get_backend(backend)
-    drawn_by_raster = backend == RASTER_PART
+    roots = ["phongref.backends"] + [_factory_module(p) for p in (spec.factory, spec.limits) if p]
     return digest({"kind": "image", **scene_data(scene), "backend": asdict(spec), "device": spec.device(device),
-                   "versions": library_versions(),
-                   "phongref": package_digest(without=() if drawn_by_raster else (RASTER_PART,))})
+                   "versions": library_versions(), "phongref": source_digest(*roots)})
 
 
 # ---- entries ---------------------------------------------------------------------------------
@@ -375,21 +440,23 @@ def _unflatten(value, arrays: dict):
     return value
 
 
-def load_entry(kind: str, key: str):
-    """The data stored under ``key`` by :func:`store_entry` (arrays as they were), or None."""
+def load_entry(kind: str, key: str, *, count: bool = True):
+    """The data stored under ``key`` by :func:`store_entry` (arrays as they were), or None.
+    ``count``: tally the look-up (:func:`tally`)."""
+    tally = _TALLY if count else Counter()
     if not enabled():
-        _TALLY["off"] += 1
+        tally["off"] += 1
         return None
     data = _read(entry_path(kind, key, ".npz"))
     if not isinstance(data, dict) or "__json__" not in data:
-        _TALLY["miss"] += 1
+        tally["miss"] += 1
         return None
     try:
         value = _unflatten(json.loads(data.pop("__json__").tobytes().decode("utf-8")), data)
     except (ValueError, KeyError, TypeError):
-        _TALLY["miss"] += 1
+        tally["miss"] += 1
         return None
-    _TALLY["hit"] += 1
+    tally["hit"] += 1
     return value
 
 
@@ -403,9 +470,10 @@ def store_entry(kind: str, key: str, value) -> None:
     _write(entry_path(kind, key, ".npz"), lambda f: np.savez(f, **arrays))
 
 
-def entry_key(kind: str, parts: dict) -> str:
-    """The key of a stored measurement of ``parts`` made by this version of phongref and these libraries."""
-    return digest({"kind": kind, **parts, "versions": library_versions(), "phongref": package_digest()})
+def entry_key(kind: str, parts: dict, *, code: tuple = ()) -> str:
+    """The key of a stored measurement of ``parts`` made by these libraries and the phongref modules
+    ``code`` (with what they import: :func:`source_digest`)."""
+    return digest({"kind": kind, **parts, "versions": library_versions(), "phongref": source_digest(*code)})
 
 
 # ---- the command's view ----------------------------------------------------------------------

@@ -289,7 +289,7 @@ def _validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candida
         from .cache import entry_key, load_entry, store_entry
 
         t_stress = time.perf_counter()
-        key = entry_key("stress", {"quick": True})
+        key = entry_key("stress", {"quick": True}, code=("phongref.stress",))
         stress_data = load_entry("stress", key)
         if stress_data is None:
             stress_data = run_stress(quick=True)
@@ -411,6 +411,12 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     click.echo(f"start-up: {st['command']}: {st['median_s']:.2f} s wall (median of {st['runs']} processes), "
                f"imports {st['imports_s']:.2f} s: " + ", ".join(f"{d['module']} {d['ms']:.0f} ms"
                                                               for d in st["slowest_imports"][:5]))
+    data["compare_startup"] = cs = b.compare_startup(runs=3 if quick else 7)
+    for row in cs["rows"]:
+        click.echo(f"start-up: {cs['command']}{' with PYTHONDONTWRITEBYTECODE=1' if row['dont_write_bytecode'] else ''}: "
+                   f"{row['cached_s']:.2f} s with the reference cached, {row['uncached_s']:.2f} s without "
+                   f"(--no-cache), against a bare start of {row['bare_s']:.2f} s: {row['cached_ratio']:.2f}× and "
+                   f"{row['uncached_ratio']:.2f}× (target ≤ 2; medians of {cs['runs']})")
     data["rebase"] = rb = b.rebase_cost(subdivisions=5 if quick else 7, runs=runs)
     click.echo(f"camera change, {rb['triangles']} triangles {rb['size']}², origin = camera: "
                f"{rb['camera_camera_change_ms']:.1f} ms (re-based positions) against {rb['camera_still_ms']:.1f} ms "

@@ -332,14 +332,15 @@ def _case_scenes(case: Case):
 
 
 def _result_key(case: Case, test_scene, ref_scene, keep_images: bool) -> str:
-    """The key of a case's measured result: the case, both images' keys, and phongref's whole code."""
+    """The key of a case's measured result: the case, both images' keys, and the code that measures
+    and judges it (this module and what it imports)."""
     from dataclasses import asdict
 
     from .cache import entry_key, image_key
 
     return entry_key("case", {"case": {k: v for k, v in asdict(case).items() if k != "scene_file"},
                               "test": image_key(test_scene, "raster"), "reference": image_key(ref_scene, case.reference),
-                              "keep_images": keep_images})
+                              "keep_images": keep_images}, code=(__name__,))
 
 
 def _from_cache(stored: dict, result: CaseResult) -> CaseResult:
