@@ -1,9 +1,10 @@
 # phongref — the two commands of the quick start. Each does all the set-up it needs.
 #   make validate   set-up, then the default validation suite -> reports/latest/index.html
 #   make test       set-up, then the test suite
+#   make upgrade    re-resolve to the newest allowed versions, run the suite, re-pin only if it passes
 PY := .venv/bin/python
 
-.PHONY: setup setup-test validate test bench clean
+.PHONY: setup setup-test validate test upgrade bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -17,6 +18,10 @@ validate: setup
 
 test: setup-test
 	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+# the pins move only through here: newest allowed versions -> whole suite -> new pins if it passed
+upgrade:
+	@bash scripts/upgrade.sh
 
 bench: setup
 	$(PY) -m phongref bench --quick --out reports/bench

@@ -28,6 +28,9 @@ if ((${#need_pkgs[@]})); then
 fi
 
 PY=${PYTHON:-python3.11}
+# The uv the set-up installs where none is there (the package versions themselves are pinned in
+# pyproject.toml's [tool.uv] constraint-dependencies, so any uv resolves to the same environment).
+UV_VERSION=0.13.15
 command -v "$PY" >/dev/null 2>&1 || PY=python3
 if ! command -v uv >/dev/null 2>&1 && ! "$PY" -m uv --version >/dev/null 2>&1; then
   echo "setup: installing uv with pip"
@@ -35,10 +38,12 @@ if ! command -v uv >/dev/null 2>&1 && ! "$PY" -m uv --version >/dev/null 2>&1; t
     [ "$(id -u)" = 0 ] && apt-get install -y -qq --no-install-recommends python3-pip >/dev/null
   fi
   # Debian's own Python is "externally managed" (PEP 668): uv is a standalone tool, allow it there
-  "$PY" -m pip install -q uv 2>/dev/null || "$PY" -m pip install -q --break-system-packages uv
+  "$PY" -m pip install -q "uv==$UV_VERSION" 2>/dev/null || "$PY" -m pip install -q --break-system-packages "uv==$UV_VERSION"
 fi
 UV="uv"
 command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
 
 export UV_PYTHON_DOWNLOADS=never
-$UV sync -q --python "$(command -v "$PY")" --extra test --extra distributed
+# Exactly the pinned versions (uv sync also removes what they do not list), with compiled bytecode,
+# so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every module again.
+$UV sync -q --compile-bytecode --python "$(command -v "$PY")" --extra test --extra distributed

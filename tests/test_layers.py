@@ -24,9 +24,10 @@ SRC = ROOT / "src" / "phongref"
 #: The layers of the package, bottom to top (docs/architecture.md draws them). A module may
 #: import from its own layer and the layers below it, never from one above.
 LAYERS = (
-    # foundations: errors, the version, platform checks, progress lines, image files and metrics, the cluster
-    ("phongref.errors", "phongref.version", "phongref._platform", "phongref.progress", "phongref.metrics",
-     "phongref.imageio", "phongref.distributed"),
+    # foundations: errors, the version and environment, platform checks, progress lines, image files and
+    # metrics, the cluster
+    ("phongref.errors", "phongref.version", "phongref.environment", "phongref._platform", "phongref.progress",
+     "phongref.metrics", "phongref.imageio", "phongref.distributed"),
     # the nouns and their validation, the shading modes as data, camera matrices
     ("phongref.modes", "phongref.scene", "phongref.camera"),
     # mesh files, generators, normals, surfaces

@@ -77,8 +77,18 @@ class _Group(click.Group):
                 sys.exit(2)
 
 
+def _print_version(ctx, _param, value):
+    if not value or ctx.resilient_parsing:
+        return
+    from .environment import text, versions
+
+    click.echo(text(versions()))
+    ctx.exit()
+
+
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="phongref")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_print_version,
+              help="Show phongref's version and those of the libraries that draw and judge, then exit.")
 def main():
     """phongref — reference renderer and validation suite for flat, Gouraud and Phong shading."""
 
@@ -571,3 +581,24 @@ def export_suite(out_dir, suites, only):
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
     click.echo(f"wrote {index}")
+
+
+@main.command("env")
+@click.option("--json", "as_json", is_flag=True, help="Print the record as JSON (as the validation JSON holds it).")
+@click.option("--no-gl", is_flag=True, help="Leave out Mesa's GL strings (they take a child process, about a second).")
+def env(as_json, no_gl):
+    """What draws and judges here: phongref, Dr.Jit, Mitsuba, pyrender, PyOpenGL, numpy, scikit-image,
+    Mesa's GL renderer and version (as OSMesa reports them), Python and the platform; and whether the
+    installed versions are the pinned ones."""
+    import json
+
+    from .environment import describe, pin_mismatches, text
+
+    record = describe(gl=not no_gl)
+    drift = pin_mismatches()
+    if as_json:
+        click.echo(json.dumps(dict(record, pin_mismatches=drift), indent=1))
+        return
+    click.echo(text(record))
+    click.echo("pins: " + ("the installed versions are the pinned ones" if not drift
+                           else f"{len(drift)} differ from their pins: " + "; ".join(drift)))

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .environment import describe
 from .errors import BackendError, SceneError
 from .scene import Scene
 
@@ -250,6 +251,7 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
         "camera": _plain(cam), "render": _plain(scene.render), "conventions": _conventions(scene),
         "lights": [_plain(L) for L in scene.lights],
         "materials": [_plain(m) for m in geo.materials],
+        "made_by": describe(),
         "objects": [{"mesh": m, "materials": sorted({int(k) for k in geo.face_material[geo.face_object == i]}),
                      "triangles": int(np.sum(geo.face_object == i))} for i, m in enumerate(meshes)],
     }
@@ -289,7 +291,8 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
                             "thresholds": thresholds_with(cases[0].candidate_threshold),
                             "candidate": f"{folder}.png", "files": files})
         index = out_dir / "index.json"
-        index.write_text(json.dumps({"format": "phongref reference pack 1", "cases": entries}, indent=1),
+        index.write_text(json.dumps({"format": "phongref reference pack 1", "made_by": describe(), "cases": entries},
+                                    indent=1),
                          encoding="utf-8")
         patterns = [only] if isinstance(only, str) else list(only or [])
         only_args = "".join(f" --only '{p}'" for p in patterns)

@@ -111,7 +111,9 @@ def _metric_rows(r) -> list[dict]:
 
 
 def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
-    data = {"summary": _summary(results, seconds), "cases": [r.as_json() for r in results]}
+    from .environment import describe
+
+    data = {"summary": _summary(results, seconds), "environment": describe(), "cases": [r.as_json() for r in results]}
     if stress is not None:
         data["stress"] = stress
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -420,12 +422,16 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
                   for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
+    from .environment import describe
+
+    made_by = describe()
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
         summary=_summary(results, seconds), title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
+        made_by=made_by,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))
     index = out_dir / "index.html"
