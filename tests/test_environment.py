@@ -83,8 +83,10 @@ def test05_versions_and_mesa():
     gl = gl_strings()
     assert "error" not in gl, gl
     assert "Mesa" in gl["version"] and gl["renderer"]
-    assert set(describe(gl=False)) == set(v) and describe()["gl"] == gl
-    assert "gl renderer" in text(describe())
+    assert set(describe(gl=False)) == set(v) | {"system"} and describe()["gl"] == gl
+    assert "gl renderer" in text(describe()) and "system libosmesa6" in text(describe())
+    system = describe()["system"]
+    assert set(system) == {"libosmesa6", "libllvm19", "chromium"} and system["libosmesa6"] != "not installed"
 
 
 def test06_the_cli_says_what_made_it():

@@ -19,12 +19,17 @@ from importlib import metadata
 
 from .version import __version__
 
-__all__ = ["LIBRARIES", "versions", "gl_strings", "describe", "text", "pins", "pin_mismatches"]
+__all__ = ["LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
+           "pin_mismatches"]
 
 #: Distribution name → the key it has in :func:`versions` (the libraries a reference depends on).
 LIBRARIES = {"drjit": "drjit", "mitsuba": "mitsuba", "pyrender": "pyrender", "PyOpenGL": "pyopengl",
              "numpy": "numpy", "scikit-image": "scikit-image", "scipy": "scipy", "trimesh": "trimesh",
              "flip-evaluator": "flip-evaluator"}
+
+#: The Debian packages the set-up installs (scripts/setup.sh): Mesa's OSMesa, the LLVM Dr.Jit loads, the
+#: browser of the report test. Debian's archive keeps only its current builds, so they are recorded, not pinned.
+SYSTEM_PACKAGES = ("libosmesa6", "libllvm19", "chromium")
 
 _GL_PROBE = r"""
 import ctypes, os
@@ -61,6 +66,19 @@ def versions() -> dict[str, str]:
 
 
 @lru_cache(maxsize=1)
+def system_packages() -> dict[str, str]:
+    """``{package: version}`` of :data:`SYSTEM_PACKAGES` as dpkg has them (``"not installed"``); ``{}``
+    where there is no dpkg (not a Debian machine)."""
+    try:
+        done = subprocess.run(["dpkg-query", "-W", "-f", "${Package}=${Version}\\n", *SYSTEM_PACKAGES],
+                              capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return {}
+    found = dict(line.split("=", 1) for line in done.stdout.splitlines() if "=" in line)
+    return {name: found.get(name) or "not installed" for name in SYSTEM_PACKAGES}
+
+
+@lru_cache(maxsize=1)
 def gl_strings() -> dict[str, str]:
     """Mesa's ``GL_VENDOR``, ``GL_RENDERER``, ``GL_VERSION`` and ``GL_SHADING_LANGUAGE_VERSION`` as
     OSMesa reports them for the core-profile context pyrender uses (keys ``vendor``, ``renderer``,
@@ -79,8 +97,10 @@ def gl_strings() -> dict[str, str]:
 
 
 def describe(*, gl: bool = True) -> dict:
-    """:func:`versions`, plus ``"gl"``: :func:`gl_strings` (unless ``gl=False``)."""
+    """:func:`versions`, ``"system"``: :func:`system_packages`, and ``"gl"``: :func:`gl_strings` (unless
+    ``gl=False``)."""
     out = versions()
+    out["system"] = system_packages()
     if gl:
         out["gl"] = gl_strings()
     return out
@@ -88,8 +108,9 @@ def describe(*, gl: bool = True) -> dict:
 
 def text(record: dict) -> str:
     """``record`` (:func:`describe` or :func:`versions`) as aligned ``name  version`` lines."""
-    flat = {k: v for k, v in record.items() if k != "gl"}
-    flat.update({f"gl {k}": v for k, v in record.get("gl", {}).items()})
+    flat = {k: v for k, v in record.items() if not isinstance(v, dict)}
+    for group in ("system", "gl"):
+        flat.update({f"{group} {k}": v for k, v in record.get(group, {}).items()})
     width = max(map(len, flat))
     return "\n".join(f"{k.ljust(width)}  {v}" for k, v in flat.items())
 
