@@ -281,10 +281,12 @@ def _factory_module(path: str) -> str:
 
 @lru_cache(maxsize=1)
 def library_versions() -> dict:
-    """:func:`phongref.environment.versions`, read once per process (part of every key)."""
-    from .environment import versions
+    """:func:`phongref.environment.versions` and the system's libraries that draw (Mesa's OSMesa,
+    the LLVM Dr.Jit compiles with: :func:`~phongref.environment.system_packages` without the
+    report's browser), read once per process: part of every key."""
+    from .environment import system_packages, versions
 
-    return versions()
+    return {**versions(), "system": {k: v for k, v in system_packages().items() if k != "chromium"}}
 
 
 def digest(parts: dict) -> str:
