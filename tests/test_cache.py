@@ -313,3 +313,23 @@ def test11_the_command_line_says_what_came_from_the_cache(tmp_path, reference_ca
     assert r.exit_code == 0 and str(reference_cache) in r.output and "image" in r.output and "case" in r.output
     r = runner.invoke(main, ["cache", "clear"])
     assert r.exit_code == 0 and "removed" in r.output and cache.info()["entries"] == {}
+
+
+def test12_a_file_made_from_unchanged_inputs_is_written_from_the_cache(tmp_path, reference_cache):
+    calls = []
+
+    def make(path):
+        calls.append(path)
+        path.write_bytes(b"png bytes " + str(len(calls)).encode())
+        return path
+
+    image = np.arange(12.0).reshape(2, 2, 3)
+    a = cache.produce(tmp_path / "a.png", {"inputs": [image]}, make, code=("phongref.report",))
+    b = cache.produce(tmp_path / "b.png", {"inputs": [image.copy()]}, make, code=("phongref.report",))
+    assert len(calls) == 1 and a.read_bytes() == b.read_bytes() == b"png bytes 1"  # the same inputs: written, not made
+    c = cache.produce(tmp_path / "c.png", {"inputs": [image + 1]}, make, code=("phongref.report",))
+    assert len(calls) == 2 and c.read_bytes() == b"png bytes 2"
+    assert cache.produce(tmp_path / "d.png", {"inputs": []}, lambda p: None) is None  # no file: nothing stored
+    with cache.disabled():
+        cache.produce(tmp_path / "e.png", {"inputs": [image]}, make, code=("phongref.report",))
+    assert len(calls) == 3

@@ -31,8 +31,9 @@ Storage: ``$PHONGREF_CACHE_DIR``, else ``$XDG_CACHE_HOME/phongref``, else
 ``~/.cache/phongref`` (:func:`directory`); one ``.npy`` / ``.npz`` file per entry, written to a
 temporary name in its folder and renamed into place (:func:`os.replace` is atomic), so
 concurrent writers (``validate --jobs``, Dask workers) never leave a torn entry and a reader
-sees a whole file or none. A hit refreshes the entry's modification time; after each write the
-least recently used entries are deleted until the whole is within :func:`size_bound`
+sees a whole file or none. A hit refreshes the entry's modification time; when a process's
+writes take the folder past :func:`size_bound` (counted at its first write, then added to), the
+least recently used entries are deleted until it is within
 (:data:`DEFAULT_BOUND`, or ``$PHONGREF_CACHE_SIZE``: bytes, or with a K/M/G suffix). An entry
 that cannot be read is a miss, and is deleted. ``$PHONGREF_NO_CACHE=1`` (what ``--no-cache``
 sets for its command, worker processes included) neither reads nor writes.
@@ -57,14 +58,14 @@ from .errors import SceneError
 
 __all__ = ["directory", "size_bound", "enabled", "disabled", "image_key", "source_digest", "library_versions",
            "scene_data", "digest", "render", "lookup", "coverage_mask", "entry_path", "entry_key", "load_entry",
-           "store_entry", "info", "clear", "tally", "DEFAULT_BOUND", "DIR_ENV", "SIZE_ENV", "OFF_ENV", "CODE_SUFFIXES",
+           "store_entry", "produce", "info", "clear", "tally", "DEFAULT_BOUND", "DIR_ENV", "SIZE_ENV", "OFF_ENV", "CODE_SUFFIXES",
            "LAYOUT"]
 
 #: The environment variables: the folder, the size bound, and "off" (``1``).
 DIR_ENV, SIZE_ENV, OFF_ENV = "PHONGREF_CACHE_DIR", "PHONGREF_CACHE_SIZE", "PHONGREF_NO_CACHE"
 #: The size bound without ``$PHONGREF_CACHE_SIZE``: 2 GiB (the default suite's images and cases
-#: take about 0.5 GiB).
-DEFAULT_BOUND = 2 << 30
+#: take about 0.7 GiB).
+DEFAULT_BOUND = 2 << 30  # (docs/cache.md)
 #: The files of the package that draw: its code and its shaders.
 CODE_SUFFIXES = (".py", ".vert", ".frag", ".glsl")
 #: The folder of this layout inside the cache directory (a new layout starts empty beside it).
@@ -476,6 +477,22 @@ def entry_key(kind: str, parts: dict, *, code: tuple = ()) -> str:
     """The key of a stored measurement of ``parts`` made by these libraries and the phongref modules
     ``code`` (with what they import: :func:`source_digest`)."""
     return digest({"kind": kind, **parts, "versions": library_versions(), "phongref": source_digest(*code)})
+
+
+def produce(path: Path, parts: dict, make, *, code: tuple = ()) -> Path | None:
+    """The file ``make(path)`` writes (it returns the path, or None for no file), or the same
+    bytes from the cache when ``parts`` and the modules ``code`` are unchanged (:func:`entry_key`)."""
+    if not enabled():
+        return make(path)
+    key = entry_key("file", parts, code=code)
+    stored = load_entry("file", key, count=False)
+    if stored is not None:
+        Path(path).write_bytes(stored["bytes"].tobytes())
+        return Path(path)
+    out = make(path)
+    if out is not None:
+        store_entry("file", key, {"bytes": np.frombuffer(Path(out).read_bytes(), dtype=np.uint8)})
+    return out
 
 
 # ---- the command's view ----------------------------------------------------------------------

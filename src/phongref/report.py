@@ -141,6 +141,14 @@ def _grid(results) -> dict:
     return {"shadings": shadings, "rows": rows}
 
 
+def _saved(path: Path, make, *inputs) -> Path | None:
+    """``make(path)``, or the file it wrote before from the same ``inputs`` (arrays, records) with
+    this module's code, from the reference cache: a report of unchanged cases encodes nothing again."""
+    from .cache import produce
+
+    return produce(path, {"inputs": inputs, "suffix": path.suffix}, make, code=(__name__,))
+
+
 def _save_case_images(r, img_dir: Path) -> dict:
     if not r.images:
         return {}
@@ -148,13 +156,16 @@ def _save_case_images(r, img_dir: Path) -> dict:
     err = np.asarray(r.images["error"], float)
     scale = max(float(err.max()), 1.0 / 255.0)  # the data's own range (at least one 8-bit step)
     files = {
-        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear", tagged=False),
-        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear", tagged=False),
-        "error": save_png(_colormap(err, 0.0, scale, "magma"), img_dir / f"{stem}-err.png", encoding="linear", tagged=False),
+        "test": _saved(img_dir / f"{stem}-test.png", lambda p: save_png(r.images["test"], p, encoding="linear",
+                                                                         tagged=False), r.images["test"]),
+        "reference": _saved(img_dir / f"{stem}-ref.png", lambda p: save_png(r.images["reference"], p, encoding="linear",
+                                                                            tagged=False), r.images["reference"]),
+        "error": _saved(img_dir / f"{stem}-err.png", lambda p: save_png(_colormap(err, 0.0, scale, "magma"), p,
+                                                                        encoding="linear", tagged=False), err),
     }
     if "flip" in r.images:
-        files["flip"] = save_png(_colormap(r.images["flip"], 0.0, 1.0, "magma"), img_dir / f"{stem}-flip.png",
-                                 encoding="linear", tagged=False)
+        files["flip"] = _saved(img_dir / f"{stem}-flip.png", lambda p: save_png(
+            _colormap(r.images["flip"], 0.0, 1.0, "magma"), p, encoding="linear", tagged=False), r.images["flip"])
     out = {k: f"img/{v.name}" for k, v in files.items()}
     out["error_scale"] = scale
     h, w = np.asarray(r.images["test"]).shape[:2]
@@ -406,17 +417,27 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     _embed_inspections(ordered, view, img_dir, budget)
     kinds = [{"kind": k, "cases": [v for v in view if v["kind"] == k]} for k in KINDS]
     kinds = [k for k in kinds if k["cases"]]
-    normal_rows = normal_error_study() if normal_rows is None else normal_rows
+    if normal_rows is None:
+        from .cache import entry_key, load_entry, store_entry
+
+        key = entry_key("study", {"study": "normal_error_study"}, code=("phongref.studies",))
+        normal_rows = load_entry("study", key, count=False)
+        if normal_rows is None:
+            normal_rows = normal_error_study()
+            store_entry("study", key, normal_rows)
     plots = []
     for name, (title, fn) in FIGURES.items():
         rows = [r for r in results if name in r.figures]
-        path = fn(rows, img_dir / f"figure-{name}.png") if rows else None
+        inputs = [({k: v for k, v in r.as_json().items() if k not in ("seconds", "from_cache")},
+                   {k: v for k, v in r.images.items() if k != "inspect"}) for r in rows]
+        path = _saved(img_dir / f"figure-{name}.png", lambda p, fn=fn, rows=rows: fn(rows, p), name,
+                      inputs) if rows else None
         if path is not None:
             plots.append({"title": title, "file": f"img/{path.name}", "figure": name,
                           "cases": sorted({r.group for r in rows}, key=natural_key)})
     orders = []
     if normal_rows:
-        path = _plot_normals(normal_rows, img_dir / "figure-normals.png")
+        path = _saved(img_dir / "figure-normals.png", lambda p: _plot_normals(normal_rows, p), normal_rows)
         plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals",
                       "cases": []})
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
