@@ -41,7 +41,10 @@ def test02_bad_input_is_one_line_and_exit_2(tmp_path):
 
 def test03_version_and_help():
     runner = CliRunner()
-    assert runner.invoke(main, ["--version"]).output.startswith("phongref, version")
+    from phongref import __version__
+
+    out = runner.invoke(main, ["--version"]).output
+    assert out.splitlines()[0].split() == ["phongref", __version__] and "\ndrjit " in out
     assert "render" in runner.invoke(main, ["--help"]).output
 
 
