@@ -164,7 +164,7 @@ def test07_the_seed_shaders_take_one_point_light():
 
 def test08_a_registered_backend_appears_everywhere(tmp_path):
     register(Backend("raster-twin", ".raster.pipeline:RasterRenderer", "the rasterizer under another name",
-                     ("llvm",), shadings=("flat",)))
+                     ("llvm",), honours={"render.shading": ("flat",)}))
     try:
         assert "raster-twin" in BACKENDS and "raster-twin" in phongref.BACKENDS
         scene = scene_for("raster", shading="flat")

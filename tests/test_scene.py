@@ -107,6 +107,22 @@ BAD = [
     (("objects", 0, "transform", "scale"), 0.0, "objects[0].transform.scale"),
     (("objects",), [], "objects"),
     (("lights",), {"kind": "point"}, "lights"),
+    # the options of issue 27
+    (("render", "gouraud_clamp"), "sample", "render.gouraud_clamp"),
+    (("render", "flat_normal"), "vertex", "render.flat_normal"),  # needs flat_at = first | last
+    (("render", "specular_nl"), 1, "render.specular_nl"),
+    (("render", "fresnel"), "fresnel", "render.fresnel"),
+    (("render", "specular_normalization"), "pbr", "render.specular_normalization"),
+    (("render", "snap_bits"), 17, "render.snap_bits"),
+    (("render", "snap_bits"), -1, "render.snap_bits"),
+    (("render", "snap_bits"), 4.5, "render.snap_bits"),
+    (("lights", 0, "attenuation"), [0.0, 0.0, 0.0], "lights[0].attenuation"),
+    (("lights", 0, "attenuation"), [1.0, -0.1, 0.0], "lights[0].attenuation[1]"),
+    (("lights", 0, "attenuation"), [1.0, 0.1], "lights[0].attenuation"),
+    (("lights", 0, "attenuation"), [1e-30, 0.0, 0.0], "lights[0].attenuation[0]"),
+    (("lights", 1, "attenuation"), [1.0, 0.0, 0.0], "lights[1].attenuation"),  # a directional light
+    (("lights", 1, "attenuate_ambient"), True, "lights[1].attenuate_ambient"),
+    (("lights", 0, "attenuate_ambient"), "yes", "lights[0].attenuate_ambient"),
 ]
 
 
@@ -118,6 +134,25 @@ def test02_bad_fields_name_field_and_value(path, value, field):
     assert info.value.field == field
     assert str(info.value).startswith(field)
     assert "\n" not in str(info.value)
+
+
+def test02b_attenuation_and_its_spellings():
+    data = _with(("lights", 0, "falloff"), "inverse_square")
+    _mutate(data, ("lights", 0, "attenuation"), [1.0, 0.0, 0.0])
+    with pytest.raises(SceneError, match="disagrees with falloff") as info:
+        scene_from_dict(data)
+    assert info.value.field == "lights[0].attenuation"
+    _mutate(data, ("lights", 0, "attenuation"), [0, 0, 1])  # the same attenuation twice: agreed
+    light = scene_from_dict(data).lights[0]
+    assert light.attenuation == (0.0, 0.0, 1.0) and light.attenuation_factors == (0.0, 0.0, 1.0)
+    assert scene_from_dict(_with(("lights", 0, "falloff"), "inverse_square")).lights[0].attenuation_factors \
+        == (0.0, 0.0, 1.0)
+    assert scene_from_dict(GOOD).lights[0].attenuation_factors is None
+    with pytest.warns(phongref.SceneWarning, match=r"lights\[0\]\.attenuate_ambient = true has no effect"):
+        scene_from_dict(_with(("lights", 0, "attenuate_ambient"), True))
+    scene = scene_from_dict(_with(("render", "flat_at"), "last"))
+    assert phongref.RenderSettings(flat_at="first", flat_normal="vertex").flat_normal == "vertex"
+    assert scene.render.snap_bits == 0 and isinstance(phongref.RenderSettings(snap_bits=8.0).snap_bits, int)
 
 
 def test03_resolution_over_the_memory_bound():

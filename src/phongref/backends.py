@@ -2,10 +2,12 @@
 
 Every renderer phongref has — the rasterizer and each reference — is a row of
 :data:`BACKENDS`: its name, the class that prepares a scene for it (imported
-only when the backend is first used) and what it supports (devices, shading
-modes, light kinds, interpolation, precision, projection, plus a function for
-limits beyond those). :meth:`Backend.check` refuses anything else up front with
-one :class:`~phongref.errors.SceneError` naming the backend and what it supports.
+only when the backend is first used), its devices, the values it honours of each
+option of :data:`phongref.scene.OPTIONS` (:attr:`Backend.honours`: an option it does
+not list, it honours at its default value only — a new option is refused by every
+backend until the backend declares it) and a function for limits beyond those.
+:meth:`Backend.check` refuses anything else up front with one
+:class:`~phongref.errors.SceneError` naming the option, the backend and what it honours.
 Adding a backend is one module with a :class:`Renderer` subclass and one
 :func:`register` call.
 
@@ -25,17 +27,19 @@ from __future__ import annotations
 import importlib
 import sys
 from collections import OrderedDict
-from dataclasses import dataclass
+from collections.abc import Container, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from .errors import SceneError
 from .loader import load_scene
-from .scene import INTERPOLATIONS, LIGHT_KINDS, PRECISIONS, PROJECTIONS, SHADINGS, Scene
+from .scene import OPTIONS, Scene, option_values
 
 __all__ = ["Backend", "Renderer", "BACKENDS", "register", "get_backend", "prepare", "render", "render_with_info",
-           "clear_cache", "CACHE_SIZE"]
+           "clear_cache", "CACHE_SIZE", "EVERY"]
 
 #: Prepared renderers kept by :func:`render` (least recently used ones are closed).
 CACHE_SIZE = 4
@@ -43,6 +47,31 @@ CACHE_SIZE = 4
 
 def _names(values) -> str:
     return ", ".join(repr(v) for v in values)
+
+
+def _shown(value) -> str:
+    """A value as a scene file writes it (true, 'phong', [0, 0, 1]; None: not set)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "none (not set)"
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    return repr(value)
+
+
+class _Every:
+    """Every value the scene model allows (``value in EVERY`` is always true)."""
+
+    def __contains__(self, value) -> bool:
+        return True
+
+    def __repr__(self) -> str:
+        return "EVERY"
+
+
+#: In :attr:`Backend.honours`: the backend honours every valid value of that option.
+EVERY = _Every()
 
 
 def _module_name(path: str) -> str:
@@ -58,11 +87,14 @@ def _resolve(path: str):
 
 @dataclass(frozen=True)
 class Backend:
-    """One renderer: how to prepare it and what it supports.
+    """One renderer: how to prepare it and what it honours.
 
     ``factory`` and ``limits`` are ``"module:attribute"`` paths (``".raster.pipeline:RasterRenderer"``)
-    imported on first use, so a backend's libraries load only when it is used. ``limits(scene)``
-    raises :class:`SceneError` for what the backend cannot represent beyond the listed options.
+    imported on first use, so a backend's libraries load only when it is used. ``honours`` maps an
+    option path of :data:`phongref.scene.OPTIONS` (``"render.fresnel"``, ``"lights.attenuation"``)
+    to the values the backend renders as the option says: a tuple of values, or :data:`EVERY`; an
+    option it does not list, it honours at its default value only. ``limits(scene)`` raises
+    :class:`SceneError` for what the backend cannot represent beyond that (counts, combinations).
     ``coverage`` names another backend that draws the same coverage mask (default: itself).
     ``devices[0]`` is the default device, unless ``$PHONGREF_DEVICE`` names another listed one.
     """
@@ -71,17 +103,24 @@ class Backend:
     factory: str
     description: str
     devices: tuple[str, ...]
-    shadings: tuple[str, ...] = SHADINGS
-    light_kinds: tuple[str, ...] = LIGHT_KINDS
-    interpolations: tuple[str, ...] = INTERPOLATIONS
-    precisions: tuple[str, ...] = PRECISIONS
-    projections: tuple[str, ...] = PROJECTIONS
+    honours: Mapping[str, Container] = field(default_factory=dict)
     limits: str | None = None
     #: The backend whose coverage mask stands for this one's (same triangles, other shaders).
     coverage: str | None = None
     #: Bits of the linear framebuffer its images come from (OpenGL's 8), None for float images:
     #: another renderer's image is judged against such a reference to within its own step.
     framebuffer_bits: int | None = None
+
+    def __post_init__(self):
+        unknown = sorted(set(self.honours) - set(OPTIONS))
+        if unknown:
+            raise SceneError(f"backend {self.name!r} honours", unknown[0],
+                             "not an option; options: " + ", ".join(OPTIONS))
+        object.__setattr__(self, "honours", MappingProxyType(dict(self.honours)))
+
+    def honoured(self, path: str) -> Container:
+        """The values of option ``path`` (a key of :data:`~phongref.scene.OPTIONS`) this backend honours."""
+        return self.honours.get(path, (OPTIONS[path],))
 
     def device(self, device: str | None) -> str:
         """The device a call runs on: ``device``, else ``$PHONGREF_DEVICE`` if supported, else the first listed."""
@@ -98,17 +137,12 @@ class Backend:
         """Raise :class:`SceneError` unless this backend can render ``scene`` on ``device``."""
         if device is not None and device not in self.devices:
             raise SceneError("device", device, f"backend {self.name!r} supports devices {_names(self.devices)}")
-        r = scene.render
-        for field, value, allowed in (("render.shading", r.shading, self.shadings),
-                                      ("render.interpolation", r.interpolation, self.interpolations),
-                                      ("render.precision", r.precision, self.precisions),
-                                      ("camera.projection", scene.camera.projection, self.projections)):
+        for where, path, value in option_values(scene):
+            allowed = self.honoured(path)
             if value not in allowed:
-                raise SceneError(field, value, f"backend {self.name!r} supports {_names(allowed)}")
-        for i, light in enumerate(scene.lights):
-            if light.kind not in self.light_kinds:
-                raise SceneError(f"lights[{i}].kind", light.kind,
-                                 f"backend {self.name!r} supports {_names(self.light_kinds)} lights")
+                shown = " | ".join(_shown(v) for v in allowed)
+                only = " only" if len(allowed) == 1 else ""
+                raise SceneError(where, value, f"backend {self.name!r} honours {path} = {shown}{only}")
         if self.limits:
             _resolve(self.limits)(scene)
 
@@ -132,27 +166,50 @@ def get_backend(name: str) -> Backend:
     return BACKENDS[name]
 
 
+def _every(*paths: str) -> dict:
+    return {p: EVERY for p in paths}
+
+
+#: What every renderer of phongref's model honours (the frame's data and the conventions every
+#: reference states); each backend's row below adds to it, narrows it, or leaves it.
+_MODEL = _every("render.shading", "render.specular", "render.interpolation", "render.ssaa", "render.background",
+                "render.cull", "render.renormalize", "render.clamp", "render.highlight_guard", "render.depth",
+                "render.flat_at", "render.pixel_offset", "render.origin", "render.two_sided", "render.viewer",
+                "camera.projection", "lights.kind", "lights.falloff")
+#: The values of ``render.specular_normalization`` the references render (the model's "brdf" with issue 27).
+_NORMALIZATIONS = ("none", "energy")
+
 for _b in (
-    Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda")),
+    Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda"),
+            honours={**_MODEL, **_every("render.precision"), "render.specular_normalization": _NORMALIZATIONS}),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
-            precisions=("single",), limits=".references.opengl:check_limits", framebuffer_bits=8),
+            honours={**_MODEL, "render.clamp": (True,), "render.depth": ("standard",),
+                     "render.specular_normalization": _NORMALIZATIONS},
+            limits=".references.opengl:check_limits", framebuffer_bits=8),
+    # the seed's shaders fix the specular form, the guard and the renormalization themselves
+    # (opengl.seed_equivalent states them): whatever the scene says there, they render theirs
     Backend("pyrender-seed", ".references.opengl:SeedRenderer",
             "OpenGL running the seed's own Gouraud and Phong shaders (one point light)", ("cpu",),
-            shadings=("gouraud", "phong"), light_kinds=("point",), precisions=("single",),
-            projections=("perspective",), limits=".references.opengl:check_seed", coverage="pyrender",
-            framebuffer_bits=8),
+            honours={**_every("render.specular", "render.highlight_guard", "render.renormalize", "render.ssaa",
+                              "render.background", "render.cull", "render.pixel_offset", "render.origin"),
+                     "render.shading": ("gouraud", "phong")},
+            limits=".references.opengl:check_seed", coverage="pyrender", framebuffer_bits=8),
     Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
             "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
-            interpolations=("perspective",), precisions=("single",)),
+            honours={**_MODEL, "render.interpolation": ("perspective",),
+                     "render.specular_normalization": _NORMALIZATIONS}),
     Backend("mitsuba-bsdf", ".references.mitsuba_bsdf:MitsubaBsdfRenderer",
             "Mitsuba 3's own BSDFs, emitters and direct integrator", ("llvm", "cuda"),
-            shadings=("flat", "phong"), light_kinds=("directional",), interpolations=("perspective",),
-            precisions=("single",), limits=".references.mitsuba_bsdf:check_supported"),
+            honours={**_MODEL, "render.shading": ("flat", "phong"), "lights.kind": ("directional",),
+                     "render.interpolation": ("perspective",), "render.two_sided": (False,),
+                     "render.renormalize": (True,), "render.specular_normalization": _NORMALIZATIONS},
+            limits=".references.mitsuba_bsdf:check_supported"),
     Backend("truth", ".references.truth:TruthRenderer",
             "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample: the limit every "
             "shading mode converges to, so it renders the same image whatever render.shading asks", ("llvm", "cuda"),
-            precisions=("single",), limits=".references.truth:check_supported"),
+            honours={**_MODEL, "render.specular_normalization": _NORMALIZATIONS},
+            limits=".references.truth:check_supported"),
 ):
     register(_b)
 

@@ -9,7 +9,8 @@ values, corners without normals, faces with fewer than three corners); a materia
 that hides the file's materials; ``normals = "file"`` on a mesh that stores none (angle
 weights are used); inconsistent or inside-out winding of a mesh kept as it is
 (``orient = "keep"``); ``render.two_sided = true`` with ``cull = "back"`` (no back face is
-drawn, so it has no effect).
+drawn, so it has no effect); a light's ``attenuate_ambient = true`` without an attenuation
+(``attenuation`` or ``falloff``) to scale by (no effect).
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     if scene.render.two_sided and scene.render.cull == "back":
         out.append("render.two_sided = true has no effect with render.cull = 'back': back faces are culled, "
                    "so none is lit from its other side (cull = 'none' draws them)")
+    for i in _idle_ambient_attenuation(scene):
+        out.append(f"lights[{i}].attenuate_ambient = true has no effect: the light has no attenuation "
+                   f"(give lights[{i}].attenuation or falloff)")
     for i, obj in enumerate(scene.objects):
         where = f"objects[{i}]"
         mesh = object_mesh(obj, scene.base_dir, where)
@@ -64,10 +68,16 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
     return out
 
 
+def _idle_ambient_attenuation(scene) -> list[int]:
+    """The lights that ask for their ambient term attenuated but have no attenuation."""
+    return [i for i, L in enumerate(scene.lights) if L.attenuate_ambient and L.attenuation_factors is None]
+
+
 def _signature(scene) -> tuple:
     """What :func:`scene_warnings` reads: per object its mesh and options, whether there are lights,
-    and whether two-sided lighting meets culling."""
-    return (bool(scene.lights), scene.render.two_sided and scene.render.cull == "back", tuple(
+    whether two-sided lighting meets culling and which lights attenuate an ambient term by nothing."""
+    return (bool(scene.lights), scene.render.two_sided and scene.render.cull == "back",
+            tuple(_idle_ambient_attenuation(scene)), tuple(
         (mesh_key(o, scene.base_dir, f"objects[{i}]"), o.normals, o.orient, _material_kind(o.material))
         for i, o in enumerate(scene.objects)))
 

@@ -26,7 +26,7 @@ from .modes import MODES, SHADINGS
 
 __all__ = [
     "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
-    "check_number", "MAX_SAMPLES", "MAX_SIDE",
+    "check_number", "MAX_SAMPLES", "MAX_SIDE", "OPTIONS", "option_values",
 ]
 
 #: Largest number of samples (width × height × ssaa²) one frame may hold. The
@@ -52,10 +52,19 @@ CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
 FLAT_AT = ("centroid", "first", "last", "fragment")
 VIEWERS = ("auto", "local", "infinite")
-SPECULAR_NORMALIZATIONS = ("none", "energy")
+SPECULAR_NORMALIZATIONS = ("none", "energy", "brdf")
 PIXEL_OFFSETS = (0.5, 0.0)
 FALLOFFS = ("none", "inverse_square")
 ORIGINS = ("camera", "world")
+GOURAUD_CLAMPS = ("pixel", "vertex")
+FLAT_NORMALS = ("face", "vertex")
+FRESNELS = ("none", "schlick")
+#: Largest ``render.snap_bits``: window coordinates on a grid of 2^-16 pixel.
+MAX_SNAP_BITS = 16
+#: The (kc, kl, kq) that ``falloff = "inverse_square"`` spells.
+INVERSE_SQUARE = (0.0, 0.0, 1.0)
+#: The fields of a light that are conventions (what a backend declares it honours), not its data.
+LIGHT_OPTIONS = ("kind", "falloff", "attenuation", "attenuate_ambient")
 
 
 # ---- field checks (each names the field and the value) ----------------------
@@ -204,7 +213,15 @@ class RenderSettings:
     the eye for a perspective camera, at infinity for an orthographic one; ``"local"``:
     v = normalize(eye − p) under either projection; ``"infinite"``: v = −view direction under
     either, OpenGL's fixed-function default) and ``specular_normalization`` (``"energy"``
-    multiplies the specular term by (α + 2)/(2π) for Phong's v·r, (α + 8)/(8π) for Blinn's n·h).
+    multiplies the specular term by (α + 2)/(2π) for Phong's v·r, (α + 8)/(8π) for Blinn's n·h;
+    ``"brdf"`` by (α + 2)/8, three.js's ``BRDF_BlinnPhong`` with its π-scaled light intensity),
+    ``gouraud_clamp`` (``"pixel"``: each sample clamped after interpolation; ``"vertex"``: each
+    Gouraud vertex colour clamped to [0, 1] before it, as OpenGL's fixed function),
+    ``flat_normal`` (``"face"``; ``"vertex"``: flat shading lit with the provoking vertex's own
+    smooth normal, which needs ``flat_at = "first"`` or ``"last"``), ``specular_nl`` (the
+    specular term times max(0, n·l)), ``fresnel`` (``"schlick"``: Rs replaced by
+    F = Rs + (1 − Rs)(1 − v·h)^5 per channel) and ``snap_bits`` (window coordinates snapped to a
+    grid of 2^-N pixel before coverage, depth and interpolation, as GPUs do; 0: no snapping).
     """
 
     shading: str = "phong"
@@ -224,6 +241,11 @@ class RenderSettings:
     two_sided: bool = False
     viewer: str = "auto"
     specular_normalization: str = "none"
+    gouraud_clamp: str = "pixel"
+    flat_normal: str = "face"
+    specular_nl: bool = False
+    fresnel: str = "none"
+    snap_bits: int = 0
 
     def __post_init__(self):
         p = "render"
@@ -249,6 +271,14 @@ class RenderSettings:
         set_(self, "viewer", _choice(f"{p}.viewer", self.viewer, VIEWERS))
         set_(self, "specular_normalization", _choice(f"{p}.specular_normalization", self.specular_normalization,
                                                      SPECULAR_NORMALIZATIONS))
+        set_(self, "gouraud_clamp", _choice(f"{p}.gouraud_clamp", self.gouraud_clamp, GOURAUD_CLAMPS))
+        set_(self, "flat_normal", _choice(f"{p}.flat_normal", self.flat_normal, FLAT_NORMALS))
+        if self.flat_normal == "vertex" and self.flat_at not in ("first", "last"):
+            raise SceneError(f"{p}.flat_normal", self.flat_normal, "lights flat shading with the provoking "
+                             f"vertex's own normal: it needs render.flat_at = 'first' or 'last' (not {self.flat_at!r})")
+        set_(self, "specular_nl", _bool(f"{p}.specular_nl", self.specular_nl))
+        set_(self, "fresnel", _choice(f"{p}.fresnel", self.fresnel, FRESNELS))
+        set_(self, "snap_bits", check_number(f"{p}.snap_bits", self.snap_bits, lo=0, hi=MAX_SNAP_BITS, integer=True))
         if not self.renormalize and "normal" not in MODES[self.shading].interpolates:
             import warnings
 
@@ -266,6 +296,10 @@ class Light:
     means grey). ``falloff``: ``"none"`` (no distance attenuation, the default) or, for a
     point light, ``"inverse_square"`` (its diffuse and specular terms scaled by 1/d², d the
     distance from the light to the surface point; the ambient term is not).
+    ``attenuation = (kc, kl, kq)`` (point lights; none by default): diffuse and specular scaled by
+    1/(kc + kl·d + kq·d²), each coefficient ≥ 0 and not all 0 (``falloff = "inverse_square"`` is
+    the spelling of (0, 0, 1); both given must agree); ``attenuate_ambient``: that factor scales
+    the light's ambient term too (OpenGL's fixed function).
     """
 
     kind: str = "point"
@@ -275,6 +309,8 @@ class Light:
     diffuse: tuple[float, float, float] = (1.0, 1.0, 1.0)
     specular: tuple[float, float, float] = (1.0, 1.0, 1.0)
     falloff: str = "none"
+    attenuation: tuple[float, float, float] | None = None
+    attenuate_ambient: bool = False
     where: str = field(default="light", compare=False, repr=False)
 
     def __post_init__(self):
@@ -296,6 +332,31 @@ class Light:
         set_(self, "falloff", _choice(f"{p}.falloff", self.falloff, FALLOFFS))
         if self.falloff != "none" and self.kind != "point":
             raise SceneError(f"{p}.falloff", self.falloff, "only a point light has a distance to fall off with")
+        if self.attenuation is not None:
+            k = _vec3(f"{p}.attenuation", self.attenuation, nonneg=True)
+            if self.kind != "point":
+                raise SceneError(f"{p}.attenuation", self.attenuation, "only a point light has a distance to "
+                                 "attenuate with")
+            if not any(k):
+                raise SceneError(f"{p}.attenuation", self.attenuation, "kc, kl and kq cannot all be 0")
+            for i, c in enumerate(k):
+                if c:
+                    _not_tiny(f"{p}.attenuation[{i}]", c)
+            if self.falloff == "inverse_square" and k != INVERSE_SQUARE:
+                raise SceneError(f"{p}.attenuation", self.attenuation, "disagrees with falloff = 'inverse_square' "
+                                 "(the spelling of attenuation = [0, 0, 1]): give one of them")
+            set_(self, "attenuation", k)
+        set_(self, "attenuate_ambient", _bool(f"{p}.attenuate_ambient", self.attenuate_ambient))
+        if self.attenuate_ambient and self.kind != "point":
+            raise SceneError(f"{p}.attenuate_ambient", True, "only a point light has a distance to attenuate with")
+
+    @property
+    def attenuation_factors(self) -> tuple[float, float, float] | None:
+        """(kc, kl, kq) of the distance attenuation 1/(kc + kl·d + kq·d²), from ``attenuation`` or
+        ``falloff = "inverse_square"`` (0, 0, 1); None: no attenuation."""
+        if self.attenuation is not None:
+            return self.attenuation
+        return INVERSE_SQUARE if self.falloff == "inverse_square" else None
 
 
 @dataclass(frozen=True)
@@ -485,3 +546,27 @@ class Scene:
             if key not in known:
                 raise SceneError(f"render.{key}", value, "unknown render setting; allowed: " + ", ".join(sorted(known)))
         return replace(self, render=replace(self.render, **overrides)) if overrides else self
+
+
+def _option_defaults() -> dict[str, Any]:
+    render = {f"render.{f.name}": f.default for f in fields(RenderSettings)}
+    lights = {f"lights.{f.name}": f.default for f in fields(Light) if f.name in LIGHT_OPTIONS}
+    return {**render, "camera.projection": Camera.projection, **lights}
+
+
+#: Every option a backend declares that it honours (:attr:`phongref.backends.Backend.honours`), by
+#: path (``render.<field>``, ``camera.projection``, ``lights.<field>`` for each light), with its
+#: default value: every ``[render]`` field, the camera's projection and a light's :data:`LIGHT_OPTIONS`.
+OPTIONS: dict[str, Any] = _option_defaults()
+
+
+def option_values(scene: "Scene"):
+    """``(field, path, value)`` of every option of :data:`OPTIONS` in ``scene``: ``field`` names it as an
+    error does (``render.fresnel``, ``lights[1].attenuation``), ``path`` is its :data:`OPTIONS` key."""
+    for path in OPTIONS:
+        noun, name = path.split(".")
+        if noun == "lights":
+            for i, light in enumerate(scene.lights):
+                yield f"lights[{i}].{name}", path, getattr(light, name)
+        else:
+            yield path, path, getattr(getattr(scene, noun), name)

@@ -68,8 +68,6 @@ def check_supported(scene: Scene) -> None:
     if specular and scene.local_viewer != (scene.camera.projection == "perspective"):
         raise SceneError("render.viewer", r.viewer, f"mitsuba-bsdf sees from its {scene.camera.projection} camera: "
                          "the viewer at the eye for a perspective camera, at infinity for an orthographic one")
-    if needs.two_sided:
-        raise SceneError("render.two_sided", r.two_sided, "mitsuba-bsdf's BSDFs light the front side only")
     materials = scene_materials(scene)
     if len(materials) != 1:
         raise SceneError("objects[0].material", f"{len(materials)} materials", "mitsuba-bsdf represents one material")

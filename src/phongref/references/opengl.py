@@ -208,8 +208,6 @@ def check_limits(scene: Scene) -> None:
     if len(scene.lights) > MAX_LIGHTS:
         raise SceneError("lights", f"{len(scene.lights)} lights",
                          f"backend 'pyrender' takes at most {MAX_LIGHTS} (model.glsl)")
-    if not scene.render.clamp:
-        raise SceneError("render.clamp", False, "backend 'pyrender' writes an 8-bit framebuffer: it always clamps")
 
 
 _ids = itertools.count()
@@ -299,18 +297,10 @@ class SeedRenderer(OpenGLRenderer):
 
 
 def check_seed(scene: Scene) -> None:
-    """The seed's shaders take exactly one point light and none of the render options for other
-    renderers' conventions (the registry checks its kind, modes and projection)."""
+    """The seed's shaders take exactly one point light (the registry checks the options they honour:
+    none of those for other renderers' conventions)."""
     if len(scene.lights) != 1:
         raise SceneError("lights", f"{len(scene.lights)} lights", "the seed's shaders use one point light")
-    r = scene.render
-    for name, value, default in (("two_sided", r.two_sided, False), ("viewer", r.viewer, "auto"),
-                                 ("specular_normalization", r.specular_normalization, "none")):
-        if value != default:
-            shown = "false" if default is False else repr(default)
-            raise SceneError(f"render.{name}", value, f"the seed's shaders have fixed conventions ({name} = {shown} only)")
-    if scene.lights[0].falloff != "none":
-        raise SceneError("lights[0].falloff", scene.lights[0].falloff, "the seed's shaders have no distance falloff")
 
 
 def seed_equivalent(scene: Scene) -> Scene:
