@@ -52,19 +52,29 @@ def unit(v):
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
-def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None, normalization="none"):
+def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None, normalization="none",
+          attenuate=False, specular_nl=False, fresnel=False):
     """The Phong model in numpy, float64, written from the formula (not from phongref.shade).
 
     ``viewer_dir``: the view direction of a viewer at infinity (v = −viewer_dir), else v points at
-    ``eye``; ``normalization = "energy"``: spec · (α + 2)/(2π) (phong) or (α + 8)/(8π) (blinn)."""
+    ``eye``; ``normalization = "energy"``: spec · (α + 2)/(2π) (phong) or (α + 8)/(8π) (blinn),
+    ``"brdf"``: spec · (α + 2)/8. ``attenuate``: each point light's ``attenuation`` (kc, kl, kq) or
+    inverse-square ``falloff`` divides its diffuse and specular terms by kc + kl·d + kq·d² (and its
+    ambient with ``attenuate_ambient``); ``specular_nl``: spec · max(0, n·l); ``fresnel``: Rs
+    replaced by Schlick's Rs + (1 − Rs)(1 − v·h)^5."""
     p, n = np.atleast_2d(p), unit(np.atleast_2d(n))
     out = np.zeros_like(p)
     v = unit(eye - p) if viewer_dir is None else np.broadcast_to(-unit(viewer_dir), p.shape)
     for L in lights:
-        out += np.multiply(material.ambient, L.ambient)
+        att = np.ones((len(p), 1))
+        if attenuate and L.kind == "point" and (L.attenuation is not None or L.falloff == "inverse_square"):
+            kc, kl, kq = L.attenuation if L.attenuation is not None else (0.0, 0.0, 1.0)
+            d = np.linalg.norm(np.subtract(L.position, p), axis=-1, keepdims=True)
+            att = 1.0 / (kc + kl * d + kq * d * d)
+        out += np.multiply(material.ambient, L.ambient) * (att if L.attenuate_ambient else 1.0)
         l = unit(np.subtract(L.position, p)) if L.kind == "point" else np.broadcast_to(-unit(L.direction), p.shape)
         ndl = np.sum(n * l, axis=-1, keepdims=True)
-        out += np.multiply(material.diffuse, L.diffuse) * np.maximum(ndl, 0)
+        out += np.multiply(material.diffuse, L.diffuse) * np.maximum(ndl, 0) * att
         if specular == "phong":
             x = np.sum(v * (2 * ndl * n - l), axis=-1, keepdims=True)
         else:
@@ -73,7 +83,15 @@ def model(p, n, *, eye, lights, material, specular="phong", viewer_dir=None, nor
         if normalization == "energy":
             k = 2.0 if specular == "phong" else 8.0
             s = s * (material.shininess + k) / (k * np.pi)
-        out += np.multiply(material.specular, L.specular) * s
+        elif normalization == "brdf":
+            s = s * (material.shininess + 2.0) / 8.0
+        if specular_nl:
+            s = s * np.maximum(ndl, 0)
+        rs = np.asarray(material.specular, dtype=np.float64)
+        if fresnel:
+            vh = np.clip(np.sum(v * unit(l + v), axis=-1, keepdims=True), 0.0, 1.0)
+            rs = rs + (1.0 - rs) * (1.0 - vh) ** 5
+        out += rs * np.asarray(L.specular) * s * att
     return out
 
 

@@ -181,7 +181,9 @@ _NORMALIZATIONS = ("none", "energy")
 
 for _b in (
     Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda"),
-            honours={**_MODEL, **_every("render.precision"), "render.specular_normalization": _NORMALIZATIONS}),
+            honours={**_MODEL, **_every("render.precision", "render.specular_normalization", "render.gouraud_clamp",
+                                        "render.flat_normal", "render.specular_nl", "render.fresnel",
+                                        "render.snap_bits", "lights.attenuation", "lights.attenuate_ambient")}),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
             honours={**_MODEL, "render.clamp": (True,), "render.depth": ("standard",),

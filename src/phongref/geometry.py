@@ -48,9 +48,11 @@ class Needs:
     positions : bool
         Shading needs surface positions: a point light with a diffuse or
         specular term, or a specular term seen by a viewer at the eye
-        (:attr:`~phongref.scene.Scene.local_viewer`: perspective, or ``render.viewer = "local"``).
+        (:attr:`~phongref.scene.Scene.local_viewer`: perspective, or ``render.viewer = "local"``),
+        or a point light whose ambient term is attenuated (``attenuate_ambient``).
     vertex_normals : bool
-        Normals are needed and the shading mode interpolates them (Gouraud, Phong).
+        Normals are needed and the shading mode interpolates them (Gouraud, Phong), or flat
+        shading lights with the provoking vertex's own (``render.flat_normal = "vertex"``).
     two_sided : bool
         Normals are needed and back faces are drawn and lit with −n
         (:attr:`~phongref.scene.Scene.back_faces_lit`): the facing of each sample is needed.
@@ -78,17 +80,21 @@ def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     shading = shading or scene.render.shading
     materials = scene_materials(scene)
     ambient = any(_any_product(m.ambient, L.ambient) for m in materials for L in scene.lights)
+    fresnel = scene.render.fresnel != "none"  # Schlick's F ≥ (1 − v·h)^5 lights a black Rs too
     per_light = tuple(
         (any(_any_product(m.diffuse, L.diffuse) for m in materials),
-         any(_any_product(m.specular, L.specular) for m in materials))
+         any(_any_product(m.specular, L.specular) for m in materials) or (fresnel and bool(np.any(np.asarray(L.specular) > 0))))
         for L in scene.lights
     )
     normals = any(d or s for d, s in per_light)
+    dimmed = any(L.attenuate_ambient and L.attenuation_factors is not None
+                 and any(_any_product(m.ambient, L.ambient) for m in materials) for L in scene.lights)
     positions = any(
         (d or s) and L.kind == "point" for (d, s), L in zip(per_light, scene.lights)
-    ) or (scene.local_viewer and any(s for _, s in per_light))
+    ) or (scene.local_viewer and any(s for _, s in per_light)) or dimmed
+    vertex_normals = MODES[shading].vertex_normals or (shading == "flat" and scene.render.flat_normal == "vertex")
     return Needs(ambient, per_light, normals, positions,
-                 vertex_normals=normals and MODES[shading].vertex_normals,
+                 vertex_normals=normals and vertex_normals,
                  two_sided=normals and scene.back_faces_lit)
 
 

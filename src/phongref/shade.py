@@ -4,12 +4,15 @@
     spec = max(0, v·r)^α, r = 2(n·l)n − l        ("phong")
          = max(0, n·h)^α, h = normalize(l + v)    ("blinn")
     spec = 0 where n·l ≤ 0;  x^0 = 1;  no shadows, linear colour;
-    no attenuation unless a point light asks for ``falloff = "inverse_square"``
-    (its diffuse and specular terms · 1/d²);
+    no attenuation unless a point light asks for one: ``attenuation = (kc, kl, kq)``
+    (its diffuse and specular terms · 1/(kc + kl·d + kq·d²), and its ambient term too with
+    ``attenuate_ambient``), or ``falloff = "inverse_square"``, the spelling of (0, 0, 1);
     v = normalize(eye − p) for a viewer at the eye, −view direction at infinity
     (``render.viewer``; :attr:`~phongref.scene.Scene.local_viewer`);
     spec · (α + 2)/(2π) ("phong") or · (α + 8)/(8π) ("blinn") with
-    ``render.specular_normalization = "energy"``.
+    ``render.specular_normalization = "energy"``, · (α + 2)/8 with ``"brdf"``;
+    spec · max(0, n·l) with ``render.specular_nl``; with ``render.fresnel = "schlick"`` the
+    specular term's Rs is Schlick's F = Rs + (1 − Rs)(1 − v·h)^5, h = normalize(l + v).
 
 Only what the scene needs is traced into the kernel: a term whose coefficient
 products are all zero, a light with nothing to add, positions where no light
@@ -18,8 +21,10 @@ or viewer needs them — none of it is computed (see :mod:`phongref.geometry`).
 ``flat`` evaluates once per triangle at its centroid with its CCW face normal (or, with
 ``flat_per = "polygon"``, at its polygon's area centroid with its Newell normal; with
 ``flat_at = "fragment"`` once per sample at its own position, with the same normal),
-``gouraud`` once per vertex (colours interpolated), ``phong`` once per pixel
-with the interpolated normal renormalized.
+``gouraud`` once per vertex (colours interpolated; with ``gouraud_clamp = "vertex"`` each
+vertex colour clamped to [0, 1] first), ``phong`` once per pixel with the interpolated normal
+renormalized. ``flat_normal = "vertex"`` (with ``flat_at = "first"`` / ``"last"``) lights a
+flat triangle at its provoking vertex with that vertex's own normal: its Gouraud colour there.
 
 Two-sided lighting (``render.two_sided`` with ``cull = "none"``; ``Needs.two_sided``): a sample
 of a back-facing triangle (``Surface.back``, from its window-space winding) is lit with −n —
@@ -36,7 +41,7 @@ from typing import TYPE_CHECKING, Callable
 import drjit as dr
 import numpy as np
 
-from .backend import Types, uniform3
+from .backend import Types, uniform3, uniforms
 from .camera import view_direction
 from .modes import MODES, Mode
 
@@ -46,7 +51,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
            "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR",
-           "specular_energy"]
+           "specular_energy", "specular_brdf", "SCHLICK_POWER"]
 
 #: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
 #: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
@@ -58,6 +63,16 @@ def specular_energy(shininess, specular: str):
     of ``specular`` (``"phong"`` or ``"blinn"``); ``shininess`` a number or a per-lane Float."""
     k = ENERGY_DIVISOR[specular]
     return (shininess + k) * (1.0 / (k * math.pi))
+
+
+def specular_brdf(shininess):
+    """The lobe normalization (α + 2)/8 of ``render.specular_normalization = "brdf"`` (three.js's
+    ``BRDF_BlinnPhong`` (α + 2)/(2π) · 1/4 under its light intensity π); a number or a per-lane Float."""
+    return (shininess + 2.0) * 0.125
+
+
+#: The power of (1 − v·h) in Schlick's Fresnel approximation (``render.fresnel = "schlick"``).
+SCHLICK_POWER = 5
 
 
 def vec3(T: Types, v):
@@ -169,19 +184,60 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
         product = getattr(mat, field) * const(light_value)
         return product if scale is None else product * scale
 
+    def scalar(value):
+        """A per-frame number: an opaque uniform (a change compiles nothing) or a literal without lanes."""
+        return uniforms(T, [value])[0] if width else T.Float(float(value))
+
+    towards: dict = {}
+    attenuations: dict = {}
+
+    def to_light(i: int, light):
+        """position − p of point light ``i`` (once per light)."""
+        if i not in towards:
+            towards[i] = const(light.position) - p
+        return towards[i]
+
+    def attenuation(i: int, light):
+        """1/(kc + kl·d + kq·d²) of point light ``i`` at ``p`` (0, not Inf, where that is 0), or None;
+        only the terms it has are traced (inverse square: 1/d², no square root)."""
+        if i not in attenuations:
+            k = light.attenuation_factors if light.kind == "point" else None
+            att = None
+            if k is not None:
+                d = to_light(i, light)
+                d2 = dr.dot(d, d)
+                denom = None
+                for c, x in ((k[0], None), (k[1], (lambda: dr.sqrt(d2))), (k[2], (lambda: d2))):
+                    if not c:
+                        continue
+                    term = scalar(c) if x is None else (x() if c == 1.0 else x() * scalar(c))
+                    denom = term if denom is None else denom + term
+                att = dr.select(denom > 0, 1.0 / dr.select(denom > 0, denom, 1.0), 0.0)
+            attenuations[i] = att
+        return attenuations[i]
+
     colour = T.Array3(0.0)
     rec = None
+    dimmed = [i for i, L in enumerate(scene.lights)  # lights whose ambient term is attenuated
+              if needs.ambient and L.attenuate_ambient and L.attenuation_factors is not None]
     if terms is not None:
         rec = terms.setdefault("lights", [{} for _ in scene.lights])
         terms.update(position=p, normal=n, view=None)
-        for r, L in zip(rec, scene.lights):
+        for i, (r, L) in enumerate(zip(rec, scene.lights)):
             if needs.ambient:
                 r["ambient"] = mat.ambient * vec3(T, L.ambient)
+                if i in dimmed:
+                    r["ambient"] = r["ambient"] * attenuation(i, L)
     if needs.ambient:
-        la = np.sum([L.ambient for L in scene.lights], axis=0)
-        colour += coef("ambient", la)
+        la = np.sum([L.ambient for i, L in enumerate(scene.lights) if i not in dimmed], axis=0) \
+            if len(dimmed) < len(scene.lights) else None
+        if la is not None:
+            colour += coef("ambient", la)
+        for i in dimmed:
+            colour += coef("ambient", scene.lights[i].ambient) * attenuation(i, scene.lights[i])
     if not needs.normals:
         return colour
+    settings = scene.render
     v = None
     if any(s for _, s in needs.lights):
         if ctx.local_viewer:
@@ -190,22 +246,20 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
             v = const(-view_direction(scene.camera))
         if terms is not None:
             terms["view"] = v
-    energy = None  # the specular term's energy normalization (α + k)/(k·π): a float, or per lane
-    if scene.render.specular_normalization == "energy":
+    energy = None  # the specular term's lobe normalization: a float, or per lane
+    if settings.specular_normalization == "energy":
         energy = specular_energy(mat.shininess, ctx.specular)
+    elif settings.specular_normalization == "brdf":
+        energy = specular_brdf(mat.shininess)
     for i, (light, (want_d, want_s)) in enumerate(zip(scene.lights, needs.lights)):
         if not (want_d or want_s):
             continue
-        att = None
         if light.kind == "point":
-            to_light = const(light.position) - p
-            l = normalize_safe(T, to_light)
-            if light.falloff == "inverse_square":  # 1/d², and 0 (not Inf) at the light itself
-                d2 = dr.dot(to_light, to_light)
-                att = dr.select(d2 > 0, 1.0 / dr.select(d2 > 0, d2, 1.0), 0.0)
+            l = normalize_safe(T, to_light(i, light))
         else:
             d = np.asarray(light.direction, dtype=np.float64)
             l = const(-d / np.linalg.norm(d))
+        att = attenuation(i, light)
         ndl = dr.dot(n, l)
         if rec is not None:
             rec[i].update(l=l, n_dot_l=ndl)
@@ -216,18 +270,33 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
             if rec is not None:
                 rec[i]["diffuse"] = diffuse
         if want_s:
+            h = None
             if ctx.specular == "phong":
                 r = 2.0 * ndl * n - l
                 x = dr.dot(v, r)
             else:
-                r = normalize_safe(T, l + v)
+                r = h = normalize_safe(T, l + v)
                 x = dr.dot(n, r)
             s = _pow(T, x, mat.shininess)
             if ctx.highlight_guard:
                 s = dr.select(ndl > 0, s, 0.0)
+            if settings.specular_nl:
+                s = s * dr.maximum(ndl, 0.0)
             if att is not None:
                 s = s * att
-            specular = coef("specular", light.specular, energy) * s
+            if settings.fresnel == "schlick":  # Rs → F = Rs + (1 − Rs)(1 − v·h)^5 = Rs·(1 − w) + w
+                if h is None:
+                    h = normalize_safe(T, l + v)
+                w = _pow(T, 1.0 - dr.clip(dr.dot(v, h), 0.0, 1.0), float(SCHLICK_POWER))
+                white = const(light.specular) if energy is None else (
+                    const(np.multiply(light.specular, energy)) if isinstance(energy, float)
+                    else const(light.specular) * energy)
+                fresnel = coef("specular", light.specular, energy) * (1.0 - w) + white * w
+                specular = fresnel * s
+                if rec is not None:
+                    rec[i]["fresnel"] = w
+            else:
+                specular = coef("specular", light.specular, energy) * s
             colour += specular
             if rec is not None:
                 rec[i].update({"r" if ctx.specular == "phong" else "h": r, "specular": specular})
@@ -267,14 +336,18 @@ def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: b
     # flat_at = "fragment": once per sample at its own position, with the same normal
     needs = ctx.needs
     at = ctx.scene.render.flat_at
+    # flat_normal = "vertex" (flat_at first | last): the provoking vertex's own normal, not the face's
+    own = ctx.scene.render.flat_normal == "vertex"
     polygon = dg.flat_points is not None  # flat_per = "polygon": its area centroid and Newell normal
     per_sample = at == "fragment"
     at_point = needs.positions and not per_sample
     corners = None
-    if (needs.normals and not polygon) or (at_point and not (polygon and at == "centroid")):
+    if (needs.normals and not polygon and not own) or (at_point and not (polygon and at == "centroid")):
         corners = [dr.gather(T.Array3, dg.vertices, f) for f in dg.faces]
     n = c = None
-    if needs.normals:
+    if needs.normals and own:
+        n = dr.gather(T.Array3, dg.normals, dg.faces[0] if at == "first" else dg.faces[2])
+    elif needs.normals:
         p0, p1, p2 = corners or (None,) * 3
         n = dg.flat_normals if polygon else normalize_safe(T, dr.cross(p1 - p0, p2 - p0))
     if at_point:
@@ -303,10 +376,12 @@ def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize
     needs = ctx.needs
     p = dg.vertices if needs.positions else None
     mat = material_fields(T, dg.materials, dg.vertex_material)
-    colour = interpolate(T, evaluate(T, ctx, p, dg.normals if needs.normals else None, mat, terms=terms),
-                         dg.faces, surface)
+    # gouraud_clamp = "vertex": each vertex colour clamped to [0, 1] before it is interpolated (OpenGL)
+    clamped = (lambda c: dr.clip(c, 0.0, 1.0)) if ctx.scene.render.gouraud_clamp == "vertex" else (lambda c: c)  # noqa: E731
+    front = clamped(evaluate(T, ctx, p, dg.normals if needs.normals else None, mat, terms=terms))
+    colour = interpolate(T, front, dg.faces, surface)
     if needs.two_sided:
-        back = evaluate(T, ctx, p, -dg.normals, mat, terms=_back_terms(terms))
+        back = clamped(evaluate(T, ctx, p, -dg.normals, mat, terms=_back_terms(terms)))
         colour = dr.select(surface.back, interpolate(T, back, dg.faces, surface), colour)
     return colour
 

@@ -134,7 +134,7 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
         pieces = dr.width(which)
         pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex arrays
         for c, (vid, is_uncut) in zip(piece_clip, uncut):
-            cut = project(T, c, W, H, win.shift)
+            cut = project(T, c, W, H, win.shift, win.snap)
             own = [dr.gather(T.Float, a, vid, active=is_uncut) for a in (win.x, win.y, win.z, win.w)]
             pw.append(tuple(dr.select(is_uncut, o, q) for o, q in zip(own, cut)))
         _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)

@@ -50,7 +50,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     if view_proj is None:
         view_proj = projection_matrix(cam) @ view_matrix(cam)
     clip = to_clip(T, dg.vertices, view_proj)
-    win = to_window(T, clip, W, H, pixel_offset=scene.render.pixel_offset)
+    win = to_window(T, clip, W, H, pixel_offset=scene.render.pixel_offset, snap_bits=scene.render.snap_bits)
     mark("vertex")
     prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull)
     mark("clip", prims.tri)
@@ -255,7 +255,8 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     cam = scene.camera
     W, H = cam.width, cam.height
     clip = to_clip(T, dg.vertices, projection_matrix(cam) @ view_matrix(cam))
-    sp = spans(T, primitives(T, clip, to_window(T, clip, W, H), dg.faces, cull="none"))
+    sp = spans(T, primitives(T, clip, to_window(T, clip, W, H, snap_bits=scene.render.snap_bits), dg.faces,
+                              cull="none"))
     front, back = dr.zeros(T.UInt32, W * H), dr.zeros(T.UInt32, W * H)
     for f0, f1 in chunks(sp.total, DEFAULT_CHUNK):
         pix, _, _, active, sign = fragments(T, sp, W, f0, f1)

@@ -54,30 +54,40 @@ class Window:
     width: int
     height: int
     shift: float
+    snap: int = 0
 
 
-def project(T: Types, clip, width: int, height: int, shift: float = 0.0):
+def project(T: Types, clip, width: int, height: int, shift: float = 0.0, snap: int = 0):
     """Perspective divide and viewport of clip coordinates (x, y, z, w) → (x, y, z, w) in the window:
-    pixel centres at (i + 0.5, j + 0.5), row 0 at the top, moved by ``shift`` pixels."""
+    pixel centres at (i + 0.5, j + 0.5), row 0 at the top, moved by ``shift`` pixels; ``snap`` > 0
+    (``render.snap_bits``) rounds x and y to the nearest multiple of 2^-snap sample, as GPUs snap
+    vertices to their sub-pixel grid (exact: scaling by a power of two, rounding, scaling back).
+    The grid holds the shift (0 or ½), so snapping before or after it is the same."""
     cx, cy, cz, cw = clip
     inv_w = 1.0 / cw
     x, y = (cx * inv_w * 0.5 + 0.5) * width, (0.5 - cy * inv_w * 0.5) * height
-    return (x + shift if shift else x), (y + shift if shift else y), cz * inv_w, cw
+    x, y = (x + shift if shift else x), (y + shift if shift else y)
+    if snap:
+        grid, step = float(2 ** snap), float(2.0 ** -snap)
+        x, y = dr.round(x * grid) * step, dr.round(y * grid) * step
+    return x, y, cz * inv_w, cw
 
 
-def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 0.5) -> Window:
+def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 0.5, snap_bits: int = 0) -> Window:
     """Every vertex's window coordinates and outcode, evaluated with its clip coordinates in one kernel.
 
     ``pixel_offset = 0.0`` (``render.pixel_offset``) samples each pixel at its top-left corner
     (i, j) instead: the window positions move by half a pixel, and every later stage still
-    samples at i + 0.5 (one place where the sample positions are formed).
+    samples at i + 0.5 (one place where the sample positions are formed). ``snap_bits``
+    (``render.snap_bits``): the window positions snapped to 2^-snap_bits sample (:func:`project`);
+    the points where the near plane cuts a triangle are snapped alike (:mod:`.clip`).
     """
     shift = 0.5 - pixel_offset
     cx, cy, cz, cw = clip
-    x, y, z, w = project(T, clip, width, height, shift)
+    x, y, z, w = project(T, clip, width, height, shift, snap_bits)
     bits = [(cx > cw, 1), (cx < -cw, 2), (cy > cw, 4), (cy < -cw, 8), (cz > cw, 16), (cz + cw >= 0, INSIDE_NEAR)]
     code = T.UInt32(0)
     for test, bit in bits:
         code |= dr.select(test, T.UInt32(bit), T.UInt32(0))
     dr.eval(*clip, x, y, z, code)
-    return Window(x, y, z, w, code, width, height, shift)
+    return Window(x, y, z, w, code, width, height, shift, snap_bits)
