@@ -119,3 +119,46 @@ def test02_refusals_name_the_option_the_backend_and_what_it_honours():
         BACKENDS["mitsuba-bsdf"].check(_scene("mitsuba-bsdf", {"render.renormalize": False}))
     with pytest.raises(SceneError, match=r"lights\[0\]\.attenuation = .*honours lights\.attenuation = none"):
         BACKENDS["pyrender-seed"].check(_scene("pyrender-seed", {"lights.attenuation": (1.0, 0.0, 0.0)}))
+
+
+def _available(backend: str) -> bool:
+    """Whether this machine renders ``backend`` (OSMesa for OpenGL, Mitsuba for the ray casters)."""
+    import importlib.util
+
+    if backend.startswith("pyrender"):
+        return importlib.util.find_spec("pyrender") is not None
+    if backend.startswith("mitsuba") or backend == "truth":
+        return importlib.util.find_spec("mitsuba") is not None
+    return True
+
+
+@pytest.mark.parametrize("backend", sorted(set(BACKENDS) - {"raster"}))
+def test03_an_honoured_option_acts_where_it_acts_on_the_rasterizer(backend):
+    """Honoured means rendered: a backend's image changes with each option it declares wherever the
+    rasterizer's does (an option it silently ignored would leave its image as it was)."""
+    import numpy as np
+
+    import phongref
+
+    if not _available(backend):
+        pytest.skip(f"{backend} is not installed here")
+    b = BACKENDS[backend]
+    acted = []
+    for path, (values, context) in CASES.items():
+        value = next((v for v in values if v in b.honoured(path)), None)
+        if value is None or path in b.fixed:
+            continue
+        try:
+            before, after = _scene(backend, context), _scene(backend, {**context, path: value})
+            b.check(before)
+            b.check(after)
+        except SceneError:  # refused by a limit: not rendered, so nothing to compare
+            continue
+        ours = np.abs(phongref.render(after).astype(float) - phongref.render(before)).max()
+        if ours < 0.05:  # no visible effect in this scene (depth, origin, culling a closed mesh, ...)
+            continue
+        theirs = np.abs(phongref.render(after, backend=backend).astype(float)
+                        - phongref.render(before, backend=backend)).max()
+        assert theirs > 0.3 * ours, f"{backend} ignores {path} = {value!r}: its image moved {theirs:.3g}, ours {ours:.3g}"
+        acted.append(path)
+    assert len(acted) >= 4, acted

@@ -218,3 +218,90 @@ def test08_a_snapped_closed_mesh_stays_watertight(bits):
     assert covered.sum() > 2000
     assert front.max() == 1 and back.max() == 1  # no pixel centre covered twice by either side
     np.testing.assert_array_equal(front > 0, back > 0)  # and no crack: the back side shows through none
+
+
+# ---- the references render them alike ---------------------------------------------------------
+
+_BRIGHT = Light(kind="point", position=(2.0, 2.0, 3.0), ambient=0.2, diffuse=2.0)
+_NEAR = Light(kind="point", position=(2.0, 2.0, 3.0), ambient=0.6, attenuation=(0.5, 0.3, 0.1))
+_LIT = Light(kind="point", position=(2.0, 2.0, 3.0), ambient=0.2)
+_BEHIND = Light(kind="point", position=(2.5, 0.5, -2.5), ambient=0.2)  # v·h small: Fresnel acts
+#: (render settings, light) per case; the option's default is what the case is measured against.
+REFERENCE_CASES = {
+    "vertex_clamp-gouraud": ({"shading": "gouraud", "gouraud_clamp": "vertex"}, _BRIGHT),
+    **{f"attenuation-{m}": ({"shading": m}, _NEAR) for m in ("flat", "gouraud", "phong")},
+    **{f"attenuated_ambient-{m}": ({"shading": m}, replace(_NEAR, attenuate_ambient=True))
+       for m in ("flat", "gouraud", "phong")},
+    "flat_vertex_normal-first": ({"shading": "flat", "flat_at": "first", "flat_normal": "vertex"}, _LIT),
+    "flat_vertex_normal-last": ({"shading": "flat", "flat_at": "last", "flat_normal": "vertex"}, _LIT),
+    **{f"specular_nl-{m}": ({"shading": m, "specular_nl": True}, _LIT) for m in ("flat", "gouraud", "phong")},
+    **{f"fresnel-{m}": ({"shading": m, "fresnel": "schlick", "specular": "blinn"}, _BEHIND)
+       for m in ("flat", "gouraud", "phong")},
+    **{f"brdf-{m}": ({"shading": m, "specular_normalization": "brdf"}, _LIT) for m in ("flat", "gouraud", "phong")},
+}
+_PLAIN = {"gouraud_clamp": "pixel", "flat_normal": "face", "specular_nl": False, "fresnel": "none",
+          "specular_normalization": "none"}
+
+
+def _reference_scene(case):
+    render, light = REFERENCE_CASES[case]
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                      material=Material(shininess=8.0))
+    return make_scene(objects=(obj,), lights=(light,), camera=Camera(width=48, height=48), **render)
+
+
+@pytest.mark.parametrize("backend", ["pyrender", "mitsuba"])
+@pytest.mark.parametrize("case", list(REFERENCE_CASES))
+def test09_references_render_the_conventions_alike(backend, case):
+    scene = _reference_scene(case)
+    raster = phongref.render(scene)
+    plain = replace(scene, render=replace(scene.render, **{k: v for k, v in _PLAIN.items()
+                                                           if k != "flat_normal" or "flat_at" in REFERENCE_CASES[case][0]}),
+                    lights=tuple(replace(L, attenuation=None, attenuate_ambient=False) for L in scene.lights))
+    assert np.abs(raster - phongref.render(plain)).max() > 0.02  # the option changes the image
+    m = compare(raster, phongref.render(scene, backend=backend))
+    assert m["within_1lsb"] >= 0.998 and (raster.max(-1) > 0).mean() > 0.2, m
+
+
+def test10_mitsubas_own_bsdf_and_the_exact_surface_render_them_too():
+    from phongref.references import coverage_mask
+
+    light = Light(kind="directional", direction=(-0.4, -0.5, -1), diffuse=(0.9, 0.8, 0.7), specular=(0.9, 0.8, 0.7))
+    shiny = Material(ambient=(0, 0, 0), diffuse=(0.6, 0.3, 0.3), specular=(0.4, 0.4, 0.4), shininess=24.0)
+    obj = SceneObject(mesh={"generator": "icosphere", "subdivisions": 3}, normals="analytic", material=shiny)
+    for render in ({"specular_nl": True}, {"fresnel": "schlick", "specular": "blinn"},
+                   {"specular_normalization": "brdf"}):
+        scene = make_scene(objects=(obj,), lights=(light,), **render)
+        physics, ours = phongref.render(scene, backend="mitsuba-bsdf"), phongref.render(scene)
+        assert np.abs(ours - phongref.render(make_scene(objects=(obj,), lights=(light,)))).max() > 0.02
+        m = compare(physics, ours, mask_test=coverage_mask(scene, "mitsuba-bsdf"),
+                    mask_reference=coverage_mask(scene, "raster"))
+        assert m["ssim"] >= 0.99 and m["iou"] >= 0.999, (render, m)
+    # the smooth surface: the model's new options go through the same model
+    fine = SceneObject(mesh={"generator": "icosphere", "subdivisions": 6}, normals="analytic", material=shiny)
+    near = Light(kind="point", position=(1.5, 1.5, 2.5), ambient=0.3, attenuation=(0.2, 0.3, 0.1),
+                 attenuate_ambient=True)
+    for lights, render in (((near,), {}), ((light,), {"specular_nl": True, "fresnel": "schlick",
+                                                       "specular_normalization": "brdf"})):
+        scene = make_scene(objects=(fine,), lights=lights, **render)
+        ours, truth = phongref.render(scene), phongref.render(scene, backend="truth")
+        m = compare(ours, truth, mask_test=ours.max(-1) > 0, mask_reference=truth.max(-1) > 0)
+        assert m["within_1lsb"] >= 0.99 and m["ssim"] >= 0.999 and (ours.max(-1) > 0).mean() > 0.1, (render, m)
+
+
+def test11_what_cannot_be_stated_is_refused_by_name():
+    scene = make_scene()
+    for backend in ("pyrender", "mitsuba", "mitsuba-bsdf", "truth", "pyrender-seed"):
+        with pytest.raises(phongref.SceneError, match=rf"render\.snap_bits = 4: backend '{backend}' honours"):
+            phongref.BACKENDS[backend].check(scene.with_render(snap_bits=4))
+    seedless = make_scene(shading="gouraud")
+    for name, value in (("gouraud_clamp", "vertex"), ("specular_nl", True), ("fresnel", "schlick"),
+                        ("specular_normalization", "brdf")):
+        with pytest.raises(phongref.SceneError, match=rf"render\.{name}"):
+            phongref.render(seedless.with_render(**{name: value}), backend="pyrender-seed")
+    with pytest.raises(phongref.SceneError, match=r"lights\[0\]\.attenuation"):
+        phongref.render(replace(seedless, lights=(_NEAR,)), backend="pyrender-seed")
+    flat = make_scene(shading="flat", flat_at="last", flat_normal="vertex",
+                      lights=(Light(kind="directional", direction=(0, 0, -1)),))
+    with pytest.raises(phongref.SceneError, match=r"render\.flat_normal"):
+        phongref.render(flat, backend="mitsuba-bsdf")

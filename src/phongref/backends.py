@@ -104,6 +104,10 @@ class Backend:
     description: str
     devices: tuple[str, ...]
     honours: Mapping[str, Container] = field(default_factory=dict)
+    #: Options the backend's own program fixes (it renders its own convention, whatever the scene
+    #: says, and documents which): the seed's shaders' specular form, guard and renormalization;
+    #: the exact surface's shading mode (per sample, at the exact normal, whatever the mode asks).
+    fixed: tuple[str, ...] = ()
     limits: str | None = None
     #: The backend whose coverage mask stands for this one's (same triangles, other shaders).
     coverage: str | None = None
@@ -112,7 +116,7 @@ class Backend:
     framebuffer_bits: int | None = None
 
     def __post_init__(self):
-        unknown = sorted(set(self.honours) - set(OPTIONS))
+        unknown = sorted((set(self.honours) | set(self.fixed)) - set(OPTIONS))
         if unknown:
             raise SceneError(f"backend {self.name!r} honours", unknown[0],
                              "not an option; options: " + ", ".join(OPTIONS))
@@ -176,18 +180,19 @@ _MODEL = _every("render.shading", "render.specular", "render.interpolation", "re
                 "render.cull", "render.renormalize", "render.clamp", "render.highlight_guard", "render.depth",
                 "render.flat_at", "render.pixel_offset", "render.origin", "render.two_sided", "render.viewer",
                 "camera.projection", "lights.kind", "lights.falloff")
-#: The values of ``render.specular_normalization`` the references render (the model's "brdf" with issue 27).
-_NORMALIZATIONS = ("none", "energy")
+#: The conventions of issue 27 the model renders wherever it is evaluated (``shade.evaluate``,
+#: ``model.glsl``): the lobe's normalizations, n·l, Fresnel, attenuation (with the ambient term).
+_MODEL_27 = _every("render.specular_normalization", "render.specular_nl", "render.fresnel", "lights.attenuation",
+                   "lights.attenuate_ambient")
+#: ... and those of the shading modes (the rasterizer's, pyrender's and Mitsuba's flat and Gouraud).
+_MODES_27 = _every("render.gouraud_clamp", "render.flat_normal")
 
 for _b in (
     Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda"),
-            honours={**_MODEL, **_every("render.precision", "render.specular_normalization", "render.gouraud_clamp",
-                                        "render.flat_normal", "render.specular_nl", "render.fresnel",
-                                        "render.snap_bits", "lights.attenuation", "lights.attenuate_ambient")}),
+            honours={**_MODEL, **_MODEL_27, **_MODES_27, **_every("render.precision", "render.snap_bits")}),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
-            honours={**_MODEL, "render.clamp": (True,), "render.depth": ("standard",),
-                     "render.specular_normalization": _NORMALIZATIONS},
+            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.clamp": (True,), "render.depth": ("standard",)},
             limits=".references.opengl:check_limits", framebuffer_bits=8),
     # the seed's shaders fix the specular form, the guard and the renormalization themselves
     # (opengl.seed_equivalent states them): whatever the scene says there, they render theirs
@@ -196,22 +201,26 @@ for _b in (
             honours={**_every("render.specular", "render.highlight_guard", "render.renormalize", "render.ssaa",
                               "render.background", "render.cull", "render.pixel_offset", "render.origin"),
                      "render.shading": ("gouraud", "phong")},
+            fixed=("render.specular", "render.highlight_guard", "render.renormalize"),
             limits=".references.opengl:check_seed", coverage="pyrender", framebuffer_bits=8),
     Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
             "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
-            honours={**_MODEL, "render.interpolation": ("perspective",),
-                     "render.specular_normalization": _NORMALIZATIONS}),
+            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.interpolation": ("perspective",)}),
     Backend("mitsuba-bsdf", ".references.mitsuba_bsdf:MitsubaBsdfRenderer",
             "Mitsuba 3's own BSDFs, emitters and direct integrator", ("llvm", "cuda"),
             honours={**_MODEL, "render.shading": ("flat", "phong"), "lights.kind": ("directional",),
                      "render.interpolation": ("perspective",), "render.two_sided": (False,),
-                     "render.renormalize": (True,), "render.specular_normalization": _NORMALIZATIONS},
+                     "render.renormalize": (True,),
+                     **_every("render.specular_normalization", "render.specular_nl", "render.fresnel")},
             limits=".references.mitsuba_bsdf:check_supported"),
+    # the exact surface is what every mode converges to: it renders that limit whatever the mode
+    # and its variants say (they converge to it too); the model's options act on it
     Backend("truth", ".references.truth:TruthRenderer",
             "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample: the limit every "
             "shading mode converges to, so it renders the same image whatever render.shading asks", ("llvm", "cuda"),
-            honours={**_MODEL, "render.specular_normalization": _NORMALIZATIONS},
-            limits=".references.truth:check_supported"),
+            honours={**_MODEL, **_MODEL_27, **_MODES_27}, limits=".references.truth:check_supported",
+            fixed=("render.shading", "render.interpolation", "render.renormalize", "render.flat_at",
+                   "render.flat_normal", "render.gouraud_clamp")),
 ):
     register(_b)
 

@@ -29,7 +29,9 @@ What it can represent, and refuses otherwise with a SceneError:
 * the viewer where Mitsuba's camera puts it (``render.viewer`` at the eye for a
   perspective camera, at infinity for an orthographic one) when there is a specular
   term; one-sided lighting (no ``two_sided`` with ``cull = "none"``: the BSDFs light
-  front sides only). ``specular_normalization = "energy"`` scales the Phong BSDF's lobe.
+  front sides only). ``specular_normalization = "energy"`` or ``"brdf"`` scales the Phong
+  BSDF's lobe; ``specular_nl`` multiplies it by n·l; ``fresnel = "schlick"`` replaces its Rs by
+  Schlick's F at the BSDF's own v·h.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from ..errors import SceneError
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..normals import face_normals
 from ..scene import Scene
-from ..shade import specular_energy
+from ..shade import specular_brdf, specular_energy
 from .mitsuba import finish_image, mesh_from_arrays, mitsuba_module, pixel_rays, sensor_dict
 
 __all__ = ["MitsubaBsdfRenderer", "check_supported"]
@@ -100,8 +102,10 @@ def _register(mi) -> None:
     class PhongBSDF(mi.BSDF):
         """Rd/π + Rs·q·spec/π (phongref's model under irradiance π·Ld), cosine-weighted.
 
-        Plugin properties: ``rd``, ``rs`` (colours; ``rs`` already times q), ``alpha``,
-        ``blinn`` and ``guard`` (booleans).
+        Plugin properties: ``rd``, ``rs`` (colours; ``rs`` already times q and the lobe's
+        normalization), ``alpha``, ``blinn``, ``guard`` and ``nl`` (booleans: the highlight times
+        n·l, and ``fresnel``: Schlick's F in place of Rs, Rs·(1 − w) + ``white``·w with
+        w = (1 − v·h)^5 and ``white`` the colour q times the normalization).
         """
 
         def __init__(self, props):
@@ -111,6 +115,9 @@ def _register(mi) -> None:
             self.alpha = float(props["alpha"])
             self.blinn = bool(props["blinn"])
             self.guard = bool(props["guard"])
+            self.nl = bool(props["nl"])
+            white = mi.Color3f(*(float(c) for c in props["white"]))  # read always: Mitsuba refuses unread properties
+            self.white = white if bool(props["fresnel"]) else None
             flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
             self.m_components = [flags]
             self.m_flags = flags
@@ -126,7 +133,14 @@ def _register(mi) -> None:
                 x > 0, dr.exp2(self.alpha * dr.log2(dr.select(x > 0, x, 1.0))), 0.0)
             if self.guard:
                 spec = dr.select(ndl > 0, spec, 0.0)
-            value = (self.rd * dr.maximum(ndl, 0.0) + self.rs * spec) * dr.inv_pi
+            if self.nl:
+                spec = spec * dr.maximum(ndl, 0.0)
+            rs = self.rs
+            if self.white is not None:  # Schlick: F = Rs + (1 − Rs)(1 − v·h)^5
+                m = 1.0 - dr.clip(dr.dot(wi, dr.normalize(wi + wo)), 0.0, 1.0)
+                w = m * m * m * m * m
+                rs = self.rs * (1.0 - w) + self.white * w
+            value = (self.rd * dr.maximum(ndl, 0.0) + rs * spec) * dr.inv_pi
             return dr.select(mi.Frame3f.cos_theta(wi) > 0, value, 0.0)
 
         def eval(self, ctx, si, wo, active=True):
@@ -219,12 +233,16 @@ class MitsubaBsdfRenderer(Renderer):
         bsdf = diffuse
         if specular:
             _register(mi)
-            rs = np.asarray(m.specular) * _specular_ratio(scene)
+            white = _specular_ratio(scene)
             if r.specular_normalization == "energy":  # the lobe's (α + k)/(k·π)
-                rs = rs * specular_energy(m.shininess, r.specular)
+                white = white * specular_energy(m.shininess, r.specular)
+            elif r.specular_normalization == "brdf":  # (α + 2)/8
+                white = white * specular_brdf(m.shininess)
+            rs = np.asarray(m.specular) * white
             bsdf = {"type": "phongref_phong", "rd": mi.ScalarColor3f(*map(float, m.diffuse)),
-                    "rs": mi.ScalarColor3f(*map(float, rs)),
-                    "alpha": float(m.shininess), "blinn": r.specular == "blinn", "guard": r.highlight_guard}
+                    "rs": mi.ScalarColor3f(*map(float, rs)), "alpha": float(m.shininess),
+                    "blinn": r.specular == "blinn", "guard": r.highlight_guard, "nl": r.specular_nl,
+                    "fresnel": r.fresnel == "schlick", "white": mi.ScalarColor3f(*map(float, white))}
         sensor = mi.load_dict(sensor_dict(mi, scene, W, H))
         rays = pixel_rays(mi, sensor, W, H, scene.render.pixel_offset)
         total = mi.Color3f(0.0)

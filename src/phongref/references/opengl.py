@@ -127,16 +127,18 @@ def _light_uniforms(lights) -> dict:
         u[f"light_ambient[{i}]"] = _f32(L.ambient)
         u[f"light_diffuse[{i}]"] = _f32(L.diffuse)
         u[f"light_specular[{i}]"] = _f32(L.specular)
-    if any(L.falloff != "none" for L in lights):  # model.glsl's FALLOFF: only when a light asks
+    if any(L.attenuation_factors is not None for L in lights):  # model.glsl's ATTENUATION: only when a light asks
         for i, L in enumerate(lights):
-            u[f"light_falloff[{i}]"] = 1.0 if L.falloff == "inverse_square" else 0.0
+            k = L.attenuation_factors
+            u[f"light_attenuation[{i}]"] = _f32([0.0, 0.0, 0.0, 0.0] if k is None
+                                                 else [*k, 2.0 if L.attenuate_ambient else 1.0])
     return u
 
 
-def _mesh_objects(geo, flat: bool, flat_at: str = "centroid") -> list[dict]:
+def _mesh_objects(geo, flat: bool, flat_at: str = "centroid", flat_normal: str = "face") -> list[dict]:
     """One GL primitive per material slot: positions, normals, faces (and, for flat shading, one
-    vertex per corner carrying the face normal and the centroid — or the corner ``flat_at``
-    names — in ``tangents``)."""
+    vertex per corner carrying the face normal — or, with ``flat_normal = "vertex"``, the
+    provoking vertex's own — and the centroid — or the corner ``flat_at`` names — in ``tangents``)."""
     objects = []
     for slot, (V, F, N) in split_materials(geo):
         if flat:
@@ -146,7 +148,10 @@ def _mesh_objects(geo, flat: bool, flat_at: str = "centroid") -> list[dict]:
                 mask = geo.face_material == slot
                 fn, centroid = geo.flat_normals[mask], geo.flat_points[mask]
             if flat_at in ("first", "last"):  # the corner render.flat_at names (the diagnosis of a common mistake)
-                centroid = V[F[:, 0]] if flat_at == "first" else V[F[:, 2]]
+                corner = F[:, 0] if flat_at == "first" else F[:, 2]
+                centroid = V[corner]
+                if flat_normal == "vertex":  # GL_FLAT: the provoking vertex's own normal
+                    fn = N[corner]
             obj = {"positions": _f32(V[F].reshape(-1, 3)), "normals": _f32(np.repeat(fn, 3, axis=0)),
                    "tangents": _f32(np.repeat(np.c_[centroid, np.ones(len(F))], 3, axis=0)),
                    "faces": np.arange(3 * len(F), dtype=np.uint32).reshape(-1, 3)}
@@ -186,8 +191,10 @@ def _frame_payload(scene: Scene, seed: bool) -> dict:
     defines = {"INTERP": "noperspective" if r.interpolation == "affine" else "smooth"}
     for flag, on in (("BLINN", r.specular == "blinn"), ("VIEWER_AT_INFINITY", not scene.local_viewer),
                      ("GUARD", r.highlight_guard), ("NO_RENORMALIZE", not r.renormalize),
-                     ("FALLOFF", any(L.falloff != "none" for L in scene.lights)),
-                     ("ENERGY", r.specular_normalization == "energy"), ("TWO_SIDED", scene.back_faces_lit),
+                     ("ATTENUATION", any(L.attenuation_factors is not None for L in scene.lights)),
+                     ("ENERGY", r.specular_normalization == "energy"), ("BRDF", r.specular_normalization == "brdf"),
+                     ("SPECULAR_NL", r.specular_nl), ("FRESNEL", r.fresnel == "schlick"),
+                     ("VERTEX_CLAMP", r.gouraud_clamp == "vertex"), ("TWO_SIDED", scene.back_faces_lit),
                      ("FLAT_AT_FRAGMENT", r.flat_at == "fragment")):
         if on:
             defines[flag] = 1
@@ -238,19 +245,20 @@ class OpenGLRenderer(Renderer):
         ``render.origin = "camera"`` a camera change sends the meshes again (from the kept geometry)."""
         flat = SHADING_MODES[scene.render.shading].evaluated == "face"
         at = scene.render.flat_at if flat else None
-        key = (geometry_key(scene), flat, at)
+        own = flat and scene.render.flat_normal == "vertex"  # flat with the provoking vertex's normal
+        key = (geometry_key(scene), flat, at, own)
         origin = frame_origin(scene)
         got = self._meshes.get(key)
         if got is None:
             if len(self._meshes) >= self.KEEP:
                 self._meshes.pop(next(iter(self._meshes)))
             # the GL shaders always take a normal attribute
-            got = (assemble(scene, replace(needs, vertex_normals=not flat)), None, None, None)
+            got = (assemble(scene, replace(needs, vertex_normals=not flat or own)), None, None, None)
         if got[3] != origin:
             geo = got[0]
             moved = replace(geo, vertices=DeviceGeometry.positions(geo, origin, np.float64),
                             flat_points=DeviceGeometry.positions(geo, origin, np.float64, "flat_points"))
-            got = (geo, f"gl-{next(_ids)}", _mesh_objects(moved, flat, at), origin)
+            got = (geo, f"gl-{next(_ids)}", _mesh_objects(moved, flat, at, "vertex" if own else "face"), origin)
         self._meshes[key] = got
         return got[1], got[2]
 

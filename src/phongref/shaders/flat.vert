@@ -1,5 +1,5 @@
 // flat: every triangle has its own three vertices; `tangent` carries the triangle's centroid and
-// `normal` its CCW face normal, so the model runs once per polygon (identical at its 3 vertices);
+// `normal` its CCW face normal (or, with flat_normal = "vertex", the provoking vertex's own), so the model runs once per polygon (identical at its 3 vertices);
 // TWO_SIDED: its colour for −n too. FLAT_AT_FRAGMENT: the face normal and the position go to the
 // fragment shader, which runs the model per fragment.
 layout(location = 0) in vec3 position;

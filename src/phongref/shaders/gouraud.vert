@@ -1,5 +1,6 @@
 // gouraud: the model per vertex, the colour interpolated (INTERP: smooth or noperspective);
-// TWO_SIDED: the vertex colour for −n too, which a back face interpolates (fixed-function GL's two-sided lighting).
+// TWO_SIDED: the vertex colour for −n too, which a back face interpolates (fixed-function GL's two-sided lighting);
+// VERTEX_CLAMP: each vertex colour clamped to [0, 1] before it is interpolated (fixed-function GL).
 layout(location = 0) in vec3 position;
 layout(location = NORMAL_LOC) in vec3 normal;
 uniform mat4 M;
@@ -16,6 +17,12 @@ void main() {
     frag_color = phong_model(p.xyz, n);
 #ifdef TWO_SIDED
     frag_color_back = phong_model(p.xyz, -n);
+#endif
+#ifdef VERTEX_CLAMP
+    frag_color = clamp(frag_color, 0.0, 1.0);
+#ifdef TWO_SIDED
+    frag_color_back = clamp(frag_color_back, 0.0, 1.0);
+#endif
 #endif
     gl_Position = P * V * p;
 }

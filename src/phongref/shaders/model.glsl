@@ -1,8 +1,11 @@
 // The Phong reflection model, as in docs/conventions.md. Included after the #version line.
 // Defines: BLINN (n·h instead of v·r), VIEWER_AT_INFINITY (v = view_to_viewer, not towards cam_pos),
-// GUARD (spec = 0 where n·l <= 0), FALLOFF (point lights with light_falloff[i] = 1 scale diffuse and
-// specular by 1/d²), ENERGY (spec · (α + 2)/(2π), Blinn (α + 8)/(8π)). The mode shaders read
-// TWO_SIDED (a back face, !gl_FrontFacing, lit with −n) and, flat, FLAT_AT_FRAGMENT.
+// GUARD (spec = 0 where n·l <= 0), ATTENUATION (a point light with light_attenuation[i].w >= 1 scales
+// diffuse and specular by 1/(kc + kl·d + kq·d²), (kc, kl, kq) = .xyz, and with .w = 2 its ambient too),
+// ENERGY (spec · (α + 2)/(2π), Blinn (α + 8)/(8π)), BRDF (spec · (α + 2)/8), SPECULAR_NL
+// (spec · max(0, n·l)), FRESNEL (Rs replaced by Schlick's Rs + (1 − Rs)(1 − v·h)^5). The mode
+// shaders read TWO_SIDED (a back face, !gl_FrontFacing, lit with −n), gouraud VERTEX_CLAMP (each
+// vertex colour clamped to [0, 1]) and, flat, FLAT_AT_FRAGMENT.
 #define MAX_LIGHTS 8
 #define PI 3.14159265358979
 uniform vec3 cam_pos;                // set by pyrender
@@ -12,8 +15,8 @@ uniform vec4 light_vec[MAX_LIGHTS];  // w = 1: point light position; w = 0: unit
 uniform vec3 light_ambient[MAX_LIGHTS];
 uniform vec3 light_diffuse[MAX_LIGHTS];
 uniform vec3 light_specular[MAX_LIGHTS];
-#ifdef FALLOFF
-uniform float light_falloff[MAX_LIGHTS];  // 1: inverse-square falloff, 0: none
+#ifdef ATTENUATION
+uniform vec4 light_attenuation[MAX_LIGHTS];  // (kc, kl, kq, w): w = 0 none, 1 diffuse and specular, 2 ambient too
 #endif
 uniform vec3 mat_ambient;
 uniform vec3 mat_diffuse;
@@ -33,15 +36,19 @@ vec3 phong_model(vec3 p, vec3 n) {
 #endif
     vec3 c = vec3(0.0);
     for (int i = 0; i < n_lights; ++i) {
-        c += mat_ambient * light_ambient[i];
         vec3 l = light_vec[i].w > 0.5 ? safe_normalize(light_vec[i].xyz - p) : light_vec[i].xyz;
         float att = 1.0;
-#ifdef FALLOFF
-        if (light_falloff[i] > 0.5) {
+#ifdef ATTENUATION
+        vec4 k = light_attenuation[i];
+        if (k.w > 0.5) {
             vec3 d = light_vec[i].xyz - p;
             float d2 = dot(d, d);
-            att = d2 > 0.0 ? 1.0 / d2 : 0.0;
+            float denom = k.x + k.y * sqrt(d2) + k.z * d2;
+            att = denom > 0.0 ? 1.0 / denom : 0.0;
         }
+        c += mat_ambient * light_ambient[i] * (k.w > 1.5 ? att : 1.0);
+#else
+        c += mat_ambient * light_ambient[i];
 #endif
         float ndl = dot(n, l);
         c += mat_diffuse * light_diffuse[i] * max(ndl, 0.0) * att;
@@ -61,7 +68,20 @@ vec3 phong_model(vec3 p, vec3 n) {
         s *= (mat_shininess + 2.0) / (2.0 * PI);
 #endif
 #endif
-        c += mat_specular * light_specular[i] * s * att;
+#ifdef BRDF
+        s *= (mat_shininess + 2.0) / 8.0;
+#endif
+#ifdef SPECULAR_NL
+        s *= max(ndl, 0.0);
+#endif
+#ifdef FRESNEL
+        float m = 1.0 - clamp(dot(v, safe_normalize(l + v)), 0.0, 1.0);
+        float w = m * m * m * m * m;
+        vec3 rs = mat_specular + (vec3(1.0) - mat_specular) * w;
+#else
+        vec3 rs = mat_specular;
+#endif
+        c += rs * light_specular[i] * s * att;
     }
     return c;
 }
