@@ -203,7 +203,16 @@ def _conventions(scene: Scene) -> dict:
                   "r = 2(n.l)n - l (specular = phong) or max(0, n.h)^alpha, h = normalize(l + v) (blinn); "
                   "spec = 0 where n.l <= 0 when highlight_guard; x^0 = 1"
                   + ("; spec times (alpha + 2)/(2 pi) (phong) or (alpha + 8)/(8 pi) (blinn): "
-                     "specular_normalization = energy" if r.specular_normalization == "energy" else "")),
+                     "specular_normalization = energy" if r.specular_normalization == "energy" else "")
+                  + ("; spec times (alpha + 2)/8: specular_normalization = brdf"
+                     if r.specular_normalization == "brdf" else "")
+                  + ("; spec times max(0, n.l): specular_nl" if r.specular_nl else "")
+                  + ("; Rs replaced by Schlick's F = Rs + (1 - Rs)(1 - v.h)^5 per channel, h = normalize(l + v): "
+                     "fresnel = schlick" if r.fresnel == "schlick" else "")),
+        "gouraud_clamp": ("gouraud: each vertex colour clamped to [0, 1] before interpolation"
+                          if r.gouraud_clamp == "vertex" else "each sample clamped after interpolation"),
+        "snap_bits": (f"window x, y of every vertex rounded to the nearest multiple of 2^-{r.snap_bits} pixel "
+                      "before coverage, depth and interpolation" if r.snap_bits else "no sub-pixel snapping"),
         "viewer": (f"render.viewer = {r.viewer}: "
                    + ("v = normalize(eye - p), the viewer at the eye" if scene.local_viewer else
                       "v = -view direction (normalize(target - eye) negated), the viewer at infinity")),
@@ -211,11 +220,15 @@ def _conventions(scene: Scene) -> dict:
                     "first": "flat: the model at the triangle's first vertex",
                     "last": "flat: the model at the triangle's last vertex",
                     "fragment": "flat: the model at every pixel's own (interpolated) position"}[r.flat_at]
-                   + " with the face normal (flat_per = polygon: the polygon's Newell normal)",
+                   + (" with that vertex's own (smooth) normal (flat_normal = vertex)" if r.flat_normal == "vertex"
+                      else " with the face normal (flat_per = polygon: the polygon's Newell normal)"),
         "two_sided": ("a back-facing triangle (clockwise in the window) is lit with -n; gouraud: the vertex "
                       "colours for -n are interpolated across it" if scene.back_faces_lit else
                       "one-sided: every triangle drawn is lit with its own normal n"),
-        "lights": "point: l = normalize(position - p); directional: l = -normalize(direction)",
+        "lights": "point: l = normalize(position - p); directional: l = -normalize(direction)"
+                  + "".join(f"; light {i}: diffuse and specular{' and ambient' if L.attenuate_ambient else ''} "
+                            f"times 1/({k[0]:g} + {k[1]:g} d + {k[2]:g} d^2), d = |position - p|"
+                            for i, L in enumerate(scene.lights) if (k := L.attenuation_factors) is not None),
     }
 
 

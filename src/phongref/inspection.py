@@ -212,7 +212,8 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         ``triangle`` (index into the scene's concatenated triangles, or None for background),
         ``barycentrics`` (weights of its vertices 0, 1, 2), ``position``, ``normal`` (as shaded: −n
         on a two-sided back face), ``view`` (the v used), ``lights`` (per light: ``l``, ``n_dot_l``, ``r`` (Phong) or ``h`` (Blinn),
-        ``ambient``, ``diffuse``, ``specular`` — RGB), ``colour`` (the model's sum) and ``pixel_value``
+        ``fresnel`` (with ``render.fresnel = "schlick"``: the weight (1 − v·h)^5 of white in F),
+        ``ambient``, ``diffuse``, ``specular`` — RGB; attenuated as the light asks), ``colour`` (the model's sum) and ``pixel_value``
         (as the image stores it: clamped when ``render.clamp``, the background where nothing is hit).
         Vectors are tuples of floats. A light's ambient, diffuse or specular term the scene
         leaves out (a zero coefficient) is zero; a quantity it does not need (``view`` with no
@@ -252,7 +253,7 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         out["back_face"] = bool(cols["back_face"][0, 0])
     for i, light in enumerate(scene.lights):
         rec = {"kind": light.kind}
-        for name in ("l", "n_dot_l", "r", "h", "ambient", "diffuse", "specular"):
+        for name in ("l", "n_dot_l", "r", "h", "fresnel", "ambient", "diffuse", "specular"):
             if f"light{i}.{name}" in cols:
                 rec[name] = vec(f"light{i}.{name}")
         for name in ("ambient", "diffuse", "specular"):
