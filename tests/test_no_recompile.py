@@ -133,3 +133,21 @@ def test04_a_new_material_colour_compiles_nothing(scenes, shading):
         assert np.array_equal(images[-1], phongref.render(scene.changed(materials=(m,)), shading=shading))
     assert all(not np.array_equal(images[0], im) for im in images[1:])
     renderer.close()
+
+
+@pytest.mark.parametrize("shading", list(SHADING_MODES))
+def test05_new_attenuation_coefficients_compile_nothing(scenes, shading):
+    """A light's kc, kl, kq are uniforms as well (only which of them are 0 or 1 is code): frames
+    with other coefficients, the ambient term attenuated too, are cache hits after the first."""
+    scene = scenes["one-mesh"]
+    renderer = phongref.prepare(scene)
+    images = []
+    for i in range(3):
+        lights = (Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.4, 0.4, 0.4),
+                        attenuation=(0.5 + 0.1 * i, 0.3 - 0.05 * i, 0.1 + 0.2 * i), attenuate_ambient=True),)
+        history = kernel_history(lambda: images.append(renderer.render(lights=lights, shading=shading)))
+        if i > 0:
+            assert not _misses(history), (i, len(_misses(history)))
+        assert np.array_equal(images[-1], phongref.render(scene.changed(lights=lights), shading=shading))
+    assert all(not np.array_equal(images[0], im) for im in images[1:])
+    renderer.close()
