@@ -180,19 +180,19 @@ _MODEL = _every("render.shading", "render.specular", "render.interpolation", "re
                 "render.cull", "render.renormalize", "render.clamp", "render.highlight_guard", "render.depth",
                 "render.flat_at", "render.pixel_offset", "render.origin", "render.two_sided", "render.viewer",
                 "camera.projection", "lights.kind", "lights.falloff")
-#: The conventions of issue 27 the model renders wherever it is evaluated (``shade.evaluate``,
-#: ``model.glsl``): the lobe's normalizations, n·l, Fresnel, attenuation (with the ambient term).
-_MODEL_27 = _every("render.specular_normalization", "render.specular_nl", "render.fresnel", "lights.attenuation",
-                   "lights.attenuate_ambient")
-#: ... and those of the shading modes (the rasterizer's, pyrender's and Mitsuba's flat and Gouraud).
-_MODES_27 = _every("render.gouraud_clamp", "render.flat_normal")
+#: The model's own terms, rendered wherever the model is evaluated (``shade.evaluate``, ``model.glsl``):
+#: the lobe's normalizations, n·l, Fresnel, attenuation (with the ambient term).
+_TERMS = _every("render.specular_normalization", "render.specular_nl", "render.fresnel", "lights.attenuation",
+                "lights.attenuate_ambient")
+#: The shading modes' variants (the rasterizer's, pyrender's and Mitsuba's flat and Gouraud stages).
+_VARIANTS = _every("render.gouraud_clamp", "render.flat_normal")
 
 for _b in (
     Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, **_every("render.precision", "render.snap_bits")}),
+            honours={**_MODEL, **_TERMS, **_VARIANTS, **_every("render.precision", "render.snap_bits")}),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.clamp": (True,), "render.depth": ("standard",)},
+            honours={**_MODEL, **_TERMS, **_VARIANTS, "render.clamp": (True,), "render.depth": ("standard",)},
             limits=".references.opengl:check_limits", framebuffer_bits=8),
     # the seed's shaders fix the specular form, the guard and the renormalization themselves
     # (opengl.seed_equivalent states them): whatever the scene says there, they render theirs
@@ -205,7 +205,7 @@ for _b in (
             limits=".references.opengl:check_seed", coverage="pyrender", framebuffer_bits=8),
     Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
             "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.interpolation": ("perspective",)}),
+            honours={**_MODEL, **_TERMS, **_VARIANTS, "render.interpolation": ("perspective",)}),
     Backend("mitsuba-bsdf", ".references.mitsuba_bsdf:MitsubaBsdfRenderer",
             "Mitsuba 3's own BSDFs, emitters and direct integrator", ("llvm", "cuda"),
             honours={**_MODEL, "render.shading": ("flat", "phong"), "lights.kind": ("directional",),
@@ -218,7 +218,7 @@ for _b in (
     Backend("truth", ".references.truth:TruthRenderer",
             "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample: the limit every "
             "shading mode converges to, so it renders the same image whatever render.shading asks", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27}, limits=".references.truth:check_supported",
+            honours={**_MODEL, **_TERMS, **_VARIANTS}, limits=".references.truth:check_supported",
             fixed=("render.shading", "render.interpolation", "render.renormalize", "render.flat_at",
                    "render.flat_normal", "render.gouraud_clamp")),
 ):
