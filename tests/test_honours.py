@@ -36,7 +36,7 @@ CASES = {
     "render.flat_normal": (("vertex",), {"render.shading": "flat", "render.flat_at": "last"}),
     "render.specular_nl": ((True,), {}),
     "render.fresnel": (("schlick",), {}),
-    "render.snap_bits": ((4, 8, 16), {}),
+    "render.snap_bits": ((1, 4, 8, 16), {}),
     "camera.projection": (("orthographic",), {}),
     "lights.kind": (("directional",), {}),
     "lights.falloff": (("inverse_square",), {"lights.kind": "point"}),
