@@ -12,8 +12,8 @@ from phongref import SceneError, scene_from_dict
 from phongref.backends import BACKENDS
 from phongref.scene import OPTIONS
 
-#: option path → (its non-default values, the other settings under which it acts). A row for
-#: every option: test00 fails when an option is added without one.
+#: option path → (its non-default values, the other settings under which it acts visibly on the
+#: small scene below). A row for every option: test00 fails when an option is added without one.
 CASES = {
     "render.shading": (("flat", "gouraud"), {}),
     "render.specular": (("blinn",), {}),
@@ -32,16 +32,17 @@ CASES = {
     "render.two_sided": ((True,), {"render.cull": "none"}),
     "render.viewer": (("local", "infinite"), {}),
     "render.specular_normalization": (("energy", "brdf"), {}),
-    "render.gouraud_clamp": (("vertex",), {"render.shading": "gouraud"}),
+    "render.gouraud_clamp": (("vertex",), {"render.shading": "gouraud", "lights.diffuse": 2.5}),
     "render.flat_normal": (("vertex",), {"render.shading": "flat", "render.flat_at": "last"}),
-    "render.specular_nl": ((True,), {}),
-    "render.fresnel": (("schlick",), {}),
+    "render.specular_nl": ((True,), {"lights.position": [2.5, 0.5, 0.5], "lights.direction": [-2.5, -0.5, -0.5]}),
+    "render.fresnel": (("schlick",), {"lights.position": [2.0, 1.5, -1.0], "lights.direction": [-2.0, -1.5, 1.0]}),
     "render.snap_bits": ((1, 4, 8, 16), {}),
     "camera.projection": (("orthographic",), {}),
     "lights.kind": (("directional",), {}),
     "lights.falloff": (("inverse_square",), {"lights.kind": "point"}),
     "lights.attenuation": (((1.0, 0.5, 0.25), (0.0, 0.0, 1.0)), {"lights.kind": "point"}),
-    "lights.attenuate_ambient": ((True,), {"lights.kind": "point", "lights.attenuation": (1.0, 0.5, 0.25)}),
+    "lights.attenuate_ambient": ((True,), {"lights.kind": "point", "lights.attenuation": (1.0, 0.5, 0.25),
+                                           "lights.ambient": 1.0}),
 }
 
 LIGHT = {"kind": "point", "position": [1.5, 1.0, 2.5], "direction": [-0.5, -0.4, -1.0], "ambient": 0.2}
@@ -155,10 +156,10 @@ def test03_an_honoured_option_acts_where_it_acts_on_the_rasterizer(backend):
         except SceneError:  # refused by a limit: not rendered, so nothing to compare
             continue
         ours = np.abs(phongref.render(after).astype(float) - phongref.render(before)).max()
-        if ours < 0.05:  # no visible effect in this scene (depth, origin, culling a closed mesh, ...)
+        if ours < 0.02:  # no visible effect in this scene (depth, origin, culling a closed mesh, ...)
             continue
         theirs = np.abs(phongref.render(after, backend=backend).astype(float)
                         - phongref.render(before, backend=backend)).max()
         assert theirs > 0.3 * ours, f"{backend} ignores {path} = {value!r}: its image moved {theirs:.3g}, ours {ours:.3g}"
         acted.append(path)
-    assert len(acted) >= 4, acted
+    assert len(acted) >= {"pyrender-seed": 4, "mitsuba-bsdf": 8}.get(backend, 12), acted
