@@ -162,4 +162,5 @@ def test03_an_honoured_option_acts_where_it_acts_on_the_rasterizer(backend):
                         - phongref.render(before, backend=backend)).max()
         assert theirs > 0.3 * ours, f"{backend} ignores {path} = {value!r}: its image moved {theirs:.3g}, ours {ours:.3g}"
         acted.append(path)
-    assert len(acted) >= {"pyrender-seed": 4, "mitsuba-bsdf": 8}.get(backend, 12), acted
+    # how many options act visibly here (today: pyrender and mitsuba 18, truth 13, mitsuba-bsdf 8, the seed 4)
+    assert len(acted) >= {"pyrender": 16, "mitsuba": 16, "truth": 12, "mitsuba-bsdf": 8}.get(backend, 4), acted
