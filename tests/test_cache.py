@@ -78,7 +78,8 @@ def test02_the_key_changes_with_what_draws_the_image_and_nothing_else(tmp_path, 
     keys["backend"] = cache.image_key(scene, "mitsuba")
     from phongref.backends import BACKENDS
 
-    monkeypatch.setitem(BACKENDS, "raster", replace(BACKENDS["raster"], precisions=("single",)))
+    monkeypatch.setitem(BACKENDS, "raster", replace(BACKENDS["raster"], honours={**BACKENDS["raster"].honours,
+                                                                                 "render.ssaa": (1,)}))
     keys["backend row"] = cache.image_key(scene, "raster")
     monkeypatch.undo()
     real = cache.library_versions()

@@ -48,6 +48,7 @@ import os
 import time
 import uuid
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import fields, is_dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -167,15 +168,19 @@ def _normal(value):
         return _array(value)
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return {str(k): _normal(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
     if isinstance(value, (list, tuple)):
         return [_normal(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return sorted((_normal(v) for v in value), key=repr)
     if isinstance(value, float):
         return repr(value)  # exact (and inf / nan spelled)
     if isinstance(value, Path):
         return str(value)
-    return value
+    if value is None or isinstance(value, (str, int, bool)):
+        return value
+    return {type(value).__name__: repr(value)}  # (a marker such as backends.EVERY: its repr names it)
 
 
 def _mesh_files(scene) -> list:
@@ -297,13 +302,11 @@ def digest(parts: dict) -> str:
 
 def image_key(scene, backend: str = "raster", device: str | None = None) -> str:
     """The key of ``scene``'s image by ``backend`` on ``device`` (module docstring: what it covers)."""
-    from dataclasses import asdict
-
     from .backends import get_backend
 
     spec = get_backend(backend)
     roots = ["phongref.backends"] + [_factory_module(p) for p in (spec.factory, spec.limits) if p]
-    return digest({"kind": "image", **scene_data(scene), "backend": asdict(spec), "device": spec.device(device),
+    return digest({"kind": "image", **scene_data(scene), "backend": spec, "device": spec.device(device),
                    "versions": library_versions(), "phongref": source_digest(*roots)})
 
 
