@@ -156,6 +156,15 @@ for _b in (
 ):
     register(_b)
 
+# ---- the established renderers as peers (issue 28; docs/references.md, "Peers") ----
+for _b in (
+    Backend("gl-fixed", ".references.gl_fixed:GLFixedRenderer",
+            "OpenGL's fixed function (glLight/glMaterial/glShadeModel, no shader) on Mesa OSMesa, 8-bit",
+            ("cpu",), shadings=("flat", "gouraud"), interpolations=("perspective",), precisions=("single",),
+            limits=".references.gl_fixed:check_limits", framebuffer_bits=8),
+):
+    register(_b)
+
 
 class Renderer:
     """A scene prepared for one backend (subclasses implement :meth:`_frame`).

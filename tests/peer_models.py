@@ -1,0 +1,173 @@
+"""Small numpy models of the peers' own equations (issue 28), and a numpy rasterizer to draw them.
+
+Each model is written from the peer's source or specification, not from phongref's model, and
+reads the phongref scene through the mapping stated in docs/references.md ("Peers"): a wrong
+mapping in a peer's module makes its image disagree with its model.
+
+* :func:`gl_fixed_image` — the OpenGL 2.1 specification §2.14.1 as Mesa's fixed-function vertex
+  program (src/mesa/main/ffvertex_prog.c, ``build_lighting`` / ``emit_lit``) computes it: per
+  vertex, in eye space, c = e + a_cs·a_m + Σ att·(a_cl·a_m + (n⊙VP)·d_cl·d_m
+  + f·(n⊙ĥ)^s·s_cl·s_m), f = [n·VP > 0], ĥ = normalize(VP + (0, 0, 1)) or, with a local
+  viewer, normalize(VP − V̂); the colour clamped to [0, 1] per vertex, then interpolated
+  (GL_SMOOTH, perspective-correct) or the provoking vertex's (GL_FLAT); a two-sided back face
+  takes the colours computed with −n; 8-bit output rounded to nearest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from phongref.camera import projection_matrix, view_direction, view_matrix
+from phongref.geometry import assemble, requirements
+from phongref.normals import face_normals
+
+
+def unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+# ---- a numpy rasterizer: pixel centres, nearest depth, no tie rule (edges are left out) ----
+
+def rasterize(vertices, faces, camera, cull="back"):
+    """Per pixel (row 0 at the top) of ``camera``'s image: ``tri`` (−1: none), ``bary`` [H, W, 3]
+    perspective-correct weights, ``back`` (clockwise in the window), ``edge`` (pixels from the
+    centre to the nearest edge of its triangle); ``vertices`` in world space."""
+    W, H = camera.width, camera.height
+    clip = np.c_[vertices, np.ones(len(vertices))] @ (projection_matrix(camera) @ view_matrix(camera)).T
+    w = clip[:, 3]
+    ndc = clip[:, :3] / w[:, None]
+    xw, yw, zw = (ndc[:, 0] + 1) * W / 2, (ndc[:, 1] + 1) * H / 2, ndc[:, 2]
+    tri = np.full((H, W), -1, dtype=np.int64)
+    depth = np.full((H, W), np.inf)
+    bary = np.zeros((H, W, 3))
+    back = np.zeros((H, W), dtype=bool)
+    edge = np.zeros((H, W))
+    cx = np.arange(W) + 0.5
+    cy = H - (np.arange(H) + 0.5)  # window y of each row's centre
+    for t, (a, b, c) in enumerate(faces):
+        if min(w[a], w[b], w[c]) <= 0:
+            continue
+        X, Y = xw[[a, b, c]], yw[[a, b, c]]
+        area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+        if area == 0 or (cull == "back" and area < 0):
+            continue
+        c0, c1 = max(int(np.floor(X.min())), 0), min(int(np.ceil(X.max())), W)
+        r0, r1 = max(int(np.floor(H - Y.max())), 0), min(int(np.ceil(H - Y.min())), H)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        px, py = np.meshgrid(cx[c0:c1], cy[r0:r1])
+        e = []
+        for i in range(3):
+            j, k = (i + 1) % 3, (i + 2) % 3
+            e.append(((X[k] - X[j]) * (py - Y[j]) - (Y[k] - Y[j]) * (px - X[j])) / area)  # weight of vertex i
+        s = np.stack(e, axis=-1)
+        inside = (s >= 0).all(axis=-1)
+        z = s @ zw[[a, b, c]]
+        win = inside & (z < depth[r0:r1, c0:c1])
+        if not win.any():
+            continue
+        persp = s / w[[a, b, c]]
+        persp /= persp.sum(axis=-1, keepdims=True)
+        lengths = np.array([np.hypot(X[(i + 2) % 3] - X[(i + 1) % 3], Y[(i + 2) % 3] - Y[(i + 1) % 3])
+                            for i in range(3)])
+        dist = (s * abs(area) / lengths).min(axis=-1)
+        sub = (slice(r0, r1), slice(c0, c1))
+        depth[sub] = np.where(win, z, depth[sub])
+        tri[sub] = np.where(win, t, tri[sub])
+        bary[sub] = np.where(win[..., None], persp, bary[sub])
+        back[sub] = np.where(win, area < 0, back[sub])
+        edge[sub] = np.where(win, dist, edge[sub])
+    return {"tri": tri, "bary": bary, "back": back, "edge": edge}
+
+
+# ---- OpenGL's fixed function -------------------------------------------------------------
+
+def gl_vertex_colours(P, N, scene, material_of, viewer_local, attenuation, ambient_attenuated=True):
+    """Unclamped fixed-function colours at world points ``P`` with unit normals ``N`` ([k, 3])."""
+    cam = scene.camera
+    out = np.zeros_like(P)
+    v_hat = unit(P - np.asarray(cam.eye))  # eye → vertex (Mesa's eye_hat)
+    for L, att_k in zip(scene.lights, attenuation):
+        if L.kind == "point":
+            VP = np.asarray(L.position) - P
+            d = np.linalg.norm(VP, axis=-1, keepdims=True)
+            VP = VP / d
+            att = 1.0 if att_k is None else 1.0 / (att_k[0] + att_k[1] * d + att_k[2] * d * d)
+        else:
+            VP = np.broadcast_to(unit(-np.asarray(L.direction)), P.shape)
+            att = 1.0
+        if viewer_local:
+            h = unit(VP - v_hat)
+        else:
+            h = unit(VP - view_direction(cam))  # (0, 0, 1) in eye space
+        ndl = np.sum(N * VP, axis=-1, keepdims=True)
+        ndh = np.sum(N * h, axis=-1, keepdims=True)
+        Ra, Rd, Rs, s = material_of
+        spec = np.where(ndl > 0, np.maximum(ndh, 0.0) ** s, 0.0)
+        amb = np.multiply(Ra, L.ambient) * (att if ambient_attenuated else 1.0)
+        out += amb + att * (np.maximum(ndl, 0) * np.multiply(Rd, L.diffuse) + spec * np.multiply(Rs, L.specular))
+    return out
+
+
+def gl_fixed_image(scene, *, global_ambient=0.0, clamp_vertex=True, ambient_attenuated=True, flat_normal="face",
+                   flat_at=None, two_sided=None, local_viewer=None):
+    """The fixed function's 8-bit codes of ``scene`` (as the peer sets it up) and the raster.
+
+    The keywords change the model on purpose (the test's negative controls): GL's default global
+    ambient 0.2, colours clamped per pixel instead of per vertex, the ambient left unattenuated,
+    another provoking vertex, one- instead of two-sided lighting, another viewer."""
+    from phongref.references.gl_fixed import light_attenuation
+
+    r = scene.render
+    flat = r.shading == "flat"
+    flat_at = flat_at or r.flat_at
+    two_sided = r.two_sided if two_sided is None else two_sided
+    local_viewer = scene.local_viewer if local_viewer is None else local_viewer
+    geo = assemble(scene, replace(requirements(scene), vertex_normals=not (flat and flat_normal == "face")))
+    V, F = geo.vertices, geo.faces
+    ras = rasterize(V, F, scene.camera, r.cull)
+    att = [light_attenuation(L) for L in scene.lights]
+    tri = ras["tri"]
+    H, W = tri.shape
+    image = np.tile(np.clip(r.background, 0, 1), (H, W, 1)).astype(np.float64)
+    cov = tri >= 0
+    t = tri[cov]
+    sign = np.where(ras["back"][cov] & two_sided, -1.0, 1.0)[:, None]  # a back face lit with -n
+    if flat:
+        vid = F[t, 2 if flat_at == "last" else 0]  # the provoking vertex
+        n = face_normals(V, F)[t] if flat_normal == "face" else geo.normals[vid]
+        points, weights = [(V[vid], n)], np.ones((len(t), 1))
+    else:
+        points, weights = [(V[F[t, i]], geo.normals[F[t, i]]) for i in range(3)], ras["bary"][cov]
+    slots = geo.face_material[t]
+    colour = np.zeros((len(t), 3))
+    for i, (P, N) in enumerate(points):
+        c = np.zeros((len(t), 3))
+        for slot in np.unique(slots):
+            sel = slots == slot
+            m = geo.materials[slot]
+            c[sel] = gl_vertex_colours(P[sel], sign[sel] * N[sel], scene, (m.ambient, m.diffuse, m.specular,
+                                       m.shininess), local_viewer, att, ambient_attenuated)
+            c[sel] += np.multiply(global_ambient, m.ambient)  # GL_LIGHT_MODEL_AMBIENT · a_m
+        if clamp_vertex:
+            c = np.clip(c, 0, 1)
+        colour += weights[:, i:i + 1] * c
+    image[cov] = np.clip(colour, 0, 1)
+    return np.rint(image * 255), ras
+
+
+# ---- the comparison ------------------------------------------------------------------------
+
+def against_model(peer_image, model_codes, ras, *, margin=0.35):
+    """Share of the model's interior pixels (covered, centre ≥ ``margin`` px from its triangle's
+    edges) where the peer is within one 8-bit code on every channel, the worst code there, and
+    how many pixels were compared."""
+    codes = np.rint(np.clip(peer_image, 0, 1) * 255)
+    interior = (ras["tri"] >= 0) & (ras["edge"] >= margin)
+    diff = np.abs(codes - model_codes).max(axis=-1)[interior]
+    return {"within_one_code": float((diff <= 1).mean()) if diff.size else 0.0,
+            "worst_code": int(diff.max()) if diff.size else 0, "pixels": int(interior.sum())}

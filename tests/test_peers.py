@@ -1,0 +1,144 @@
+"""The established renderers as peers (issue 28): each peer's image against a numpy model of that
+peer's own equations (tests/peer_models.py), its refusals, and agreement with phongref.
+
+Every model check prints the share of interior pixels within one 8-bit code and the worst code
+(``pytest -s`` shows them); a deliberately wrong model (one convention changed) must fail the
+same check, so a wrong mapping cannot pass.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import phongref
+from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject, Transform
+from phongref.references import peers
+
+import peer_models
+
+#: The model check: interior pixels within one code, worst code, and pixels compared at least.
+WITHIN, WORST, PIXELS = 0.999, 1, 150
+#: A wrong model (one convention changed) must miss by this much on the same case.
+WRONG_WITHIN, WRONG_WORST = 0.95, 3
+
+SPHERE = SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="analytic",
+                     material=Material(ambient=(0.2, 0.1, 0.1), diffuse=(0.7, 0.3, 0.3), specular=0.6, shininess=20.0))
+TORUS = SceneObject(mesh={"generator": "torus", "rows": 12, "cols": 24}, normals="analytic",
+                    transform=Transform(rotate_deg=(50, 20, 0)),
+                    material=Material(ambient=(0.1, 0.2, 0.1), diffuse=(0.3, 0.6, 0.3), specular=0.5, shininess=40.0))
+PLANE = SceneObject(mesh={"generator": "plane", "size": 2.2}, normals="analytic",
+                    transform=Transform(rotate_deg=(-120, 25, 0)),
+                    material=Material(ambient=0.15, diffuse=(0.5, 0.5, 0.8), specular=0.4, shininess=10.0))
+PERSPECTIVE = Camera(width=80, height=64, eye=(0.6, 0.8, 3.2))
+ORTHO = Camera(projection="orthographic", width=80, height=64, eye=(0.6, 0.8, 3.2), ortho_height=2.8)
+POINT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(0.8, 0.7, 0.6), specular=0.9)
+BRIGHT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(1.4, 1.2, 1.0), specular=1.0)
+SUN = Light(kind="directional", direction=(1, -0.3, -0.6), ambient=(0.05, 0.05, 0.1), diffuse=(0.3, 0.3, 0.5),
+            specular=0.5)
+NEAR = Light(kind="point", position=(0.9, 0.9, 1.6), diffuse=(2.0, 1.8, 1.6), specular=1.5, falloff="inverse_square")
+
+
+def scene(obj, camera, lights, **render):
+    return Scene(camera=camera, render=RenderSettings(**render), lights=tuple(lights), objects=(obj,))
+
+
+# ---- gl-fixed ------------------------------------------------------------------------------
+
+GL = {"shading": "gouraud", "specular": "blinn"}
+#: name → (scene, the wrong models that must fail on it)
+GL_CASES = {
+    "gouraud-point-perspective": (scene(SPHERE, PERSPECTIVE, [POINT], **GL), [{"global_ambient": 0.2}]),
+    "gouraud-bright-clamped-per-vertex": (scene(SPHERE, PERSPECTIVE, [BRIGHT], **GL),
+                                          [{"clamp_vertex": False}]),
+    "gouraud-two-lights-orthographic": (scene(TORUS, ORTHO, [POINT, SUN], **GL), [{"local_viewer": True}]),
+    "gouraud-local-viewer-orthographic": (scene(TORUS, ORTHO, [POINT, SUN], viewer="local", **GL),
+                                          [{"local_viewer": False}]),
+    "gouraud-inverse-square": (scene(SPHERE, PERSPECTIVE, [NEAR], **GL), [{"global_ambient": 0.2}]),
+    "flat-last": (scene(SPHERE, PERSPECTIVE, [POINT], shading="flat", specular="blinn", flat_at="last"),
+                  [{"flat_at": "first"}]),
+    "flat-first-torus": (scene(TORUS, PERSPECTIVE, [POINT, SUN], shading="flat", specular="blinn", flat_at="first"),
+                         [{"flat_at": "last"}]),
+    "gouraud-two-sided": (scene(PLANE, PERSPECTIVE, [POINT], cull="none", two_sided=True, **GL),
+                          [{"two_sided": False}]),
+    "gouraud-one-sided-back": (scene(PLANE, PERSPECTIVE, [POINT], cull="none", **GL), [{"two_sided": True}]),
+}
+
+
+@pytest.fixture(scope="module")
+def gl_fixed():
+    if importlib.util.find_spec("OpenGL") is None:
+        pytest.skip("PyOpenGL (the gl-fixed peer) is not installed")
+    yield "gl-fixed"
+    peers.close()
+
+
+def check_model(name, image, model, ras, wrong_models):
+    got = peer_models.against_model(image, model, ras)
+    print(f"\n{name}: {got['within_one_code']:.4f} within one code, worst code {got['worst_code']}, "
+          f"{got['pixels']} px")
+    assert got["pixels"] >= PIXELS, got
+    assert got["within_one_code"] >= WITHIN and got["worst_code"] <= WORST, got
+    for wrong, (codes, wras) in wrong_models:
+        miss = peer_models.against_model(image, codes, wras)
+        print(f"  wrong model {wrong}: {miss['within_one_code']:.4f} within one code, worst {miss['worst_code']}")
+        assert miss["within_one_code"] < WRONG_WITHIN or miss["worst_code"] > WRONG_WORST, (wrong, miss)
+
+
+@pytest.mark.parametrize("case", list(GL_CASES))
+def test01_gl_fixed_matches_the_fixed_function_model(gl_fixed, case):
+    sc, wrongs = GL_CASES[case]
+    t0 = time.perf_counter()
+    image = phongref.render(sc, backend="gl-fixed")
+    seconds = time.perf_counter() - t0
+    check_model(f"gl-fixed {case} ({seconds:.2f} s)", image, *peer_models.gl_fixed_image(sc),
+                [(w, peer_models.gl_fixed_image(sc, **w)) for w in wrongs])
+
+
+def test02_gl_fixed_refuses_other_conventions(gl_fixed):
+    base = GL_CASES["gouraud-point-perspective"][0]
+    for change, field in ((dict(specular="phong"), "render.specular"),
+                          (dict(shading="flat", flat_at="centroid"), "render.flat_at"),
+                          (dict(highlight_guard=False), "render.highlight_guard"),
+                          (dict(specular_normalization="energy"), "render.specular_normalization"),
+                          (dict(pixel_offset=0.0), "render.pixel_offset"),
+                          (dict(shading="phong"), "render.shading")):
+        with pytest.raises(SceneError) as err:
+            phongref.render(base.with_render(**change), backend="gl-fixed")
+        assert err.value.field == field, (change, err.value)
+    with pytest.raises(SceneError, match="--profile gl-fixed"):
+        phongref.render(base.with_render(specular="phong"), backend="gl-fixed")
+    shiny = replace(base, objects=(replace(SPHERE, material=replace(SPHERE.material, shininess=200.0)),))
+    with pytest.raises(SceneError) as err:
+        phongref.render(shiny, backend="gl-fixed")
+    assert err.value.field == "objects[0].material.shininess"
+    nine = replace(base, lights=(POINT,) * 9)
+    with pytest.raises(SceneError, match="GL_MAX_LIGHTS"):
+        phongref.render(nine, backend="gl-fixed")
+
+
+def test03_gl_fixed_missing_runtime_is_a_scene_error(gl_fixed, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "OpenGL" else real(name, *a))
+    with pytest.raises(SceneError, match="PyOpenGL is not installed"):
+        phongref.render(GL_CASES["flat-last"][0], backend="gl-fixed")
+
+
+def test04_gl_fixed_agrees_with_phongref_under_its_conventions(gl_fixed):
+    """Without a saturating light (per-vertex clamping needs ``render.gouraud_clamp``), phongref
+    with the fixed function's conventions stated renders the fixed function's image."""
+    from phongref.metrics import compare
+
+    for case in ("gouraud-point-perspective", "gouraud-two-lights-orthographic", "flat-last", "flat-first-torus",
+                 "gouraud-two-sided"):
+        sc = GL_CASES[case][0]
+        ref = phongref.render(sc, backend="gl-fixed")
+        ours = phongref.render(sc)
+        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
+        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
+        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
+        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
