@@ -11,6 +11,13 @@ mapping in a peer's module makes its image disagree with its model.
   viewer, normalize(VP − V̂); the colour clamped to [0, 1] per vertex, then interpolated
   (GL_SMOOTH, perspective-correct) or the provoking vertex's (GL_FLAT); a two-sided back face
   takes the colours computed with −n; 8-bit output rounded to nearest.
+* :func:`vtk_image` — VTK 9.7's OpenGL2 fragment shader (the light and normal replacements of
+  ``vtkOpenGLPolyDataMapper``, read from the strings of the wheel's libvtkRenderingOpenGL2):
+  per fragment in view coordinates, n = normalize(interpolated normal), −n where
+  ``gl_FrontFacing`` is false; flat: n = normalize(cross(dFdx(p), dFdy(p))) turned towards the
+  eye; per light df = max(0, att·n·L), sf = sign(df)·att·max(1e-5, reflect(−L, n)·normalize(−p))^α,
+  att = 1/(kc + kl·d + kq·d²) (positional lights only); colour = Ka·ambient colour
+  + Σdf·C·Kd·diffuse colour + Σsf·C·Ks·specular colour, C the light's colour × intensity.
 """
 
 from __future__ import annotations
@@ -156,6 +163,84 @@ def gl_fixed_image(scene, *, global_ambient=0.0, clamp_vertex=True, ambient_atte
         if clamp_vertex:
             c = np.clip(c, 0, 1)
         colour += weights[:, i:i + 1] * c
+    image[cov] = np.clip(colour, 0, 1)
+    return np.rint(image * 255), ras
+
+
+# ---- per-fragment peers: the surface at each pixel --------------------------------------------
+
+def fragments(scene, *, flat_normal_towards_eye=True, flat_at_centroid=False):
+    """Covered pixels of ``scene``: the raster, per covered pixel its position, unit normal
+    (interpolated and renormalized; flat: the triangle's plane normal turned towards the eye),
+    back-facing flag and material slot; and the geometry."""
+    r = scene.render
+    geo = assemble(scene, replace(requirements(scene), vertex_normals=True))
+    V, F = geo.vertices, geo.faces
+    ras = rasterize(V, F, scene.camera, r.cull)
+    cov = ras["tri"] >= 0
+    t = ras["tri"][cov]
+    b = ras["bary"][cov]
+    p = np.einsum("ki,kij->kj", b, V[F[t]])
+    back = ras["back"][cov]
+    if r.shading == "flat":
+        n = face_normals(V, F)[t]
+        if flat_at_centroid:
+            p = V[F[t]].mean(axis=1)
+        if flat_normal_towards_eye:
+            eye = np.asarray(scene.camera.eye)
+            if scene.camera.projection == "perspective":
+                towards = np.sum(n * (eye - p), axis=-1) >= 0
+            else:
+                towards = np.sum(n * -view_direction(scene.camera), axis=-1) >= 0
+            n = np.where(towards[:, None], n, -n)
+    else:
+        n = unit(np.einsum("ki,kij->kj", b, geo.normals[F[t]]))
+    return ras, cov, p, n, back, geo.face_material[t], geo
+
+
+def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, attenuate_ambient=False,
+              flat_at_centroid=False):
+    """VTK's 8-bit codes of ``scene`` (as the peer sets it up) and the raster; the keywords are the
+    negative controls (Blinn's half vector, a viewer at infinity, one-sided lighting, the
+    ambient attenuated, flat shading evaluated once per triangle)."""
+    from phongref.references.gl_fixed import light_attenuation
+
+    r = scene.render
+    ras, cov, p, n, back, slots, geo = fragments(scene, flat_at_centroid=flat_at_centroid)
+    if r.shading != "flat" and two_sided:
+        n = np.where(back[:, None], -n, n)
+    eye = np.asarray(scene.camera.eye)
+    v = unit(eye - p) if local_viewer else np.broadcast_to(-view_direction(scene.camera), p.shape)
+    la = np.sum([L.ambient for L in scene.lights], axis=0)
+    colour = np.zeros_like(p)
+    for slot in np.unique(slots):
+        sel = slots == slot
+        m = geo.materials[slot]
+        ps, ns, vs = p[sel], n[sel], v[sel]
+        c = np.tile(np.multiply(m.ambient, la), (len(ps), 1))
+        for L in scene.lights:
+            if L.kind == "point":
+                to = np.asarray(L.position) - ps
+                d = np.linalg.norm(to, axis=-1, keepdims=True)
+                l = to / d
+                k = light_attenuation(L)
+                att = 1.0 if k is None else 1.0 / (k[0] + k[1] * d + k[2] * d * d)
+                if attenuate_ambient and k is not None:
+                    c += np.multiply(m.ambient, L.ambient) * (att - 1.0)
+            else:
+                l = np.broadcast_to(unit(-np.asarray(L.direction)), ps.shape)
+                att = 1.0
+            ndl = np.sum(ns * l, axis=-1, keepdims=True)
+            df = np.maximum(0.0, att * ndl)
+            if specular == "phong":
+                x = np.sum((2 * ndl * ns - l) * vs, axis=-1, keepdims=True)
+            else:
+                x = np.sum(unit(l + vs) * ns, axis=-1, keepdims=True)
+            sf = np.sign(df) * att * np.maximum(1e-5, x) ** m.shininess
+            c += df * np.multiply(L.diffuse, m.diffuse) + sf * np.multiply(L.diffuse, m.specular)
+        colour[sel] = c
+    H, W = ras["tri"].shape
+    image = np.tile(np.clip(r.background, 0, 1), (H, W, 1)).astype(np.float64)
     image[cov] = np.clip(colour, 0, 1)
     return np.rint(image * 255), ras
 

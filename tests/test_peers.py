@@ -142,3 +142,104 @@ def test04_gl_fixed_agrees_with_phongref_under_its_conventions(gl_fixed):
         m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
         print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
         assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+
+
+# ---- vtk -----------------------------------------------------------------------------------
+
+WHITE_POINT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(0.8, 0.7, 0.6), specular=(0.8, 0.7, 0.6))
+WHITE_BRIGHT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(1.4, 1.2, 1.0), specular=(1.4, 1.2, 1.0))
+WHITE_SUN = Light(kind="directional", direction=(1, -0.3, -0.6), ambient=(0.05, 0.05, 0.1), diffuse=(0.3, 0.3, 0.5),
+                  specular=(0.3, 0.3, 0.5))
+WHITE_NEAR = Light(kind="point", position=(0.9, 0.9, 1.6), ambient=0.3, diffuse=(2.0, 1.8, 1.6),
+                   specular=(2.0, 1.8, 1.6), falloff="inverse_square")
+VTK_CASES = {
+    "phong-point-perspective": (scene(SPHERE, PERSPECTIVE, [WHITE_POINT]), [{"specular": "blinn"}]),
+    "phong-bright": (scene(SPHERE, PERSPECTIVE, [WHITE_BRIGHT]), [{"specular": "blinn"}]),
+    "phong-two-lights-orthographic-local": (scene(TORUS, ORTHO, [WHITE_POINT, WHITE_SUN], viewer="local"),
+                                            [{"local_viewer": False}]),
+    "phong-inverse-square": (scene(SPHERE, PERSPECTIVE, [WHITE_NEAR]), [{"attenuate_ambient": True}]),
+    "flat-per-fragment": (scene(SPHERE, PERSPECTIVE, [WHITE_POINT], shading="flat", flat_at="fragment"),
+                          [{"flat_at_centroid": True}]),
+    "flat-torus-orthographic": (scene(TORUS, ORTHO, [WHITE_POINT, WHITE_SUN], shading="flat", flat_at="fragment",
+                                      viewer="local"), [{"specular": "blinn"}, {"local_viewer": False}]),
+    "phong-two-sided": (scene(PLANE, PERSPECTIVE, [WHITE_POINT], cull="none", two_sided=True),
+                        [{"two_sided": False}]),
+}
+
+
+@pytest.fixture(scope="module")
+def vtk_peer():
+    if importlib.util.find_spec("vtkmodules") is None:
+        pytest.skip("VTK (the vtk peer, `pip install phongref[peers]`) is not installed")
+    yield "vtk"
+    peers.close()
+
+
+@pytest.mark.parametrize("case", list(VTK_CASES))
+def test05_vtk_matches_its_shader_model(vtk_peer, case):
+    sc, wrongs = VTK_CASES[case]
+    t0 = time.perf_counter()
+    image = phongref.render(sc, backend="vtk")
+    seconds = time.perf_counter() - t0
+    check_model(f"vtk {case} ({seconds:.2f} s)", image, *peer_models.vtk_image(sc),
+                [(w, peer_models.vtk_image(sc, **w)) for w in wrongs])
+
+
+def test06_vtk_gouraud_lights_per_fragment(vtk_peer):
+    """Measured: VTK's SetInterpolationToGouraud draws the same pixels as SetInterpolationToPhong
+    (its OpenGL2 shaders light every fragment), unlike per-vertex Gouraud — why the peer refuses
+    ``render.shading = "gouraud"``."""
+    from phongref.references import vtk_peer as vp
+
+    sc = VTK_CASES["phong-point-perspective"][0]
+    message = vp.payload(sc)
+    phong, _ = peers.call("phongref.references.vtk_draw", "vtk", message)
+    for o in message["objects"]:
+        o["interpolation"] = "gouraud"
+    gouraud, _ = peers.call("phongref.references.vtk_draw", "vtk", message)
+    assert (phong > 0).any() and np.array_equal(phong, gouraud)
+    per_vertex = np.rint(phongref.render(sc.with_render(shading="gouraud")) * 255)
+    lit = (phong > 0).any(axis=-1)
+    assert np.abs(per_vertex - gouraud)[lit].max() > 10  # per-vertex lighting is visibly another image
+    with pytest.raises(SceneError, match="supports 'flat', 'phong'"):
+        phongref.render(sc.with_render(shading="gouraud"), backend="vtk")
+
+
+def test07_vtk_refuses_other_conventions(vtk_peer):
+    base = VTK_CASES["phong-point-perspective"][0]
+    for change, field in ((dict(specular="blinn"), "render.specular"),
+                          (dict(shading="flat"), "render.flat_at"),
+                          (dict(cull="none"), "render.two_sided"),
+                          (dict(highlight_guard=False), "render.highlight_guard"),
+                          (dict(viewer="infinite"), "render.viewer")):
+        with pytest.raises(SceneError, match="--profile vtk") as err:
+            phongref.render(base.with_render(**change), backend="vtk")
+        assert err.value.field == field, (change, err.value)
+    ortho = replace(base, camera=ORTHO)  # "auto" is a viewer at infinity under an orthographic camera
+    with pytest.raises(SceneError) as err:
+        phongref.render(ortho, backend="vtk")
+    assert err.value.field == "render.viewer"
+    two_colours = replace(base, lights=(POINT,))  # Ls ≠ Ld: a vtkLight has one colour
+    with pytest.raises(SceneError) as err:
+        phongref.render(two_colours, backend="vtk")
+    assert err.value.field == "lights[0].specular"
+
+
+def test08_vtk_missing_runtime_is_a_scene_error(vtk_peer, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "vtkmodules" else real(name, *a))
+    with pytest.raises(SceneError, match="VTK is not installed"):
+        phongref.render(VTK_CASES["phong-point-perspective"][0], backend="vtk")
+
+
+def test09_vtk_agrees_with_phongref_under_its_conventions(vtk_peer):
+    from phongref.metrics import compare
+
+    for case in VTK_CASES:
+        sc = VTK_CASES[case][0]
+        ref = phongref.render(sc, backend="vtk")
+        ours = phongref.render(sc)
+        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
+        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
+        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
+        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)

@@ -162,6 +162,10 @@ for _b in (
             "OpenGL's fixed function (glLight/glMaterial/glShadeModel, no shader) on Mesa OSMesa, 8-bit",
             ("cpu",), shadings=("flat", "gouraud"), interpolations=("perspective",), precisions=("single",),
             limits=".references.gl_fixed:check_limits", framebuffer_bits=8),
+    Backend("vtk", ".references.vtk_peer:VTKRenderer",
+            "VTK's own OpenGL2 shaders (vtkPolyData, vtkProperty, vtkLight) off-screen on Mesa, 8-bit",
+            ("cpu",), shadings=("flat", "phong"), interpolations=("perspective",), precisions=("single",),
+            limits=".references.vtk_peer:check_limits", framebuffer_bits=8),
 ):
     register(_b)
 
