@@ -18,6 +18,14 @@ mapping in a peer's module makes its image disagree with its model.
   eye; per light df = max(0, att·n·L), sf = sign(df)·att·max(1e-5, reflect(−L, n)·normalize(−p))^α,
   att = 1/(kc + kl·d + kq·d²) (positional lights only); colour = Ka·ambient colour
   + Σdf·C·Kd·diffuse colour + Σsf·C·Ks·specular colour, C the light's colour × intensity.
+* :func:`three_image` — three.js 0.187's MeshPhongMaterial chunks (``normal_fragment_begin``,
+  ``lights_phong_pars_fragment``: RE_Direct_BlinnPhong, ``bsdfs``: BRDF_BlinnPhong, ``common``:
+  BRDF_Lambert, F_Schlick; ``lights_pars_begin``: getDistanceAttenuation): per fragment,
+  n = normalize(vNormal) (·faceDirection with DoubleSide), flat: normalize(cross(dFdx(vViewPosition),
+  dFdy(vViewPosition))); v = (0, 0, 1) for an orthographic camera, else normalize(vViewPosition);
+  per light E = saturate(n·l)·C, C = colour·intensity·1/max(d^decay, 0.01); diffuse E·Rd/π;
+  specular E·F·¼·(α/2 + 1)/π·saturate(n·h)^α, F = F0(1 − f) + f, f = exp2((−5.55473·v·h − 6.98316)·v·h);
+  ambient ΣC_ambient·Rd/π; linear floats, not clamped.
 """
 
 from __future__ import annotations
@@ -39,15 +47,18 @@ def unit(v):
 
 # ---- a numpy rasterizer: pixel centres, nearest depth, no tie rule (edges are left out) ----
 
-def rasterize(vertices, faces, camera, cull="back"):
+def rasterize(vertices, faces, camera, cull="back", snap_bits=0):
     """Per pixel (row 0 at the top) of ``camera``'s image: ``tri`` (−1: none), ``bary`` [H, W, 3]
     perspective-correct weights, ``back`` (clockwise in the window), ``edge`` (pixels from the
-    centre to the nearest edge of its triangle); ``vertices`` in world space."""
+    centre to the nearest edge of its triangle); ``vertices`` in world space; ``snap_bits``: window
+    x, y rounded to the grid of 2^-bits pixel first (as a GPU's fixed-point set-up does)."""
     W, H = camera.width, camera.height
     clip = np.c_[vertices, np.ones(len(vertices))] @ (projection_matrix(camera) @ view_matrix(camera)).T
     w = clip[:, 3]
     ndc = clip[:, :3] / w[:, None]
     xw, yw, zw = (ndc[:, 0] + 1) * W / 2, (ndc[:, 1] + 1) * H / 2, ndc[:, 2]
+    if snap_bits:
+        xw, yw = np.rint(xw * 2 ** snap_bits) / 2 ** snap_bits, np.rint(yw * 2 ** snap_bits) / 2 ** snap_bits
     tri = np.full((H, W), -1, dtype=np.int64)
     depth = np.full((H, W), np.inf)
     bary = np.zeros((H, W, 3))
@@ -169,14 +180,14 @@ def gl_fixed_image(scene, *, global_ambient=0.0, clamp_vertex=True, ambient_atte
 
 # ---- per-fragment peers: the surface at each pixel --------------------------------------------
 
-def fragments(scene, *, flat_normal_towards_eye=True, flat_at_centroid=False):
+def fragments(scene, *, flat_normal_towards_eye=True, flat_at_centroid=False, snap_bits=0):
     """Covered pixels of ``scene``: the raster, per covered pixel its position, unit normal
     (interpolated and renormalized; flat: the triangle's plane normal turned towards the eye),
     back-facing flag and material slot; and the geometry."""
     r = scene.render
     geo = assemble(scene, replace(requirements(scene), vertex_normals=True))
     V, F = geo.vertices, geo.faces
-    ras = rasterize(V, F, scene.camera, r.cull)
+    ras = rasterize(V, F, scene.camera, r.cull, snap_bits)
     cov = ras["tri"] >= 0
     t = ras["tri"][cov]
     b = ras["bary"][cov]
@@ -245,13 +256,72 @@ def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, att
     return np.rint(image * 255), ras
 
 
+def three_image(scene, *, fresnel="epic", specular_nl=True, normalization=True, local_viewer=None,
+                two_sided=True, decay_cap=True, snap_bits=4):
+    """three.js's linear image of ``scene`` as 8-bit codes (unclamped: a float target) and the
+    raster; the keywords are the negative controls (``fresnel``: "epic" three's exp2 form,
+    "schlick" (1 − v·h)^5, "none" F = F0; the highlight without ·n·l; without (α + 2)/8; another
+    viewer; one-sided lighting). SwiftShader (Vulkan) snaps window positions to 1/16 pixel
+    (``snap_bits = 4``, its subPixelPrecisionBits), which moves the interpolated normals."""
+    from phongref.references.gl_fixed import light_attenuation
+
+    r, cam = scene.render, scene.camera
+    ras, cov, p, n, back, slots, geo = fragments(scene, snap_bits=snap_bits)
+    if r.shading != "flat" and two_sided and r.cull == "none":
+        n = np.where(back[:, None], -n, n)
+    if local_viewer is None:
+        local_viewer = cam.projection == "perspective"
+    v = unit(np.asarray(cam.eye) - p) if local_viewer else np.broadcast_to(-view_direction(cam), p.shape)
+    la = np.sum([L.ambient for L in scene.lights], axis=0)
+    colour = np.zeros_like(p)
+    for slot in np.unique(slots):
+        sel = slots == slot
+        m = geo.materials[slot]
+        ps, ns, vs = p[sel], n[sel], v[sel]
+        c = np.tile(np.multiply(m.ambient, la), (len(ps), 1))  # AmbientLight k·ΣLa·π · Rd/π
+        for L in scene.lights:
+            if L.kind == "point":
+                to = np.asarray(L.position) - ps
+                d = np.linalg.norm(to, axis=-1, keepdims=True)
+                l = to / d
+                k = light_attenuation(L)
+                decay = 0.0 if k is None else (2.0 if k[2] else 1.0)
+                att = 1.0 / (np.maximum(d ** decay, 0.01) if decay_cap else d ** decay)
+            else:
+                l = np.broadcast_to(unit(-np.asarray(L.direction)), ps.shape)
+                att = 1.0
+            E = np.clip(np.sum(ns * l, axis=-1, keepdims=True), 0, 1) * np.pi * att
+            h = unit(l + vs)
+            ndh = np.clip(np.sum(ns * h, axis=-1, keepdims=True), 0, 1)
+            vdh = np.clip(np.sum(vs * h, axis=-1, keepdims=True), 0, 1)
+            if fresnel == "epic":
+                f = np.exp2((-5.55473 * vdh - 6.98316) * vdh)
+            elif fresnel == "schlick":
+                f = (1 - vdh) ** 5
+            else:
+                f = np.zeros_like(vdh)
+            F = np.multiply(m.specular, 1 - f) + f
+            D = (m.shininess * 0.5 + 1.0) / np.pi * ndh ** m.shininess
+            if not normalization:
+                D = ndh ** m.shininess * 4.0 / np.pi  # what G·D·π would be without (α + 2)/8
+            spec_e = E if specular_nl else (E > 0) * np.pi * att
+            c += E * np.multiply(L.diffuse, m.diffuse) / np.pi
+            if any(m.specular):
+                c += spec_e * np.asarray(L.diffuse) * F * 0.25 * D
+        colour[sel] = c
+    H, W = ras["tri"].shape
+    image = np.tile(np.asarray(r.background, dtype=np.float64), (H, W, 1))
+    image[cov] = colour
+    return np.rint(image * 255), ras
+
+
 # ---- the comparison ------------------------------------------------------------------------
 
-def against_model(peer_image, model_codes, ras, *, margin=0.35):
+def against_model(peer_image, model_codes, ras, *, margin=0.35, clip=True):
     """Share of the model's interior pixels (covered, centre ≥ ``margin`` px from its triangle's
     edges) where the peer is within one 8-bit code on every channel, the worst code there, and
     how many pixels were compared."""
-    codes = np.rint(np.clip(peer_image, 0, 1) * 255)
+    codes = np.rint((np.clip(peer_image, 0, 1) if clip else peer_image) * 255)
     interior = (ras["tri"] >= 0) & (ras["edge"] >= margin)
     diff = np.abs(codes - model_codes).max(axis=-1)[interior]
     return {"within_one_code": float((diff <= 1).mean()) if diff.size else 0.0,

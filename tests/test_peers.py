@@ -77,14 +77,14 @@ def gl_fixed():
     peers.close()
 
 
-def check_model(name, image, model, ras, wrong_models):
-    got = peer_models.against_model(image, model, ras)
+def check_model(name, image, model, ras, wrong_models, clip=True):
+    got = peer_models.against_model(image, model, ras, clip=clip)
     print(f"\n{name}: {got['within_one_code']:.4f} within one code, worst code {got['worst_code']}, "
           f"{got['pixels']} px")
     assert got["pixels"] >= PIXELS, got
     assert got["within_one_code"] >= WITHIN and got["worst_code"] <= WORST, got
     for wrong, (codes, wras) in wrong_models:
-        miss = peer_models.against_model(image, codes, wras)
+        miss = peer_models.against_model(image, codes, wras, clip=clip)
         print(f"  wrong model {wrong}: {miss['within_one_code']:.4f} within one code, worst {miss['worst_code']}")
         assert miss["within_one_code"] < WRONG_WITHIN or miss["worst_code"] > WRONG_WORST, (wrong, miss)
 
@@ -238,6 +238,104 @@ def test09_vtk_agrees_with_phongref_under_its_conventions(vtk_peer):
     for case in VTK_CASES:
         sc = VTK_CASES[case][0]
         ref = phongref.render(sc, backend="vtk")
+        ours = phongref.render(sc)
+        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
+        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
+        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
+        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+
+
+# ---- three ---------------------------------------------------------------------------------
+
+def _three_ready():
+    from phongref.references import three_peer
+
+    try:
+        three_peer.check_limits(THREE_CASES["phong-point-perspective"][0])
+    except SceneError as err:
+        if "not installed" in str(err) or "pins" in str(err):
+            return str(err)
+    return None
+
+
+RIM = Light(kind="directional", direction=(-0.35, -0.3, 1.0), diffuse=2.5, specular=2.5)
+RED = Material(ambient=(0.14, 0.06, 0.06), diffuse=(0.7, 0.3, 0.3), specular=(0.6, 0.6, 0.6), shininess=20.0)
+GREEN = Material(ambient=(0.06, 0.12, 0.06), diffuse=(0.3, 0.6, 0.3), specular=(0.5, 0.5, 0.5), shininess=40.0)
+BLUE = Material(ambient=(0.1, 0.1, 0.16), diffuse=(0.5, 0.5, 0.8), specular=(0.4, 0.4, 0.4), shininess=10.0)
+THREE = {"specular": "blinn", "clamp": False}
+THREE_CASES = {
+    "phong-point-perspective": (scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_POINT], **THREE),
+                                [{"specular_nl": False}, {"normalization": False}]),
+    "phong-bright-unclamped": (scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_BRIGHT], **THREE),
+                               [{"normalization": False}]),
+    "phong-two-lights-orthographic": (scene(replace(TORUS, material=GREEN), ORTHO, [WHITE_POINT, WHITE_SUN], **THREE),
+                                      [{"local_viewer": True}]),
+    "phong-inverse-square": (scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_NEAR], **THREE),
+                             [{"specular_nl": False}]),
+    "flat-per-fragment": (scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_POINT], shading="flat",
+                                flat_at="fragment", **THREE), [{"specular_nl": False}]),
+    "phong-grazing-fresnel": (scene(replace(SPHERE, material=replace(RED, specular=0.05, shininess=8.0)), PERSPECTIVE,
+                                    [RIM], **THREE), [{"fresnel": "none"}]),
+    "phong-two-sided": (scene(replace(PLANE, material=BLUE), PERSPECTIVE, [WHITE_POINT], cull="none", two_sided=True,
+                              **THREE), [{"two_sided": False}]),
+}
+
+
+@pytest.fixture(scope="module")
+def three_peer():
+    why = _three_ready()
+    if why:
+        pytest.skip(f"the three peer's runtime: {why}")
+    yield "three"
+    peers.close()
+
+
+@pytest.mark.parametrize("case", list(THREE_CASES))
+def test10_three_matches_its_shader_chunks(three_peer, case):
+    sc, wrongs = THREE_CASES[case]
+    t0 = time.perf_counter()
+    image = phongref.render(sc, backend="three")
+    seconds = time.perf_counter() - t0
+    check_model(f"three {case} ({seconds:.2f} s)", image, *peer_models.three_image(sc),
+                [(w, peer_models.three_image(sc, **w)) for w in wrongs], clip=False)
+    schlick = peer_models.against_model(image, *peer_models.three_image(sc, fresnel="schlick"), clip=False)
+    print(f"  exact Schlick (1 - v.h)^5 instead of three's exp2 form: {schlick['within_one_code']:.4f} within one "
+          f"code, worst {schlick['worst_code']}")
+
+
+def test11_three_refuses_other_conventions(three_peer):
+    base = THREE_CASES["phong-point-perspective"][0]
+    for change, field in ((dict(specular="phong"), "render.specular"),
+                          (dict(clamp=True), "render.clamp"),
+                          (dict(shading="flat"), "render.flat_at"),
+                          (dict(cull="none"), "render.two_sided"),
+                          (dict(viewer="infinite"), "render.viewer")):
+        with pytest.raises(SceneError, match="--profile three") as err:
+            phongref.render(base.with_render(**change), backend="three")
+        assert err.value.field == field, (change, err.value)
+    odd = replace(base, objects=(replace(SPHERE, material=replace(RED, ambient=0.1, diffuse=(0.7, 0.0, 0.3))),))
+    with pytest.raises(SceneError, match="diffuse colour") as err:  # three lights the ambient with Rd
+        phongref.render(odd, backend="three")
+    assert err.value.field == "objects[0].material.ambient"
+    with pytest.raises(SceneError, match="supports 'flat', 'phong'"):
+        phongref.render(base.with_render(shading="gouraud"), backend="three")
+
+
+def test12_three_missing_runtime_is_a_scene_error(three_peer, monkeypatch, tmp_path):
+    monkeypatch.setenv("PHONGREF_THREE_DIR", str(tmp_path / "nowhere"))
+    with pytest.raises(SceneError, match="not installed"):
+        phongref.render(THREE_CASES["phong-point-perspective"][0], backend="three")
+
+
+def test13_three_agrees_with_phongref_where_no_option_is_needed(three_peer):
+    """Diffuse and ambient only (no highlight: three's n·l, Fresnel and normalization need the
+    options of issue 27), phongref with three's conventions renders three's float image."""
+    from phongref.metrics import compare
+
+    for case in ("phong-point-perspective", "phong-two-lights-orthographic", "flat-per-fragment", "phong-two-sided"):
+        sc = THREE_CASES[case][0]
+        sc = replace(sc, objects=tuple(replace(o, material=replace(o.material, specular=0.0)) for o in sc.objects))
+        ref = phongref.render(sc, backend="three")
         ours = phongref.render(sc)
         mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
         m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))

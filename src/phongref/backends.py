@@ -166,6 +166,10 @@ for _b in (
             "VTK's own OpenGL2 shaders (vtkPolyData, vtkProperty, vtkLight) off-screen on Mesa, 8-bit",
             ("cpu",), shadings=("flat", "phong"), interpolations=("perspective",), precisions=("single",),
             limits=".references.vtk_peer:check_limits", framebuffer_bits=8),
+    Backend("three", ".references.three_peer:ThreeRenderer",
+            "three.js (MeshPhongMaterial, PointLight/DirectionalLight/AmbientLight) in headless Chromium, float",
+            ("cpu",), shadings=("flat", "phong"), interpolations=("perspective",), precisions=("single",),
+            limits=".references.three_peer:check_limits"),
 ):
     register(_b)
 

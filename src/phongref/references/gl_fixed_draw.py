@@ -128,7 +128,7 @@ def draw(m: dict):
     return np.ascontiguousarray(image), time.perf_counter() - t0
 
 
-def versions() -> dict:
+def versions(message: dict | None = None) -> dict:
     _bind(1, 1)
     from OpenGL import GL
 

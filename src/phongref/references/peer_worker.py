@@ -4,11 +4,11 @@ The established renderers (OpenGL's fixed function, VTK, three.js in Chromium) e
 child process of their own, so that a driver crash, a hang or a library that does not mix with
 Dr.Jit costs one frame, never the caller. ``MODULE`` is a draw module (``gl_fixed_draw``,
 ``vtk_draw``, ``three_draw``) with two functions: ``draw(message) -> (uint8 or float32
-[H, W, 3] image, seconds)`` and ``versions() -> dict``. It imports neither Dr.Jit nor
+[H, W, 3] image, seconds)`` and ``versions(message) -> dict``. It imports neither Dr.Jit nor
 phongref's engine.
 
 Protocol (:class:`phongref.references.gl_worker.Pipe`, length-prefixed pickles): a message
-``{"versions": True}`` answers ``("ok", versions())``; any other dict answers
+``{"versions": True, ...}`` answers ``("ok", versions(message))``; any other dict answers
 ``("ok", draw(message))`` or ``("error", "the exception's last line")``; ``None`` ends the
 process (the draw module's ``close()`` runs if it has one).
 """
@@ -40,7 +40,7 @@ def main() -> None:
             if message is None:
                 return
             try:
-                conn.send(("ok", module.versions() if message.get("versions") else module.draw(message)))
+                conn.send(("ok", module.versions(message) if message.get("versions") else module.draw(message)))
             except Exception:  # reported to the parent as this frame's error
                 conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
     finally:

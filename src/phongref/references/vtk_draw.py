@@ -116,7 +116,7 @@ def draw(m: dict):
     return image, time.perf_counter() - t0
 
 
-def versions() -> dict:
+def versions(message: dict | None = None) -> dict:
     from vtkmodules.vtkCommonCore import vtkVersion
     from vtkmodules.vtkRenderingCore import vtkRenderer, vtkRenderWindow
     import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
