@@ -138,8 +138,6 @@ def gl_fixed_image(scene, *, global_ambient=0.0, clamp_vertex=True, ambient_atte
     The keywords change the model on purpose (the test's negative controls): GL's default global
     ambient 0.2, colours clamped per pixel instead of per vertex, the ambient left unattenuated,
     another provoking vertex, one- instead of two-sided lighting, another viewer."""
-    from phongref.references.gl_fixed import light_attenuation
-
     r = scene.render
     flat = r.shading == "flat"
     flat_at = flat_at or r.flat_at
@@ -148,7 +146,7 @@ def gl_fixed_image(scene, *, global_ambient=0.0, clamp_vertex=True, ambient_atte
     geo = assemble(scene, replace(requirements(scene), vertex_normals=not (flat and flat_normal == "face")))
     V, F = geo.vertices, geo.faces
     ras = rasterize(V, F, scene.camera, r.cull)
-    att = [light_attenuation(L) for L in scene.lights]
+    att = [L.attenuation_factors for L in scene.lights]
     tri = ras["tri"]
     H, W = tri.shape
     image = np.tile(np.clip(r.background, 0, 1), (H, W, 1)).astype(np.float64)
@@ -214,8 +212,6 @@ def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, att
     """VTK's 8-bit codes of ``scene`` (as the peer sets it up) and the raster; the keywords are the
     negative controls (Blinn's half vector, a viewer at infinity, one-sided lighting, the
     ambient attenuated, flat shading evaluated once per triangle)."""
-    from phongref.references.gl_fixed import light_attenuation
-
     r = scene.render
     ras, cov, p, n, back, slots, geo = fragments(scene, flat_at_centroid=flat_at_centroid)
     if r.shading != "flat" and two_sided:
@@ -234,7 +230,7 @@ def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, att
                 to = np.asarray(L.position) - ps
                 d = np.linalg.norm(to, axis=-1, keepdims=True)
                 l = to / d
-                k = light_attenuation(L)
+                k = L.attenuation_factors
                 att = 1.0 if k is None else 1.0 / (k[0] + k[1] * d + k[2] * d * d)
                 if attenuate_ambient and k is not None:
                     c += np.multiply(m.ambient, L.ambient) * (att - 1.0)
@@ -263,8 +259,6 @@ def three_image(scene, *, fresnel="epic", specular_nl=True, normalization=True, 
     "schlick" (1 − v·h)^5, "none" F = F0; the highlight without ·n·l; without (α + 2)/8; another
     viewer; one-sided lighting). SwiftShader (Vulkan) snaps window positions to 1/16 pixel
     (``snap_bits = 4``, its subPixelPrecisionBits), which moves the interpolated normals."""
-    from phongref.references.gl_fixed import light_attenuation
-
     r, cam = scene.render, scene.camera
     ras, cov, p, n, back, slots, geo = fragments(scene, snap_bits=snap_bits)
     if r.shading != "flat" and two_sided and r.cull == "none":
@@ -284,7 +278,7 @@ def three_image(scene, *, fresnel="epic", specular_nl=True, normalization=True, 
                 to = np.asarray(L.position) - ps
                 d = np.linalg.norm(to, axis=-1, keepdims=True)
                 l = to / d
-                k = light_attenuation(L)
+                k = L.attenuation_factors
                 decay = 0.0 if k is None else (2.0 if k[2] else 1.0)
                 att = 1.0 / (np.maximum(d ** decay, 0.01) if decay_cap else d ** decay)
             else:

@@ -28,7 +28,7 @@ LAYERS = (
     ("phongref.errors", "phongref.version", "phongref._platform", "phongref.progress", "phongref.metrics",
      "phongref.imageio", "phongref.distributed"),
     # the nouns and their validation, the shading modes as data, camera matrices
-    ("phongref.modes", "phongref.scene", "phongref.camera"),
+    ("phongref.modes", "phongref.scene", "phongref.camera", "phongref.profiles"),
     # mesh files, generators, normals, surfaces
     ("phongref.normals", "phongref.implicit", "phongref.meshes", "phongref.surfaces"),
     # an object's mesh, the scene's warnings, scene files read with their warnings

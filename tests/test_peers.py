@@ -40,7 +40,8 @@ POINT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(0.8, 0.7,
 BRIGHT = Light(kind="point", position=(2, 2, 3), ambient=0.15, diffuse=(1.4, 1.2, 1.0), specular=1.0)
 SUN = Light(kind="directional", direction=(1, -0.3, -0.6), ambient=(0.05, 0.05, 0.1), diffuse=(0.3, 0.3, 0.5),
             specular=0.5)
-NEAR = Light(kind="point", position=(0.9, 0.9, 1.6), diffuse=(2.0, 1.8, 1.6), specular=1.5, falloff="inverse_square")
+NEAR = Light(kind="point", position=(0.9, 0.9, 1.6), ambient=0.4, diffuse=(2.0, 1.8, 1.6), specular=1.5,
+             falloff="inverse_square", attenuate_ambient=True)
 
 
 def scene(obj, camera, lights, **render):
@@ -49,7 +50,7 @@ def scene(obj, camera, lights, **render):
 
 # ---- gl-fixed ------------------------------------------------------------------------------
 
-GL = {"shading": "gouraud", "specular": "blinn"}
+GL = {"shading": "gouraud", "specular": "blinn", "gouraud_clamp": "vertex"}
 #: name → (scene, the wrong models that must fail on it)
 GL_CASES = {
     "gouraud-point-perspective": (scene(SPHERE, PERSPECTIVE, [POINT], **GL), [{"global_ambient": 0.2}]),
@@ -58,11 +59,15 @@ GL_CASES = {
     "gouraud-two-lights-orthographic": (scene(TORUS, ORTHO, [POINT, SUN], **GL), [{"local_viewer": True}]),
     "gouraud-local-viewer-orthographic": (scene(TORUS, ORTHO, [POINT, SUN], viewer="local", **GL),
                                           [{"local_viewer": False}]),
-    "gouraud-inverse-square": (scene(SPHERE, PERSPECTIVE, [NEAR], **GL), [{"global_ambient": 0.2}]),
+    "gouraud-inverse-square": (scene(SPHERE, PERSPECTIVE, [NEAR], **GL), [{"ambient_attenuated": False}]),
+    "gouraud-linear-attenuation": (scene(SPHERE, PERSPECTIVE, [replace(NEAR, falloff="none", attenuation=(0.5, 0.3, 0.0))],
+                                         **GL), [{"global_ambient": 0.2}]),
     "flat-last": (scene(SPHERE, PERSPECTIVE, [POINT], shading="flat", specular="blinn", flat_at="last"),
                   [{"flat_at": "first"}]),
     "flat-first-torus": (scene(TORUS, PERSPECTIVE, [POINT, SUN], shading="flat", specular="blinn", flat_at="first"),
                          [{"flat_at": "last"}]),
+    "flat-last-vertex-normal": (scene(TORUS, PERSPECTIVE, [POINT, SUN], shading="flat", specular="blinn",
+                                      flat_at="last", flat_normal="vertex"), [{"flat_normal": "face"}]),
     "gouraud-two-sided": (scene(PLANE, PERSPECTIVE, [POINT], cull="none", two_sided=True, **GL),
                           [{"two_sided": False}]),
     "gouraud-one-sided-back": (scene(PLANE, PERSPECTIVE, [POINT], cull="none", **GL), [{"two_sided": True}]),
@@ -95,8 +100,9 @@ def test01_gl_fixed_matches_the_fixed_function_model(gl_fixed, case):
     t0 = time.perf_counter()
     image = phongref.render(sc, backend="gl-fixed")
     seconds = time.perf_counter() - t0
-    check_model(f"gl-fixed {case} ({seconds:.2f} s)", image, *peer_models.gl_fixed_image(sc),
-                [(w, peer_models.gl_fixed_image(sc, **w)) for w in wrongs])
+    model = {"flat_normal": sc.render.flat_normal}
+    check_model(f"gl-fixed {case} ({seconds:.2f} s)", image, *peer_models.gl_fixed_image(sc, **model),
+                [(w, peer_models.gl_fixed_image(sc, **{**model, **w})) for w in wrongs])
 
 
 def test02_gl_fixed_refuses_other_conventions(gl_fixed):
@@ -110,8 +116,15 @@ def test02_gl_fixed_refuses_other_conventions(gl_fixed):
         with pytest.raises(SceneError) as err:
             phongref.render(base.with_render(**change), backend="gl-fixed")
         assert err.value.field == field, (change, err.value)
-    with pytest.raises(SceneError, match="--profile gl-fixed"):
-        phongref.render(base.with_render(specular="phong"), backend="gl-fixed")
+    for change, field in ((dict(gouraud_clamp="pixel"), "render.gouraud_clamp"),
+                          (dict(shading="flat", flat_at="centroid"), "render.flat_at")):
+        with pytest.raises(SceneError, match="--profile gl-fixed") as err:
+            phongref.render(base.with_render(**change), backend="gl-fixed")
+        assert err.value.field == field, (change, err.value)
+    unattenuated = replace(base, lights=(replace(NEAR, attenuate_ambient=False),))
+    with pytest.raises(SceneError, match="--profile gl-fixed") as err:
+        phongref.render(unattenuated, backend="gl-fixed")
+    assert err.value.field == "lights[0].attenuate_ambient"
     shiny = replace(base, objects=(replace(SPHERE, material=replace(SPHERE.material, shininess=200.0)),))
     with pytest.raises(SceneError) as err:
         phongref.render(shiny, backend="gl-fixed")
@@ -129,12 +142,10 @@ def test03_gl_fixed_missing_runtime_is_a_scene_error(gl_fixed, monkeypatch):
 
 
 def test04_gl_fixed_agrees_with_phongref_under_its_conventions(gl_fixed):
-    """Without a saturating light (per-vertex clamping needs ``render.gouraud_clamp``), phongref
-    with the fixed function's conventions stated renders the fixed function's image."""
+    """phongref with the fixed function's conventions stated renders the fixed function's image."""
     from phongref.metrics import compare
 
-    for case in ("gouraud-point-perspective", "gouraud-two-lights-orthographic", "flat-last", "flat-first-torus",
-                 "gouraud-two-sided"):
+    for case in GL_CASES:
         sc = GL_CASES[case][0]
         ref = phongref.render(sc, backend="gl-fixed")
         ours = phongref.render(sc)
@@ -201,16 +212,19 @@ def test06_vtk_gouraud_lights_per_fragment(vtk_peer):
     per_vertex = np.rint(phongref.render(sc.with_render(shading="gouraud")) * 255)
     lit = (phong > 0).any(axis=-1)
     assert np.abs(per_vertex - gouraud)[lit].max() > 10  # per-vertex lighting is visibly another image
-    with pytest.raises(SceneError, match="supports 'flat', 'phong'"):
+    with pytest.raises(SceneError, match="honours render.shading = 'flat' | 'phong'"):
         phongref.render(sc.with_render(shading="gouraud"), backend="vtk")
 
 
 def test07_vtk_refuses_other_conventions(vtk_peer):
     base = VTK_CASES["phong-point-perspective"][0]
     for change, field in ((dict(specular="blinn"), "render.specular"),
-                          (dict(shading="flat"), "render.flat_at"),
+                          (dict(highlight_guard=False), "render.highlight_guard")):
+        with pytest.raises(SceneError, match="backend 'vtk' honours") as err:
+            phongref.render(base.with_render(**change), backend="vtk")
+        assert err.value.field == field, (change, err.value)
+    for change, field in ((dict(shading="flat"), "render.flat_at"),
                           (dict(cull="none"), "render.two_sided"),
-                          (dict(highlight_guard=False), "render.highlight_guard"),
                           (dict(viewer="infinite"), "render.viewer")):
         with pytest.raises(SceneError, match="--profile vtk") as err:
             phongref.render(base.with_render(**change), backend="vtk")
@@ -262,7 +276,8 @@ RIM = Light(kind="directional", direction=(-0.35, -0.3, 1.0), diffuse=2.5, specu
 RED = Material(ambient=(0.14, 0.06, 0.06), diffuse=(0.7, 0.3, 0.3), specular=(0.6, 0.6, 0.6), shininess=20.0)
 GREEN = Material(ambient=(0.06, 0.12, 0.06), diffuse=(0.3, 0.6, 0.3), specular=(0.5, 0.5, 0.5), shininess=40.0)
 BLUE = Material(ambient=(0.1, 0.1, 0.16), diffuse=(0.5, 0.5, 0.8), specular=(0.4, 0.4, 0.4), shininess=10.0)
-THREE = {"specular": "blinn", "clamp": False}
+THREE = {"specular": "blinn", "clamp": False, "specular_nl": True, "fresnel": "schlick",
+         "specular_normalization": "brdf", "snap_bits": 4}
 THREE_CASES = {
     "phong-point-perspective": (scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_POINT], **THREE),
                                 [{"specular_nl": False}, {"normalization": False}]),
@@ -307,7 +322,12 @@ def test11_three_refuses_other_conventions(three_peer):
     base = THREE_CASES["phong-point-perspective"][0]
     for change, field in ((dict(specular="phong"), "render.specular"),
                           (dict(clamp=True), "render.clamp"),
-                          (dict(shading="flat"), "render.flat_at"),
+                          (dict(fresnel="none"), "render.fresnel"),
+                          (dict(specular_nl=False), "render.specular_nl")):
+        with pytest.raises(SceneError, match="backend 'three' honours") as err:
+            phongref.render(base.with_render(**change), backend="three")
+        assert err.value.field == field, (change, err.value)
+    for change, field in ((dict(shading="flat"), "render.flat_at"),
                           (dict(cull="none"), "render.two_sided"),
                           (dict(viewer="infinite"), "render.viewer")):
         with pytest.raises(SceneError, match="--profile three") as err:
@@ -317,7 +337,7 @@ def test11_three_refuses_other_conventions(three_peer):
     with pytest.raises(SceneError, match="diffuse colour") as err:  # three lights the ambient with Rd
         phongref.render(odd, backend="three")
     assert err.value.field == "objects[0].material.ambient"
-    with pytest.raises(SceneError, match="supports 'flat', 'phong'"):
+    with pytest.raises(SceneError, match="honours render.shading = 'flat' | 'phong'"):
         phongref.render(base.with_render(shading="gouraud"), backend="three")
 
 
@@ -327,17 +347,16 @@ def test12_three_missing_runtime_is_a_scene_error(three_peer, monkeypatch, tmp_p
         phongref.render(THREE_CASES["phong-point-perspective"][0], backend="three")
 
 
-def test13_three_agrees_with_phongref_where_no_option_is_needed(three_peer):
-    """Diffuse and ambient only (no highlight: three's n·l, Fresnel and normalization need the
-    options of issue 27), phongref with three's conventions renders three's float image."""
+def test13_three_agrees_with_phongref_under_its_conventions(three_peer):
+    """phongref with three's conventions stated (n·l on the highlight, Schlick's Fresnel — three
+    evaluates Epic's exp2 form of it —, the (α + 2)/8 normalization) renders three's float image."""
     from phongref.metrics import compare
 
-    for case in ("phong-point-perspective", "phong-two-lights-orthographic", "flat-per-fragment", "phong-two-sided"):
+    for case in THREE_CASES:
         sc = THREE_CASES[case][0]
-        sc = replace(sc, objects=tuple(replace(o, material=replace(o.material, specular=0.0)) for o in sc.objects))
         ref = phongref.render(sc, backend="three")
         ours = phongref.render(sc)
         mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
         m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
         print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
-        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+        assert mask.sum() > 40 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)

@@ -216,18 +216,29 @@ for _b in (
     register(_b)
 
 # ---- the established renderers as peers (issue 28; docs/references.md, "Peers") ----
+#: What every peer honours as the option says (the frame's data); each peer's row adds its
+#: conventions. An option a peer's convention depends on another's value (flat_at only in flat
+#: shading, two_sided only with cull = "none") is EVERY here and checked by the peer's limits.
+_PEER = _every("render.ssaa", "render.background", "render.cull", "render.origin", "render.flat_at",
+               "render.two_sided", "render.viewer", "camera.projection", "lights.kind", "lights.falloff",
+               "lights.attenuation")
 for _b in (
     Backend("gl-fixed", ".references.gl_fixed:GLFixedRenderer",
-            "OpenGL's fixed function (glLight/glMaterial/glShadeModel, no shader) on Mesa OSMesa, 8-bit",
-            ("cpu",), shadings=("flat", "gouraud"), interpolations=("perspective",), precisions=("single",),
+            "OpenGL's fixed function (glLight/glMaterial/glShadeModel, no shader) on Mesa OSMesa, 8-bit", ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "gouraud"), "render.specular": ("blinn",),
+                     "render.renormalize": EVERY, "render.gouraud_clamp": EVERY, "render.flat_normal": EVERY,
+                     "render.snap_bits": (0, 8), "lights.attenuate_ambient": EVERY},
             limits=".references.gl_fixed:check_limits", framebuffer_bits=8),
     Backend("vtk", ".references.vtk_peer:VTKRenderer",
-            "VTK's own OpenGL2 shaders (vtkPolyData, vtkProperty, vtkLight) off-screen on Mesa, 8-bit",
-            ("cpu",), shadings=("flat", "phong"), interpolations=("perspective",), precisions=("single",),
+            "VTK's own OpenGL2 shaders (vtkPolyData, vtkProperty, vtkLight) off-screen on Mesa, 8-bit", ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "phong"), "render.snap_bits": (0, 8)},
             limits=".references.vtk_peer:check_limits", framebuffer_bits=8),
     Backend("three", ".references.three_peer:ThreeRenderer",
             "three.js (MeshPhongMaterial, PointLight/DirectionalLight/AmbientLight) in headless Chromium, float",
-            ("cpu",), shadings=("flat", "phong"), interpolations=("perspective",), precisions=("single",),
+            ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "phong"), "render.specular": ("blinn",),
+                     "render.clamp": (False,), "render.specular_normalization": ("brdf",),
+                     "render.specular_nl": (True,), "render.fresnel": ("schlick",), "render.snap_bits": (0, 4)},
             limits=".references.three_peer:check_limits"),
 ):
     register(_b)

@@ -83,21 +83,41 @@ def main():
     """phongref — reference renderer and validation suite for flat, Gouraud and Phong shading."""
 
 
+def _keep_profile(ctx, param, value):
+    ctx.meta["phongref.profile"] = value
+    return value
+
+
 def _set_option(f):
-    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides."""
+    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides;
+    ``--profile NAME``: every value of a renderer's profile (phongref.profiles) over the file's."""
+    from .profiles import PROFILES
+
+    f = click.option("--profile", type=click.Choice(list(PROFILES)), expose_value=False, callback=_keep_profile,
+                     help="Render with the conventions of an established renderer (see `phongref profile-show "
+                          "NAME`); --set wins over it.")(f)
     return click.option("--set", "sets", multiple=True, metavar="PATH=VALUE",
                         help="Set a scene value at a dotted path (repeatable), e.g. render.renormalize=false, "
                              "objects.0.normals=face, objects.0.mesh.subdivisions=1.")(f)
 
 
 def _load(scene_file: Path, sets):
-    """The scene file with its ``--set`` values applied."""
+    """The scene file with its ``--profile`` and ``--set`` values applied."""
     from .loader import load_scene
+    from .profiles import get_profile
     from .validate import parse_value, scene_with_overrides
 
-    if not sets:
+    ctx = click.get_current_context(silent=True)
+    profile = ctx.meta.get("phongref.profile") if ctx is not None else None
+    if not sets and not profile:
         return load_scene(scene_file)
     overrides = {}
+    if profile:  # every value of the profile over the file's (those of profiles.CONDITIONAL fill in where they act)
+        from .profiles import CONDITIONAL
+
+        overrides["render.profile"] = profile
+        overrides.update({f"render.{k}": v for k, v in get_profile(profile, "--profile").render.items()
+                          if k not in CONDITIONAL})
     for item in sets:
         path, eq, value = item.partition("=")
         if not eq or not path.strip():
@@ -557,6 +577,21 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
         click.echo(f"report: {index}")
     click.echo(c.verdict)
     sys.exit(0 if c.passed else 1)
+
+
+@main.command("profile-show")
+@click.argument("name")
+def profile_show(name):
+    """List the conventions of profile NAME (gl-fixed, vtk, three): each option, its value, what the renderer does."""
+    from .profiles import get_profile, profile_rows
+
+    p = get_profile(name, "profile")
+    click.echo(f"profile {p.name}: {p.renderer} (`--profile {p.name}`, or [render] profile = \"{p.name}\")")
+    rows = profile_rows(name)
+    width = max(len(r[0]) for r in rows)
+    vwidth = max(len(r[1]) for r in rows)
+    for option, value, note in rows:
+        click.echo(f"  {option:<{width}}  {value:<{vwidth}}  {note}")
 
 
 @main.command("export-suite")

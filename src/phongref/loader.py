@@ -20,6 +20,7 @@ from pathlib import Path
 
 from .checks import warn_scene
 from .errors import SceneError
+from .profiles import fill_light, fill_render, get_profile
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["load_scene", "scene_from_dict"]
@@ -54,14 +55,21 @@ def scene_from_dict(data: dict, *, base_dir: str | Path | None = None, name: str
     data = _table("scene", data)
     _known("", data, Scene, extra=("name",))
     camera = Camera(**_known("camera", _table("camera", data.get("camera", {})), Camera))
-    render = RenderSettings(**_known("render", _table("render", data.get("render", {})), RenderSettings))
+    render_in = _known("render", _table("render", data.get("render", {})), RenderSettings, extra=("profile",))
+    profile = None
+    if "profile" in render_in:  # the profile's values under the table's own keys
+        profile = get_profile(render_in.pop("profile"))
+        render_in = fill_render(profile, render_in)
+    render = RenderSettings(**render_in)
     lights_in = data.get("lights", [])
     if not isinstance(lights_in, list):
         raise SceneError("lights", lights_in, "expected an array of tables ([[lights]])")
-    lights = [
-        Light(**_known(f"lights[{i}]", _table(f"lights[{i}]", t), Light), where=f"lights[{i}]")
-        for i, t in enumerate(lights_in)
-    ]
+    lights = []
+    for i, t in enumerate(lights_in):
+        t = _known(f"lights[{i}]", _table(f"lights[{i}]", t), Light)
+        if profile is not None:
+            t = fill_light(profile, t)
+        lights.append(Light(**t, where=f"lights[{i}]"))
     objects_in = data.get("objects", [])
     if not isinstance(objects_in, list):
         raise SceneError("objects", objects_in, "expected an array of tables ([[objects]])")

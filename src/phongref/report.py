@@ -25,6 +25,7 @@ import numpy as np
 
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
+from .profiles import PROFILES
 from .verdict import KINDS, MINIMA, judge
 from .version import __version__
 
@@ -402,7 +403,13 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     for f in img_dir.glob("*-inspect.js"):  # a previous report's, in the same folder
         f.unlink()
     _embed_inspections(ordered, view, img_dir, budget)
-    kinds = [{"kind": k, "cases": [v for v in view if v["kind"] == k]} for k in KINDS]
+    # the cases against an established renderer (a peer, under its profile) are sections of their own
+    kinds = [{"kind": k, "title": k.capitalize(), "text": None,
+              "cases": [v for v in view if v["kind"] == k and v["reference"] not in PROFILES]} for k in KINDS]
+    kinds += [{"kind": f"peer-{name}", "title": f"phongref ⇄ {p.renderer}",
+               "text": f"phongref under `--profile {name}` against the {name} peer drawing the same scene with "
+                       f"its own API: each must pass the default candidate verdict.",
+               "cases": [v for v in view if v["reference"] == name]} for name, p in PROFILES.items()]
     kinds = [k for k in kinds if k["cases"]]
     normal_rows = normal_error_study() if normal_rows is None else normal_rows
     plots = []

@@ -36,11 +36,13 @@ def split_materials(geo):
     return out
 
 
-def coverage_scene(scene):
+def coverage_scene(scene, keep_gouraud: bool = False):
     """``scene`` with every object white and ambient-only under one ambient light, on black.
 
     Rendered by any backend (``mitsuba-bsdf`` included), covered pixels are 1 and
-    the rest 0: a coverage mask that does not depend on how the surface is lit.
+    the rest 0: a coverage mask that does not depend on how the surface is lit. Phong shading
+    stands for Gouraud, except for a backend that draws no Phong (OpenGL's fixed function:
+    ``keep_gouraud``); the ambient-only white is 1 exactly in every mode, clamped or not.
     """
     from dataclasses import replace
 
@@ -50,8 +52,8 @@ def coverage_scene(scene):
     light = Light(kind="directional", direction=(0.0, 0.0, -1.0), ambient=(1.0, 1.0, 1.0), diffuse=(0.0, 0.0, 0.0),
                   specular=(0.0, 0.0, 0.0))
     objects = tuple(replace(o, material=white) for o in scene.objects)
-    render = replace(scene.render, background=(0.0, 0.0, 0.0), ssaa=1, clamp=True,
-                     shading="flat" if scene.render.shading == "flat" else "phong")
+    shading = scene.render.shading if scene.render.shading == "flat" or keep_gouraud else "phong"
+    render = replace(scene.render, background=(0.0, 0.0, 0.0), ssaa=1, shading=shading)
     return replace(scene, objects=objects, lights=(light,), render=render)
 
 
@@ -59,5 +61,7 @@ def coverage_mask(scene, backend: str):
     """[H, W] bool: the pixel centres ``backend`` covers (see :func:`coverage_scene`)."""
     from ..backends import get_backend, render
 
-    name = get_backend(backend).coverage or backend
-    return render(coverage_scene(scene), backend=name)[..., 0] > 0.5
+    spec = get_backend(backend)
+    name = spec.coverage or backend
+    keep = "phong" not in get_backend(name).honoured("render.shading")
+    return render(coverage_scene(scene, keep_gouraud=keep), backend=name)[..., 0] > 0.5

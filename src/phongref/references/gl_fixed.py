@@ -24,9 +24,11 @@ The mapping (the one place; docs/references.md, "gl-fixed"):
 * ``GL_NORMALIZE`` on; the projection and view matrices are phongref's own (gluPerspective /
   glOrtho, gluLookAt), relative to the frame's origin as the other references.
 
-Its conventions, refused otherwise by :func:`check_limits`: Blinn's half vector, the highlight
-only where n·l > 0, no normalization, per-vertex clamping (``render.gouraud_clamp = "vertex"``),
-flat shading at the first or last vertex, pixel centres, standard depth, clamped 8-bit output.
+Its conventions (declared in its registry row; those that depend on another option checked by
+:func:`check_limits`): Blinn's half vector, the highlight only where n·l > 0, no normalization,
+per-vertex clamping (``render.gouraud_clamp = "vertex"``), flat shading at the first or last
+vertex, an attenuated light's ambient attenuated too, pixel centres, standard depth, clamped
+8-bit output.
 """
 
 from __future__ import annotations
@@ -42,24 +44,14 @@ from ..geometry import assemble, frame_origin, object_materials, relative_to, re
 from ..normals import face_normals
 from ..scene import Scene
 from . import box_filter, split_materials
-from .peers import as_f32, call, missing_runtime, option, require
+from .peers import as_f32, call, missing_runtime, require
 
-__all__ = ["GLFixedRenderer", "check_limits", "payload", "MAX_LIGHTS", "MAX_SHININESS", "NAME", "light_attenuation"]
+__all__ = ["GLFixedRenderer", "check_limits", "payload", "versions", "MAX_LIGHTS", "MAX_SHININESS", "NAME"]
 
 NAME = "gl-fixed"
 MAX_LIGHTS = 8  # GL_MAX_LIGHTS of every implementation (the GL minimum)
 MAX_SHININESS = 128.0  # glMaterialf(GL_SHININESS) accepts [0, 128]
 _DRAW = "phongref.references.gl_fixed_draw"
-
-
-def light_attenuation(light) -> tuple[float, float, float] | None:
-    """(kc, kl, kq) of a point light's distance attenuation, None for none."""
-    att = option(light, "attenuation")
-    if att is not None:
-        return tuple(float(c) for c in att)
-    if light.falloff == "inverse_square":
-        return (0.0, 0.0, 1.0)
-    return None
 
 
 def _runtime() -> None:
@@ -74,42 +66,24 @@ def _runtime() -> None:
 
 
 def check_limits(scene: Scene) -> None:
-    """The fixed function's conventions: a scene asking for others is refused (see the module)."""
+    """The fixed function's conventions that depend on other options (the registry row declares the
+    rest): flat shading at the provoking vertex, Gouraud clamped per vertex, an attenuated light's
+    ambient attenuated too; GL's limits (8 lights, α ≤ 128); the runtime."""
     r = scene.render
     p = NAME
-    require(p, "render.specular", r.specular, ("blinn",), "the fixed function's highlight is (n·h)^α")
-    require(p, "render.highlight_guard", r.highlight_guard, (True,), "no highlight where n·l ≤ 0")
-    require(p, "render.specular_normalization", r.specular_normalization, ("none",))
-    require(p, "render.pixel_offset", r.pixel_offset, (0.5,), "GL samples pixel centres")
-    require(p, "render.depth", r.depth, ("standard",))
-    require(p, "render.clamp", r.clamp, (True,), "an 8-bit framebuffer")
-    for name, honoured in (("specular_nl", (False,)), ("fresnel", ("none",)), ("snap_bits", (0, 8))):
-        value = option(r, name)
-        if value is not None:
-            require(p, f"render.{name}", value, honoured)
     if r.shading == "flat":
         require(p, "render.flat_at", r.flat_at, ("last", "first"), "GL_FLAT takes the provoking vertex's colour")
-        value = option(r, "flat_normal")
-        if value is not None:
-            require(p, "render.flat_normal", value, ("face", "vertex"))
-    elif option(r, "gouraud_clamp") is not None:
-        require(p, "render.gouraud_clamp", option(r, "gouraud_clamp"), ("vertex",),
+    else:
+        require(p, "render.gouraud_clamp", r.gouraud_clamp, ("vertex",),
                 "GL clamps each vertex colour before interpolation")
     if len(scene.lights) > MAX_LIGHTS:
         raise SceneError("lights", f"{len(scene.lights)} lights", f"backend {p!r} has GL_MAX_LIGHTS = {MAX_LIGHTS}")
     for i, L in enumerate(scene.lights):
-        if light_attenuation(L) is None:
-            continue
-        ambient_too = option(L, "attenuate_ambient")
-        if ambient_too is not None:
-            require(p, f"lights[{i}].attenuate_ambient", ambient_too, (True,),
+        if L.attenuation_factors is not None:
+            require(p, f"lights[{i}].attenuate_ambient", L.attenuate_ambient, (True,),
                     "GL attenuates the light's ambient term with its diffuse and specular")
-        elif any(L.ambient):
-            raise SceneError(f"lights[{i}].ambient", L.ambient, f"backend {p!r} attenuates a light's ambient "
-                             "term with its falloff and phongref's falloff does not: La must be 0 here")
     for i, o in enumerate(scene.objects):
         require(p, f"objects[{i}].flat_per", o.flat_per, ("triangle",), "GL draws triangles")
-    for i, o in enumerate(scene.objects):
         for m in object_materials(o, scene.base_dir, f"objects[{i}]")[0]:
             if m.shininess > MAX_SHININESS:
                 raise SceneError(f"objects[{i}].material.shininess", m.shininess,
@@ -121,7 +95,7 @@ def _objects(scene: Scene, origin) -> list[dict]:
     """Per material slot: corners (flat with face normals: three per triangle), normals, faces."""
     r = scene.render
     flat = r.shading == "flat"
-    face_normal = flat and option(r, "flat_normal", "face") == "face"
+    face_normal = flat and r.flat_normal == "face"
     needs = replace(requirements(scene), vertex_normals=not face_normal)
     geo = assemble(scene, needs)
     geo = replace(geo, vertices=geo.vertices - np.asarray(origin, dtype=np.float64))
@@ -152,7 +126,7 @@ def payload(scene: Scene) -> dict:
             d = -np.asarray(L.direction, dtype=np.float64)
             position = (*(d / np.linalg.norm(d)), 0.0)
         lights.append({"position": position, "ambient": L.ambient, "diffuse": L.diffuse, "specular": L.specular,
-                       "attenuation": light_attenuation(L) or (1.0, 0.0, 0.0)})
+                       "attenuation": L.attenuation_factors or (1.0, 0.0, 0.0)})
     return {
         "width": cam.width * k, "height": cam.height * k,
         "projection": projection_matrix(cam), "modelview": view_matrix(cam),

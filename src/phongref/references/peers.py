@@ -8,7 +8,9 @@ next frame starts a new process.
 
 Each peer follows fixed conventions (OpenGL's fixed function evaluates flat shading at the last
 vertex, three.js multiplies its highlight by n·l, ...). A scene that asks for anything else is
-refused up front by :func:`require`: one :class:`~phongref.errors.SceneError` naming the option,
+declared in its registry row (:attr:`phongref.backends.Backend.honours`); a convention that
+depends on another option's value (flat shading's evaluation point, two-sided lighting with
+``cull = "none"``) is checked by the peer's limits with :func:`require`: one :class:`~phongref.errors.SceneError` naming the option,
 its value and the values the peer honours — the options that state the peer's conventions.
 """
 
@@ -25,7 +27,7 @@ import numpy as np
 
 from ..errors import BackendError, SceneError
 
-__all__ = ["PeerProcess", "call", "close", "require", "option", "missing_runtime"]
+__all__ = ["PeerProcess", "call", "close", "require", "missing_runtime", "as_f32"]
 
 
 class PeerProcess:
@@ -99,11 +101,6 @@ def close() -> None:
 
 
 atexit.register(close)
-
-
-def option(settings, name: str, default=None):
-    """``settings.name`` where that option exists in this version of the scene model, else ``default``."""
-    return getattr(settings, name, default)
 
 
 def _shown(value) -> str:

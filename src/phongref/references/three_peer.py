@@ -22,7 +22,8 @@ The mapping (the one place; docs/references.md, "three"):
   positions relative to the frame's origin.
 
 Its conventions (three.js 0.187's shader chunks; measured in docs/established-renderers.md),
-refused otherwise by :func:`check_limits`: per-fragment lighting only (no Gouraud), Blinn's half
+declared in its registry row (those that depend on another option checked by
+:func:`check_limits`): per-fragment lighting only (no Gouraud), Blinn's half
 vector with the highlight ·n·l (``render.specular_nl``), Schlick's Fresnel with F0 = Rs
 (``render.fresnel``; three evaluates Epic's exp2 form of it), the BRDF normalization (α + 2)/8
 (``render.specular_normalization = "brdf"``), the viewer at the eye for a perspective camera and
@@ -44,10 +45,9 @@ import numpy as np
 from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import assemble, frame_origin, relative_to, requirements, scene_materials
-from ..scene import SPECULAR_NORMALIZATIONS, Scene
+from ..scene import Scene
 from . import box_filter, split_materials
-from .gl_fixed import light_attenuation
-from .peers import call, missing_runtime, option, require
+from .peers import call, missing_runtime, require
 
 __all__ = ["ThreeRenderer", "check_limits", "payload", "NAME", "versions", "three_dir", "PACKAGE_JSON"]
 
@@ -111,41 +111,24 @@ def _ambient_ratio(scene: Scene):
 
 
 def check_limits(scene: Scene) -> None:
-    """three.js's conventions: a scene asking for others is refused (see the module)."""
+    """three.js's conventions that depend on other options (the registry row declares the rest):
+    the viewer, back faces, flat shading per fragment, the decay; one light colour, the ambient's
+    diffuse colour; the runtime."""
     r = scene.render
     p = NAME
-    require(p, "render.specular", r.specular, ("blinn",), "BRDF_BlinnPhong's half vector")
-    require(p, "render.highlight_guard", r.highlight_guard, (True,), "the highlight is ·n·l")
-    if "brdf" in SPECULAR_NORMALIZATIONS:
-        require(p, "render.specular_normalization", r.specular_normalization, ("brdf",),
-                "D_BlinnPhong · G = (α + 2)/(2π) · 1/4, times the intensity's π")
-    require(p, "render.pixel_offset", r.pixel_offset, (0.5,), "WebGL samples pixel centres")
-    require(p, "render.depth", r.depth, ("standard",))
-    require(p, "render.clamp", r.clamp, (False,), "the peer reads a float render target")
-    require(p, "render.renormalize", r.renormalize, (True,), "normalize(vNormal)")
     if scene.local_viewer != (scene.camera.projection == "perspective"):
         require(p, "render.viewer", r.viewer, ("auto",), "three's view direction is (0, 0, 1) for an "
                 "orthographic camera, the eye's for a perspective one")
     if r.cull == "none":
         require(p, "render.two_sided", r.two_sided, (True,), "DoubleSide lights a back face with -n")
-    for name, honoured in (("specular_nl", (True,)), ("fresnel", ("schlick",)), ("snap_bits", (0, 4, 8))):
-        value = option(r, name)
-        if value is not None:
-            require(p, f"render.{name}", value, honoured)
     if r.shading == "flat":
         require(p, "render.flat_at", r.flat_at, ("fragment",), "flatShading: normal from dFdx/dFdy per fragment")
-        value = option(r, "flat_normal")
-        if value is not None:
-            require(p, "render.flat_normal", value, ("face",))
     specular = any(any(m.specular) for m in scene_materials(scene))
     for i, L in enumerate(scene.lights):
-        att = light_attenuation(L)
+        att = L.attenuation_factors
         if att not in _DECAY:
             raise SceneError(f"lights[{i}].attenuation", att, f"backend {p!r}: a PointLight falls off as 1/d^decay "
                              "only: [0, 0, 1] (decay 2) or [0, 1, 0] (decay 1), or none")
-        if att is not None and option(L, "attenuate_ambient") is not None:
-            require(p, f"lights[{i}].attenuate_ambient", option(L, "attenuate_ambient"), (False,),
-                    "three's AmbientLight is a light of its own")
         if specular and any(L.diffuse) and tuple(L.specular) != tuple(L.diffuse):
             raise SceneError(f"lights[{i}].specular", L.specular, f"backend {p!r}: a three.js light has one colour; "
                              f"Ls must equal Ld = {L.diffuse}")
@@ -180,7 +163,7 @@ def payload(scene: Scene) -> dict:
     for L in rel.lights:
         if L.kind == "point":
             lights.append({"type": "point", "position": list(L.position), "color": list(L.diffuse),
-                           "intensity": math.pi, "decay": _DECAY[light_attenuation(L)]})
+                           "intensity": math.pi, "decay": _DECAY[L.attenuation_factors]})
         else:
             d = np.asarray(L.direction, dtype=np.float64)
             lights.append({"type": "directional", "position": list(-d / np.linalg.norm(d)),

@@ -21,8 +21,8 @@ The mapping (the one place; docs/references.md, "vtk"):
   view angle (fov_y) or parallel scale (ortho_height / 2), near and far;
   positions relative to the frame's origin.
 
-Its conventions (measured: docs/established-renderers.md), refused otherwise by
-:func:`check_limits`: per-fragment lighting in every interpolation (VTK's Gouraud is its Phong:
+Its conventions (measured: docs/established-renderers.md; declared in its registry row, those
+that depend on another option checked by :func:`check_limits`): per-fragment lighting in every interpolation (VTK's Gouraud is its Phong:
 ``render.shading = "gouraud"`` is refused), Phong's reflection vector, the viewer at the eye under
 either projection (``render.viewer = "local"``), back faces lit with −n (``render.two_sided``),
 flat shading with a per-fragment face normal (``render.flat_at = "fragment"``), the ambient not
@@ -40,8 +40,7 @@ from ..errors import SceneError
 from ..geometry import assemble, frame_origin, requirements, relative_to
 from ..scene import Scene
 from . import box_filter, split_materials
-from .gl_fixed import light_attenuation
-from .peers import as_f32, call, missing_runtime, option, require
+from .peers import as_f32, call, missing_runtime, require
 
 __all__ = ["VTKRenderer", "check_limits", "payload", "NAME", "versions"]
 
@@ -57,34 +56,18 @@ def _runtime() -> None:
 
 
 def check_limits(scene: Scene) -> None:
-    """VTK's conventions: a scene asking for others is refused (see the module)."""
+    """VTK's conventions that depend on other options (the registry row declares the rest): the
+    viewer at the eye, back faces lit with −n, flat shading per fragment; one light colour; the runtime."""
     r = scene.render
     p = NAME
-    require(p, "render.specular", r.specular, ("phong",), "VTK reflects l about n")
-    require(p, "render.highlight_guard", r.highlight_guard, (True,), "sign(n·l) guards the highlight")
-    require(p, "render.specular_normalization", r.specular_normalization, ("none",))
-    require(p, "render.pixel_offset", r.pixel_offset, (0.5,), "GL samples pixel centres")
-    require(p, "render.depth", r.depth, ("standard",))
-    require(p, "render.clamp", r.clamp, (True,), "an 8-bit framebuffer")
-    require(p, "render.renormalize", r.renormalize, (True,), "VTK normalizes the interpolated normal")
     if not scene.local_viewer:
         require(p, "render.viewer", r.viewer, ("local",), "VTK's highlight uses normalize(-position) in view space")
     if r.cull == "none":
         require(p, "render.two_sided", r.two_sided, (True,), "VTK lights a back face with -n")
-    for name, honoured in (("specular_nl", (False,)), ("fresnel", ("none",)), ("snap_bits", (0, 8))):
-        value = option(r, name)
-        if value is not None:
-            require(p, f"render.{name}", value, honoured)
     if r.shading == "flat":
         require(p, "render.flat_at", r.flat_at, ("fragment",), "VTK's flat normal comes from dFdx/dFdy per fragment")
-        value = option(r, "flat_normal")
-        if value is not None:
-            require(p, "render.flat_normal", value, ("face",))
     specular = any(any(m.specular) for m in _materials(scene))
     for i, L in enumerate(scene.lights):
-        if light_attenuation(L) is not None and option(L, "attenuate_ambient") is not None:
-            require(p, f"lights[{i}].attenuate_ambient", option(L, "attenuate_ambient"), (False,),
-                    "VTK's ambient belongs to the actor, not to the light")
         if specular and any(L.diffuse) and tuple(L.specular) != tuple(L.diffuse):
             raise SceneError(f"lights[{i}].specular", L.specular, f"backend {p!r}: a vtkLight has one colour for "
                              f"its diffuse and specular terms; Ls must equal Ld = {L.diffuse}")
@@ -125,7 +108,7 @@ def payload(scene: Scene) -> dict:
             d = np.asarray(L.direction, dtype=np.float64)
             lights.append({"positional": False, "position": tuple(-d / np.linalg.norm(d)),
                            "focal_point": (0.0, 0.0, 0.0)})
-        lights[-1].update(color=L.diffuse, attenuation=light_attenuation(L) or (1.0, 0.0, 0.0))
+        lights[-1].update(color=L.diffuse, attenuation=L.attenuation_factors or (1.0, 0.0, 0.0))
     return {
         "width": cam.width * k, "height": cam.height * k,
         "camera": {"eye": cam.eye, "target": cam.target, "up": cam.up, "view_angle": cam.fov_y,
