@@ -5,11 +5,13 @@ refused up front with one SceneError naming that option and the backend."""
 from __future__ import annotations
 
 import copy
+import warnings
 
 import pytest
 
-from phongref import SceneError, scene_from_dict
+from phongref import SceneError, SceneWarning, scene_from_dict
 from phongref.backends import BACKENDS
+from phongref.profiles import PROFILES
 from phongref.scene import OPTIONS
 
 #: option path → (its non-default values, the other settings under which it acts). A row for
@@ -48,9 +50,13 @@ LIGHT = {"kind": "point", "position": [1.5, 1.0, 2.5], "direction": [-0.5, -0.4,
 
 
 def _base(backend: str) -> dict:
-    """A small scene ``backend`` renders at its defaults (mitsuba-bsdf: a directional light, no ambient term)."""
+    """A small scene ``backend`` renders at its defaults (mitsuba-bsdf: a directional light, no ambient term;
+    a peer of issue 28: under its profile, gl-fixed in Gouraud shading)."""
     light = dict(LIGHT, kind="directional", ambient=0.0) if backend == "mitsuba-bsdf" else dict(LIGHT)
-    return {"camera": {"width": 24, "height": 24}, "render": {}, "lights": [light],
+    render = {"profile": backend} if backend in PROFILES else {}
+    if backend == "gl-fixed":
+        render["shading"] = "gouraud"
+    return {"camera": {"width": 24, "height": 24}, "render": render, "lights": [light],
             "objects": [{"mesh": {"generator": "icosphere", "subdivisions": 1}, "normals": "analytic"}]}
 
 
@@ -60,7 +66,9 @@ def _scene(backend: str, settings: dict):
         noun, name = path.split(".")
         table = data["lights"][0] if noun == "lights" else data.setdefault(noun, {})
         table[name] = list(value) if isinstance(value, tuple) else value
-    return scene_from_dict(data)
+    with warnings.catch_warnings():  # an option without effect in the base's mode warns: refusals are tested here
+        warnings.simplefilter("ignore", SceneWarning)
+        return scene_from_dict(data)
 
 
 def _where(path: str) -> str:

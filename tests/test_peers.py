@@ -360,3 +360,96 @@ def test13_three_agrees_with_phongref_under_its_conventions(three_peer):
         m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
         print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
         assert mask.sum() > 40 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+
+
+# ---- profiles ------------------------------------------------------------------------------
+
+PEER_FIXTURES = {"gl-fixed": "gl_fixed", "vtk": "vtk_peer", "three": "three_peer"}
+#: per peer: a case of its own (its scene states no convention the profile does not) and the plain scene
+PROFILE_CASES = {
+    "gl-fixed": scene(SPHERE, PERSPECTIVE, [BRIGHT], shading="gouraud"),
+    "vtk": scene(SPHERE, ORTHO, [WHITE_POINT, WHITE_SUN]),
+    "three": scene(replace(SPHERE, material=RED), PERSPECTIVE, [WHITE_POINT]),
+}
+
+
+def test14_profile_show_lists_every_value():
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+    from phongref.profiles import PROFILES
+
+    for name, p in PROFILES.items():
+        out = CliRunner().invoke(main, ["profile-show", name])
+        assert out.exit_code == 0, out.output
+        for key in (*p.render, *p.point_lights):
+            assert key in out.output, (name, key)
+    bad = CliRunner().invoke(main, ["profile-show", "opengl"])
+    assert bad.exit_code == 2 and "expected one of 'gl-fixed', 'vtk', 'three'" in bad.output
+
+
+def test15_a_scene_file_profile_fills_in_under_its_own_keys(tmp_path):
+    from phongref import load_scene
+    from phongref.profiles import PROFILES
+
+    path = tmp_path / "s.toml"
+    path.write_text('[render]\nprofile = "three"\nsnap_bits = 0\n[[lights]]\nposition = [1, 2, 3]\n'
+                    'falloff = "inverse_square"\n[[objects]]\nmesh = { generator = "icosphere" }\n')
+    sc = load_scene(path)
+    for key, value in PROFILES["three"].render.items():
+        if key == "snap_bits":
+            assert sc.render.snap_bits == 0  # the table's own key wins
+        elif key != "two_sided":  # two_sided acts only with cull = "none": left at its default
+            assert getattr(sc.render, key) == value, key
+    assert sc.render.two_sided is False
+    gl = load_scene(path.write_text(path.read_text().replace('"three"', '"gl-fixed"')) and path)
+    assert gl.lights[0].attenuate_ambient is True and gl.render.gouraud_clamp == "vertex"
+    with pytest.raises(SceneError, match="render.profile"):
+        load_scene(path.write_text(path.read_text().replace('"gl-fixed"', '"opengl"')) and path)
+
+
+@pytest.mark.parametrize("peer", list(PROFILE_CASES))
+def test16_each_peer_agrees_with_phongref_under_its_profile_only(peer, request):
+    """The plain scene is refused by the peer (it states other conventions) and phongref's plain
+    image is another image; under ``--profile`` the peer renders and agrees by the candidate verdict."""
+    from phongref.metrics import compare
+    from phongref.profiles import apply_profile
+    from phongref.verdict import judge
+
+    request.getfixturevalue(PEER_FIXTURES[peer])
+    plain = PROFILE_CASES[peer]
+    with pytest.raises(SceneError, match=f"backend '{peer}'"):
+        phongref.render(plain, backend=peer)
+    profiled = apply_profile(plain, peer)
+    ref = phongref.render(profiled, backend=peer)
+    bg = np.zeros(3, dtype=np.float32)
+    cover = (ref != bg).any(axis=-1)
+    candidate = {"ssim": 0.99, "iou": 0.99, "within_1lsb_interior": 0.99}  # the default candidate verdict
+    ours = phongref.render(profiled)
+    m = compare(ours, ref, mask_test=(ours != bg).any(axis=-1), mask_reference=cover)
+    print(f"\n{peer} under --profile {peer}: ssim {m['ssim']:.5f}, within 1/255 interior "
+          f"{m['within_1lsb_interior']:.4f}, iou {m['iou']:.4f}")
+    assert cover.sum() > 500 and judge(m, candidate) == [], m
+    plain_ours = phongref.render(plain)
+    m0 = compare(plain_ours, ref, mask_test=(plain_ours != bg).any(axis=-1), mask_reference=cover)
+    print(f"  phongref without the profile: within 1/255 interior {m0['within_1lsb_interior']:.4f}")
+    assert judge(m0, candidate) != [], m0
+
+
+def test17_cli_renders_a_peer_under_its_profile(tmp_path, gl_fixed):
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    path = tmp_path / "s.toml"
+    path.write_text('[camera]\nwidth = 32\nheight = 32\n[render]\nshading = "gouraud"\n[[lights]]\n'
+                    'position = [2, 2, 3]\n[[objects]]\nmesh = { generator = "icosphere" }\n')
+    refused = CliRunner().invoke(main, ["render", str(path), "--backend", "gl-fixed", "-o", str(tmp_path / "a.png")])
+    assert refused.exit_code == 2 and "backend 'gl-fixed' honours" in refused.output
+    ok = CliRunner().invoke(main, ["render", str(path), "--backend", "gl-fixed", "--profile", "gl-fixed",
+                                   "-o", str(tmp_path / "b.png")])
+    assert ok.exit_code == 0, ok.output
+    assert (tmp_path / "b.png").stat().st_size > 100
+    sets = CliRunner().invoke(main, ["render", str(path), "--backend", "gl-fixed", "--profile", "gl-fixed",
+                                     "--set", "render.specular=phong", "-o", str(tmp_path / "c.png")])
+    assert sets.exit_code == 2 and "render.specular" in sets.output  # --set wins over the profile

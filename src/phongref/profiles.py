@@ -18,7 +18,7 @@ materials alone (a VTK user's Gouraud is per-fragment lighting: phongref's ``pho
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 
 from .errors import SceneError
@@ -28,9 +28,19 @@ __all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows"
            "CONDITIONAL"]
 
 #: Profile values that act only under another setting, filled in only there (elsewhere they
-#: would have no effect, and the scene checks warn so): ``render.two_sided`` with ``cull =
-#: "none"``; a point light's ``attenuate_ambient`` with an attenuation.
-CONDITIONAL = ("two_sided", "attenuate_ambient")
+#: would have no effect, and the scene checks warn so, or be invalid): ``render.two_sided`` with
+#: ``cull = "none"``, ``render.flat_normal = "vertex"`` with ``flat_at = "first" | "last"``; a
+#: point light's ``attenuate_ambient`` with an attenuation.
+CONDITIONAL = ("two_sided", "flat_normal", "attenuate_ambient")
+
+
+def _acts(key: str, value, render: dict) -> bool:
+    """Whether profile value ``key = value`` acts under the ``render`` values it joins."""
+    if key == "two_sided":
+        return render.get("cull") == "none"
+    if key == "flat_normal" and value == "vertex":
+        return render.get("flat_at") in ("first", "last")
+    return True
 
 
 @dataclass(frozen=True)
@@ -101,9 +111,9 @@ def get_profile(name: str, where: str = "render.profile") -> Profile:
 
 
 def fill_render(profile: Profile, table: dict) -> dict:
-    """A ``[render]`` table with the profile's values under its own keys (two_sided only with cull = "none")."""
-    values = {k: v for k, v in profile.render.items() if k != "two_sided" or table.get("cull") == "none"}
-    return {**values, **table}
+    """A ``[render]`` table with the profile's values under its own keys (:data:`CONDITIONAL` ones where they act)."""
+    merged = {**profile.render, **table}
+    return {k: v for k, v in merged.items() if k in table or _acts(k, v, merged)}
 
 
 def fill_light(profile: Profile, table: dict) -> dict:
@@ -115,12 +125,12 @@ def fill_light(profile: Profile, table: dict) -> dict:
 
 
 def apply_profile(scene: Scene, name: str) -> Scene:
-    """``scene`` with every value of profile ``name`` (``two_sided`` where ``cull = "none"``, the
-    light values on attenuated point lights)."""
+    """``scene`` with every value of profile ``name`` (those of :data:`CONDITIONAL` where they act)."""
     p = get_profile(name, "profile")
     lights = tuple(replace(L, **p.point_lights) if L.kind == "point" and L.attenuation_factors is not None else L
                    for L in scene.lights)
-    render = {k: v for k, v in p.render.items() if k != "two_sided" or scene.render.cull == "none"}
+    merged = {**{f.name: getattr(scene.render, f.name) for f in fields(scene.render)}, **p.render}
+    render = {k: v for k, v in p.render.items() if _acts(k, v, merged)}
     return replace(scene, render=replace(scene.render, **render), lights=lights)
 
 

@@ -9,7 +9,7 @@ only executes the message.
 
 Message: ``width``, ``height``, ``projection`` and ``modelview`` (4×4 float64, row-major),
 ``background`` (3), ``cull`` ("back"/"none"), ``smooth`` (GL_SMOOTH or GL_FLAT),
-``provoking`` ("first"/"last"), ``local_viewer``, ``two_side``, ``lights`` (dicts: ``position``
+``provoking`` ("first"/"last"; None: GL's default left alone), ``local_viewer``, ``two_side``, ``lights`` (dicts: ``position``
 (4, in world space: set under the modelview, as GL users do), ``ambient``, ``diffuse``,
 ``specular``, ``attenuation`` (kc, kl, kq)) and ``objects`` (dicts: ``positions`` [n, 3]
 float32, ``normals`` [n, 3] float32, ``faces`` [m, 3] uint32, ``ambient``, ``diffuse``,
@@ -75,8 +75,9 @@ def draw(m: dict):
     else:
         GL.glDisable(GL.GL_CULL_FACE)
     GL.glShadeModel(GL.GL_SMOOTH if m["smooth"] else GL.GL_FLAT)
-    GL.glProvokingVertex(GL.GL_FIRST_VERTEX_CONVENTION if m["provoking"] == "first"
-                         else GL.GL_LAST_VERTEX_CONVENTION)
+    if m["provoking"] is not None:  # None: GL's own default (docs/established-renderers.md measures it)
+        GL.glProvokingVertex(GL.GL_FIRST_VERTEX_CONVENTION if m["provoking"] == "first"
+                             else GL.GL_LAST_VERTEX_CONVENTION)
     GL.glMatrixMode(GL.GL_PROJECTION)
     GL.glLoadMatrixd(np.ascontiguousarray(m["projection"].T))  # GL is column-major
     GL.glMatrixMode(GL.GL_MODELVIEW)
