@@ -453,3 +453,26 @@ def test17_cli_renders_a_peer_under_its_profile(tmp_path, gl_fixed):
     sets = CliRunner().invoke(main, ["render", str(path), "--backend", "gl-fixed", "--profile", "gl-fixed",
                                      "--set", "render.specular=phong", "-o", str(tmp_path / "c.png")])
     assert sets.exit_code == 2 and "render.specular" in sets.output  # --set wins over the profile
+
+
+@pytest.mark.parametrize("peer", list(PROFILE_CASES))
+def test18_a_peers_image_fails_the_plain_scene_and_passes_under_its_profile(peer, request):
+    """What `phongref compare` says of a peer's image: FAIL against the plain scene, PASS under
+    ``--profile`` (the conventions the profile changes are listed by ``profile_changes``)."""
+    from phongref.comparison import compare_image
+    from phongref.profiles import apply_profile, profile_changes
+
+    request.getfixturevalue(PEER_FIXTURES[peer])
+    plain = PROFILE_CASES[peer]
+    profiled = apply_profile(plain, peer)
+    image = phongref.render(profiled, backend=peer)
+    changes = profile_changes(plain, peer)
+    assert changes and all(before != after for _, before, after in changes)
+    assert profile_changes(profiled, peer) == []
+    failed = compare_image(plain, image, diagnose=True)
+    passed = compare_image(profiled, image)
+    first = failed.diagnosis[0] if failed.diagnosis else None
+    print(f"\n{peer}: plain scene {'FAIL' if failed.failures else 'PASS'}, under --profile "
+          f"{'FAIL' if passed.failures else 'PASS'}; the profile changes {[c[0] for c in changes]}; "
+          f"today's diagnosis names first: {first}")
+    assert failed.failures and not passed.failures, (failed.metrics, passed.metrics)

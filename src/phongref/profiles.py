@@ -24,8 +24,8 @@ from types import MappingProxyType
 from .errors import SceneError
 from .scene import Scene
 
-__all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows", "fill_render", "fill_light",
-           "CONDITIONAL"]
+__all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows", "profile_changes", "fill_render",
+           "fill_light", "CONDITIONAL"]
 
 #: Profile values that act only under another setting, filled in only there (elsewhere they
 #: would have no effect, and the scene checks warn so, or be invalid): ``render.two_sided`` with
@@ -145,3 +145,15 @@ def profile_rows(name: str) -> list[tuple[str, str, str]]:
     rows += [(f"lights[point].{k}", shown(v), p.notes.get(k, "")) for k, v in p.point_lights.items()]
     rows += [("render.shading", "(kept)", p.notes["shading"])] if "shading" in p.notes else []
     return rows
+
+
+def profile_changes(scene: Scene, name: str) -> list[tuple[str, object, object]]:
+    """``(option, the scene's value, the profile's)`` for every option profile ``name`` changes in
+    ``scene`` (what a diagnosis lists under "differs by the conventions of …")."""
+    after = apply_profile(scene, name)
+    out = [(f"render.{f.name}", getattr(scene.render, f.name), getattr(after.render, f.name))
+           for f in fields(scene.render) if getattr(scene.render, f.name) != getattr(after.render, f.name)]
+    for i, (a, b) in enumerate(zip(scene.lights, after.lights)):
+        out += [(f"lights[{i}].{k}", getattr(a, k), getattr(b, k)) for k in get_profile(name).point_lights
+                if getattr(a, k) != getattr(b, k)]
+    return out
