@@ -18,6 +18,8 @@ from phongref.backends import clear_cache, register
 from phongref.cli import main
 from phongref.metrics import LSB
 
+from phongref.profiles import PROFILES, apply_profile
+
 from conftest import make_scene
 
 POINT = (Light(kind="point", position=(2.0, 2.0, 3.0), ambient=(0.1, 0.1, 0.1), diffuse=(0.8, 0.7, 0.6)),)
@@ -37,6 +39,13 @@ def scene_for(backend: str, **render):
         return make_scene(objects=(obj,), lights=DIRECTIONAL, camera=cam, **render)
     if backend == "truth":
         return make_scene(objects=(SPHERE,), lights=POINT, camera=cam, **render)
+    if backend in PROFILES:  # a peer (issue 28) under its profile: one light colour, Ra = k·Rd (three.js)
+        shaded = [replace(o, material=Material(ambient=tuple(0.2 * c for c in o.material.diffuse),
+                                               diffuse=o.material.diffuse)) for o in (SPHERE, TORUS)]
+        shaded[1] = replace(shaded[1], transform=Transform(translate=(0.9, 0.0, -1.0), rotate_deg=(40, 10, 0)))
+        lights = (replace(POINT[0], specular=POINT[0].diffuse),)
+        render = {"shading": "gouraud" if backend == "gl-fixed" else "phong", **render}
+        return apply_profile(make_scene(objects=tuple(shaded), lights=lights, camera=cam, **render), backend)
     objects = (SPHERE,) if backend == "pyrender-seed" else (SPHERE, replace(TORUS, transform=Transform(
         translate=(0.9, 0.0, -1.0), rotate_deg=(40, 10, 0))))
     return make_scene(objects=objects, lights=POINT, camera=cam, **render)
@@ -69,6 +78,8 @@ def test02_camera_orbit_and_light_change_equal_fresh_renders(backend):
     scene = scene_for(backend)
     lights = ((replace(scene.lights[0], diffuse=(0.3, 0.9, 0.4)),) if backend != "pyrender-seed"
               else (Light(kind="point", position=(-2.0, 1.0, 2.0), diffuse=(0.9, 0.8, 0.7)),))
+    if backend in PROFILES:  # a peer's light has one colour
+        lights = (replace(lights[0], specular=lights[0].diffuse),)
     with phongref.prepare(scene, backend=backend) as r:
         for camera in orbit(scene.camera):
             changed = replace(scene, camera=camera, lights=lights)
