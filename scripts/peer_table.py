@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import phongref
-from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject, Transform
+from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError, SceneObject
 from phongref.imageio import save_png
 from phongref.metrics import compare
 from phongref.profiles import PROFILES, apply_profile

@@ -87,8 +87,8 @@ def call(module: str, label: str, message: dict, timeout: float = 120.0):
         proc = _processes[module] = PeerProcess(module, label)
     try:
         return proc.call(message, timeout)
-    except BackendError:
-        if not proc.alive() or "timed out" in str(sys.exc_info()[1]):
+    except BackendError as err:
+        if not proc.alive() or "timed out" in str(err):  # the next frame starts a new process
             proc.stop()
             _processes.pop(module, None)
         raise

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, frame_origin, relative_to, requirements, scene_materials
+from ..geometry import assemble, frame_origin, object_materials, relative_to, requirements, scene_materials
 from ..scene import Scene
 from . import box_filter, split_materials
 from .peers import call, missing_runtime, require
@@ -93,8 +93,6 @@ def _ambient_ratio(scene: Scene):
         return None
     k = [None, None, None]
     for i, o in enumerate(scene.objects):
-        from ..geometry import object_materials
-
         for m in object_materials(o, scene.base_dir, f"objects[{i}]")[0]:
             for c in range(3):
                 if la[c] == 0 or m.ambient[c] == 0 and m.diffuse[c] == 0:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, frame_origin, requirements, relative_to
+from ..geometry import assemble, frame_origin, relative_to, requirements, scene_materials
 from ..scene import Scene
 from . import box_filter, split_materials
 from .peers import as_f32, call, missing_runtime, require
@@ -66,7 +66,7 @@ def check_limits(scene: Scene) -> None:
         require(p, "render.two_sided", r.two_sided, (True,), "VTK lights a back face with -n")
     if r.shading == "flat":
         require(p, "render.flat_at", r.flat_at, ("fragment",), "VTK's flat normal comes from dFdx/dFdy per fragment")
-    specular = any(any(m.specular) for m in _materials(scene))
+    specular = any(any(m.specular) for m in scene_materials(scene))
     for i, L in enumerate(scene.lights):
         if specular and any(L.diffuse) and tuple(L.specular) != tuple(L.diffuse):
             raise SceneError(f"lights[{i}].specular", L.specular, f"backend {p!r}: a vtkLight has one colour for "
@@ -74,12 +74,6 @@ def check_limits(scene: Scene) -> None:
     for i, o in enumerate(scene.objects):
         require(p, f"objects[{i}].flat_per", o.flat_per, ("triangle",), "VTK draws the triangles")
     _runtime()
-
-
-def _materials(scene: Scene):
-    from ..geometry import scene_materials
-
-    return scene_materials(scene)
 
 
 def payload(scene: Scene) -> dict:
