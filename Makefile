@@ -9,9 +9,8 @@ PY := .venv/bin/python
 setup:
 	@bash scripts/setup.sh
 
-# the tests also need a headless browser for the report check
-setup-test:
-	@PHONGREF_BROWSER=1 bash scripts/setup.sh
+# the same set-up: the peers (three.js in Chromium, VTK, OpenGL's fixed function) serve both
+setup-test: setup
 
 validate: setup
 	$(PY) -m phongref validate --out reports/latest

@@ -13,9 +13,10 @@ for f in /usr/lib/*/libLLVM-19.so* /usr/lib/*/libLLVM.so.19* /usr/lib/libLLVM-19
   [ -e "$f" ] && have_llvm=1
 done
 [ "$have_llvm" = 1 ] || need_pkgs+=(libllvm19)
-if [ "${PHONGREF_BROWSER:-0}" = 1 ]; then
-  command -v chromium >/dev/null 2>&1 || need_pkgs+=(chromium)
-fi
+# Chromium: the three.js peer renders in it (WebGL2 on SwiftShader), and the report test opens the report.
+command -v chromium >/dev/null 2>&1 || need_pkgs+=(chromium)
+# node and npm install three.js at its exact pin (scripts/setup_peers.sh).
+command -v npm >/dev/null 2>&1 || need_pkgs+=(nodejs npm)
 if ((${#need_pkgs[@]})); then
   echo "setup: installing Debian packages: ${need_pkgs[*]}"
   if [ "$(id -u)" != 0 ]; then
@@ -46,4 +47,6 @@ command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
 export UV_PYTHON_DOWNLOADS=never
 # Exactly the pinned versions (uv sync also removes what they do not list), with compiled bytecode,
 # so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every module again.
-$UV sync -q --compile-bytecode --python "$(command -v "$PY")" --extra test --extra distributed
+$UV sync -q --compile-bytecode --python "$(command -v "$PY")" --extra test --extra distributed --extra peers
+# The npm side of the peers: three.js at the version peers/package.json pins.
+bash scripts/setup_peers.sh >/dev/null

@@ -8,19 +8,19 @@
 # PYTEST_ARGS passes extra arguments to pytest (as `make test` does).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PHONGREF_BROWSER=1 bash scripts/setup.sh          # the pinned environment first: the old pins work
+bash scripts/setup.sh          # the pinned environment first: the old pins work
 old=$(mktemp)
 cp pyproject.toml "$old"
 restore() {
   cp "$old" pyproject.toml
   echo "upgrade: the suite failed at the new versions; pyproject.toml is unchanged, re-installing the pins" >&2
-  PHONGREF_BROWSER=1 bash scripts/setup.sh
+  bash scripts/setup.sh
 }
 .venv/bin/python scripts/pins.py clear
 UV="uv"; command -v uv >/dev/null 2>&1 || UV="python3 -m uv"
 export UV_PYTHON_DOWNLOADS=never
 if ! $UV sync -q --upgrade --compile-bytecode --python "$(command -v "${PYTHON:-python3.11}" || command -v python3)" \
-      --extra test --extra distributed; then
+      --extra test --extra distributed --extra peers; then
   restore; exit 1
 fi
 .venv/bin/python scripts/pins.py write          # the candidates, so that the pin test checks them too

@@ -25,7 +25,7 @@ __all__ = ["LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_st
 #: Distribution name → the key it has in :func:`versions` (the libraries a reference depends on).
 LIBRARIES = {"drjit": "drjit", "mitsuba": "mitsuba", "pyrender": "pyrender", "PyOpenGL": "pyopengl",
              "numpy": "numpy", "scikit-image": "scikit-image", "scipy": "scipy", "trimesh": "trimesh",
-             "flip-evaluator": "flip-evaluator"}
+             "flip-evaluator": "flip-evaluator", "vtk": "vtk"}
 
 #: The Debian packages the set-up installs (scripts/setup.sh): Mesa's OSMesa, the LLVM Dr.Jit loads, the
 #: browser of the report test. Debian's archive keeps only its current builds, so they are recorded, not pinned.
@@ -62,7 +62,20 @@ def versions() -> dict[str, str]:
         out["libc"] = f"{libc[0]} {libc[1]}"
     for dist, key in LIBRARIES.items():
         out[key] = _version(dist) or "not installed"
+    out["three"] = _three_version()
     return out
+
+
+def _three_version() -> str:
+    """three.js as installed for the peer (peers/node_modules, scripts/setup_peers.sh)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "peers" / "node_modules" / "three" / "package.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))["version"]
+    except (OSError, ValueError, KeyError):
+        return "not installed"
 
 
 @lru_cache(maxsize=1)
