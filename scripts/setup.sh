@@ -48,5 +48,7 @@ export UV_PYTHON_DOWNLOADS=never
 # Exactly the pinned versions (uv sync also removes what they do not list), with compiled bytecode,
 # so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every module again.
 $UV sync -q --compile-bytecode --python "$(command -v "$PY")" --extra test --extra distributed --extra peers
+# uv compiles the installed packages, not the editable project's own sources: compile those too.
+.venv/bin/python -m compileall -q src/phongref
 # The npm side of the peers: three.js at the version peers/package.json pins.
 bash scripts/setup_peers.sh >/dev/null
