@@ -5,7 +5,8 @@ and each of its shading modes, ``DIR/<case>/<shading>/`` with
 
 - ``scene.toml`` — the scene, meshes replaced by the OBJ files (world space, ``normals = "file"``);
 - ``object-<i>.obj`` and ``materials.mtl`` — each object in world space with explicit
-  per-vertex normals (the normals phongref shades with);
+  per-vertex normals (the normals phongref shades with); an object with ``flat_per = "polygon"``
+  has its source polygons as faces (the grouping its flat colours depend on);
 - ``scene.json`` — 4×4 view and projection matrices, viewport, the pixel-centre, row-order,
   winding and depth conventions, every light and material as plain numbers;
 - ``reference.exr`` (linear float) and ``reference.png`` (sRGB, 8-bit, tagged);
@@ -48,7 +49,8 @@ Each folder `<case>/<shading>/` holds one scene your renderer should reproduce:
   `conventions` (pixel centres, row order, winding, culling, depth, colour), the model and
   its options, every light and material, and which OBJ file holds which object.
 - `object-<i>.obj` (+ `materials.mtl`) — the triangles in world space with the per-vertex
-  normals to shade with (the model transform is already applied).
+  normals to shade with (the model transform is already applied); `usemtl material-<k>` is
+  scene.json's `materials[k]`; where the object shades flat per polygon, its faces are the polygons.
 - `scene.toml` — the same scene for phongref itself (`phongref render scene.toml -o out.png`).
 - `reference.exr` (linear float) and `reference.png` (sRGB-encoded, 8-bit, tagged) — what
   the image must look like.
@@ -62,6 +64,11 @@ must meet.
   `"first"` / `"last"`: at that corner; `"fragment"`: at every pixel's own position, as GLSL
   derivative normals or three.js `flatShading` do), with the triangle's **face** normal
   normalize((p1 − p0) × (p2 − p0)) of the counter-clockwise corners — not the OBJ's vertex normals.
+  An object with `flat_per = "polygon"` (`objects[i].flat_per` in scene.json; its OBJ's faces
+  are then the source polygons, not triangles) takes one colour per **polygon**: its Newell
+  normal (the normalized sum of its fan triangles' cross products) at its area centroid (the
+  triangles' centroids weighted by their areas along that normal; `flat_at = "fragment"`: at
+  every pixel's position, with that normal). Split a k-gon as a fan from its first corner.
 - `gouraud`: the model once per vertex with the OBJ's vertex normal; the colours interpolated.
 - `phong`: position and vertex normal interpolated, the normal renormalized
   (`render.renormalize`), the model per pixel.
@@ -157,24 +164,53 @@ def scene_toml(scene: Scene, meshes: list[str]) -> str:
         lines += ["", "[[objects]]", f"mesh = {_toml_value(mesh)}", 'normals = "file"']
         if o.name:
             lines.append(f"name = {_toml_value(o.name)}")
+        if o.flat_per != "triangle":  # the OBJ's faces are the polygons
+            lines.append(f"flat_per = {_toml_value(o.flat_per)}")
         # the OBJ's MTL holds its materials at full precision: read from the file, as other renderers do
         lines.append('material = "file"')
     return "\n".join(lines) + "\n"
 
 
-def _obj_text(V, F, N, slots) -> str:
+def _fan_polygons(F: np.ndarray, polygon: np.ndarray, where: str) -> list:
+    """The corner lists of the polygons whose fans (:func:`phongref.meshes.polygons.triangulate`)
+    are the triangles ``F`` (``polygon[k]``: the polygon of triangle k), one per polygon in order.
+
+    Written as OBJ faces, phongref's reader fans them into exactly ``F`` again (same triangles, same
+    order, so the same flat points and normals). A polygon whose triangles are not such a fan (a
+    repair flipped some of them, a mirroring transform) cannot be written: SceneError.
+    """
+    polygon = np.asarray(polygon)
+    starts = np.r_[0, np.nonzero(np.diff(polygon))[0] + 1] if len(polygon) else np.zeros(0, dtype=np.int64)
+    sizes = np.diff(np.r_[starts, len(F)])
+    same = polygon[1:] == polygon[:-1]
+    fan = (len(np.unique(polygon)) == len(starts)
+           and np.array_equal(F[:, 0], np.repeat(F[starts, 0], sizes))
+           and np.array_equal(F[1:][same, 1], F[:-1][same, 2]))
+    if not fan:
+        raise SceneError(f"{where}.flat_per", "polygon", "its triangles are no longer fans of its polygons "
+                         "(re-oriented or mirrored): the pack cannot write the grouping")
+    return [np.r_[F[s, :2], F[s:s + n, 2]] for s, n in zip(starts.tolist(), sizes.tolist())]
+
+
+def _obj_text(V, F, N, slots, polygon=None, where: str = "object") -> str:
     """An OBJ of triangles ``F`` with per-vertex normals; ``slots[k]``: the material of face k (a
-    ``usemtl`` wherever it changes)."""
+    ``usemtl`` wherever it changes). With ``polygon`` (the source polygon of each triangle, for
+    ``flat_per = "polygon"``) the faces are those polygons (:func:`_fan_polygons`)."""
     out = ["# phongref export-suite: world space, counter-clockwise faces, per-vertex normals",
            "mtllib materials.mtl"]
     out += [f"v {x!r} {y!r} {z!r}" for x, y, z in V.tolist()]
     out += [f"vn {x!r} {y!r} {z!r}" for x, y, z in N.tolist()]
+    if polygon is None:
+        faces, face_slots = (F + 1).tolist(), slots.tolist()
+    else:
+        faces = [(c + 1).tolist() for c in _fan_polygons(F, polygon, where)]
+        face_slots = slots[np.r_[0, np.nonzero(np.diff(polygon))[0] + 1]].tolist() if len(F) else []
     last = None
-    for (a, b, c), slot in zip((F + 1).tolist(), slots.tolist()):
+    for corners, slot in zip(faces, face_slots):
         if slot != last:
             out.append(f"usemtl material-{slot}")
             last = slot
-        out.append(f"f {a}//{a} {b}//{b} {c}//{c}")
+        out.append("f " + " ".join(f"{c}//{c}" for c in corners))
     return "\n".join(out) + "\n"
 
 
@@ -223,22 +259,29 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
     """Write one pack folder for ``scene``; returns the files written (name → relative path)."""
     from .backends import render
     from .camera import projection_matrix, view_matrix
-    from .geometry import assemble, requirements
+    from .geometry import assemble, object_mesh, requirements
     from .imageio import save_exr, save_png
 
     folder.mkdir(parents=True, exist_ok=True)
     needs = replace(requirements(scene), vertex_normals=True)  # the pack always carries normals
     geo = assemble(scene, needs)
-    meshes = []
+    meshes, polygons = [], []
     for i in range(len(scene.objects)):
         F = geo.faces[geo.face_object == i]
         used = np.unique(F)
         local = np.full(len(geo.vertices), -1, dtype=np.int64)
         local[used] = np.arange(len(used))
         name = f"object-{i}.obj"
-        text = _obj_text(geo.vertices[used], local[F], geo.normals[used], geo.face_material[geo.face_object == i])
+        polygon = None
+        obj = scene.objects[i]
+        if obj.flat_per == "polygon":  # the grouping is part of the image: the OBJ's faces are the polygons
+            polygon = object_mesh(obj, scene.base_dir, f"objects[{i}]").face_polygon
+            polygon = np.arange(len(F)) if polygon is None else polygon
+        text = _obj_text(geo.vertices[used], local[F], geo.normals[used], geo.face_material[geo.face_object == i],
+                         polygon, f"objects[{i}]")
         (folder / name).write_text(text, encoding="utf-8")
         meshes.append(name)
+        polygons.append(None if polygon is None else int(len(np.unique(polygon))))
     (folder / "materials.mtl").write_text(_mtl_text(geo.materials), encoding="utf-8")
     (folder / "scene.toml").write_text(scene_toml(scene, meshes), encoding="utf-8")
     cam = scene.camera
@@ -251,7 +294,9 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
         "lights": [_plain(L) for L in scene.lights],
         "materials": [_plain(m) for m in geo.materials],
         "objects": [{"mesh": m, "materials": sorted({int(k) for k in geo.face_material[geo.face_object == i]}),
-                     "triangles": int(np.sum(geo.face_object == i))} for i, m in enumerate(meshes)],
+                     "triangles": int(np.sum(geo.face_object == i)), "flat_per": scene.objects[i].flat_per,
+                     **({} if n is None else {"polygons": n})}
+                    for i, (m, n) in enumerate(zip(meshes, polygons))],
     }
     (folder / "scene.json").write_text(json.dumps(info, indent=1), encoding="utf-8")
     image = render(scene) if reference is None else reference

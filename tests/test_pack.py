@@ -1,0 +1,112 @@
+"""The whole reference pack as a renderer's test suite (issue 29): every folder passable from what it says.
+
+One export of the default suite (module fixture) serves every test here: each folder's
+``scene.toml`` renders its ``reference.exr`` bit for bit, and a renderer that is not phongref
+(``tests/pack_renderer.py``: numpy, reading only ``scene.json`` and the OBJ files) passes the
+default verdict on every folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+import pack_renderer
+from phongref import load_scene, render
+from phongref.comparison import DEFAULT_THRESHOLDS, measure
+from phongref.export import agreement_cases, export_suite
+from phongref.imageio import from_array, load_image
+from phongref.validate import DEFAULT_SUITE, load_suite
+from phongref.verdict import judge
+
+TIMES: dict = {}
+
+
+@pytest.fixture(scope="module")
+def whole_pack(tmp_path_factory):
+    out = tmp_path_factory.mktemp("whole-pack")
+    t0 = time.perf_counter()
+    export_suite(out)
+    TIMES["export"] = time.perf_counter() - t0
+    return out
+
+
+def _entries(pack):
+    return json.loads((pack / "index.json").read_text())["cases"]
+
+
+def test01_the_pack_holds_every_agreement_case_and_says_the_polygon_grouping(whole_pack):
+    entries = _entries(whole_pack)
+    folders = {(c.name, c.shading) for c in agreement_cases(load_suite((DEFAULT_SUITE,)))}
+    assert {(e["case"], e["shading"]) for e in entries} == folders and len(entries) == len(folders) >= 97
+    grouped = [e for e in entries if "polygons" in e["case"]]
+    assert {e["folder"] for e in grouped} == {"flat-fragment-polygons/flat", "real-beast-polygons/flat"}
+    for e in grouped:
+        folder = whole_pack / e["folder"]
+        info = json.loads((folder / "scene.json").read_text())
+        obj = info["objects"][0]
+        assert obj["flat_per"] == "polygon" and 0 < obj["polygons"] < obj["triangles"]
+        faces = [ln for ln in (folder / "object-0.obj").read_text().splitlines() if ln.startswith("f ")]
+        assert len(faces) == obj["polygons"] and sum(len(f.split()) - 3 for f in faces) == obj["triangles"]
+        assert 'flat_per = "polygon"' in (folder / "scene.toml").read_text()
+    # a folder without the grouping writes triangles and says so
+    info = json.loads((whole_pack / "cube" / "flat" / "scene.json").read_text())
+    assert info["objects"][0]["flat_per"] == "triangle" and "polygons" not in info["objects"][0]
+
+
+def test02_every_scene_toml_renders_its_reference_bit_for_bit(whole_pack):
+    t0 = time.perf_counter()
+    checked = 0
+    for e in _entries(whole_pack):
+        folder = whole_pack / e["folder"]
+        image = render(load_scene(folder / "scene.toml"))
+        reference = load_image(folder / "reference.exr")
+        assert reference.max() > 0.05, e["folder"]  # not a blank pair
+        np.testing.assert_array_equal(image, reference, err_msg=e["folder"])
+        checked += 1
+    TIMES["phongref"] = time.perf_counter() - t0
+    assert checked >= 97
+
+
+def test03_an_independent_renderer_passes_every_folder(whole_pack):
+    """tests/pack_renderer.py reads scene.json and the OBJ files only; its image (linear float)
+    meets the folder's thresholds (the default verdict) against the stored reference.exr."""
+    t0 = time.perf_counter()
+    verdicts = {}
+    for e in _entries(whole_pack):
+        folder = whole_pack / e["folder"]
+        image = pack_renderer.render(folder)
+        reference = load_image(folder / "reference.exr")
+        background = json.loads((folder / "scene.json").read_text())["render"]["background"]
+        m = measure(from_array(image), reference, background)
+        assert e["thresholds"] == DEFAULT_THRESHOLDS
+        verdicts[e["folder"]] = judge(m, e["thresholds"])
+        assert m["coverage"] > 0.01 and m["iou"] > 0.99
+    TIMES["independent"] = time.perf_counter() - t0
+    failed = {k: v for k, v in verdicts.items() if v}
+    assert not failed and len(verdicts) >= 97, failed
+
+
+def test04_the_independent_renderer_is_not_blind(whole_pack):
+    """The same renderer with one convention changed fails: upside down, or without the polygon
+    grouping on a polygon case (each triangle its own polygon: the issue's 50 % interior)."""
+    folder = whole_pack / "real-beast-polygons" / "flat"
+    reference = load_image(folder / "reference.exr")
+    image = pack_renderer.render(folder)
+    assert not judge(measure(from_array(image), reference), DEFAULT_THRESHOLDS)
+    assert judge(measure(from_array(image[::-1].copy()), reference), DEFAULT_THRESHOLDS)
+    info = json.loads((folder / "scene.json").read_text())
+    info["objects"][0]["flat_per"] = "triangle"
+    text = (folder / "object-0.obj").read_text()
+    tri = pack_renderer.read_obj(folder / "object-0.obj")
+    lines = [ln for ln in text.splitlines() if not ln.startswith("f ")]
+    lines += [f"f {a + 1}//{na + 1} {b + 1}//{nb + 1} {c + 1}//{nc + 1}"
+              for (a, b, c), (na, nb, nc) in zip(tri[2].tolist(), tri[3].tolist())]
+    alt = folder.parent / "as-triangles"
+    alt.mkdir()
+    (alt / "object-0.obj").write_text("\n".join(lines) + "\n")
+    (alt / "scene.json").write_text(json.dumps(info))
+    assert judge(measure(from_array(pack_renderer.render(alt)), reference), DEFAULT_THRESHOLDS)
