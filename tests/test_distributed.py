@@ -60,8 +60,8 @@ def test02_validate_on_a_local_cluster_writes_the_sequential_results(sphere_case
     for a, b in zip(sequential, data["cases"]):
         assert json.loads(json.dumps(_strip(a))) == {k: v for k, v in b.items() if k != "seconds"}, a.id
     assert {k: v for k, v in data["summary"].items() if k != "seconds"} == {
-        "total": len(cases), "passed": sum(r.passed for r in sequential),
-        "failed": sum(not r.passed and not r.error for r in sequential), "errors": 0}
+        "total": len(cases), "pass": sum(r.passed for r in sequential),
+        "fail": sum(not r.passed and not r.error for r in sequential), "error": 0}
     # the comparison is not vacuous: these cases measured something
     assert all(c["ssim"] is not None and c["coverage"] > 0.005 for c in data["cases"])
     assert (tmp_path / "report" / "index.html").is_file()

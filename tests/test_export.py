@@ -133,10 +133,15 @@ def test07_exported_references_pass_validate_candidates_and_a_flip_fails_exactly
     (cands / "cube" / "flat.png").unlink()
     res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--json",
                                     str(tmp_path / "r.json"), "--out", str(tmp_path / "r")])
-    assert res.exit_code == 1
+    assert res.exit_code == 2  # a missing image is an error (compare exits 2 on a missing file too)
     data = json.loads((tmp_path / "r.json").read_text())
     failed = {c["id"]: c for c in data["cases"] if not c["passed"]}
     assert set(failed) == {"cube/gouraud/pyrender", "cube/gouraud/mitsuba", "cube/flat/pyrender", "cube/flat/mitsuba"}
+    assert {k: failed[k]["status"] for k in failed} == {"cube/gouraud/pyrender": "fail", "cube/gouraud/mitsuba": "fail",
+                                                          "cube/flat/pyrender": "error", "cube/flat/mitsuba": "error"}
+    assert {k: v for k, v in data["summary"].items() if k != "seconds"} == {"total": 6, "pass": 2, "fail": 2, "error": 2}
+    assert "2 pass, 2 fail, 2 error in" in res.output
+    assert "cube/flat/pyrender: ERROR: missing:" in res.output
     assert all(failed[f"cube/gouraud/{r}"]["error"] is None and failed[f"cube/gouraud/{r}"]["ssim"] < 0.99
                for r in ("pyrender", "mitsuba"))
     assert all(failed[f"cube/flat/{r}"]["error"].startswith("missing") for r in ("pyrender", "mitsuba"))

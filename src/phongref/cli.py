@@ -220,8 +220,10 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
               show_default=True, help="Report folder (index.html, results.json, img/).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the results JSON here.")
+@click.option("--junit", "junit_file", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write JUnit XML here (one testcase per comparison: a renderer's CI reads it).")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Worker processes (each renders whole cases).")
+              help="Worker processes (each renders whole cases; not with --candidates).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
 @click.option("--only", metavar="PATTERN", multiple=True,
@@ -230,28 +232,64 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 @click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
               help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
-                   "agreement case's references instead of phongref's own render (see export-suite; "
-                   "runs in this process, without --jobs and the stress study).")
-def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates):
+                   "agreement case's references instead of phongref's own render (see export-suite).")
+@click.option("--pack", type=click.Path(file_okay=False, path_type=Path), metavar="PACK",
+              help="With --candidates: the cases of this reference pack (its index.json), each judged against "
+                   "the pack's stored reference (no renderer needed; diagnosis where Dr.Jit is installed).")
+def validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, stress, candidates, pack):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
-    Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
+    Exit status: 0 when every comparison passes, 1 when any fails, 2 when any is an error (a
+    missing, unreadable, wrong-size or non-finite image, a reference that could not render) or
+    on usage or input errors — phongref compare exits the same on the same image.
     """
     import time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import write_json, write_report
-    from .validate import DEFAULT_SUITE, load_suite, plan, run_suite
+    from .verdict import STATUSES, exit_status
 
     only = only or None
-    cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
-    if not cases:
-        raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
     if candidates is not None and not candidates.is_dir():
         raise SceneError("--candidates", str(candidates), "no such folder")
+    if pack is not None and candidates is None:
+        raise SceneError("--pack", str(pack), "judges another renderer's images: give them with --candidates DIR")
+    if candidates is not None:  # another renderer's images: checked here, one after another
+        for flag, value, given in (("--jobs", jobs, jobs != 1), ("--scheduler", scheduler, scheduler),
+                                   ("--stress", stress, stress)):
+            if given:
+                raise SceneError(flag, value, "applies to phongref's own cases; --candidates checks the images "
+                                 "in this process (leave it out)")
+    if pack is not None:
+        from .export import load_pack
+
+        if suites:
+            raise SceneError("--pack", str(pack), "takes its cases from the pack's index.json; leave out the suite files")
+        cases = all_cases = load_pack(pack, only=only)
+    else:
+        from .validate import DEFAULT_SUITE, load_suite
+
+        all_cases = load_suite(suites or (DEFAULT_SUITE,))
+        cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
+        if not cases:
+            raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
-    click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
+    if candidates is not None:
+        from .export import agreement_cases, candidate_plan
+
+        if pack is None:
+            judged = agreement_cases(cases)
+            if not judged:
+                raise SceneError("--only", ",".join(only or ()), "matches no agreement case (one that must match "
+                                 "its references): nothing to check")
+            click.echo(candidate_plan(judged, candidates, suite_cases=cases))
+        else:
+            click.echo(candidate_plan(cases, candidates, pack=pack))
+    else:
+        from .validate import plan
+
+        click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
     t0 = time.perf_counter()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
@@ -263,8 +301,11 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
         if candidates is not None:
             from .export import run_candidates
 
-            results = run_candidates(cases, candidates, progress=progress)
+            results = run_candidates(cases, candidates, progress=progress, known=all_cases,
+                                     diagnose=None if pack is not None else True)
         else:
+            from .validate import run_suite
+
             results = run_suite(cases, jobs=jobs, scheduler=scheduler, keep_images=True, progress=progress)
     stress_data = None
     if with_stress:
@@ -281,22 +322,31 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
                          **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
-    failed = [r for r in results if not r.passed]
-    for r in failed:
-        if candidates is not None:  # another renderer's image: its verdict names the known conventions
-            from .verdict import verdict_line
+    if junit_file:
+        from .report import write_junit
 
-            click.echo(f"{r.id}: {verdict_line(r.failures, r.diagnosis)}")
+        write_junit(results, junit_file, name=title or "phongref validate")
+    for r in results:
+        if r.status == "pass":
+            continue
+        if candidates is not None:  # another renderer's image: its verdict names the known conventions
+            click.echo(f"{r.id}: {r.verdict}")
         else:
-            click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
+            click.echo(f"{r.status.upper()} {r.id}: {'; '.join(r.failures)}")
+    if candidates is not None and any(r.status == "fail" and not r.diagnosis for r in results):
+        from .export import NO_DIAGNOSIS, can_diagnose
+
+        if not can_diagnose():
+            click.echo(f"diagnosis: {NO_DIAGNOSIS}")
+    statuses = [r.status for r in results]
     if stress_data is not None:
         click.echo(f"stress: {stress_data['nan_total']} NaN/Inf pixels in {stress_data['images']} images "
                    "(single and double precision)")
         if stress_data["nan_total"]:
-            failed.append("stress")
-    n_failed = sum(not r.passed for r in results)
-    click.echo(f"{len(results) - n_failed} passed, {n_failed} failed in {seconds:.1f} s — report: {index}")
-    sys.exit(1 if failed else 0)
+            statuses.append("fail")
+    counts = ", ".join(f"{statuses[:len(results)].count(w)} {w}" for w in STATUSES)
+    click.echo(f"{counts} in {seconds:.1f} s — report: {index}")
+    sys.exit(exit_status(statuses))
 
 
 def _scan_table(scan: dict) -> dict:
@@ -492,8 +542,8 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
 
 
 @main.command()
-@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
-@click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("scene_file", type=click.Path(path_type=Path))  # a folder, JSON, an image: the loader says so
+@click.argument("image", type=click.Path(path_type=Path))
 @click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
               show_default=True, help="The backend that renders the reference.")
 @click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",

@@ -607,7 +607,7 @@ def _candidate(image, encoding: str) -> LoadedImage:
         return image if encoding == "auto" else image.decoded_as(encoding)
     if isinstance(image, (str, Path)):
         return read_image(image, encoding=encoding)
-    return from_array(image, encoding="linear" if encoding == "auto" else encoding)
+    return from_array(image, encoding=encoding)  # auto: integer codes sRGB, floats linear (imageio.auto_encoding)
 
 
 def compare_image(scene, image, *, reference: str = "raster", thresholds: dict | None = None,
@@ -620,7 +620,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
         The scene the candidate rendered (a TOML path is loaded).
     image : path, ndarray [H, W, 3] or LoadedImage
         The candidate: a PNG / EXR / ``.npy`` file (read with ``encoding``, see
-        :func:`phongref.imageio.read_image`) or linear float values.
+        :func:`phongref.imageio.read_image`), or an array: float values are linear, uint8 / uint16 codes
+        sRGB under ``encoding="auto"`` (as an untagged PNG: :func:`phongref.imageio.auto_encoding`).
     reference : str
         The backend that renders the reference: one of :data:`REFERENCES`.
     thresholds : dict, optional

@@ -23,22 +23,24 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
-from .errors import BackendError, SceneError
+from .errors import BackendError, SceneError, SceneWarning
+from .imageio import IMAGE_SUFFIXES
 from .scene import Scene
 
 __all__ = ["agreement_cases", "is_agreement", "export_suite", "export_case", "scene_toml", "candidate_file",
-           "run_candidates", "run_candidate", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
+           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_reference",
+           "can_diagnose", "PackCase", "PACK_FORMAT", "NO_DIAGNOSIS", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
 
 #: References a case must agree with to be part of the pack (truth holds accuracy floors, and
 #: pyrender-seed compares the seed's shaders with phongref's equivalent setting, not the scene).
 AGREEMENT_REFERENCES = ("pyrender", "mitsuba", "mitsuba-bsdf", "raster")
-#: Candidate files looked for, in this order.
-CANDIDATE_SUFFIXES = (".png", ".exr", ".npy")
+#: Candidate files looked for, in this order (:data:`phongref.imageio.IMAGE_SUFFIXES`).
+CANDIDATE_SUFFIXES = IMAGE_SUFFIXES
 
 _README = """# phongref reference pack
 
@@ -260,7 +262,7 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
     from .backends import render
     from .camera import projection_matrix, view_matrix
     from .geometry import assemble, object_mesh, requirements
-    from .imageio import save_exr, save_png
+    from .imageio import save_exr, save_npy, save_png
 
     folder.mkdir(parents=True, exist_ok=True)
     needs = replace(requirements(scene), vertex_normals=True)  # the pack always carries normals
@@ -301,9 +303,10 @@ def export_case(scene: Scene, folder: Path, *, reference: np.ndarray | None = No
     (folder / "scene.json").write_text(json.dumps(info, indent=1), encoding="utf-8")
     image = render(scene) if reference is None else reference
     save_exr(image, folder / "reference.exr")
+    save_npy(image, folder / "reference.npy")  # the same values, for a check with numpy alone (validate --pack)
     save_png(image, folder / "reference.png", encoding="srgb")
     return {"scene.toml": "scene.toml", "scene.json": "scene.json", "meshes": meshes, "mtl": "materials.mtl",
-            "reference.exr": "reference.exr", "reference.png": "reference.png"}
+            "reference.exr": "reference.exr", "reference.npy": "reference.npy", "reference.png": "reference.png"}
 
 
 def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, progress=None) -> Path:
@@ -334,7 +337,7 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
                             "thresholds": thresholds_with(cases[0].candidate_threshold),
                             "candidate": f"{folder}.png", "files": files})
         index = out_dir / "index.json"
-        index.write_text(json.dumps({"format": "phongref reference pack 1", "cases": entries}, indent=1),
+        index.write_text(json.dumps({"format": PACK_FORMAT, "cases": entries}, indent=1),
                          encoding="utf-8")
         patterns = [only] if isinstance(only, str) else list(only or [])
         only_args = "".join(f" --only '{p}'" for p in patterns)
@@ -346,6 +349,150 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
 
 # ---- checking candidates -------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class PackCase:
+    """One folder of a reference pack (its ``index.json`` entry), judged against the folder's stored
+    reference image (``validate --candidates DIR --pack PACK``): no renderer needed.
+
+    ``references`` are the backends the suite checks this image against (phongref's rasterizer
+    renders it; the suite holds it to OpenGL and Mitsuba); ``reference`` is ``"pack"``.
+    """
+
+    name: str
+    shading: str
+    folder: Path
+    references: tuple
+    thresholds: dict
+    group: str = ""
+    reference: str = "pack"
+    variant: object = None
+    kind: str = "agreement"
+
+    @property
+    def id(self) -> str:
+        return f"{self.name}/{self.shading}"
+
+    @property
+    def scene_file(self) -> Path:
+        return self.folder / "scene.toml"
+
+
+#: The ``format`` of a pack's index.json this version reads.
+PACK_FORMAT = "phongref reference pack 1"
+
+
+def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
+    """The cases of the reference pack ``pack`` (a folder with ``index.json``), those matching the
+    globs ``only`` (as :func:`phongref.validate.select`). SceneError when it is not a pack."""
+    from .validate import select
+
+    pack = Path(pack)
+    index = pack / "index.json"
+    if not pack.is_dir():
+        raise SceneError("--pack", str(pack), "no such folder (phongref export-suite PACK writes one)")
+    try:
+        data = json.loads(index.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SceneError("--pack", str(pack), "holds no index.json: not a reference pack "
+                         "(phongref export-suite PACK writes one)") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise SceneError("--pack", str(index), f"cannot be read ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != PACK_FORMAT or not isinstance(data.get("cases"), list):
+        raise SceneError("--pack", str(index), f"is not a reference pack index (expected format {PACK_FORMAT!r})")
+    cases = []
+    for i, e in enumerate(data["cases"]):
+        try:
+            cases.append(PackCase(name=e["case"], shading=e["shading"], folder=pack / e["folder"],
+                                  references=tuple(e.get("references", ())), thresholds=dict(e["thresholds"]),
+                                  group=e.get("group", e["case"])))
+        except (KeyError, TypeError):
+            raise SceneError(f"--pack {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
+    chosen = select(cases, only)
+    if not chosen:
+        raise SceneError("--only", ",".join(only) if isinstance(only, (list, tuple)) else only,
+                         f"matches no case of the pack {pack}")
+    return chosen
+
+
+def pack_reference(case: PackCase) -> np.ndarray:
+    """A pack folder's stored reference, linear float32 [H, W, 3]: ``reference.npy`` (numpy alone
+    reads it), else ``reference.exr``."""
+    from .imageio import read_image
+
+    for name in ("reference.npy", "reference.exr"):
+        if (case.folder / name).is_file():
+            return read_image(case.folder / name).pixels
+    raise SceneError("--pack", str(case.folder), "holds no reference.npy or reference.exr")
+
+
+def _suffix_note(path: Path) -> str:
+    return f"{path.name}: {path.suffix or 'no suffix'} is not an image phongref reads (" + ", ".join(CANDIDATE_SUFFIXES) + ")"
+
+
+def scan_candidates(candidates: str | Path, cases, *, known=None) -> dict:
+    """Which file is each case's candidate: ``{(name, shading): Path or None}``; nothing ignored silently.
+
+    One :class:`SceneWarning` for each entry of ``candidates`` no case reads: a folder or file named
+    after no case of ``known`` (default: ``cases``; the closest names offered), a file for a shading
+    the case does not have, a format phongref does not read (``.jpg``), a folder where an image
+    should be (``cube/phong/image.png``), two files for one image (the first of
+    :data:`CANDIDATE_SUFFIXES` is used). A case whose image is missing maps to None.
+    """
+    import difflib
+    import warnings
+
+    candidates = Path(candidates)
+    known = list(cases) if known is None else list(known)
+    shadings: dict = {}
+    for c in known:
+        shadings.setdefault(c.name, set()).add(c.shading)
+    wanted = {(c.name, c.shading) for c in cases}
+    found: dict = {key: None for key in wanted}
+
+    def warn(text):
+        warnings.warn(f"--candidates: {text}", SceneWarning, stacklevel=3)
+
+    for entry in sorted(candidates.iterdir()):
+        if entry.name.startswith("."):
+            continue
+        if entry.name not in shadings:
+            close = difflib.get_close_matches(entry.name, list(shadings), n=1)
+            warn(f"{entry.name}{'/' if entry.is_dir() else ''} is not read: no case is called {entry.name!r}"
+                 + (f" (did you mean {close[0]!r}?)" if close else "") + "; candidates go in DIR/<case>/<shading>.png")
+            continue
+        if not entry.is_dir():
+            warn(f"{entry.name} is not read: DIR/{entry.name} should be a folder holding <shading>.png")
+            continue
+        for f in sorted(entry.iterdir()):
+            if f.name.startswith("."):
+                continue
+            where = f"{entry.name}/{f.name}"
+            stem = f.stem if f.is_file() else f.name
+            if stem not in shadings[entry.name]:
+                warn(f"{where} is not read: case {entry.name} has no shading {stem!r} "
+                     f"(it has {', '.join(sorted(shadings[entry.name]))})")
+            elif f.is_dir():
+                warn(f"{where}/ is not read: a folder; the image goes in {entry.name}/{f.name}.png")
+            elif f.suffix.lower() not in CANDIDATE_SUFFIXES:
+                warn(f"{entry.name}/{_suffix_note(f)}; it is not read")
+            elif (entry.name, stem) in found:
+                if found[(entry.name, stem)] is None:
+                    found[(entry.name, stem)] = f
+                else:
+                    both = sorted([found[(entry.name, stem)], f], key=lambda p: CANDIDATE_SUFFIXES.index(p.suffix.lower()))
+                    found[(entry.name, stem)] = both[0]
+                    warn(f"{entry.name}/{both[0].name} and {both[1].name} are both there: {both[0].name} is used")
+    return found
+
+
+def _missing(candidates: Path, case) -> str:
+    expected = Path(candidates) / case.name / f"{case.shading}.png"
+    others = sorted(p.name for p in (Path(candidates) / case.name).glob(f"{case.shading}.*")
+                    if p.suffix.lower() not in CANDIDATE_SUFFIXES) if (Path(candidates) / case.name).is_dir() else []
+    return f"missing: {expected}" + (f" ({', '.join(others)} is not a format phongref reads: "
+                                      + ", ".join(CANDIDATE_SUFFIXES) + ")" if others else "")
+
+
 def candidate_file(candidates: Path, case) -> Path | None:
     """``candidates/<case>/<shading>.png`` (or ``.exr`` / ``.npy``), or None when there is none."""
     for suffix in CANDIDATE_SUFFIXES:
@@ -355,73 +502,132 @@ def candidate_file(candidates: Path, case) -> Path | None:
     return None
 
 
-def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images: bool = True):
+def can_diagnose() -> bool:
+    """Whether this install can diagnose (the diagnosis renders alternatives with phongref's rasterizer:
+    Dr.Jit). The verdict itself needs only numpy and the image readers."""
+    import importlib.util
+
+    return importlib.util.find_spec("drjit") is not None
+
+
+#: What a failing comparison says where the install cannot diagnose it.
+NO_DIAGNOSIS = ("not diagnosed: naming the mistake renders alternatives with phongref's rasterizer, which needs "
+                "the full install (Dr.Jit); run phongref compare <case>/<shading>/scene.toml IMAGE there")
+
+
+def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images: bool = True,
+                  path: Path | None = None, diagnose: bool | None = True):
     """Compare one case's candidate with the case's reference; a :class:`~phongref.validate.CaseResult`.
 
-    The candidate replaces phongref's own render; the thresholds are those for a renderer that
-    is not phongref. A missing candidate is the failure ``missing: <path>``.
+    ``case``: a suite :class:`~phongref.validate.Case` (its reference rendered: the full install)
+    or a :class:`PackCase` (the pack's stored reference: numpy and the image readers only). The
+    candidate replaces phongref's own render; the thresholds are those for a renderer that is not
+    phongref. ``path``: the candidate file (default :func:`candidate_file`); none is the error
+    ``missing: <path>``. A failing candidate is diagnosed when ``diagnose`` (None: where the
+    install can, :func:`can_diagnose`; else its verdict says :data:`NO_DIAGNOSIS`).
     """
-    from .backends import BACKENDS, render
     from .comparison import measure, thresholds_with
-    from .metrics import RECORDED
     from .imageio import read_image
-    from .validate import CaseResult, case_scene
+    from .metrics import RECORDED
+    from .validate import CaseResult
     from .verdict import judge, verdict_line
 
-    threshold = thresholds_with(case.candidate_threshold)
+    pack = isinstance(case, PackCase)
+    threshold = dict(case.thresholds) if pack else thresholds_with(case.candidate_threshold)
     result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
                         shading=case.shading, reference=case.reference, threshold=threshold,
-                        reason="Another renderer's image against the reference, under the thresholds for a renderer "
-                               "that is not phongref.", variant=case.variant)
+                        reason=("Another renderer's image against the pack's stored reference (phongref's rasterizer, "
+                                f"checked by the suite against {', '.join(case.references) or 'its references'}), "
+                                if pack else "Another renderer's image against the reference, ")
+                        + "under the thresholds for a renderer that is not phongref.", variant=case.variant)
     t0 = time.perf_counter()
-    path = candidate_file(candidates, case)
+    path = candidate_file(candidates, case) if path is None else path
     if path is None:
-        result.error = f"missing: {Path(candidates) / case.name / (case.shading + '.png')}"
+        result.error = _missing(candidates, case)
         result.failures = [result.error]
+        result.verdict = f"ERROR: {result.error}"
         result.label = "missing"
         result.seconds = time.perf_counter() - t0
         return result
     result.label = f"{case.name}/{path.name}"
     try:
-        scene = case_scene(case)
         cand = read_image(path, encoding=encoding)
-        h, w = cand.pixels.shape[:2]
-        if (w, h) != (scene.camera.width, scene.camera.height):
-            raise SceneError(str(path), f"{w}×{h}", f"the scene renders {scene.camera.width}×{scene.camera.height}")
-        ref = render(scene, backend=case.reference)
-        bits = BACKENDS[case.reference].framebuffer_bits
-        m = measure(cand, ref, scene.render.background, maps=True, reference_bits=bits)
+        if pack:
+            scene, ref, bits = None, pack_reference(case), None
+            background = json.loads((case.folder / "scene.json").read_text(encoding="utf-8"))["render"]["background"]
+            h, w = ref.shape[:2]
+        else:
+            from .backends import BACKENDS, render
+            from .validate import case_scene
+
+            scene = case_scene(case)
+            h, w, background = scene.camera.height, scene.camera.width, scene.render.background
+        ch, cw = cand.pixels.shape[:2]
+        if (cw, ch) != (w, h):
+            raise SceneError(str(path), f"{cw}×{ch}", f"the scene renders {w}×{h}")
+        if not pack:
+            ref = render(scene, backend=case.reference)
+            bits = BACKENDS[case.reference].framebuffer_bits
+        m = measure(cand, ref, background, maps=True, reference_bits=bits)
         for k in RECORDED:
             setattr(result, k, m[k])
         result.failures = judge(m, threshold)
         result.passed = not result.failures
-        if not result.passed:  # a failing comparison is always diagnosed (docs/checking-your-renderer.md)
-            from .comparison import diagnose_image
+        if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
+            if diagnose is None and not can_diagnose():
+                result.reason += " " + NO_DIAGNOSIS[0].upper() + NO_DIAGNOSIS[1:] + "."
+            else:
+                from .comparison import diagnose_image
+                from .loader import load_scene
 
-            result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold,
-                                                                    reference_bits=bits)]
+                scene = load_scene(case.scene_file) if scene is None else scene
+                result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold,
+                                                                        reference_bits=bits)]
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
     except (BackendError, SceneError) as exc:
         result.error = f"{exc.__class__.__name__}: {exc}"
         result.failures = [result.error]
+        result.passed = False
+        result.verdict = f"ERROR: {result.error}"
     result.seconds = time.perf_counter() - t0
     return result
 
 
+def candidate_plan(cases, candidates, *, suite_cases=None, pack=None) -> str:
+    """What ``validate --candidates`` will judge, said before it starts (it counts what it judges)."""
+    from collections import Counter
+
+    images = len({(c.name, c.shading) for c in cases})
+    if pack is not None:
+        return (f"checking {images} candidate images in {Path(candidates).name} against the stored references of "
+                f"the pack {Path(pack).name} ({images} comparisons; no renderer needed)")
+    refs = Counter(c.reference for c in cases)
+    left = "" if suite_cases is None else (
+        f"; {len(suite_cases) - len(cases)} cases of the suite are not agreement cases and are not judged"
+        if len(suite_cases) > len(cases) else "")
+    return (f"checking {images} candidate images in {Path(candidates).name}: {len(cases)} comparisons "
+            f"(references: {', '.join(f'{r} {n}' for r, n in refs.items())}){left}")
+
+
 def run_candidates(cases, candidates: str | Path, *, encoding: str = "auto", keep_images: bool = True,
-                   progress=None) -> list:
-    """:func:`run_candidate` for every agreement case of ``cases`` (``progress(i, case)`` before each)."""
+                   progress=None, known=None, diagnose: bool | None = True) -> list:
+    """:func:`run_candidate` for every agreement case of ``cases`` (suite cases, or a pack's
+    :class:`PackCase` list; ``progress(i, case)`` before each). The candidate folder is scanned
+    first (:func:`scan_candidates`: a warning for each file no case reads; ``known``: every case a
+    file may be meant for, default ``cases``)."""
     candidates = Path(candidates)
     if not candidates.is_dir():
         raise SceneError("--candidates", str(candidates), "no such folder")
-    cases = agreement_cases(cases)
+    cases = [c for c in cases if isinstance(c, PackCase) or is_agreement(c)]
     if not cases:
         raise SceneError("--only", "", "no agreement case (one that must match its references) to check")
+    files = scan_candidates(candidates, cases, known=known)
     results = []
     for i, case in enumerate(cases):
         if progress is not None:
             progress(i, case)
-        results.append(run_candidate(case, candidates, encoding=encoding, keep_images=keep_images))
+        results.append(run_candidate(case, candidates, encoding=encoding, keep_images=keep_images,
+                                     path=files[(case.name, case.shading)], diagnose=diagnose))
     return results

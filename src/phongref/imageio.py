@@ -7,9 +7,12 @@ their encoding:
   matching ``gAMA``); ``encoding="linear"`` writes linear values and tags them with
   ``gAMA`` = 1.0. EXR and ``.npy`` are always linear.
 - :func:`read_image` with ``encoding="auto"`` honours a PNG's ``sRGB`` chunk (sRGB),
-  else its ``gAMA`` chunk (1.0: linear; any other value g: the power 1/g) and
-  reads an untagged PNG as sRGB — what nearly every renderer writes. ``"linear"``,
+  else its ``gAMA`` chunk (1.0: linear; any other value g: the power 1/g). ``"linear"``,
   ``"srgb"`` and ``"gamma G"`` override the file's tags. Alpha is ignored (never composited).
+- Untagged data follows one rule (:func:`auto_encoding`): **integer codes are sRGB, floats are
+  linear** — an untagged PNG, a ``uint8`` / ``uint16`` ``.npy`` file and a ``uint8`` / ``uint16``
+  array are all read as sRGB codes (what nearly every renderer writes), EXR and float ``.npy``
+  or arrays as linear values. The same bytes get the same answer however they arrive.
 
 An encoding is ``"linear"``, ``"srgb"`` or ``"gamma G"`` (stored = linear^(1/G)).
 """
@@ -28,11 +31,20 @@ from .errors import SceneError
 
 __all__ = ["to_uint8", "save_png", "save_exr", "save_npy", "srgb_encode", "srgb_decode", "encode", "decode",
            "quantize", "check_encoding", "LoadedImage", "read_image", "load_image", "from_array", "ENCODINGS",
-           "png_tags"]
+           "png_tags", "auto_encoding", "IMAGE_SUFFIXES"]
 
 #: What ``encoding=`` accepts when reading (``auto`` reads the file's tags).
 ENCODINGS = ("auto", "linear", "srgb")
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: The image files phongref reads, in the order a candidate folder is searched.
+IMAGE_SUFFIXES = (".png", ".exr", ".npy")
+
+
+def auto_encoding(integer: bool) -> str:
+    """``encoding="auto"`` for data without colour tags: integer codes (an untagged PNG, a
+    uint8/uint16 ``.npy`` or array) are ``"srgb"``, float data (EXR, float ``.npy`` or array)
+    ``"linear"`` — one rule, so the same values read the same whichever way they come."""
+    return "srgb" if integer else "linear"
 
 
 # ---- transfer functions ------------------------------------------------------------
@@ -218,11 +230,17 @@ class LoadedImage:
 
 
 def from_array(image, *, encoding: str = "linear", bits: int | None = None, source: str = "<array>") -> LoadedImage:
-    """An in-memory image: ``image`` holds stored values under ``encoding`` (default: linear float)."""
+    """An in-memory image: ``image`` holds stored values under ``encoding`` (default: linear;
+    ``"auto"``: :func:`auto_encoding`, sRGB for integer codes, linear for floats)."""
     a = np.asarray(image)
-    if a.ndim != 3 or a.shape[2] not in (3, 4) or not np.issubdtype(a.dtype, np.number):
-        raise SceneError("image", f"shape {a.shape}, dtype {a.dtype}", "expected an [H, W, 3] numeric array")
-    if np.issubdtype(a.dtype, np.integer):  # integer codes, as an 8- or 16-bit file holds them
+    if a.ndim != 3 or a.shape[2] not in (3, 4) or not np.issubdtype(a.dtype, np.number) \
+            or np.issubdtype(a.dtype, np.complexfloating) or a.dtype == np.bool_:
+        raise SceneError("image", f"{source}: shape {a.shape}, dtype {a.dtype}", "expected an [H, W, 3] (or RGBA) "
+                         "array of float values or uint8 / uint16 codes")
+    integer = np.issubdtype(a.dtype, np.integer)
+    if encoding == "auto":
+        encoding = auto_encoding(integer)
+    if integer:  # integer codes, as an 8- or 16-bit file holds them
         if bits is None:
             bits = 8 if a.dtype.itemsize == 1 else 16
         a = a[..., :3].astype(np.float64) / ((1 << bits) - 1)
@@ -230,7 +248,9 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
         a = a[..., :3].astype(np.float64)
     if not np.isfinite(a).all():
         bad = np.argwhere(~np.isfinite(a))[0]
-        raise SceneError(f"image[{bad[0]}, {bad[1]}]", a[tuple(bad)], "pixels must be finite (no NaN or Inf)")
+        count = int(np.count_nonzero(~np.isfinite(a).all(-1)))
+        raise SceneError(f"{source} pixel (row {bad[0]}, column {bad[1]})", float(a[tuple(bad)]),
+                         f"pixels must be finite; {count} pixel{'s' if count != 1 else ''} hold NaN or Inf")
     stored = np.clip(a, 0.0, 1.0)
     return LoadedImage(decode(stored, encoding).astype(np.float32), stored, check_encoding(encoding), bits, source)
 
@@ -264,7 +284,7 @@ def _png_encoding(tags: dict) -> str:
         return "srgb"
     g = tags["gamma"]
     if g is None:
-        return "srgb"  # untagged: what nearly every renderer writes
+        return auto_encoding(True)  # untagged codes: what nearly every renderer writes
     if abs(g - 1.0) < 1e-3:
         return "linear"
     return f"gamma {1.0 / g:.4g}"
@@ -305,6 +325,8 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
     path = Path(path)
     if encoding != "auto":
         check_encoding(encoding)
+    if path.is_dir():
+        raise SceneError("image", str(path), "is a folder; expected a .png, .exr or .npy file")
     suffix = path.suffix.lower()
     try:
         if suffix == ".png":
@@ -321,13 +343,13 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
         raise
     except (OSError, ValueError, RuntimeError, EOFError, SyntaxError) as exc:
         raise SceneError("image", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
-    return from_array(arr, encoding="linear" if encoding == "auto" else encoding, source=path.name)
+    return from_array(arr, encoding=encoding, source=path.name)  # auto: integer codes sRGB, floats linear
 
 
 def load_image(path: str | Path, *, encoding: str = "auto") -> np.ndarray:
     """Read an image file as linear float32 ``[H, W, 3]`` (PNG 8/16-bit RGB/RGBA, EXR, ``.npy``).
 
-    ``encoding``: ``"auto"`` (the PNG's ``sRGB``/``gAMA`` tags; untagged PNG = sRGB; EXR and
-    ``.npy`` linear), ``"linear"`` or ``"srgb"``. Alpha is ignored.
+    ``encoding``: ``"auto"`` (the PNG's ``sRGB``/``gAMA`` tags; untagged integer codes sRGB, floats
+    linear: :func:`auto_encoding`), ``"linear"`` or ``"srgb"``. Alpha is ignored.
     """
     return read_image(path, encoding=encoding).pixels

@@ -22,7 +22,7 @@ from .checks import warn_scene
 from .errors import SceneError
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
-__all__ = ["load_scene", "scene_from_dict"]
+__all__ = ["load_scene", "scene_from_dict", "read_scene_data"]
 
 
 def _table(path: str, value) -> dict:
@@ -108,12 +108,34 @@ def load_scene(path: str | Path) -> Scene:
         Missing or unreadable file, TOML syntax error, or any invalid field.
     """
     path = Path(path)
+    return scene_from_dict(read_scene_data(path), base_dir=path.resolve().parent, name=path.stem)
+
+
+#: Files that are not scene files, and what to say about each (a scene file is TOML).
+_NOT_SCENES = {".json": "is JSON; phongref reads TOML scene files (a pack folder's scene.toml, beside its scene.json)",
+               ".png": "is an image, not a scene file (the scene file comes first: compare SCENE_FILE IMAGE)",
+               ".exr": "is an image, not a scene file (the scene file comes first: compare SCENE_FILE IMAGE)",
+               ".npy": "is an image array, not a scene file (the scene file comes first: compare SCENE_FILE IMAGE)"}
+
+
+def read_scene_data(path: str | Path) -> dict:
+    """The TOML data of a scene file, or one :class:`SceneError` saying what the path is instead
+    (missing, a folder, JSON, an image, not UTF-8, not TOML)."""
+    path = Path(path)
+    if path.is_dir():
+        hint = " (it holds scene.toml)" if (path / "scene.toml").is_file() else ""
+        raise SceneError("scene file", str(path), f"is a folder; expected a TOML scene file{hint}")
+    if path.suffix.lower() in _NOT_SCENES and path.is_file():
+        raise SceneError("scene file", str(path), _NOT_SCENES[path.suffix.lower()])
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except FileNotFoundError:
+        raise SceneError("scene file", str(path), "cannot be read: no such file") from None
+    except UnicodeDecodeError:
+        raise SceneError("scene file", str(path), "is not text (a binary file); expected a TOML scene file") from None
+    except OSError as exc:
         raise SceneError("scene file", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError("scene file", str(path), f"is not valid TOML ({exc})") from None
-    return scene_from_dict(data, base_dir=path.resolve().parent, name=path.stem)

@@ -10,7 +10,7 @@ first), the figures the suite's cases feed (``figure = "..."`` in the suite, see
 :data:`FIGURES`), then the cases grouped by kind (agreement, demonstration,
 accuracy), each card with its thresholds beside the measured values, then the
 stress study, collapsed. Every card carries ``data-case="<case>/<shading>/<reference>"``
-and ``data-status="pass|fail|missing"``; the search input and status toggles
+and ``data-status="pass|fail|error"``; the search input and status toggles
 filter on them.
 """
 
@@ -25,10 +25,11 @@ import numpy as np
 
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
-from .verdict import KINDS, MINIMA, judge
+from .verdict import KINDS, MINIMA, STATUSES, judge
+from .verdict import status as status_word
 from .version import __version__
 
-__all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
+__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
@@ -58,10 +59,8 @@ def natural_key(text: str):
 
 
 def status(r) -> str:
-    """``pass``, ``fail`` (measured, a threshold missed) or ``missing`` (nothing measured: the case errored)."""
-    if r.passed:
-        return "pass"
-    return "missing" if r.error and r.ssim is None else "fail"
+    """``pass``, ``fail`` (measured, a threshold missed) or ``error`` (nothing judged): :data:`phongref.verdict.STATUSES`."""
+    return status_word(r.passed, r.error)
 
 
 def _colormap(values: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray:
@@ -119,10 +118,35 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     return data
 
 
+def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
+    """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, ``name``
+    its shading and reference), a ``failure`` (its verdict line, the failed bounds and the diagnosis)
+    or an ``error`` (why nothing was judged) where it did not pass — what CI services read."""
+    import xml.etree.ElementTree as ET
+
+    words = [status(r) for r in results]
+    suite = ET.Element("testsuite", name=name, tests=str(len(results)), failures=str(words.count("fail")),
+                       errors=str(words.count("error")), skipped="0",
+                       time=f"{sum(r.seconds for r in results):.3f}")
+    for r, word in zip(results, words):
+        case = ET.SubElement(suite, "testcase", classname=r.name, name=r.id, time=f"{r.seconds:.3f}")
+        if word == "pass":
+            continue
+        lines = list(r.failures) + [
+            f"{' + '.join(d['causes'])}: {'explains' if d['explains'] else 'does not explain'}"
+            + (f" (reproduce: {' '.join(d['reproduce'])})" if d.get("reproduce") else "") for d in r.diagnosis]
+        tag = ET.SubElement(case, "error" if word == "error" else "failure",
+                            message=r.verdict or "; ".join(r.failures), type=word)
+        tag.text = "\n".join(lines)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
 def _summary(results, seconds: float) -> dict:
-    return {"total": len(results), "passed": sum(r.passed for r in results),
-            "failed": sum(not r.passed and not r.error for r in results),
-            "errors": sum(bool(r.error) for r in results), "seconds": seconds}
+    words = [status(r) for r in results]
+    return {"total": len(results), **{s: words.count(s) for s in STATUSES}, "seconds": seconds}
 
 
 def _grid(results) -> dict:
@@ -390,7 +414,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     out_dir = Path(out_dir)
     img_dir = out_dir / "img"
     img_dir.mkdir(parents=True, exist_ok=True)
-    order = {"fail": 0, "missing": 1, "pass": 2}
+    order = {"fail": 0, "error": 1, "pass": 2}
     ordered = sorted(results, key=lambda r: (order[status(r)], natural_key(r.id)))
     view = []
     for r in ordered:
@@ -424,7 +448,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
-        counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
+        counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
         summary=_summary(results, seconds), title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))

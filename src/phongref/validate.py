@@ -98,9 +98,17 @@ class CaseResult:
     #: A candidate image's verdict line (:func:`phongref.verdict.verdict_line`), None for phongref's own cases.
     verdict: str | None = None
 
+    @property
+    def status(self) -> str:
+        """``pass``, ``fail`` or ``error`` (:data:`phongref.verdict.STATUSES`)."""
+        from .verdict import status
+
+        return status(self.passed, self.error)
+
     def as_json(self) -> dict:
-        """Every field but the images, with infinities spelled for JSON."""
+        """Every field but the images (and the :attr:`status`), with infinities spelled for JSON."""
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "images"}
+        d["status"] = self.status
         for k, v in d.items():  # JSON has no inf
             if isinstance(v, float) and not math.isfinite(v):
                 d[k] = None if math.isnan(v) else ("inf" if v > 0 else "-inf")
@@ -292,13 +300,10 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
     not fit the scene's data is a :class:`SceneError` naming ``what`` and the path; the scene
     parser then checks the result as strictly as any scene file (an unknown key names the allowed ones).
     """
-    from .loader import scene_from_dict
+    from .loader import read_scene_data, scene_from_dict
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise SceneError("scene file", str(path), f"cannot be read ({exc})") from None
+    data = read_scene_data(path)
     for key, value in overrides.items():
         try:
             set_path(data, key, copy.deepcopy(value))

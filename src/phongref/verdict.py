@@ -14,7 +14,7 @@ them needs another for it.
 
 from __future__ import annotations
 
-__all__ = ["judge", "verdict_line", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS"]
+__all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES"]
 
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
@@ -25,6 +25,10 @@ MAXIMA = ("flip", "max_abs", "mean_abs")
 #: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ
 #: (one of the seed's problems, shown), ``accuracy`` measures the distance to the exact surface (floors only).
 KINDS = ("agreement", "demonstration", "accuracy")
+#: A comparison's outcome, in these words everywhere (CLI, JSON, report and its filter): ``pass``;
+#: ``fail`` (measured, a bound missed); ``error`` (nothing judged: a missing, unreadable, wrong-size or
+#: non-finite image, a reference that failed to render).
+STATUSES = ("pass", "fail", "error")
 
 
 def judge(metrics: dict, threshold: dict) -> list[str]:
@@ -62,3 +66,15 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
         return f"FAIL{said}: " + "; ".join(failures)
     causes = first["causes"] if isinstance(first, dict) else first.causes
     return f"FAIL{said}: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
+
+
+def status(passed: bool, error) -> str:
+    """The :data:`STATUSES` word of one comparison: ``error`` when it has one, else pass or fail."""
+    return "error" if error else ("pass" if passed else "fail")
+
+
+def exit_status(statuses) -> int:
+    """The command line's exit status for these outcomes: 2 when any is an ``error`` (bad or missing
+    input: ``phongref compare`` exits 2 on the same image), else 1 when any is a ``fail``, else 0."""
+    statuses = set(statuses)
+    return 2 if "error" in statuses else (1 if "fail" in statuses else 0)
