@@ -9,7 +9,7 @@ and each of its shading modes, ``DIR/<case>/<shading>/`` with
   has its source polygons as faces (the grouping its flat colours depend on);
 - ``scene.json`` — 4×4 view and projection matrices, viewport, the pixel-centre, row-order,
   winding and depth conventions, every light and material as plain numbers;
-- ``reference.exr`` (linear float) and ``reference.png`` (sRGB, 8-bit, tagged);
+- ``reference.exr`` and ``reference.npy`` (linear float32, the same values) and ``reference.png`` (sRGB, 8-bit, tagged);
 
 plus ``DIR/index.json`` (cases, files, thresholds) and ``DIR/README.md``.
 
@@ -54,8 +54,8 @@ Each folder `<case>/<shading>/` holds one scene your renderer should reproduce:
   normals to shade with (the model transform is already applied); `usemtl material-<k>` is
   scene.json's `materials[k]`; where the object shades flat per polygon, its faces are the polygons.
 - `scene.toml` — the same scene for phongref itself (`phongref render scene.toml -o out.png`).
-- `reference.exr` (linear float) and `reference.png` (sRGB-encoded, 8-bit, tagged) — what
-  the image must look like.
+- `reference.exr` and `reference.npy` (linear float32, the same values) and `reference.png`
+  (sRGB-encoded, 8-bit, tagged) — what the image must look like.
 
 `index.json` lists every case, its files and the thresholds a renderer that is not phongref
 must meet.
@@ -87,19 +87,25 @@ back-facing triangle lit with −n, Gouraud with its vertex colours for −n, as
 ## Checking your images
 
 Render each `<case>/<shading>/` and save the image as `CANDIDATES/<case>/<shading>.png`
-(sRGB 8-bit, as most renderers write; a PNG tagged with `gAMA` = 1.0 is read as linear),
-`.exr` (linear) or `.npy` (linear float32 [H, W, 3]). Then
+(8-bit; untagged or `sRGB`-tagged codes are read as sRGB, a PNG tagged with `gAMA` = 1.0 as
+linear), `.exr` (linear) or `.npy` (float32 [H, W, 3]: linear; uint8 / uint16 codes: sRGB, as an
+untagged PNG). Then
 
-    phongref validate --candidates CANDIDATES --out report{only}
+    phongref validate --candidates CANDIDATES --pack PACK --out report [--junit report.xml]
 
-compares every candidate with the case's references and writes the same HTML report and
-results JSON as `phongref validate` (each failing comparison diagnosed); a missing candidate
-fails as `missing`, so keep the `--only` this pack was exported with. For one image,
+judges every candidate against its folder's stored reference (`reference.npy`, the same values as
+`reference.exr`): each is `pass`, `fail` (a bound missed) or `error` (missing, unreadable, wrong
+size, NaN); exit status 0, 1 when any fails, 2 when any is an error. It needs numpy and the image
+readers only; where phongref's full install (Dr.Jit) is present, each failing image is also
+diagnosed (the convention mistakes that explain it, and the flags that reproduce them). Every file
+in CANDIDATES that no case reads is warned about. Without `--pack`, `validate --candidates
+CANDIDATES{only}` renders the references again (OpenGL and Mitsuba: the full install). For one image,
 
     phongref compare <case>/<shading>/scene.toml my.png --diagnose
 
 measures it and names the convention mistakes that explain a difference
-(`srgb_vs_linear`, `flipped_vertically`, `blinn_vs_phong`, ...).
+(`srgb_vs_linear`, `flipped_vertically`, `blinn_vs_phong`, ...). In a pytest suite,
+`phongref.testing.check_pack(PACK, render)` makes one test per case.
 """
 
 
@@ -507,7 +513,10 @@ def can_diagnose() -> bool:
     Dr.Jit). The verdict itself needs only numpy and the image readers."""
     import importlib.util
 
-    return importlib.util.find_spec("drjit") is not None
+    try:
+        return importlib.util.find_spec("drjit") is not None
+    except (ImportError, ValueError):  # not installed (or blocked)
+        return False
 
 
 #: What a failing comparison says where the install cannot diagnose it.
