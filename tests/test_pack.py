@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 import pack_renderer
-from phongref import load_scene, render
+from phongref import compare_image, load_scene, render
 from phongref.comparison import DEFAULT_THRESHOLDS, measure
-from phongref.export import agreement_cases, export_suite
+from phongref.export import agreement_cases, export_suite, load_pack, run_candidates
 from phongref.imageio import from_array, load_image
 from phongref.validate import DEFAULT_SUITE, load_suite
 from phongref.verdict import judge
 
-TIMES: dict = {}
+TIMES: dict = {}  # seconds of each stage (printed by the last test, for the report)
 
 
 @pytest.fixture(scope="module")
@@ -57,37 +57,54 @@ def test01_the_pack_holds_every_agreement_case_and_says_the_polygon_grouping(who
     assert info["objects"][0]["flat_per"] == "triangle" and "polygons" not in info["objects"][0]
 
 
-def test02_every_scene_toml_renders_its_reference_bit_for_bit(whole_pack):
+@pytest.fixture(scope="module")
+def independent(whole_pack, tmp_path_factory):
+    """tests/pack_renderer.py's image of every folder, as CANDIDATES/<case>/<shading>.npy (linear float32)."""
+    out = tmp_path_factory.mktemp("independent")
     t0 = time.perf_counter()
-    checked = 0
+    for e in _entries(whole_pack):
+        (out / e["case"]).mkdir(exist_ok=True)
+        np.save(out / e["case"] / f"{e['shading']}.npy", pack_renderer.render(whole_pack / e["folder"]))
+    TIMES["independent"] = time.perf_counter() - t0
+    return out
+
+
+FULL: dict = {}  # folder → the full install's comparison of the independent image (test02, for test03)
+
+
+def test02_every_scene_toml_renders_its_reference_bit_for_bit(whole_pack, independent):
+    """phongref's render of each folder's scene.toml is its reference.exr (and reference.npy) exactly;
+    the full install's compare_image of the independent renderer's image is recorded for test03."""
+    t0 = time.perf_counter()
     for e in _entries(whole_pack):
         folder = whole_pack / e["folder"]
-        image = render(load_scene(folder / "scene.toml"))
+        scene = load_scene(folder / "scene.toml")
+        image = render(scene)
         reference = load_image(folder / "reference.exr")
         assert reference.max() > 0.05, e["folder"]  # not a blank pair
         np.testing.assert_array_equal(image, reference, err_msg=e["folder"])
-        checked += 1
+        np.testing.assert_array_equal(np.load(folder / "reference.npy"), reference, err_msg=e["folder"])
+        FULL[e["folder"]] = compare_image(scene, independent / e["case"] / f"{e['shading']}.npy")
     TIMES["phongref"] = time.perf_counter() - t0
-    assert checked >= 97
+    assert len(FULL) >= 97
 
 
-def test03_an_independent_renderer_passes_every_folder(whole_pack):
-    """tests/pack_renderer.py reads scene.json and the OBJ files only; its image (linear float)
-    meets the folder's thresholds (the default verdict) against the stored reference.exr."""
+def test03_an_independent_renderer_passes_every_folder_offline_as_on_the_full_install(whole_pack, independent):
+    """tests/pack_renderer.py reads scene.json and the OBJ files only; its image meets every folder's
+    thresholds (the default verdict) in ``validate --candidates --pack``'s check against the stored
+    reference, with the same metrics and verdict as the full install's compare_image (test02)."""
     t0 = time.perf_counter()
-    verdicts = {}
-    for e in _entries(whole_pack):
-        folder = whole_pack / e["folder"]
-        image = pack_renderer.render(folder)
-        reference = load_image(folder / "reference.exr")
-        background = json.loads((folder / "scene.json").read_text())["render"]["background"]
-        m = measure(from_array(image), reference, background)
-        assert e["thresholds"] == DEFAULT_THRESHOLDS
-        verdicts[e["folder"]] = judge(m, e["thresholds"])
-        assert m["coverage"] > 0.01 and m["iou"] > 0.99
-    TIMES["independent"] = time.perf_counter() - t0
-    failed = {k: v for k, v in verdicts.items() if v}
-    assert not failed and len(verdicts) >= 97, failed
+    results = run_candidates(load_pack(whole_pack), independent, diagnose=False, keep_images=False)
+    TIMES["offline"] = time.perf_counter() - t0
+    assert len(results) == len(_entries(whole_pack)) >= 97
+    failed = {r.id: r.verdict for r in results if r.status != "pass"}
+    assert not failed, failed
+    for r in results:
+        assert r.threshold == DEFAULT_THRESHOLDS and r.coverage > 0.01 and r.iou > 0.99
+        full = FULL[r.id] if r.id in FULL else pytest.fail(f"test02 did not run for {r.id}")
+        assert full.passed and full.failures == () and r.failures == []
+        for k in ("ssim", "psnr", "within_1lsb", "within_1lsb_interior", "iou", "max_abs"):
+            assert getattr(r, k) == full.metrics[k], (r.id, k)
 
 
 def test04_the_independent_renderer_is_not_blind(whole_pack):
@@ -110,3 +127,9 @@ def test04_the_independent_renderer_is_not_blind(whole_pack):
     (alt / "object-0.obj").write_text("\n".join(lines) + "\n")
     (alt / "scene.json").write_text(json.dumps(info))
     assert judge(measure(from_array(pack_renderer.render(alt)), reference), DEFAULT_THRESHOLDS)
+
+
+def test05_timings(whole_pack, independent):
+    """Not a check: the stages' seconds, for the issue's report (pytest -s shows them)."""
+    print("test_pack seconds:", {k: round(v, 1) for k, v in TIMES.items()})
+    assert set(TIMES) >= {"export", "independent"}
