@@ -41,7 +41,7 @@ LAYERS = (
     ("phongref.verdict", "phongref.studies", "phongref.report"),
     # validation and comparison
     ("phongref.stress", "phongref.validate", "phongref.comparison", "phongref.mistakes", "phongref.export",
-     "phongref.profile"),
+     "phongref.profile", "phongref.testing"),
     # the speed/accuracy trade
     ("phongref.frontier", "phongref.trade"),
     # the benchmark

@@ -1,0 +1,130 @@
+"""The reference pack as a pytest suite for a renderer that is not phongref.
+
+Contract
+--------
+:func:`check_pack` turns a reference pack (``phongref export-suite PACK``) and a render function
+into one pytest test per pack case::
+
+    from phongref.testing import check_pack
+    from myrenderer import render       # render(folder) -> [H, W, 3] image, or the path of a file it wrote
+
+    test_pack = check_pack("reference-pack", render, report="pack-report")
+
+``render`` gets the case's folder (``scene.json``, the OBJ files, ``scene.toml``) and returns
+the image: an array (float values linear; uint8 / uint16 codes sRGB, as an untagged PNG) or the
+path of a PNG / EXR / ``.npy`` file it wrote (read by its tags). Each test judges that image
+against the folder's stored reference under the pack's thresholds (:func:`check_case`; numpy
+and the image readers only, the verdict of ``phongref validate --candidates DIR --pack PACK``).
+A test that does not pass fails with the verdict line, the failed bounds and the diagnosis (where
+the full install, with Dr.Jit, can give one), and writes the comparison's HTML report.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+from .export import NO_DIAGNOSIS, PackCase, can_diagnose, load_pack, run_candidate
+
+__all__ = ["check_pack", "check_case", "pack_cases", "case_path", "CaseFailed"]
+
+
+class CaseFailed(AssertionError):
+    """A pack case's image did not pass: the message holds the verdict, the bounds and the diagnosis.
+
+    ``result`` is the :class:`~phongref.validate.CaseResult`; ``report`` the HTML report written, if any.
+    """
+
+    def __init__(self, message: str, result, report: Path | None):
+        super().__init__(message)
+        self.result = result
+        self.report = report
+
+
+def pack_cases(pack: str | Path, *, only=None) -> list[PackCase]:
+    """The cases of ``pack`` (its ``index.json``), those matching the globs ``only``."""
+    return load_pack(pack, only=only)
+
+
+def _candidate(case: PackCase, image, out: Path) -> Path:
+    """The rendered image as a candidate file ``out/candidates/<case>/<shading>.<suffix>``."""
+    folder = out / "candidates" / case.name
+    folder.mkdir(parents=True, exist_ok=True)
+    if isinstance(image, (str, Path)):
+        src = Path(image)
+        if not src.is_file():
+            raise SceneError(f"render({case.id})", str(src), "returned a path that is no file")
+        dst = folder / f"{case.shading}{src.suffix.lower()}"
+        if src.resolve() != dst.resolve():
+            shutil.copyfile(src, dst)
+        return dst
+    a = np.asarray(image)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise SceneError(f"render({case.id})", f"shape {a.shape}", "expected an [H, W, 3] image or the path of a file")
+    dst = folder / f"{case.shading}.npy"
+    np.save(dst, a)
+    return dst
+
+
+def case_path(result) -> str:
+    """The case's ``<case>/<shading>/scene.toml`` inside its pack (what a reproduce line names)."""
+    return f"{result.name}/{result.shading}/scene.toml"
+
+
+def _message(result, report: Path | None) -> str:
+    lines = [f"{result.id}: {result.verdict}"]
+    lines += [f"  {f}" for f in result.failures if f not in (result.verdict or "")]
+    for d in result.diagnosis[:5]:
+        detail = f" ({d['detail']})" if d.get("detail") else ""
+        said = "explains" if d["explains"] else "does not explain"
+        again = (f"; to check everything else under these conventions: phongref compare "
+                 f"{case_path(result)} IMAGE {' '.join(d['reproduce'])}" if d["explains"] and d.get("reproduce") else "")
+        lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
+    if result.status == "fail" and not result.diagnosis:
+        lines.append("  " + (NO_DIAGNOSIS if not can_diagnose() else "diagnosis: no known mistake explains it"))
+    if report is not None:
+        lines.append(f"  report: {report}")
+    return "\n".join(lines)
+
+
+def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto", diagnose: bool | None = None,
+               report: bool = True):
+    """Render one pack case with ``render`` and judge it; the :class:`~phongref.validate.CaseResult`.
+
+    Raises :class:`CaseFailed` (an ``AssertionError``: pytest shows its message) when the image
+    does not pass, after writing the comparison's report into ``out/report`` (``report``).
+    """
+    from .report import write_report
+
+    out = Path(out)
+    path = _candidate(case, render(case.folder), out)
+    result = run_candidate(case, out / "candidates", encoding=encoding, path=path, diagnose=diagnose)
+    if result.status == "pass":
+        return result
+    index = None
+    if report:
+        index = write_report([result], out / "report" / case.name / case.shading, seconds=result.seconds,
+                             normal_rows=[], title=f"phongref check of {case.id} — {result.status}")
+    raise CaseFailed(_message(result, index), result, index)
+
+
+def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None = None, encoding: str = "auto",
+               diagnose: bool | None = None):
+    """A pytest test function parametrized over the cases of ``pack`` (module docstring).
+
+    Assign it to a ``test_`` name in a test module. ``report``: the folder for failing cases'
+    reports (default: each test's ``tmp_path``); ``only``: globs of case ids or names.
+    """
+    import pytest
+
+    cases = pack_cases(pack, only=only)
+
+    @pytest.mark.parametrize("pack_case", cases, ids=[c.id for c in cases])
+    def test_pack_case(pack_case, tmp_path):
+        out = tmp_path if report is None else Path(report)
+        check_case(pack_case, render, out=out, encoding=encoding, diagnose=diagnose)
+
+    return test_pack_case

@@ -1,0 +1,84 @@
+"""phongref.testing: the reference pack as a renderer's pytest suite, and the documented CI example run as it is."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pack_renderer
+from phongref.export import export_suite
+from phongref.testing import CaseFailed, check_case, pack_cases
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "checking-your-renderer.md"
+
+
+@pytest.fixture(scope="module")
+def pack(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pack")
+    export_suite(out, only="cube")
+    return out
+
+
+def test01_a_passing_image_returns_its_result_and_writes_nothing(pack, tmp_path):
+    case = next(c for c in pack_cases(pack) if c.shading == "phong")
+    result = check_case(case, pack_renderer.render, out=tmp_path)
+    assert result.status == "pass" and result.ssim > 0.99 and not (tmp_path / "report").exists()
+
+
+def test02_a_failing_image_fails_with_the_verdict_the_diagnosis_and_a_report(pack, tmp_path):
+    case = next(c for c in pack_cases(pack) if c.shading == "gouraud")
+    with pytest.raises(CaseFailed) as info:
+        check_case(case, lambda folder: pack_renderer.render(folder)[::-1], out=tmp_path)
+    text = str(info.value)
+    assert text.startswith("cube/gouraud: FAIL: differs by known conventions: flipped_vertically")
+    assert "(ssim = " in text.splitlines()[0]  # the failed bounds, on the verdict line
+    assert "\n  flipped_vertically: explains" in text and info.value.result.status == "fail"
+    assert info.value.report == tmp_path / "report" / "cube" / "gouraud" / "index.html"
+    assert info.value.report.is_file() and f"report: {info.value.report}" in text
+    # a file path works as well as an array; the wrong size is an error, said as one
+    png = tmp_path / "small.png"
+    from phongref.imageio import save_png
+
+    save_png(np.zeros((8, 8, 3)), png)
+    with pytest.raises(CaseFailed, match=r"cube/gouraud: ERROR: SceneError: .*8×8: the scene renders 144×144"):
+        check_case(case, lambda folder: png, out=tmp_path / "b")
+
+
+def _example() -> str:
+    text = DOC.read_text(encoding="utf-8")
+    block = re.search(r"<!-- ci-example -->\n```python\n(.*?)```", text, re.S)
+    assert block, "docs/checking-your-renderer.md lost its CI example"
+    return block.group(1)
+
+
+def _run(tmp_path, pack, draw: str):
+    code = _example()
+    assert len(code.strip().splitlines()) <= 14 and '"reference-pack"' in code
+    (tmp_path / "test_conformance.py").write_text(code.replace('"reference-pack"', repr(str(pack))))
+    (tmp_path / "myrenderer.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\nimport pack_renderer\n\n\n{draw}")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path)] + sys.path)}
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_conformance.py"],
+                          cwd=tmp_path, capture_output=True, text=True, env=env)
+
+
+def test03_the_documented_ci_file_runs_one_test_per_case(pack, tmp_path):
+    done = _run(tmp_path, pack, "def draw(scene, folder):\n    return pack_renderer.render(folder)\n")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "3 passed" in done.stdout
+    flipped = ("def draw(scene, folder):\n    image = pack_renderer.render(folder)\n"
+               "    return image[::-1] if scene['render']['shading'] == 'gouraud' else image\n")
+    (tmp_path / "again").mkdir()
+    done = _run(tmp_path / "again", pack, flipped)
+    assert done.returncode == 1 and "1 failed, 2 passed" in done.stdout, done.stdout
+    assert "test_pack[cube/gouraud]" in done.stdout
+    assert "cube/gouraud: FAIL: differs by known conventions: flipped_vertically" in done.stdout
+    assert (tmp_path / "again" / "pack-report" / "report" / "cube" / "gouraud" / "index.html").is_file()
+    assert json.loads((pack / "index.json").read_text())["cases"][1]["folder"] == "cube/gouraud"
