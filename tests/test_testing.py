@@ -47,7 +47,7 @@ def test02_a_failing_image_fails_with_the_verdict_the_diagnosis_and_a_report(pac
     from phongref.imageio import save_png
 
     save_png(np.zeros((8, 8, 3)), png)
-    with pytest.raises(CaseFailed, match=r"cube/gouraud: ERROR: SceneError: .*8×8: the scene renders 144×144"):
+    with pytest.raises(CaseFailed, match=r"cube/gouraud: ERROR: SceneError: image = 'cube/gouraud.png: 8×8': the scene renders 144×144"):
         check_case(case, lambda folder: png, out=tmp_path / "b")
 
 

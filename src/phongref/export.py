@@ -573,7 +573,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
             h, w, background = scene.camera.height, scene.camera.width, scene.render.background
         ch, cw = cand.pixels.shape[:2]
         if (cw, ch) != (w, h):
-            raise SceneError(str(path), f"{cw}×{ch}", f"the scene renders {w}×{h}")
+            raise SceneError("image", f"{case.name}/{path.name}: {cw}×{ch}", f"the scene renders {w}×{h}")
         if not pack:
             ref = render(scene, backend=case.reference)
             bits = BACKENDS[case.reference].framebuffer_bits
