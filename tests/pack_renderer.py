@@ -107,8 +107,9 @@ def _clip_near(clip, tri):
     return np.concatenate(pieces), np.concatenate(owner)
 
 
-def render(folder) -> np.ndarray:
-    """The folder's image: linear float [H, W, 3], row 0 at the top."""
+def render(folder, *, clip: bool = True) -> np.ndarray:
+    """The folder's image: linear float [H, W, 3], row 0 at the top. ``clip=False`` is a renderer
+    that never clips: triangles drawn whole, no depth range (the mistake the near-clip case catches)."""
     folder = Path(folder)
     info = json.loads((folder / "scene.json").read_text())
     r, vp = info["render"], info["viewport"]
@@ -142,9 +143,14 @@ def render(folder) -> np.ndarray:
         if r["flat_at"] == "centroid":
             flat_p = pc[poly]
     # ---- vertex stage ----
-    clip = np.c_[V, np.ones(len(V))] @ PV.T
-    bary, owner = _clip_near(clip, tri)  # pieces [m, 3 corners, 3 weights]
-    cc = np.einsum("mcw,mwk->mck", bary, clip[tri[owner]])
+    clip_xyzw = np.c_[V, np.ones(len(V))] @ PV.T
+    if clip:
+        bary, owner = _clip_near(clip_xyzw, tri)  # pieces [m, 3 corners, 3 weights]
+    else:
+        front = (clip_xyzw[tri][..., 3] > 0).all(1)
+        owner = np.nonzero(front)[0]
+        bary = np.broadcast_to(np.eye(3), (len(owner), 3, 3))
+    cc = np.einsum("mcw,mwk->mck", bary, clip_xyzw[tri[owner]])
     w = cc[..., 3]
     x = (cc[..., 0] / w + 1) / 2 * W
     y = (1 - cc[..., 1] / w) / 2 * H
@@ -168,7 +174,7 @@ def render(folder) -> np.ndarray:
     e = np.stack([(X[:, (i + 1) % 3] - sx) * (Y[:, (i + 2) % 3] - sy) - (X[:, (i + 2) % 3] - sx) * (Y[:, (i + 1) % 3] - sy)
                   for i in range(3)], axis=1) / area2[f][:, None]
     zf = np.sum(e * z[f], axis=1)
-    ok = (e >= 0).all(1) & (zf >= -1) & (zf <= 1)
+    ok = (e >= 0).all(1) & (((zf >= -1) & (zf <= 1)) | (not clip))
     f, e, zf = f[ok], e[ok], zf[ok]
     pix = ((sy[ok] - off).astype(np.int64) * W + (sx[ok] - off).astype(np.int64))
     order = np.lexsort((f, zf, pix))

@@ -133,3 +133,43 @@ def test05_timings(whole_pack, independent):
     """Not a check: the stages' seconds, for the issue's report (pytest -s shows them)."""
     print("test_pack seconds:", {k: round(v, 1) for k, v in TIMES.items()})
     assert set(TIMES) >= {"export", "independent"}
+
+
+def _edited(folder, tmp, edit):
+    """A copy of the pack folder's scene.json and OBJ files with ``edit(info)`` applied to scene.json."""
+    import shutil
+
+    shutil.copytree(folder, tmp, ignore=shutil.ignore_patterns("reference.*"))
+    info = json.loads((tmp / "scene.json").read_text())
+    edit(info)
+    (tmp / "scene.json").write_text(json.dumps(info))
+    return tmp
+
+
+def test06_the_new_cases_catch_what_the_pack_missed(whole_pack, tmp_path):
+    """A renderer that ignores the clear colour, ignores the falloff, never clips at the near plane
+    or has no highlight guard passed every folder before; each now fails its case (and only its
+    convention changed: the same renderer passes them as they are, test03)."""
+    def fails(folder, image):
+        ref = load_image(folder / "reference.exr")
+        bg = json.loads((folder / "scene.json").read_text())["render"]["background"]
+        return judge(measure(from_array(image), ref, bg), DEFAULT_THRESHOLDS)
+
+    def set_render(**kw):
+        return lambda info: info["render"].update(kw)
+
+    def no_falloff(info):
+        for L in info["lights"]:
+            L["falloff"] = "none"
+
+    for shading in ("flat", "gouraud", "phong"):
+        bg = whole_pack / "background" / shading
+        assert fails(bg, pack_renderer.render(_edited(bg, tmp_path / f"bg-{shading}", set_render(background=[0, 0, 0]))))
+        fo = whole_pack / "falloff" / shading
+        assert fails(fo, pack_renderer.render(_edited(fo, tmp_path / f"fo-{shading}", no_falloff)))
+        near = whole_pack / "near-clip" / shading
+        assert fails(near, pack_renderer.render(near, clip=False))
+    for shading in ("gouraud", "phong"):
+        guard = whole_pack / "highlight-guard" / shading
+        assert fails(guard, pack_renderer.render(_edited(guard, tmp_path / f"g-{shading}",
+                                                         set_render(highlight_guard=False))))
