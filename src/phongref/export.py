@@ -543,7 +543,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
 
     pack = isinstance(case, PackCase)
     threshold = dict(case.thresholds) if pack else thresholds_with(case.candidate_threshold)
-    result = CaseResult(id=case.id, name=case.name, group=case.group, scene=str(case.scene_file.name),
+    scene_name = f"{case.name}/{case.shading}/scene.toml" if pack else str(case.scene_file.name)
+    result = CaseResult(id=case.id, name=case.name, group=case.group, scene=scene_name,
                         shading=case.shading, reference=case.reference, threshold=threshold,
                         reason=("Another renderer's image against the pack's stored reference (phongref's rasterizer, "
                                 f"checked by the suite against {', '.join(case.references) or 'its references'}), "

@@ -118,6 +118,14 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     return data
 
 
+def _inspect_command(r) -> str:
+    """The ``phongref inspect`` command of a card's pixel, X and Y left for the page to fill in: a
+    pack case names its folder's scene.toml, a suite case its scene file and shading."""
+    if r.reference == "pack":
+        return f"phongref inspect {r.scene}"
+    return f"phongref inspect {r.scene} --shading {r.shading}"
+
+
 def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
     """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, ``name``
     its shading and reference), a ``failure`` (its verdict line, the failed bounds and the diagnosis)
@@ -421,7 +429,8 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         v = dict(vars(r))
         v.pop("images")
         v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
-                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False)
+                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False,
+                 inspect_cmd=_inspect_command(r))
         view.append(v)
     for f in img_dir.glob("*-inspect.js"):  # a previous report's, in the same folder
         f.unlink()
