@@ -129,12 +129,6 @@ def test04_the_independent_renderer_is_not_blind(whole_pack):
     assert judge(measure(from_array(pack_renderer.render(alt)), reference), DEFAULT_THRESHOLDS)
 
 
-def test05_timings(whole_pack, independent):
-    """Not a check: the stages' seconds, for the issue's report (pytest -s shows them)."""
-    print("test_pack seconds:", {k: round(v, 1) for k, v in TIMES.items()})
-    assert set(TIMES) >= {"export", "independent"}
-
-
 def _edited(folder, tmp, edit):
     """A copy of the pack folder's scene.json and OBJ files with ``edit(info)`` applied to scene.json."""
     import shutil
@@ -146,7 +140,7 @@ def _edited(folder, tmp, edit):
     return tmp
 
 
-def test06_the_new_cases_catch_what_the_pack_missed(whole_pack, tmp_path):
+def test05_the_new_cases_catch_what_the_pack_missed(whole_pack, tmp_path):
     """A renderer that ignores the clear colour, ignores the falloff, never clips at the near plane
     or has no highlight guard passed every folder before; each now fails its case (and only its
     convention changed: the same renderer passes them as they are, test03)."""
@@ -173,3 +167,49 @@ def test06_the_new_cases_catch_what_the_pack_missed(whole_pack, tmp_path):
         guard = whole_pack / "highlight-guard" / shading
         assert fails(guard, pack_renderer.render(_edited(guard, tmp_path / f"g-{shading}",
                                                          set_render(highlight_guard=False))))
+
+
+#: For each id of the vocabulary, one pack case whose default verdict fails that mistake (from
+#: scripts/catch_table.py, whose table in docs/checking-your-renderer.md lists every catching case).
+CATCHERS = {
+    "srgb_vs_linear": "sphere-1/phong", "gamma_2_2": "sphere-1/phong", "flipped_vertically": "sphere-1/phong",
+    "bgr_order": "sphere-1/phong", "half_pixel_offset": "sphere-3/phong", "blinn_vs_phong": "sphere-3/phong",
+    "phong_vs_blinn": "blinn/phong", "missing_highlight_guard": "highlight-guard/phong",
+    "not_renormalized": "sphere-1/phong", "gouraud_for_phong": "sphere-1/phong", "phong_for_gouraud": "sphere-1/gouraud",
+    "flat_at_vertex": "sphere-1/flat", "inverted_normals": "sphere-1/phong", "inverse_square_falloff": "sphere-1/phong",
+    "other_normal_weighting": "torus-8/gouraud", "flat_per_fragment": "sphere-1/flat",
+    "two_sided_lighting": "one-sided/phong", "one_sided_lighting": "two-sided/phong",
+    "local_viewer": "orthographic/phong", "infinite_viewer": "sphere-1/phong", "normalized_specular": "sphere-1/phong",
+    "flat_for_smooth": "sphere-1/phong", "smooth_for_flat": "sphere-1/flat", "supersampled": "sphere-1/phong",
+}
+
+
+def test06_every_id_of_the_vocabulary_fails_some_pack_case(whole_pack, tmp_path):
+    """Each mistake (phongref.testing.mistaken: the scene as a renderer with it renders it, or the
+    image stored the wrong way) fails the default verdict on its catching case."""
+    from phongref.comparison import DIAGNOSES
+    from phongref.testing import catches
+
+    assert set(CATCHERS) == set(DIAGNOSES)
+    cases = {c.id: c for c in load_pack(whole_pack)}
+    for mistake, case_id in CATCHERS.items():
+        got = catches([cases[case_id]], [mistake], out=tmp_path)
+        assert got["tried"][mistake] == 1 and got[mistake] == [case_id], (mistake, case_id)
+    # a mistake that changes nothing in a case is not tried there (Blinn asked for: no blinn_vs_phong)
+    assert catches([cases["blinn/phong"]], ["blinn_vs_phong"], out=tmp_path)["tried"]["blinn_vs_phong"] == 0
+
+
+@pytest.mark.slow
+def test07_the_catch_table_every_id_on_every_case(whole_pack, tmp_path):
+    """The exhaustive table (scripts/catch_table.py): every id caught by at least one case."""
+    from phongref.testing import catches
+
+    table = catches(load_pack(whole_pack), out=tmp_path)
+    tried = table.pop("tried")
+    assert all(tried.values()) and not [m for m, ids in table.items() if not ids], table
+
+
+def test08_timings(whole_pack, independent):
+    """Not a check: the stages' seconds, for the issue's report (pytest -s shows them)."""
+    print("test_pack seconds:", {k: round(v, 1) for k, v in TIMES.items()})
+    assert set(TIMES) >= {"export", "independent"}
