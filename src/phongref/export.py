@@ -16,7 +16,11 @@ plus ``DIR/index.json`` (cases, files, thresholds) and ``DIR/README.md``.
 :func:`run_candidates` is the way back: it compares ``DIR2/<case>/<shading>.png`` (or
 ``.exr`` / ``.npy``) from another renderer with each case's references, under the
 thresholds for a renderer that is not phongref (:data:`phongref.comparison.DEFAULT_THRESHOLDS`
-updated by the case's ``candidate_threshold``), as :class:`~phongref.validate.CaseResult`.
+updated by the case's ``candidate_threshold``), as :class:`~phongref.validate.CaseResult`:
+suite cases against their references rendered again (the full install), or the cases of a pack
+(:func:`load_pack`, :class:`PackCase`) against the pack's stored references, which needs only
+numpy and the image readers (the diagnosis, where Dr.Jit is installed). The candidate folder is
+scanned first (:func:`scan_candidates`): every file no case reads is a warning.
 """
 
 from __future__ import annotations
