@@ -256,7 +256,7 @@ def test10_validate_and_its_report_on_a_blank_case(blank, tmp_path):
     res = CliRunner().invoke(main, ["validate", str(suite), "--no-stress", "--out", str(out),
                                     "--json", str(tmp_path / "v.json")])
     assert res.exit_code == 1, res.output
-    assert "FAIL blank/flat/raster: blank" in res.output and "0 passed, 2 failed" in res.output
+    assert "FAIL blank/flat/raster: blank" in res.output and "0 pass, 2 fail, 0 error" in res.output
     html = (out / "index.html").read_text()
     assert "blank/flat/raster" in html
     results = json.loads((tmp_path / "v.json").read_text())
