@@ -164,6 +164,10 @@ def test06_the_plan_counts_what_it_judges_and_refuses_what_it_cannot_honour(pack
     res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0 and res.output.startswith("checking 3 candidate images in c: 6 comparisons"), res.output
     assert "6 pass, 0 fail, 0 error in" in res.output
+    # --only leaves the other cases' images unread without a word: they are meant for those cases
+    res = CliRunner().invoke(main, ["validate", "--only", "cube/flat", "--candidates", str(cands), "--pack", str(pack),
+                                    "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0 and "warning" not in res.output and "1 pass, 0 fail, 0 error" in res.output, res.output
 
 
 def test07_the_pack_drives_the_check_and_junit_says_each_case(pack, tmp_path):

@@ -276,12 +276,13 @@ def validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, stre
 
         if suites:
             raise SceneError("--pack", str(pack), "takes its cases from the pack's index.json; leave out the suite files")
-        cases = all_cases = load_pack(pack, only=only)
+        all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
+        cases = load_pack(pack, only=only)
     else:
-        from .validate import DEFAULT_SUITE, load_suite
+        from .validate import DEFAULT_SUITE, load_suite, select
 
         all_cases = load_suite(suites or (DEFAULT_SUITE,))
-        cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
+        cases = select(all_cases, only)
         if not cases:
             raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
