@@ -58,28 +58,36 @@ def shade(info: dict, p, n, mat):
     local = r["viewer"] == "local" or (r["viewer"] == "auto" and cam["projection"] == "perspective")
     v = _unit(eye - p) if local else np.broadcast_to(_unit(eye - target), p.shape)
     out = np.zeros_like(p)
+    energy = {"none": 1.0, "energy": (alpha + (2.0 if r["specular"] == "phong" else 8.0))
+              / ((2.0 if r["specular"] == "phong" else 8.0) * np.pi), "brdf": (alpha + 2.0) / 8.0}[
+        r.get("specular_normalization", "none")]
     for L in info["lights"]:
-        out += Ra * np.array(L["ambient"])
+        att = 1.0
         if L["kind"] == "point":
             d = np.array(L["position"]) - p
             l = _unit(d)
+            k = L.get("attenuation") or ((0.0, 0.0, 1.0) if L.get("falloff") == "inverse_square" else None)
+            if k is not None:
+                dist = np.sqrt(_dot(d, d))
+                att = (1.0 / (k[0] + k[1] * dist + k[2] * dist * dist))[:, None]
         else:
             l = np.broadcast_to(-_unit(np.array(L["direction"])), p.shape)
+        out += Ra * np.array(L["ambient"]) * (att if L.get("attenuate_ambient") else 1.0)
         ndl = _dot(n, l)
-        if r["specular"] == "phong":
-            s = _dot(v, 2 * ndl[:, None] * n - l)
-        else:
-            s = _dot(n, _unit(l + v))
+        h = _unit(l + v)
+        s = _dot(v, 2 * ndl[:, None] * n - l) if r["specular"] == "phong" else _dot(n, h)
         spec = np.where(alpha == 0, 1.0, np.maximum(s, 0.0) ** np.where(alpha == 0, 1.0, alpha))
         if r["highlight_guard"]:
             spec = np.where(ndl > 0, spec, 0.0)
-        if r["specular_normalization"] == "energy":
-            k = 2.0 if r["specular"] == "phong" else 8.0
-            spec = spec * (alpha + k) / (k * np.pi)
-        lit = Rd * np.array(L["diffuse"]) * np.maximum(ndl, 0.0)[:, None] + Rs * np.array(L["specular"]) * spec[:, None]
-        if L["kind"] == "point" and L.get("falloff", "none") == "inverse_square":
-            lit = lit / _dot(d, d)[:, None]
-        out += lit
+        if r.get("specular_nl"):
+            spec = spec * np.maximum(ndl, 0.0)
+        Rs_eff = Rs
+        if r.get("fresnel") == "schlick":  # Rs -> F = Rs + (1 - Rs)(1 - v.h)^5
+            w = ((1.0 - np.clip(_dot(v, h), 0.0, 1.0)) ** 5)[:, None]
+            Rs_eff = Rs * (1 - w) + w
+        lit = Rd * np.array(L["diffuse"]) * np.maximum(ndl, 0.0)[:, None] \
+            + Rs_eff * np.array(L["specular"]) * (energy * spec)[:, None]
+        out += lit * att
     return out
 
 
@@ -191,9 +199,13 @@ def render(folder, *, clip: bool = True) -> np.ndarray:
     corners = tri[t]
     if r["shading"] == "flat":
         pos = flat_p[t] if flat_p is not None else np.einsum("mw,mwk->mk", b, V[corners])
-        colour = shade(info, pos, flip * face_n[t], mat)
+        own = r.get("flat_normal") == "vertex" and r["flat_at"] in ("first", "last")  # the provoking vertex's
+        normal = N[tn[t, 0 if r["flat_at"] == "first" else 2]] if own else face_n[t]
+        colour = shade(info, pos, flip * normal, mat)
     elif r["shading"] == "gouraud":
         cols = [shade(info, V[corners[:, c]], flip * N[tn[t, c]], mat) for c in range(3)]
+        if r.get("gouraud_clamp") == "vertex":  # each vertex colour clamped before it is interpolated
+            cols = [np.clip(c, 0.0, 1.0) for c in cols]
         colour = sum(b[:, c:c + 1] * cols[c] for c in range(3))
     else:
         pos = np.einsum("mw,mwk->mk", b, V[corners])
