@@ -221,7 +221,7 @@ def test10_installed_wheel_runs_the_default_suite_from_another_folder(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "phongref", "validate", "--only", "cube/flat/*", "--no-stress",
                            "--out", str(work / "report")], cwd=work, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "2 passed, 0 failed" in proc.stdout and (work / "report" / "index.html").is_file()
+    assert "2 pass, 0 fail, 0 error" in proc.stdout and (work / "report" / "index.html").is_file()
 
 
 def test11_an_edited_material_library_is_picked_up(tmp_path):
