@@ -16,11 +16,6 @@ from __future__ import annotations
 
 import atexit
 import itertools
-import pickle
-import select
-import subprocess
-import sys
-import tempfile
 from dataclasses import replace
 
 import numpy as np
@@ -34,61 +29,30 @@ from ..normals import face_normals
 from ..scene import Light, Material, Scene
 from ..shade import SHADING_MODES
 from . import box_filter, split_materials
+from .peers import ChildProcess
 
 __all__ = ["OpenGLRenderer", "SeedRenderer", "seed_equivalent", "check_limits", "check_seed", "MAX_LIGHTS", "close"]
 
 MAX_LIGHTS = 8  # model.glsl
 
 
-class _Worker:
+class _Worker(ChildProcess):
     """``python -m phongref.references.gl_worker`` with pickles over its stdin/stdout."""
 
     #: The worker's command line (tests point it at a crashing or hanging stand-in).
     COMMAND = ("-m", "phongref.references.gl_worker")
+    GRACE = 2.0
 
     def __init__(self):
-        from .gl_worker import Pipe
-
-        self.log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty driver cannot block the worker
-        self.proc = subprocess.Popen([sys.executable, *self.COMMAND],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log)
-        self.pipe = Pipe(self.proc.stdout, self.proc.stdin)
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
+        super().__init__(self.COMMAND, "pyrender worker")
 
     def render(self, payload: dict, timeout: float) -> np.ndarray:
-        try:
-            self.pipe.send(payload)
-            ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
-            if not ready:
-                raise BackendError(f"pyrender worker timed out after {timeout:g} s")
-            status, value = self.pipe.recv()
-        except (EOFError, BrokenPipeError, ConnectionResetError, pickle.UnpicklingError):
-            self.proc.kill()
-            self.log.seek(0)
-            err = self.log.read().decode(errors="replace").strip().splitlines()
-            last = err[-1] if err else "no message"
-            raise BackendError(f"pyrender worker died (exit code {self.proc.wait()}): {last}") from None
+        status, value = self.exchange(payload, timeout)
         if status == "missing":
             return None  # the worker no longer holds these meshes (it keeps KEEP_SCENES): send them again
         if status != "ok":
             raise BackendError(f"pyrender: {value}")
         return value  # (uint8 image, seconds the worker spent rendering and reading back)
-
-    def stop(self):
-        if self.alive():
-            try:
-                self.pipe.send(None)
-                self.proc.wait(2)
-            except (OSError, ValueError, subprocess.TimeoutExpired):
-                self.proc.kill()
-        self.proc.wait()
-        for f in (self.proc.stdin, self.proc.stdout, self.log):
-            try:
-                f.close()
-            except OSError:
-                pass
 
 
 _worker: _Worker | None = None

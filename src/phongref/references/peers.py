@@ -4,7 +4,8 @@ A peer (``gl-fixed``, ``vtk``, ``three``) is a renderer people ship, driven thro
 API the way its users set it up; each draws in a child process
 (:mod:`phongref.references.peer_worker`) that outlives a frame, so a second frame costs no
 start-up. A crash or a hang is a :class:`~phongref.errors.BackendError` for that frame and the
-next frame starts a new process.
+next frame starts a new process. The parent's side of such a process is :class:`ChildProcess`
+(the OpenGL reference's worker is one too).
 
 Each peer follows fixed conventions (OpenGL's fixed function evaluates flat shading at the last
 vertex, three.js multiplies its highlight by n·l, ...). A scene that asks for anything else is
@@ -27,37 +28,54 @@ import numpy as np
 
 from ..errors import BackendError, SceneError
 
-__all__ = ["PeerProcess", "call", "close", "require", "missing_runtime", "as_f32"]
+__all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "missing_runtime", "as_f32"]
 
 
-class PeerProcess:
-    """``python -m phongref.references.peer_worker MODULE`` with pickles over its stdin/stdout."""
+class ChildProcess:
+    """``python ARGS`` with length-prefixed pickles (:class:`~phongref.references.gl_worker.Pipe`) over
+    its stdin/stdout.
 
-    def __init__(self, module: str, label: str):
+    The parent's side of every child process a reference draws in (a peer's
+    :mod:`~phongref.references.peer_worker`, the OpenGL reference's
+    :mod:`~phongref.references.gl_worker`). Its stderr goes to a temporary file, whose last line
+    names a crash; ``label`` names the child in a :class:`~phongref.errors.BackendError`.
+    """
+
+    #: Seconds :meth:`stop` waits for the child to end after ``None`` before it kills it.
+    GRACE = 5.0
+
+    def __init__(self, args: tuple, label: str):
         from .gl_worker import Pipe
 
         self.label = label
         self.log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty library cannot block the child
-        self.proc = subprocess.Popen([sys.executable, "-m", "phongref.references.peer_worker", module],
+        self.proc = subprocess.Popen([sys.executable, *args],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log)
         self.pipe = Pipe(self.proc.stdout, self.proc.stdin)
 
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def call(self, message: dict, timeout: float):
+    def exchange(self, message, timeout: float) -> tuple:
+        """Send ``message`` and return the child's ``(status, value)`` answer; a child that does not
+        answer within ``timeout`` seconds, or dies, is a :class:`~phongref.errors.BackendError`."""
         try:
             self.pipe.send(message)
             ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
             if not ready:
                 raise BackendError(f"{self.label} timed out after {timeout:g} s")
-            status, value = self.pipe.recv()
+            return self.pipe.recv()
         except (EOFError, BrokenPipeError, ConnectionResetError, pickle.UnpicklingError):
             self.proc.kill()
             self.log.seek(0)
             err = self.log.read().decode(errors="replace").strip().splitlines()
             raise BackendError(f"{self.label} died (exit code {self.proc.wait()}): "
                                f"{err[-1] if err else 'no message'}") from None
+
+    def call(self, message, timeout: float):
+        """The value of an ``("ok", value)`` answer to ``message``; any other answer is a
+        :class:`~phongref.errors.BackendError` naming the child's message."""
+        status, value = self.exchange(message, timeout)
         if status != "ok":
             raise BackendError(f"{self.label}: {value}")
         return value
@@ -66,7 +84,7 @@ class PeerProcess:
         if self.alive():
             try:
                 self.pipe.send(None)
-                self.proc.wait(5)
+                self.proc.wait(self.GRACE)
             except (OSError, ValueError, subprocess.TimeoutExpired):
                 self.proc.kill()
         self.proc.wait()
@@ -75,6 +93,13 @@ class PeerProcess:
                 f.close()
             except OSError:
                 pass
+
+
+class PeerProcess(ChildProcess):
+    """``python -m phongref.references.peer_worker MODULE``: a peer's draw module in its child process."""
+
+    def __init__(self, module: str, label: str):
+        super().__init__(("-m", "phongref.references.peer_worker", module), label)
 
 
 _processes: dict[str, PeerProcess] = {}
@@ -125,3 +150,4 @@ def missing_runtime(peer: str, what: str, fix: str) -> SceneError:
 
 def as_f32(v) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(v, dtype=np.float32))
+
