@@ -24,7 +24,7 @@ import traceback
 from collections import OrderedDict
 from importlib import resources
 
-__all__ = ["Pipe", "main", "KEEP_SCENES"]
+__all__ = ["Pipe", "open_pipe", "serve", "main", "KEEP_SCENES"]
 
 #: Scenes (meshes) the worker keeps at once.
 KEEP_SCENES = 8
@@ -60,6 +60,30 @@ class Pipe:
         data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
         self.wfile.write(len(data).to_bytes(8, "little") + data)
         self.wfile.flush()
+
+
+def open_pipe() -> Pipe:
+    """The child's end of the protocol: stdin, and a copy of stdout of its own (stdout itself then
+    goes to stderr, so anything a library prints cannot corrupt the protocol)."""
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    return Pipe(sys.stdin.buffer, out)
+
+
+def serve(conn: Pipe, answer) -> None:
+    """Send ``answer(message)`` (a ``(status, value)`` pair) for each message ``conn`` receives,
+    or ``("error", the exception's last line)`` where it raises, until ``None`` or the end of input."""
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        try:
+            conn.send(answer(message))
+        except Exception:  # reported to the parent as this frame's error
+            conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
 
 
 def _serve(conn) -> None:
@@ -125,48 +149,36 @@ def _serve(conn) -> None:
         node = scene.add(Camera())
         return scene, node, prims
 
-    while True:
-        try:
-            message = conn.recv()
-        except EOFError:
-            return
-        if message is None:
-            return
-        try:
-            if "drop" in message:
-                scenes.pop(message["drop"], None)
-                conn.send(("ok", None))
-                continue
-            key = message["key"]
-            if "objects" in message:
-                scenes[key] = build(message["objects"])
-                while len(scenes) > KEEP_SCENES:
-                    scenes.popitem(last=False)
-            if key not in scenes:  # evicted (or never sent): the parent sends the meshes again
-                conn.send(("missing", key))
-                continue
-            scenes.move_to_end(key)
-            scene, node, prims = scenes[key]
-            f = state["frame"] = message["frame"]
-            state["materials"] = {id(prim): f["materials"][slot] for prim, slot in prims}
-            node.camera._P = f["projection"]
-            scene.set_pose(node, f["camera_pose"])
-            scene.bg_color = np.append(f["background"], 1.0)
-            r = renderer_for(f["width"], f["height"])
-            flags = pyrender.RenderFlags.SKIP_CULL_FACES if f["cull"] == "none" else pyrender.RenderFlags.NONE
-            t0 = time.perf_counter()
-            color, _ = r.render(scene, flags=flags)  # includes glReadPixels into numpy
-            seconds = time.perf_counter() - t0
-            conn.send(("ok", (np.ascontiguousarray(color[..., :3]), seconds)))
-        except Exception:  # reported to the parent as this frame's error
-            conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
+    def answer(message):
+        if "drop" in message:
+            scenes.pop(message["drop"], None)
+            return "ok", None
+        key = message["key"]
+        if "objects" in message:
+            scenes[key] = build(message["objects"])
+            while len(scenes) > KEEP_SCENES:
+                scenes.popitem(last=False)
+        if key not in scenes:  # evicted (or never sent): the parent sends the meshes again
+            return "missing", key
+        scenes.move_to_end(key)
+        scene, node, prims = scenes[key]
+        f = state["frame"] = message["frame"]
+        state["materials"] = {id(prim): f["materials"][slot] for prim, slot in prims}
+        node.camera._P = f["projection"]
+        scene.set_pose(node, f["camera_pose"])
+        scene.bg_color = np.append(f["background"], 1.0)
+        r = renderer_for(f["width"], f["height"])
+        flags = pyrender.RenderFlags.SKIP_CULL_FACES if f["cull"] == "none" else pyrender.RenderFlags.NONE
+        t0 = time.perf_counter()
+        color, _ = r.render(scene, flags=flags)  # includes glReadPixels into numpy
+        seconds = time.perf_counter() - t0
+        return "ok", (np.ascontiguousarray(color[..., :3]), seconds)
+
+    serve(conn, answer)
 
 
 def main() -> None:
-    # the protocol gets its own copy of stdout; anything a library prints goes to stderr
-    out = os.fdopen(os.dup(1), "wb")
-    os.dup2(2, 1)
-    _serve(Pipe(sys.stdin.buffer, out))
+    _serve(open_pipe())
 
 
 if __name__ == "__main__":

@@ -16,33 +16,19 @@ process (the draw module's ``close()`` runs if it has one).
 from __future__ import annotations
 
 import importlib
-import os
 import sys
-import traceback
 
 __all__ = ["main"]
 
 
 def main() -> None:
-    from .gl_worker import Pipe
+    from .gl_worker import open_pipe, serve
 
-    # the protocol gets its own copy of stdout; anything a library prints goes to stderr
-    out = os.fdopen(os.dup(1), "wb")
-    os.dup2(2, 1)
-    conn = Pipe(sys.stdin.buffer, out)
+    conn = open_pipe()
     module = importlib.import_module(sys.argv[1])
     try:
-        while True:
-            try:
-                message = conn.recv()
-            except EOFError:
-                return
-            if message is None:
-                return
-            try:
-                conn.send(("ok", module.versions(message) if message.get("versions") else module.draw(message)))
-            except Exception:  # reported to the parent as this frame's error
-                conn.send(("error", traceback.format_exc(limit=4).strip().splitlines()[-1]))
+        serve(conn, lambda message: ("ok", module.versions(message) if message.get("versions")
+                                     else module.draw(message)))
     finally:
         getattr(module, "close", lambda: None)()
 
