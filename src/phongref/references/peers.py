@@ -24,11 +24,16 @@ import subprocess
 import sys
 import tempfile
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..errors import BackendError, SceneError
+from ..geometry import assemble, requirements
+from . import split_materials
 
-__all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "missing_runtime", "as_f32"]
+__all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "require_per_fragment", "missing_runtime",
+           "as_f32", "mesh_slots"]
 
 
 class ChildProcess:
@@ -143,6 +148,18 @@ def require(peer: str, field: str, value, honoured: tuple, why: str = "") -> Non
                      + f"; `--profile {peer}` states all of its conventions")
 
 
+def require_per_fragment(peer: str, scene, back: str, flat: str) -> None:
+    """What a peer that lights per fragment (VTK, three.js) requires of two options that act only
+    with another's value: ``render.two_sided = true`` under ``cull = "none"`` (a back face lit with
+    −n) and ``render.flat_at = "fragment"`` under flat shading (the normal from dFdx/dFdy per
+    fragment); ``back`` and ``flat`` say why in the peer's own terms."""
+    r = scene.render
+    if r.cull == "none":
+        require(peer, "render.two_sided", r.two_sided, (True,), back)
+    if r.shading == "flat":
+        require(peer, "render.flat_at", r.flat_at, ("fragment",), flat)
+
+
 def missing_runtime(peer: str, what: str, fix: str) -> SceneError:
     """The refusal for a peer whose runtime is not installed (never a traceback)."""
     return SceneError("backend", peer, f"{what} is not installed here ({fix})")
@@ -151,3 +168,12 @@ def missing_runtime(peer: str, what: str, fix: str) -> SceneError:
 def as_f32(v) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(v, dtype=np.float32))
 
+
+def mesh_slots(scene, origin) -> list[tuple]:
+    """The meshes a peer that lights per fragment draws, per material slot: (material, positions
+    relative to ``origin`` [k, 3] float64, faces [m, 3] into them, vertex normals [k, 3] — zeros
+    where the mesh has none)."""
+    geo = assemble(scene, replace(requirements(scene), vertex_normals=True))
+    V = geo.vertices - np.asarray(origin, dtype=np.float64)
+    return [(geo.materials[slot], Vs, F, np.zeros_like(Vs) if N is None else N)
+            for slot, (Vs, F, N) in split_materials(replace(geo, vertices=V))]

@@ -37,17 +37,16 @@ import json
 import math
 import os
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, frame_origin, object_materials, relative_to, requirements, scene_materials
+from ..geometry import frame_origin, object_materials, relative_to, scene_materials
 from ..scene import Scene
-from . import box_filter, split_materials
-from .peers import call, missing_runtime, require
+from . import box_filter
+from .peers import call, mesh_slots, missing_runtime, require, require_per_fragment
 
 __all__ = ["ThreeRenderer", "check_limits", "payload", "NAME", "versions", "three_dir", "PACKAGE_JSON"]
 
@@ -117,10 +116,8 @@ def check_limits(scene: Scene) -> None:
     if scene.local_viewer != (scene.camera.projection == "perspective"):
         require(p, "render.viewer", r.viewer, ("auto",), "three's view direction is (0, 0, 1) for an "
                 "orthographic camera, the eye's for a perspective one")
-    if r.cull == "none":
-        require(p, "render.two_sided", r.two_sided, (True,), "DoubleSide lights a back face with -n")
-    if r.shading == "flat":
-        require(p, "render.flat_at", r.flat_at, ("fragment",), "flatShading: normal from dFdx/dFdy per fragment")
+    require_per_fragment(p, scene, "DoubleSide lights a back face with -n",
+                         "flatShading: normal from dFdx/dFdy per fragment")
     specular = any(any(m.specular) for m in scene_materials(scene))
     for i, L in enumerate(scene.lights):
         att = L.attenuation_factors
@@ -141,12 +138,8 @@ def payload(scene: Scene) -> dict:
     origin = frame_origin(scene)
     rel = relative_to(scene, origin)
     r, cam, k = scene.render, rel.camera, scene.render.ssaa
-    geo = assemble(scene, replace(requirements(scene), vertex_normals=True))
-    V = geo.vertices - np.asarray(origin, dtype=np.float64)
     objects = []
-    for slot, (Vs, F, N) in split_materials(replace(geo, vertices=V)):
-        m = geo.materials[slot]
-        N = np.zeros_like(Vs) if N is None else N
+    for m, Vs, F, N in mesh_slots(scene, origin):
         objects.append({"positions": Vs.astype(np.float32).reshape(-1).tolist(),
                         "normals": N.astype(np.float32).reshape(-1).tolist(),
                         "faces": F.astype(np.uint32).reshape(-1).tolist(),

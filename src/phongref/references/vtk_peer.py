@@ -31,16 +31,15 @@ attenuated, 8-bit clamped output.
 
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 
 from ..backends import Renderer
 from ..errors import SceneError
-from ..geometry import assemble, frame_origin, relative_to, requirements, scene_materials
+from ..geometry import frame_origin, relative_to, scene_materials
 from ..scene import Scene
-from . import box_filter, split_materials
-from .peers import as_f32, call, missing_runtime, require
+from . import box_filter
+from .peers import as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
 
 __all__ = ["VTKRenderer", "check_limits", "payload", "NAME", "versions"]
 
@@ -62,10 +61,8 @@ def check_limits(scene: Scene) -> None:
     p = NAME
     if not scene.local_viewer:
         require(p, "render.viewer", r.viewer, ("local",), "VTK's highlight uses normalize(-position) in view space")
-    if r.cull == "none":
-        require(p, "render.two_sided", r.two_sided, (True,), "VTK lights a back face with -n")
-    if r.shading == "flat":
-        require(p, "render.flat_at", r.flat_at, ("fragment",), "VTK's flat normal comes from dFdx/dFdy per fragment")
+    require_per_fragment(p, scene, "VTK lights a back face with -n",
+                         "VTK's flat normal comes from dFdx/dFdy per fragment")
     specular = any(any(m.specular) for m in scene_materials(scene))
     for i, L in enumerate(scene.lights):
         if specular and any(L.diffuse) and tuple(L.specular) != tuple(L.diffuse):
@@ -81,14 +78,9 @@ def payload(scene: Scene) -> dict:
     origin = frame_origin(scene)
     rel = relative_to(scene, origin)
     r, cam, k = scene.render, rel.camera, scene.render.ssaa
-    geo = assemble(scene, replace(requirements(scene), vertex_normals=True))
-    V = geo.vertices - np.asarray(origin, dtype=np.float64)
     la = np.sum([L.ambient for L in scene.lights], axis=0) if scene.lights else np.zeros(3)
     objects = []
-    for slot, (Vs, F, N) in split_materials(replace(geo, vertices=V)):
-        m = geo.materials[slot]
-        if N is None:
-            N = np.zeros_like(Vs)
+    for m, Vs, F, N in mesh_slots(scene, origin):
         objects.append({"points": Vs, "normals": as_f32(N), "faces": F,
                         "ambient_color": tuple(float(c) for c in np.multiply(m.ambient, la)),
                         "diffuse_color": m.diffuse, "specular_color": m.specular,
