@@ -48,6 +48,15 @@ def scene(obj, camera, lights, **render):
     return Scene(camera=camera, render=RenderSettings(**render), lights=tuple(lights), objects=(obj,))
 
 
+def peer_session(backend, missing):
+    """A peer fixture's body: skipped where ``missing`` names what is not installed, else the
+    peer's name, its child processes stopped after the module."""
+    if missing:
+        pytest.skip(missing)
+    yield backend
+    peers.close()
+
+
 # ---- gl-fixed ------------------------------------------------------------------------------
 
 GL = {"shading": "gouraud", "specular": "blinn", "gouraud_clamp": "vertex"}
@@ -76,10 +85,8 @@ GL_CASES = {
 
 @pytest.fixture(scope="module")
 def gl_fixed():
-    if importlib.util.find_spec("OpenGL") is None:
-        pytest.skip("PyOpenGL (the gl-fixed peer) is not installed")
-    yield "gl-fixed"
-    peers.close()
+    missing = importlib.util.find_spec("OpenGL") is None
+    yield from peer_session("gl-fixed", missing and "PyOpenGL (the gl-fixed peer) is not installed")
 
 
 def check_model(name, image, model, ras, wrong_models, clip=True):
@@ -94,65 +101,86 @@ def check_model(name, image, model, ras, wrong_models, clip=True):
         assert miss["within_one_code"] < WRONG_WITHIN or miss["worst_code"] > WRONG_WORST, (wrong, miss)
 
 
+def check_case(backend, cases, case, model, clip=True, **fixed):
+    """The peer's image of ``cases[case]`` against ``model`` (a :mod:`peer_models` function called
+    with ``fixed``) and against each of the case's wrong models (:func:`check_model`); the image."""
+    sc, wrongs = cases[case]
+    t0 = time.perf_counter()
+    image = phongref.render(sc, backend=backend)
+    seconds = time.perf_counter() - t0
+    check_model(f"{backend} {case} ({seconds:.2f} s)", image, *model(sc, **fixed),
+                [(w, model(sc, **{**fixed, **w})) for w in wrongs], clip=clip)
+    return image
+
+
+def assert_refused_scene(sc, backend, field, match=None):
+    """The peer refuses ``sc`` with one SceneError naming ``field`` (and matching ``match``)."""
+    with pytest.raises(SceneError, match=match) as err:
+        phongref.render(sc, backend=backend)
+    assert err.value.field == field, err.value
+
+
+def assert_refused(base, backend, changes, match=None):
+    """Each ``(render change, field)``: the peer refuses ``base`` so changed with one SceneError
+    naming the field (and matching ``match``)."""
+    for change, field in changes:
+        assert_refused_scene(base.with_render(**change), backend, field, match)
+
+
+def hide_module(monkeypatch, name):
+    """``importlib.util.find_spec(name)`` finds nothing (the peer's runtime seems not installed)."""
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == name else real(n, *a))
+
+
+def assert_agrees_with_phongref(cases, backend, least):
+    """phongref with the peer's conventions stated renders each case's peer image: within 1/255 and
+    IoU ≥ 0.99 over more than ``least`` covered pixels."""
+    from phongref.metrics import compare
+
+    for case, (sc, _) in cases.items():
+        ref = phongref.render(sc, backend=backend)
+        ours = phongref.render(sc)
+        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
+        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
+        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
+        assert mask.sum() > least and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+
+
 @pytest.mark.parametrize("case", list(GL_CASES))
 def test01_gl_fixed_matches_the_fixed_function_model(gl_fixed, case):
-    sc, wrongs = GL_CASES[case]
-    t0 = time.perf_counter()
-    image = phongref.render(sc, backend="gl-fixed")
-    seconds = time.perf_counter() - t0
-    model = {"flat_normal": sc.render.flat_normal}
-    check_model(f"gl-fixed {case} ({seconds:.2f} s)", image, *peer_models.gl_fixed_image(sc, **model),
-                [(w, peer_models.gl_fixed_image(sc, **{**model, **w})) for w in wrongs])
+    flat_normal = GL_CASES[case][0].render.flat_normal
+    check_case("gl-fixed", GL_CASES, case, peer_models.gl_fixed_image, flat_normal=flat_normal)
 
 
 def test02_gl_fixed_refuses_other_conventions(gl_fixed):
     base = GL_CASES["gouraud-point-perspective"][0]
-    for change, field in ((dict(specular="phong"), "render.specular"),
-                          (dict(shading="flat", flat_at="centroid"), "render.flat_at"),
-                          (dict(highlight_guard=False), "render.highlight_guard"),
-                          (dict(specular_normalization="energy"), "render.specular_normalization"),
-                          (dict(pixel_offset=0.0), "render.pixel_offset"),
-                          (dict(shading="phong"), "render.shading")):
-        with pytest.raises(SceneError) as err:
-            phongref.render(base.with_render(**change), backend="gl-fixed")
-        assert err.value.field == field, (change, err.value)
-    for change, field in ((dict(gouraud_clamp="pixel"), "render.gouraud_clamp"),
-                          (dict(shading="flat", flat_at="centroid"), "render.flat_at")):
-        with pytest.raises(SceneError, match="--profile gl-fixed") as err:
-            phongref.render(base.with_render(**change), backend="gl-fixed")
-        assert err.value.field == field, (change, err.value)
+    assert_refused(base, "gl-fixed", ((dict(specular="phong"), "render.specular"),
+                                      (dict(shading="flat", flat_at="centroid"), "render.flat_at"),
+                                      (dict(highlight_guard=False), "render.highlight_guard"),
+                                      (dict(specular_normalization="energy"), "render.specular_normalization"),
+                                      (dict(pixel_offset=0.0), "render.pixel_offset"),
+                                      (dict(shading="phong"), "render.shading")))
+    assert_refused(base, "gl-fixed", ((dict(gouraud_clamp="pixel"), "render.gouraud_clamp"),
+                                      (dict(shading="flat", flat_at="centroid"), "render.flat_at")),
+                   match="--profile gl-fixed")
     unattenuated = replace(base, lights=(replace(NEAR, attenuate_ambient=False),))
-    with pytest.raises(SceneError, match="--profile gl-fixed") as err:
-        phongref.render(unattenuated, backend="gl-fixed")
-    assert err.value.field == "lights[0].attenuate_ambient"
+    assert_refused_scene(unattenuated, "gl-fixed", "lights[0].attenuate_ambient", match="--profile gl-fixed")
     shiny = replace(base, objects=(replace(SPHERE, material=replace(SPHERE.material, shininess=200.0)),))
-    with pytest.raises(SceneError) as err:
-        phongref.render(shiny, backend="gl-fixed")
-    assert err.value.field == "objects[0].material.shininess"
+    assert_refused_scene(shiny, "gl-fixed", "objects[0].material.shininess")
     nine = replace(base, lights=(POINT,) * 9)
     with pytest.raises(SceneError, match="GL_MAX_LIGHTS"):
         phongref.render(nine, backend="gl-fixed")
 
 
 def test03_gl_fixed_missing_runtime_is_a_scene_error(gl_fixed, monkeypatch):
-    real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "OpenGL" else real(name, *a))
-    with pytest.raises(SceneError, match="PyOpenGL is not installed"):
-        phongref.render(GL_CASES["flat-last"][0], backend="gl-fixed")
+    hide_module(monkeypatch, "OpenGL")
+    assert_refused_scene(GL_CASES["flat-last"][0], "gl-fixed", "backend", match="PyOpenGL is not installed")
 
 
 def test04_gl_fixed_agrees_with_phongref_under_its_conventions(gl_fixed):
     """phongref with the fixed function's conventions stated renders the fixed function's image."""
-    from phongref.metrics import compare
-
-    for case in GL_CASES:
-        sc = GL_CASES[case][0]
-        ref = phongref.render(sc, backend="gl-fixed")
-        ours = phongref.render(sc)
-        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
-        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
-        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
-        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+    assert_agrees_with_phongref(GL_CASES, "gl-fixed", 300)
 
 
 # ---- vtk -----------------------------------------------------------------------------------
@@ -180,20 +208,13 @@ VTK_CASES = {
 
 @pytest.fixture(scope="module")
 def vtk_peer():
-    if importlib.util.find_spec("vtkmodules") is None:
-        pytest.skip("VTK (the vtk peer, `pip install phongref[peers]`) is not installed")
-    yield "vtk"
-    peers.close()
+    missing = importlib.util.find_spec("vtkmodules") is None
+    yield from peer_session("vtk", missing and "VTK (the vtk peer, `pip install phongref[peers]`) is not installed")
 
 
 @pytest.mark.parametrize("case", list(VTK_CASES))
 def test05_vtk_matches_its_shader_model(vtk_peer, case):
-    sc, wrongs = VTK_CASES[case]
-    t0 = time.perf_counter()
-    image = phongref.render(sc, backend="vtk")
-    seconds = time.perf_counter() - t0
-    check_model(f"vtk {case} ({seconds:.2f} s)", image, *peer_models.vtk_image(sc),
-                [(w, peer_models.vtk_image(sc, **w)) for w in wrongs])
+    check_case("vtk", VTK_CASES, case, peer_models.vtk_image)
 
 
 def test06_vtk_gouraud_lights_per_fragment(vtk_peer):
@@ -218,45 +239,25 @@ def test06_vtk_gouraud_lights_per_fragment(vtk_peer):
 
 def test07_vtk_refuses_other_conventions(vtk_peer):
     base = VTK_CASES["phong-point-perspective"][0]
-    for change, field in ((dict(specular="blinn"), "render.specular"),
-                          (dict(highlight_guard=False), "render.highlight_guard")):
-        with pytest.raises(SceneError, match="backend 'vtk' honours") as err:
-            phongref.render(base.with_render(**change), backend="vtk")
-        assert err.value.field == field, (change, err.value)
-    for change, field in ((dict(shading="flat"), "render.flat_at"),
-                          (dict(cull="none"), "render.two_sided"),
-                          (dict(viewer="infinite"), "render.viewer")):
-        with pytest.raises(SceneError, match="--profile vtk") as err:
-            phongref.render(base.with_render(**change), backend="vtk")
-        assert err.value.field == field, (change, err.value)
+    assert_refused(base, "vtk", ((dict(specular="blinn"), "render.specular"),
+                                 (dict(highlight_guard=False), "render.highlight_guard")),
+                   match="backend 'vtk' honours")
+    assert_refused(base, "vtk", ((dict(shading="flat"), "render.flat_at"),
+                                 (dict(cull="none"), "render.two_sided"),
+                                 (dict(viewer="infinite"), "render.viewer")), match="--profile vtk")
     ortho = replace(base, camera=ORTHO)  # "auto" is a viewer at infinity under an orthographic camera
-    with pytest.raises(SceneError) as err:
-        phongref.render(ortho, backend="vtk")
-    assert err.value.field == "render.viewer"
+    assert_refused_scene(ortho, "vtk", "render.viewer")
     two_colours = replace(base, lights=(POINT,))  # Ls ≠ Ld: a vtkLight has one colour
-    with pytest.raises(SceneError) as err:
-        phongref.render(two_colours, backend="vtk")
-    assert err.value.field == "lights[0].specular"
+    assert_refused_scene(two_colours, "vtk", "lights[0].specular")
 
 
 def test08_vtk_missing_runtime_is_a_scene_error(vtk_peer, monkeypatch):
-    real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "vtkmodules" else real(name, *a))
-    with pytest.raises(SceneError, match="VTK is not installed"):
-        phongref.render(VTK_CASES["phong-point-perspective"][0], backend="vtk")
+    hide_module(monkeypatch, "vtkmodules")
+    assert_refused_scene(VTK_CASES["phong-point-perspective"][0], "vtk", "backend", match="VTK is not installed")
 
 
 def test09_vtk_agrees_with_phongref_under_its_conventions(vtk_peer):
-    from phongref.metrics import compare
-
-    for case in VTK_CASES:
-        sc = VTK_CASES[case][0]
-        ref = phongref.render(sc, backend="vtk")
-        ours = phongref.render(sc)
-        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
-        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
-        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
-        assert mask.sum() > 300 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+    assert_agrees_with_phongref(VTK_CASES, "vtk", 300)
 
 
 # ---- three ---------------------------------------------------------------------------------
@@ -299,20 +300,13 @@ THREE_CASES = {
 @pytest.fixture(scope="module")
 def three_peer():
     why = _three_ready()
-    if why:
-        pytest.skip(f"the three peer's runtime: {why}")
-    yield "three"
-    peers.close()
+    yield from peer_session("three", why and f"the three peer's runtime: {why}")
 
 
 @pytest.mark.parametrize("case", list(THREE_CASES))
 def test10_three_matches_its_shader_chunks(three_peer, case):
-    sc, wrongs = THREE_CASES[case]
-    t0 = time.perf_counter()
-    image = phongref.render(sc, backend="three")
-    seconds = time.perf_counter() - t0
-    check_model(f"three {case} ({seconds:.2f} s)", image, *peer_models.three_image(sc),
-                [(w, peer_models.three_image(sc, **w)) for w in wrongs], clip=False)
+    image = check_case("three", THREE_CASES, case, peer_models.three_image, clip=False)
+    sc = THREE_CASES[case][0]
     schlick = peer_models.against_model(image, *peer_models.three_image(sc, fresnel="schlick"), clip=False)
     print(f"  exact Schlick (1 - v.h)^5 instead of three's exp2 form: {schlick['within_one_code']:.4f} within one "
           f"code, worst {schlick['worst_code']}")
@@ -320,46 +314,29 @@ def test10_three_matches_its_shader_chunks(three_peer, case):
 
 def test11_three_refuses_other_conventions(three_peer):
     base = THREE_CASES["phong-point-perspective"][0]
-    for change, field in ((dict(specular="phong"), "render.specular"),
-                          (dict(clamp=True), "render.clamp"),
-                          (dict(fresnel="none"), "render.fresnel"),
-                          (dict(specular_nl=False), "render.specular_nl")):
-        with pytest.raises(SceneError, match="backend 'three' honours") as err:
-            phongref.render(base.with_render(**change), backend="three")
-        assert err.value.field == field, (change, err.value)
-    for change, field in ((dict(shading="flat"), "render.flat_at"),
-                          (dict(cull="none"), "render.two_sided"),
-                          (dict(viewer="infinite"), "render.viewer")):
-        with pytest.raises(SceneError, match="--profile three") as err:
-            phongref.render(base.with_render(**change), backend="three")
-        assert err.value.field == field, (change, err.value)
+    assert_refused(base, "three", ((dict(specular="phong"), "render.specular"),
+                                   (dict(clamp=True), "render.clamp"),
+                                   (dict(fresnel="none"), "render.fresnel"),
+                                   (dict(specular_nl=False), "render.specular_nl")), match="backend 'three' honours")
+    assert_refused(base, "three", ((dict(shading="flat"), "render.flat_at"),
+                                   (dict(cull="none"), "render.two_sided"),
+                                   (dict(viewer="infinite"), "render.viewer")), match="--profile three")
     odd = replace(base, objects=(replace(SPHERE, material=replace(RED, ambient=0.1, diffuse=(0.7, 0.0, 0.3))),))
-    with pytest.raises(SceneError, match="diffuse colour") as err:  # three lights the ambient with Rd
-        phongref.render(odd, backend="three")
-    assert err.value.field == "objects[0].material.ambient"
+    # three lights the ambient with Rd
+    assert_refused_scene(odd, "three", "objects[0].material.ambient", match="diffuse colour")
     with pytest.raises(SceneError, match="honours render.shading = 'flat' | 'phong'"):
         phongref.render(base.with_render(shading="gouraud"), backend="three")
 
 
 def test12_three_missing_runtime_is_a_scene_error(three_peer, monkeypatch, tmp_path):
     monkeypatch.setenv("PHONGREF_THREE_DIR", str(tmp_path / "nowhere"))
-    with pytest.raises(SceneError, match="not installed"):
-        phongref.render(THREE_CASES["phong-point-perspective"][0], backend="three")
+    assert_refused_scene(THREE_CASES["phong-point-perspective"][0], "three", "backend", match="not installed")
 
 
 def test13_three_agrees_with_phongref_under_its_conventions(three_peer):
     """phongref with three's conventions stated (n·l on the highlight, Schlick's Fresnel — three
     evaluates Epic's exp2 form of it —, the (α + 2)/8 normalization) renders three's float image."""
-    from phongref.metrics import compare
-
-    for case in THREE_CASES:
-        sc = THREE_CASES[case][0]
-        ref = phongref.render(sc, backend="three")
-        ours = phongref.render(sc)
-        mask = (ours != np.asarray(sc.render.background, dtype=np.float32)).any(axis=-1)
-        m = compare(ours, ref, mask_test=mask, mask_reference=(ref > 0).any(axis=-1))
-        print(f"\n{case}: within 1/255 {m['within_1lsb']:.4f}, iou {m['iou']:.4f}")
-        assert mask.sum() > 40 and m["within_1lsb"] >= 0.99 and m["iou"] >= 0.99, (case, m)
+    assert_agrees_with_phongref(THREE_CASES, "three", 40)
 
 
 # ---- profiles ------------------------------------------------------------------------------
