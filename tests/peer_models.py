@@ -45,6 +45,16 @@ def unit(v):
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
+def light_vector(L, P):
+    """Unit vectors from points ``P`` ([k, 3]) towards light ``L``, and their distances ([k, 1];
+    None for a directional light)."""
+    if L.kind == "point":
+        to = np.asarray(L.position) - P
+        d = np.linalg.norm(to, axis=-1, keepdims=True)
+        return to / d, d
+    return np.broadcast_to(unit(-np.asarray(L.direction)), P.shape), None
+
+
 # ---- a numpy rasterizer: pixel centres, nearest depth, no tie rule (edges are left out) ----
 
 def rasterize(vertices, faces, camera, cull="back", snap_bits=0):
@@ -110,14 +120,8 @@ def gl_vertex_colours(P, N, scene, material_of, viewer_local, attenuation, ambie
     out = np.zeros_like(P)
     v_hat = unit(P - np.asarray(cam.eye))  # eye → vertex (Mesa's eye_hat)
     for L, att_k in zip(scene.lights, attenuation):
-        if L.kind == "point":
-            VP = np.asarray(L.position) - P
-            d = np.linalg.norm(VP, axis=-1, keepdims=True)
-            VP = VP / d
-            att = 1.0 if att_k is None else 1.0 / (att_k[0] + att_k[1] * d + att_k[2] * d * d)
-        else:
-            VP = np.broadcast_to(unit(-np.asarray(L.direction)), P.shape)
-            att = 1.0
+        VP, d = light_vector(L, P)
+        att = 1.0 if d is None or att_k is None else 1.0 / (att_k[0] + att_k[1] * d + att_k[2] * d * d)
         if viewer_local:
             h = unit(VP - v_hat)
         else:
@@ -207,6 +211,24 @@ def fragments(scene, *, flat_normal_towards_eye=True, flat_at_centroid=False, sn
     return ras, cov, p, n, back, geo.face_material[t], geo
 
 
+def fragment_colours(scene, p, n, v, slots, geo, light_term):
+    """Per fragment (positions ``p``, normals ``n``, unit vectors to the viewer ``v``, material
+    ``slots``): the ambient Ra·ΣLa plus, per light L, ``light_term(m, L, l, d, n, v)`` — m the
+    fragment's material, l and d the unit vector to L and its distance (:func:`light_vector`)."""
+    la = np.sum([L.ambient for L in scene.lights], axis=0)
+    colour = np.zeros_like(p)
+    for slot in np.unique(slots):
+        sel = slots == slot
+        m = geo.materials[slot]
+        ps, ns, vs = p[sel], n[sel], v[sel]
+        c = np.tile(np.multiply(m.ambient, la), (len(ps), 1))  # three: AmbientLight k·ΣLa·π · Rd/π
+        for L in scene.lights:
+            l, d = light_vector(L, ps)
+            c += light_term(m, L, l, d, ns, vs)
+        colour[sel] = c
+    return colour
+
+
 def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, attenuate_ambient=False,
               flat_at_centroid=False):
     """VTK's 8-bit codes of ``scene`` (as the peer sets it up) and the raster; the keywords are the
@@ -218,34 +240,23 @@ def vtk_image(scene, *, specular="phong", local_viewer=True, two_sided=True, att
         n = np.where(back[:, None], -n, n)
     eye = np.asarray(scene.camera.eye)
     v = unit(eye - p) if local_viewer else np.broadcast_to(-view_direction(scene.camera), p.shape)
-    la = np.sum([L.ambient for L in scene.lights], axis=0)
-    colour = np.zeros_like(p)
-    for slot in np.unique(slots):
-        sel = slots == slot
-        m = geo.materials[slot]
-        ps, ns, vs = p[sel], n[sel], v[sel]
-        c = np.tile(np.multiply(m.ambient, la), (len(ps), 1))
-        for L in scene.lights:
-            if L.kind == "point":
-                to = np.asarray(L.position) - ps
-                d = np.linalg.norm(to, axis=-1, keepdims=True)
-                l = to / d
-                k = L.attenuation_factors
-                att = 1.0 if k is None else 1.0 / (k[0] + k[1] * d + k[2] * d * d)
-                if attenuate_ambient and k is not None:
-                    c += np.multiply(m.ambient, L.ambient) * (att - 1.0)
-            else:
-                l = np.broadcast_to(unit(-np.asarray(L.direction)), ps.shape)
-                att = 1.0
-            ndl = np.sum(ns * l, axis=-1, keepdims=True)
-            df = np.maximum(0.0, att * ndl)
-            if specular == "phong":
-                x = np.sum((2 * ndl * ns - l) * vs, axis=-1, keepdims=True)
-            else:
-                x = np.sum(unit(l + vs) * ns, axis=-1, keepdims=True)
-            sf = np.sign(df) * att * np.maximum(1e-5, x) ** m.shininess
-            c += df * np.multiply(L.diffuse, m.diffuse) + sf * np.multiply(L.diffuse, m.specular)
-        colour[sel] = c
+
+    def light_term(m, L, l, d, ns, vs):
+        k = L.attenuation_factors
+        att = 1.0 if d is None or k is None else 1.0 / (k[0] + k[1] * d + k[2] * d * d)
+        term = 0.0
+        if attenuate_ambient and d is not None and k is not None:
+            term = np.multiply(m.ambient, L.ambient) * (att - 1.0)
+        ndl = np.sum(ns * l, axis=-1, keepdims=True)
+        df = np.maximum(0.0, att * ndl)
+        if specular == "phong":
+            x = np.sum((2 * ndl * ns - l) * vs, axis=-1, keepdims=True)
+        else:
+            x = np.sum(unit(l + vs) * ns, axis=-1, keepdims=True)
+        sf = np.sign(df) * att * np.maximum(1e-5, x) ** m.shininess
+        return term + df * np.multiply(L.diffuse, m.diffuse) + sf * np.multiply(L.diffuse, m.specular)
+
+    colour = fragment_colours(scene, p, n, v, slots, geo, light_term)
     H, W = ras["tri"].shape
     image = np.tile(np.clip(r.background, 0, 1), (H, W, 1)).astype(np.float64)
     image[cov] = np.clip(colour, 0, 1)
@@ -266,43 +277,35 @@ def three_image(scene, *, fresnel="epic", specular_nl=True, normalization=True, 
     if local_viewer is None:
         local_viewer = cam.projection == "perspective"
     v = unit(np.asarray(cam.eye) - p) if local_viewer else np.broadcast_to(-view_direction(cam), p.shape)
-    la = np.sum([L.ambient for L in scene.lights], axis=0)
-    colour = np.zeros_like(p)
-    for slot in np.unique(slots):
-        sel = slots == slot
-        m = geo.materials[slot]
-        ps, ns, vs = p[sel], n[sel], v[sel]
-        c = np.tile(np.multiply(m.ambient, la), (len(ps), 1))  # AmbientLight k·ΣLa·π · Rd/π
-        for L in scene.lights:
-            if L.kind == "point":
-                to = np.asarray(L.position) - ps
-                d = np.linalg.norm(to, axis=-1, keepdims=True)
-                l = to / d
-                k = L.attenuation_factors
-                decay = 0.0 if k is None else (2.0 if k[2] else 1.0)
-                att = 1.0 / (np.maximum(d ** decay, 0.01) if decay_cap else d ** decay)
-            else:
-                l = np.broadcast_to(unit(-np.asarray(L.direction)), ps.shape)
-                att = 1.0
-            E = np.clip(np.sum(ns * l, axis=-1, keepdims=True), 0, 1) * np.pi * att
-            h = unit(l + vs)
-            ndh = np.clip(np.sum(ns * h, axis=-1, keepdims=True), 0, 1)
-            vdh = np.clip(np.sum(vs * h, axis=-1, keepdims=True), 0, 1)
-            if fresnel == "epic":
-                f = np.exp2((-5.55473 * vdh - 6.98316) * vdh)
-            elif fresnel == "schlick":
-                f = (1 - vdh) ** 5
-            else:
-                f = np.zeros_like(vdh)
-            F = np.multiply(m.specular, 1 - f) + f
-            D = (m.shininess * 0.5 + 1.0) / np.pi * ndh ** m.shininess
-            if not normalization:
-                D = ndh ** m.shininess * 4.0 / np.pi  # what G·D·π would be without (α + 2)/8
-            spec_e = E if specular_nl else (E > 0) * np.pi * att
-            c += E * np.multiply(L.diffuse, m.diffuse) / np.pi
-            if any(m.specular):
-                c += spec_e * np.asarray(L.diffuse) * F * 0.25 * D
-        colour[sel] = c
+
+    def light_term(m, L, l, d, ns, vs):
+        k = L.attenuation_factors
+        if d is None:
+            att = 1.0
+        else:
+            decay = 0.0 if k is None else (2.0 if k[2] else 1.0)
+            att = 1.0 / (np.maximum(d ** decay, 0.01) if decay_cap else d ** decay)
+        E = np.clip(np.sum(ns * l, axis=-1, keepdims=True), 0, 1) * np.pi * att
+        h = unit(l + vs)
+        ndh = np.clip(np.sum(ns * h, axis=-1, keepdims=True), 0, 1)
+        vdh = np.clip(np.sum(vs * h, axis=-1, keepdims=True), 0, 1)
+        if fresnel == "epic":
+            f = np.exp2((-5.55473 * vdh - 6.98316) * vdh)
+        elif fresnel == "schlick":
+            f = (1 - vdh) ** 5
+        else:
+            f = np.zeros_like(vdh)
+        F = np.multiply(m.specular, 1 - f) + f
+        D = (m.shininess * 0.5 + 1.0) / np.pi * ndh ** m.shininess
+        if not normalization:
+            D = ndh ** m.shininess * 4.0 / np.pi  # what G·D·π would be without (α + 2)/8
+        spec_e = E if specular_nl else (E > 0) * np.pi * att
+        term = E * np.multiply(L.diffuse, m.diffuse) / np.pi
+        if any(m.specular):
+            term = term + spec_e * np.asarray(L.diffuse) * F * 0.25 * D
+        return term
+
+    colour = fragment_colours(scene, p, n, v, slots, geo, light_term)
     H, W = ras["tri"].shape
     image = np.tile(np.asarray(r.background, dtype=np.float64), (H, W, 1))
     image[cov] = colour
