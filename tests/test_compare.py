@@ -162,7 +162,8 @@ def test06_phongref_render_in_every_format_passes_compare(tmp_path, scene_file):
         assert out.exit_code == 0, (f.name, out.output)
         data = json.loads((tmp_path / "c.json").read_text())
         assert set(data) >= {"scene", "image", "reference", "encoding", "metrics", "thresholds", "passed", "diagnosis"}
-        assert set(data["metrics"]) == {"ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou"}
+        assert set(data["metrics"]) == {"ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior",
+                                        "iou", "within_1lsb_silhouette"}
         assert data["passed"] and data["image"] == f.name
         # an exact renderer scores 100 % within one code of its own encoding
         assert data["metrics"]["within_1lsb"] == 1.0 and data["metrics"]["iou"] == 1.0
@@ -190,7 +191,8 @@ def test08_bad_input_exits_2_with_one_line(tmp_path, scene_file):
     with pytest.raises(SceneError, match="reference"):
         compare_image(make(), np.zeros((64, 64, 3)), reference="blender")
     assert parse_threshold("flip=0.05") == ("flip", 0.05)
-    assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99, "within_1lsb_interior": 0.99}
+    assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99, "within_1lsb_interior": 0.99,
+                                               "within_1lsb_silhouette": 0.9}
 
 
 def test09_blank_candidate_never_passes():
@@ -227,23 +229,40 @@ def test11_every_mistake_fails_the_default_verdict_and_is_named_first(tmp_path, 
 
 
 @pytest.mark.parametrize("cause", sorted(MISTAKES))
-def test12_the_reproduce_flags_make_the_candidate_pass(tmp_path, cause):
-    """Rendered and read under the conventions the first entry names (its --set and --encoding
-    flags), the candidate passes: those flags are exactly the candidate's conventions."""
+def test12_the_reproduce_command_runs_and_passes(tmp_path, cause):
+    """The first entry's command — ``phongref compare SCENE IMAGE`` with the comparison's own flags and
+    the entry's ``--set`` / ``--encoding`` tokens, in the CLI line, the JSON and the report — runs as
+    given (argv tokens, no shell-splitting) and passes: those flags are exactly the candidate's
+    conventions. Row order, channel order and inverted normals have no flags, hence no command."""
     import shlex
 
     mistake = MISTAKES[cause]
     path = candidate(mistake, tmp_path / "c.png")
-    flags = compare_image(mistake.scene, path, diagnose=True).diagnosis[0].reproduce
-    if cause in UNREPRODUCIBLE:  # not scene options: nothing to set
-        assert flags == ()
+    scene_file = _file(tmp_path, mistake.scene)
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--json", str(tmp_path / "c.json"),
+                                    "--out", str(tmp_path / "rep")])
+    assert out.exit_code == 1, out.output
+    first = json.loads((tmp_path / "c.json").read_text())["diagnosis"][0]
+    assert first["causes"] == [cause] and first["explains"]
+    if cause in UNREPRODUCIBLE:  # not scene options: nothing to set, no command
+        assert first["reproduce"] == [] and first["command"] == [] and first["command_line"] == ""
         return
-    assert flags
-    scene_file = tmp_path / "scene.toml"
-    scene_file.write_text(scene_toml(mistake.scene))
-    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(flags))])
+    command, reproduce = first["command"], first["reproduce"]
+    assert command[:4] == ["phongref", "compare", str(scene_file), str(path)] and command[4:] == reproduce
+    assert shlex.split(first["command_line"]) == command
+    assert f"to check everything else under these conventions: {first['command_line']}" in out.output
+    assert first["command_line"] in html_text(tmp_path / "rep" / "index.html")
+    again = CliRunner().invoke(main, command[1:])  # argv as given, after the program name
     # a pass under the candidate's conventions says so: it is not a pass of the scene as written
-    assert out.exit_code == 0 and out.output.strip().splitlines()[-1] == "PASS under " + " ".join(flags), out.output
+    assert again.exit_code == 0, again.output
+    assert again.output.strip().splitlines()[-1] == "PASS under " + shlex.join(reproduce), again.output
+
+
+def html_text(path) -> str:
+    """A report page's text with its character references resolved."""
+    import html
+
+    return html.unescape(path.read_text())
 
 
 def test13_pair_srgb_and_blinn_is_named_first(tmp_path):
@@ -291,13 +310,24 @@ def test16_the_seeds_shaders_are_blinn_without_the_guard():
     assert not any(d.explains for d in c.diagnosis[1:] if len(d.causes) == 1)
 
 
-def test17_vocabulary_is_the_issues():
-    assert set(DIAGNOSES) == {
-        "srgb_vs_linear", "gamma_2_2", "flipped_vertically", "bgr_order", "half_pixel_offset", "blinn_vs_phong",
-        "phong_vs_blinn", "missing_highlight_guard", "not_renormalized", "gouraud_for_phong", "phong_for_gouraud",
-        "flat_at_vertex", "inverted_normals", "inverse_square_falloff", "other_normal_weighting",
-        "flat_per_fragment", "two_sided_lighting", "one_sided_lighting", "local_viewer", "infinite_viewer",
-        "normalized_specular", "flat_for_smooth", "smooth_for_flat", "supersampled"}
+def test17_every_row_of_the_table_is_complete():
+    """The vocabulary is the conventions table: every row has its meaning, what states it, the settings
+    it touches, and a mistake made on purpose; :data:`DIAGNOSES` and :data:`UNREPRODUCIBLE` are read
+    from the rows, and the docs table lists exactly the rows (regenerated by scripts/diagnosis_pictures.py)."""
+    import re
+    from pathlib import Path
+
+    from phongref.comparison import CONVENTIONS
+
+    ids = [c.id for c in CONVENTIONS]
+    assert len(ids) == len(set(ids)) >= 24 and list(DIAGNOSES) == ids
+    for c in CONVENTIONS:
+        assert c.meaning and c.states and c.touches, c.id
+        assert (c.id in UNREPRODUCIBLE) == (not c.reproducible)
+    assert set(UNREPRODUCIBLE) == {"flipped_vertically", "bgr_order", "inverted_normals"}
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "checking-your-renderer.md").read_text()
+    table = doc[doc.index("| id | the mistake |"):]
+    assert re.findall(r"^\| `([a-z0-9_]+)` \|", table, flags=re.M) == ids
 
 
 def test18_every_id_has_an_injection_test():
@@ -334,8 +364,8 @@ def test20_the_seeds_phong_pixel_shader_is_three_causes():
     assert set(first.causes) == {"blinn_vs_phong", "missing_highlight_guard", "not_renormalized"}, c.diagnosis
     assert first.explains and first.metrics["within_1lsb_interior"] >= 0.99
     assert not any(d.explains for d in c.diagnosis if len(d.causes) < 3), c.diagnosis
-    assert set(first.reproduce) == {"--set render.specular=blinn", "--set render.highlight_guard=false",
-                                    "--set render.renormalize=false"}
+    assert set(zip(first.reproduce[::2], first.reproduce[1::2])) == {
+        ("--set", "render.specular=blinn"), ("--set", "render.highlight_guard=false"), ("--set", "render.renormalize=false")}
 
 
 def test21_another_fill_rule_passes_the_default_verdict():
@@ -388,17 +418,20 @@ def test22_cli_verdict_names_the_conventions_and_how_to_reproduce_them(tmp_path)
     assert out.exit_code == 1, out.output
     last = out.output.strip().splitlines()[-1]
     assert last.startswith("FAIL: differs by known conventions: phong_for_gouraud (within_1lsb_interior = "), last
-    assert "to check everything else under these conventions: --set render.shading=phong" in out.output
+    line = f"to check everything else under these conventions: phongref compare {scene_file} {path} --set render.shading=phong"
+    assert line in out.output, out.output
     assert "within_1lsb_interior" in out.output.splitlines()[0]
     data = json.loads((tmp_path / "c.json").read_text())
     assert data["metrics"]["ssim"] > 0.99 and data["metrics"]["iou"] > 0.99
-    assert data["diagnosis"][0]["reproduce"] == ["--set render.shading=phong"] and data["verdict"] == last
+    assert data["diagnosis"][0]["reproduce"] == ["--set", "render.shading=phong"] and data["verdict"] == last
+    assert data["diagnosis"][0]["command"] == ["phongref", "compare", str(scene_file), str(path), "--set",
+                                               "render.shading=phong"]
     assert data["thresholds"]["within_1lsb_interior"] == 0.99 and not data["passed"]
     html = (tmp_path / "rep" / "index.html").read_text()
     assert "<title>phongref comparison of their-gouraud.png — FAIL" in html
     assert '<span class="fail">fail</span> <span class="verdict fail">FAIL: differs by known conventions: phong_for_gouraud' in html
     assert 'class="pass"' not in html.split('<div class="card"')[1].split("</h3>")[0]
-    assert "--set render.shading=phong" in html
+    assert f"phongref compare {scene_file} {path} --set render.shading=phong" in html
     # --no-diagnose: the plain failures; --threshold loosens the verdict
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--no-diagnose"])
     assert out.output.strip().splitlines()[-1].startswith("FAIL: within_1lsb_interior = ")
@@ -418,10 +451,11 @@ def test23_three_causes_at_once(tmp_path):
     first = c.diagnosis[0]
     assert set(first.causes) == {"srgb_vs_linear", "phong_for_gouraud", "infinite_viewer"} and first.explains, c.diagnosis
     assert not any(d.explains for d in c.diagnosis if len(d.causes) < 3), c.diagnosis
-    assert set(first.reproduce) == {"--encoding linear", "--set render.shading=phong", "--set render.viewer=infinite"}
+    assert set(zip(first.reproduce[::2], first.reproduce[1::2])) == {
+        ("--encoding", "linear"), ("--set", "render.shading=phong"), ("--set", "render.viewer=infinite")}
     scene_file = tmp_path / "scene.toml"
     scene_file.write_text(scene_toml(scene))
-    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *shlex.split(" ".join(first.reproduce))])
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), *first.reproduce])
     assert out.exit_code == 0, out.output
 
 
@@ -432,9 +466,11 @@ def test24_a_correction_of_the_image_pairs_with_every_convention(tmp_path):
     path = save_png(render(scene.with_render(two_sided=True))[::-1], tmp_path / "c.png")
     c = compare_image(scene, path, diagnose=True)
     assert set(c.diagnosis[0].causes) == {"flipped_vertically", "two_sided_lighting"} and c.diagnosis[0].explains
-    out = CliRunner().invoke(main, ["compare", str(_file(tmp_path, scene)), str(path)])
+    scene_file = _file(tmp_path, scene)
+    out = CliRunner().invoke(main, ["compare", str(scene_file), str(path)])
     assert "flipped_vertically: no scene option reproduces it" in out.output
-    assert "to check everything else under these conventions: --set render.two_sided=true" in out.output
+    assert (f"to check everything else under these conventions: phongref compare {scene_file} {path} "
+            "--set render.two_sided=true") in out.output
 
 
 def _file(tmp_path, scene):
@@ -471,10 +507,12 @@ def test26_threshold_and_encoding_input(tmp_path):
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--encoding", "GAMMA 2.2",
                                     "--json", str(tmp_path / "c.json")])
     data = json.loads((tmp_path / "c.json").read_text())
-    assert out.exit_code == 1 and data["encoding"] == "gamma 2.2" and data["conventions"] == ['--encoding "gamma 2.2"']
+    assert out.exit_code == 1 and data["encoding"] == "gamma 2.2" and data["conventions"] == ["--encoding", "gamma 2.2"]
     first = data["diagnosis"][0]
     assert first["causes"] == ["srgb_vs_linear"] and first["detail"] == "decoded as srgb" and first["explains"]
-    assert first["reproduce"] == ["--encoding srgb"]
+    assert first["reproduce"] == ["--encoding", "srgb"]
+    # the command replaces the comparison's own --encoding with the entry's
+    assert first["command"] == ["phongref", "compare", str(scene_file), str(path), "--encoding", "srgb"]
     # a passing image asked to be diagnosed: nothing to explain
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path), "--diagnose"])
     assert out.exit_code == 0 and "nothing to explain" in out.output and out.output.strip().endswith("PASS")
@@ -489,7 +527,7 @@ def test27_an_antialiased_image_is_named_with_its_samples(tmp_path):
     assert c.metrics["within_1lsb_interior"] >= 0.99 and not c.passed
     first = c.diagnosis[0]
     assert first.causes == ("supersampled",) and first.detail == "ssaa 4" and first.explains
-    assert first.reproduce == ("--set render.ssaa=4",)
+    assert first.reproduce == ("--set", "render.ssaa=4")
 
 
 def test28_against_an_8_bit_reference_one_code_allows_for_its_step(tmp_path):

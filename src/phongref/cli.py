@@ -491,7 +491,17 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     click.echo(f"report: {index}")
 
 
-@main.command()
+class _VocabularyCommand(click.Command):
+    """A command whose help ends with the conventions table (read from its rows when help is shown)."""
+
+    def format_epilog(self, ctx, formatter):
+        from .comparison.conventions import CONVENTIONS
+
+        with formatter.section("Conventions the diagnosis names (id: what the candidate did; what states it)"):
+            formatter.write_dl([(c.id, f"{c.meaning}; {c.states}") for c in CONVENTIONS])
+
+
+@main.command(cls=_VocabularyCommand)
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
@@ -499,9 +509,10 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
 @click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",
               help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
 @click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
-              help="Override a threshold (default ssim=0.99, iou=0.99, within_1lsb_interior=0.99); repeatable.")
+              help="Override a threshold (default ssim=0.99, iou=0.99, within_1lsb_interior=0.99, "
+                   "within_1lsb_silhouette=0.9); repeatable.")
 @click.option("--diagnose/--no-diagnose", default=None,
-              help="Try the known convention mistakes and rank them (default: when IMAGE fails).")
+              help="Try the known conventions (below) and rank them (default: when IMAGE fails).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
@@ -515,36 +526,33 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     import json
     import time
 
-    from dataclasses import replace
-
-    from .comparison import UNREPRODUCIBLE, compare_image, encoding_flag, thresholds_with
+    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
     from .metrics import percent
 
     t0 = time.perf_counter()
     scene = _load(scene_file, sets)
     encoding = encoding.strip().lower()
     c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
-                      diagnose=bool(diagnose), encoding=encoding)
+                      diagnose=bool(diagnose), encoding=encoding, sets=sets, scene_file=scene_file)
     if diagnose is None and not c.passed:
         c = c.with_diagnosis(scene)
-    under = tuple(f"--set {s}" for s in sets) + (encoding_flag(encoding) if encoding != "auto" else ())
-    c = replace(c, conventions=under)
     m = c.metrics
     click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
                + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb",
-                                                       "within_1lsb_interior", "iou")))
+                                                       "within_1lsb_interior", "iou", "within_1lsb_silhouette")))
     for d in c.diagnosis:
         click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
                    f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
                    f"{percent(d.metrics['within_1lsb_interior'])} % of the interior within one code, "
                    f"removes {percent(d.explained)} % of the squared difference)")
         if d.explains and d.reproduce:
-            click.echo(f"    to check everything else under these conventions: {' '.join(d.reproduce)}")
+            click.echo(f"    to check everything else under these conventions: {d.command_line or _join(d.reproduce)}")
         for cause in (x for x in d.causes if x in UNREPRODUCIBLE) if d.explains else ():
             click.echo(f"    {cause}: no scene option reproduces it (correct it in the image or the mesh)")
-    if c.diagnosed and not c.diagnosis:
-        click.echo("  diagnosis: " + ("nothing to explain (the image passes)" if c.passed
-                                      else "no known mistake explains a difference"))
+    if c.diagnosed and not any(d.explains for d in c.diagnosis) and not c.passed:
+        click.echo(f"  no known convention explains it: {c.tried.sentence()}")
+    elif c.diagnosed and not c.diagnosis:
+        click.echo("  diagnosis: nothing to explain (the image passes)")
     if json_file:
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps(c.as_json(), indent=1))
@@ -557,6 +565,12 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
         click.echo(f"report: {index}")
     click.echo(c.verdict)
     sys.exit(0 if c.passed else 1)
+
+
+def _join(tokens) -> str:
+    import shlex
+
+    return shlex.join(tokens)
 
 
 @main.command("export-suite")

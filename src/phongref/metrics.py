@@ -12,7 +12,10 @@ import numpy as np
 __all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED"]
 
 #: The metrics of a comparison (and of each diagnosis entry), in JSON order.
-METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou")
+#: ``within_1lsb_silhouette`` is measured for another renderer's image only
+#: (:func:`phongref.comparison.measure`): the share of the silhouette pixels within one code.
+METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within_1lsb_interior", "iou",
+           "within_1lsb_silhouette")
 #: What a case's record (JSON, report) keeps: the metrics and the two coverages.
 RECORDED = METRICS + ("coverage", "coverage_test")
 

@@ -85,6 +85,7 @@ class CaseResult:
     within_1lsb: float | None = None
     within_1lsb_interior: float | None = None
     iou: float | None = None
+    within_1lsb_silhouette: float | None = None
     coverage: float | None = None
     coverage_test: float | None = None
     silhouette_mismatch: int | None = None

@@ -19,7 +19,7 @@ __all__ = ["judge", "verdict_line", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS"]
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
 #: Metrics whose bound is a minimum (higher is better).
-MINIMA = ("ssim", "psnr", "within_1lsb", "within_1lsb_interior", "iou")
+MINIMA = ("ssim", "psnr", "within_1lsb", "within_1lsb_interior", "iou", "within_1lsb_silhouette")
 #: Metrics whose bound is a maximum (lower is better).
 MAXIMA = ("flip", "max_abs", "mean_abs")
 #: What a case is for: ``agreement`` must match its reference, ``demonstration`` must visibly differ

@@ -1,0 +1,222 @@
+"""``phongref compare``: a candidate image measured against the reference of a scene, judged, and on
+request diagnosed (:func:`compare_image` → :class:`Comparison`).
+
+Contract: :func:`compare_image` reads the candidate, renders the reference with one of
+:data:`~.thresholds.REFERENCES`, measures it (:func:`~.measuring.measure`, with the edge tolerance
+of a conformant GPU), judges it (:func:`phongref.verdict.judge`) and, with ``diagnose``, searches the
+conventions table (:func:`~.search.search`). Every diagnosis entry that a scene option or encoding
+reproduces carries the complete command that re-checks the image under those conventions
+(:attr:`~.results.Diagnosis.command`): the comparison's own command (:attr:`Comparison.command`:
+scene, image, ``--reference``, ``--encoding``, ``--threshold``, ``--set``) with the entry's flags
+put in.
+"""
+
+from __future__ import annotations
+
+import shlex
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..backends import BACKENDS
+from ..errors import SceneError
+from ..imageio import LoadedImage, from_array, read_image
+from ..metrics import RECORDED
+from ..scene import Scene
+from ..verdict import judge, verdict_line
+from .measuring import EdgeTolerance, edge_tolerance, measure
+from .results import Diagnosis, Tried, json_metrics
+from .search import search
+from .thresholds import REFERENCES, SNAP_BITS, check_thresholds, threshold_flags
+
+__all__ = ["compare_image", "Comparison", "recheck_command", "encoding_flag"]
+
+
+def encoding_flag(encoding: str) -> tuple[str, ...]:
+    """The ``phongref compare`` argv tokens that read a file with ``encoding``."""
+    return ("--encoding", encoding)
+
+
+def recheck_command(command, reproduce) -> tuple[str, ...]:
+    """``command`` (a ``phongref compare`` argv: program, subcommand, scene, image, then flag–value
+    pairs) with the flag–value pairs of ``reproduce`` put in: an ``--encoding`` replaces the
+    command's, a ``--set PATH=VALUE`` replaces one of the same PATH, anything else is added."""
+    head, flags = list(command[:4]), list(zip(command[4::2], command[5::2]))
+    for flag, value in zip(reproduce[::2], reproduce[1::2]):
+        if flag == "--encoding":
+            flags = [(f, v) for f, v in flags if f != "--encoding"]
+        elif flag == "--set":
+            path = value.partition("=")[0].strip()
+            flags = [(f, v) for f, v in flags if not (f == "--set" and v.partition("=")[0].strip() == path)]
+        flags.append((flag, value))
+    return tuple(head + [t for pair in flags for t in pair])
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """A candidate image measured against a scene's reference.
+
+    Attributes
+    ----------
+    metrics : dict
+        ``ssim, psnr, flip, max_abs, mean_abs, within_1lsb, within_1lsb_interior, iou,
+        within_1lsb_silhouette`` (and ``coverage``, ``coverage_test``).
+    thresholds : dict
+        The bounds judged (metric → bound; ``{min: x}`` / ``{max: y}`` state the direction).
+    failures : tuple of str
+        The failed conditions; empty when the candidate passes.
+    diagnosis : tuple of Diagnosis
+        Best first; empty unless diagnosed.
+    tried : Tried or None
+        What the diagnosis tried (None unless diagnosed).
+    maps : dict
+        ``candidate`` and ``reference`` (linear [H, W, 3]), ``error`` and ``ssim`` ([H, W]).
+    conventions : tuple of str
+        The ``phongref compare`` argv tokens (``--set``, ``--encoding``) the candidate was checked
+        under, when they change the scene file or the file's tags (a diagnosis's reproduce flags,
+        say): the verdict says so. Empty: the scene as written, the file as tagged.
+    command : tuple of str
+        This comparison as a ``phongref compare`` argv (empty when the scene or the image is no file).
+    """
+
+    scene: str
+    image: str
+    reference: str
+    encoding: str
+    bits: int | None
+    metrics: dict
+    thresholds: dict
+    failures: tuple[str, ...]
+    diagnosis: tuple[Diagnosis, ...] = ()
+    maps: dict = field(default_factory=dict, repr=False)
+    candidate: LoadedImage | None = field(default=None, repr=False)
+    diagnosed: bool = False
+    conventions: tuple[str, ...] = ()
+    command: tuple[str, ...] = ()
+    tried: Tried | None = None
+    tolerance: EdgeTolerance | None = field(default=None, repr=False)
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    @property
+    def verdict(self) -> str:
+        """One line (:func:`phongref.verdict.verdict_line`): ``PASS``, ``FAIL: differs by known
+        conventions: a + b (the failed bounds)`` when an entry of the diagnosis explains the
+        difference, else ``FAIL: `` and the failed bounds."""
+        return verdict_line(self.failures, self.diagnosis, under=(shlex.join(self.conventions),) if self.conventions else ())
+
+    def with_diagnosis(self, scene: Scene) -> "Comparison":
+        """This comparison with its diagnosis (:func:`~.search.search`) filled in."""
+        if self.diagnosed:
+            return self
+        entries, tried = search(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds,
+                                reference_bits=BACKENDS[self.reference].framebuffer_bits, tolerance=self.tolerance,
+                                failures=self.failures)
+        if self.command:
+            entries = tuple(replace(d, command=recheck_command(self.command, d.reproduce)) if d.reproduce else d
+                            for d in entries)
+        return replace(self, diagnosis=entries, diagnosed=True, tried=tried)
+
+    def case_result(self, *, shading: str, seconds: float = 0.0):
+        """A :class:`~phongref.validate.CaseResult` for the HTML report, the candidate labelled by its file name."""
+        from ..validate import CaseResult
+
+        m = self.metrics
+        name = Path(self.scene).stem
+        r = CaseResult(id=f"{name}/{shading}/{self.reference}", name=name, group="compare",
+                       scene=self.scene, shading=shading, reference=self.reference, threshold=self.thresholds,
+                       reason=f"{self.image} (read as {self.encoding}) against phongref's {self.reference} reference, "
+                              "under the thresholds for a renderer that is not phongref"
+                              + (f", checked under {shlex.join(self.conventions)}." if self.conventions else ".")
+                              + (f" The diagnosis {self.tried.sentence()}." if self.tried else ""),
+                       passed=self.passed, failures=list(self.failures), seconds=seconds, label=self.image,
+                       diagnosis=[d.as_json() for d in self.diagnosis], verdict=self.verdict,
+                       images={"test": self.maps["candidate"], "reference": self.maps["reference"],
+                               "error": self.maps["error"], "ssim": self.maps["ssim"]})
+        for k in RECORDED:
+            setattr(r, k, m.get(k))
+        return r
+
+    def as_json(self) -> dict:
+        return {"scene": self.scene, "image": self.image, "reference": self.reference, "encoding": self.encoding,
+                "metrics": json_metrics(self.metrics), "thresholds": self.thresholds, "passed": self.passed,
+                "failures": list(self.failures), "verdict": self.verdict, "conventions": list(self.conventions),
+                "command": list(self.command), "diagnosis": [d.as_json() for d in self.diagnosis],
+                "tried": self.tried.as_json() if self.tried else None}
+
+
+def _candidate(image, encoding: str) -> LoadedImage:
+    if isinstance(image, LoadedImage):
+        return image if encoding == "auto" else image.decoded_as(encoding)
+    if isinstance(image, (str, Path)):
+        return read_image(image, encoding=encoding)
+    return from_array(image, encoding="linear" if encoding == "auto" else encoding)
+
+
+def compare_image(scene, image, *, reference: str = "raster", thresholds: dict | None = None,
+                  diagnose: bool = False, encoding: str = "auto", sets=(), snap_bits: int = SNAP_BITS,
+                  scene_file=None) -> Comparison:
+    """Compare an image from another renderer with phongref's reference of ``scene``.
+
+    Parameters
+    ----------
+    scene : Scene or path
+        The scene the candidate rendered (a TOML path is loaded).
+    image : path, ndarray [H, W, 3] or LoadedImage
+        The candidate: a PNG / EXR / ``.npy`` file (read with ``encoding``, see
+        :func:`phongref.imageio.read_image`) or linear float values.
+    reference : str
+        The backend that renders the reference: one of :data:`~.thresholds.REFERENCES`.
+    thresholds : dict, optional
+        metric → bound (default :data:`~.thresholds.DEFAULT_THRESHOLDS`).
+    diagnose : bool
+        Also search the conventions table (:func:`~.search.search`).
+    sets : sequence of str
+        The ``PATH=VALUE`` changes already applied to ``scene`` (``phongref compare --set``): recorded
+        in :attr:`Comparison.conventions` and the commands, not applied again.
+    snap_bits : int
+        The sub-pixel snapping tolerated at edges (default :data:`~.thresholds.SNAP_BITS`; 0: none).
+    scene_file : path, optional
+        The file ``scene`` was loaded from, when a Scene is given (for the commands).
+
+    Raises
+    ------
+    SceneError
+        A bad scene, image, reference or threshold; an image whose size is not the scene's.
+    """
+    from ..backends import render
+    from ..loader import load_scene
+    name = None
+    if not isinstance(scene, Scene):
+        name, scene = str(scene), load_scene(scene)
+        scene_file = scene_file or name
+    if reference not in REFERENCES:
+        raise SceneError("reference", reference, "expected one of " + ", ".join(repr(r) for r in REFERENCES))
+    thresholds = check_thresholds(thresholds)
+    cand = _candidate(image, encoding)
+    cam = scene.camera
+    h, w = cand.pixels.shape[:2]
+    if (w, h) != (cam.width, cam.height):
+        raise SceneError("image", f"{cand.source}: {w}×{h}",
+                         f"the scene renders {cam.width}×{cam.height} (camera.width × camera.height)")
+    ref = render(scene, backend=reference)
+    bits = BACKENDS[reference].framebuffer_bits
+    tolerance = edge_tolerance(scene, bits=snap_bits)
+    m = measure(cand, ref, scene.render.background, maps=True, reference_bits=bits, tolerance=tolerance)
+    failures = tuple(judge(m, thresholds))
+    set_tokens = tuple(t for s in sets for t in ("--set", s))
+    conventions = set_tokens + (encoding_flag(encoding) if encoding != "auto" else ())
+    command = ()
+    if scene_file is not None and isinstance(image, (str, Path)):
+        command = (("phongref", "compare", str(scene_file), str(image))
+                   + (("--reference", reference) if reference != "raster" else ())
+                   + (encoding_flag(encoding) if encoding != "auto" else ()) + threshold_flags(thresholds) + set_tokens)
+    maps = {"candidate": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
+            "close": m["close_map"]}
+    c = Comparison(scene=name or str(scene_file or scene.name), image=cand.source, reference=reference,
+                   encoding=cand.encoding, bits=cand.bits,
+                   metrics={k: v for k, v in m.items() if not k.endswith("_map")}, thresholds=thresholds,
+                   failures=failures, maps=maps, candidate=cand, conventions=conventions, command=command,
+                   tolerance=tolerance)
+    return c.with_diagnosis(scene) if diagnose else c

@@ -1,0 +1,343 @@
+"""The conventions table: every convention the diagnosis knows, one row each, defined once.
+
+Contract
+--------
+:data:`CONVENTIONS` holds one :class:`Convention` per diagnosis id (``a_vs_b`` / ``a_for_b``:
+the candidate did *a* where the scene asked for *b*): what it means, the scene option and value
+(or the image correction) that states it, which of the comparison's settings it touches (two
+conventions touching none in common are independent: the search pairs them), how the diagnosis
+tries it on a scene (:attr:`Convention.tries` → :class:`Variant` s, each a change of the candidate
+and/or of the reference's scene with the ``phongref compare`` argv tokens that reproduce it), and how
+to make the mistake on purpose (:attr:`Convention.asks`, :attr:`Convention.made`,
+:attr:`Convention.makes`, :attr:`Convention.stores`: what :mod:`phongref.mistakes` renders for the
+tests, the docs' pictures and table).
+
+Everything else reads the rows: :data:`DIAGNOSES` (id → meaning), :data:`UNREPRODUCIBLE`, the search
+(:mod:`.search`), the mistakes made on purpose, the CLI's help, the tests' vocabulary and the docs
+table (``scripts/diagnosis_pictures.py``). Adding a convention is one row here, plus its
+implementation in the model (a scene option) where it is one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..imageio import LoadedImage
+from ..scene import Scene
+
+__all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
+           "untagged_png", "toml_value"]
+
+
+# ---- the parts of a row ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Variant:
+    """One way the diagnosis tries a convention: ``candidate`` (the image read another way) and/or
+    ``scene`` (the reference rendered under the candidate's convention); ``reproduce``: the
+    ``phongref compare`` argv tokens (``"--set", "render.specular=blinn"``) that state it (empty: no
+    option or encoding can); ``detail`` names the variant where a convention has several."""
+
+    detail: str = ""
+    candidate: Callable[[LoadedImage], LoadedImage] | None = None
+    scene: Callable[[Scene], Scene] | None = None
+    reproduce: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Facts:
+    """What a scene needs, computed once for every row's ``tries``."""
+
+    scene: Scene
+    candidate: LoadedImage | None
+    normals: bool
+    specular: bool
+    positions: bool
+
+    @property
+    def r(self):
+        return self.scene.render
+
+
+def facts(scene: Scene, candidate: LoadedImage | None = None) -> Facts:
+    """The :class:`Facts` of ``scene`` (and the candidate, for the rows that read its encoding)."""
+    from ..geometry import requirements
+
+    needs = requirements(scene)
+    return Facts(scene, candidate, bool(needs.normals), any(s for _, s in needs.lights), bool(needs.positions))
+
+
+@dataclass(frozen=True)
+class Convention:
+    """One row of the conventions table.
+
+    Attributes
+    ----------
+    id, meaning : str
+        The diagnosis id and what the candidate did.
+    states : str
+        The scene option and value, or the image correction, that states the convention.
+    touches : frozenset of str
+        The settings it changes; conventions that share none are independent (tried in pairs).
+    tries : callable
+        :class:`Facts` → tuple of :class:`Variant` (empty: it cannot show in this scene).
+    asks : dict
+        The scene asked for when the mistake is made on purpose (:func:`phongref.mistakes.demo_scene`
+        keywords).
+    made : str
+        The detail of the variant that makes it on purpose ("" : the first).
+    makes : callable, optional
+        The scene the mistaken renderer rendered, where it is not the variant's own change.
+    stores : callable, optional
+        How the mistaken renderer stored the image, (path, linear image) → path (None: a tagged sRGB PNG).
+    reproducible : bool
+        Whether a scene option or encoding states it (row and channel order, inverted normals: no).
+    """
+
+    id: str
+    meaning: str
+    states: str
+    touches: frozenset
+    tries: Callable[[Facts], tuple]
+    asks: dict = field(default_factory=dict)
+    made: str = ""
+    makes: Callable[[Scene], Scene] | None = None
+    stores: Callable[[Path, np.ndarray], Path] | None = None
+    reproducible: bool = True
+
+    def mistake(self, scene: Scene) -> Callable[[Scene], Scene] | None:
+        """The change a renderer making this mistake applies to ``scene`` (None: none, the mistake is
+        in how it stores the image)."""
+        if self.makes is not None or self.stores is not None:
+            return self.makes
+        variants = self.tries(facts(scene))
+        v = next((v for v in variants if v.detail == self.made), None) or (variants[0] if variants else None)
+        if v is None or v.scene is None:
+            raise ValueError(f"{self.id}: the scene asked for cannot show it")
+        return v.scene
+
+
+# ---- building blocks of the rows --------------------------------------------------------------
+
+def toml_value(value) -> str:
+    """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, (int, float)) else str(value)
+
+
+def _sets(path: str, **changes) -> tuple[str, ...]:
+    return tuple(t for k, v in changes.items() for t in ("--set", f"{path}{k}={toml_value(v)}"))
+
+
+def _render(detail: str = "", **changes) -> Variant:
+    """The reference rendered with other render options."""
+    return Variant(detail, scene=lambda s: s.with_render(**changes), reproduce=_sets("render.", **changes))
+
+
+def _decode(encoding: str) -> Variant:
+    return Variant(f"decoded as {encoding}", candidate=lambda c: c.decoded_as(encoding),
+                   reproduce=("--encoding", encoding))
+
+
+def _image(fn) -> Variant:
+    return Variant(candidate=lambda c: c.transformed(fn))
+
+
+def _when(test: Callable[[Facts], bool], *variants: Variant) -> Callable[[Facts], tuple]:
+    return lambda f: variants if test(f) else ()
+
+
+def _lit(f: Facts) -> bool:
+    return f.normals and f.specular
+
+
+def _with_objects(scene: Scene, fn) -> Scene:
+    return replace(scene, objects=tuple(fn(i, o) for i, o in enumerate(scene.objects)))
+
+
+def _inverted(scene: Scene, which: frozenset) -> Scene:
+    """``scene`` with the winding of objects ``which`` reversed (their computed normals point inwards), no culling."""
+    from ..geometry import object_mesh
+
+    def flip(i, o):
+        if i not in which:
+            return o
+        m = object_mesh(o, scene.base_dir, f"objects[{i}]")
+        # the same mesh (materials, polygons) with the other winding, kept as it is (no repair)
+        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]]), orient="keep")
+
+    return _with_objects(scene, flip).with_render(cull="none")
+
+
+def _inverted_normals(scene: Scene) -> Scene:
+    """The mistake made on purpose: the vertex normals negated (the seed's cross product)."""
+    from ..geometry import object_mesh
+    from ..meshes import Mesh
+    from ..normals import vertex_normals
+
+    m = object_mesh(scene.objects[0], scene.base_dir, "objects[0]")
+    N = -vertex_normals(m.vertices, m.faces, weighting="angle")
+    return _with_objects(scene, lambda i, o: replace(o, mesh=Mesh(m.vertices, m.faces, N, None, "inverted"),
+                                                     normals="file"))
+
+
+def _tries_inverted(f: Facts) -> tuple:
+    if not f.normals:
+        return ()
+    which = frozenset(i for i, o in enumerate(f.scene.objects)
+                      if f.r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle"))
+    return (Variant(scene=lambda s: _inverted(s, which)),) if which else ()
+
+
+def _tries_falloff(f: Facts) -> tuple:
+    lights = [i for i, L in enumerate(f.scene.lights) if L.kind == "point" and L.falloff == "none"]
+    if not (f.normals and lights):
+        return ()
+
+    def change(s):
+        return replace(s, lights=tuple(replace(L, falloff="inverse_square") if i in lights else L
+                                       for i, L in enumerate(s.lights)))
+
+    return (Variant(scene=change, reproduce=sum((_sets(f"lights.{i}.", falloff="inverse_square") for i in lights), ())),)
+
+
+def _tries_weighting(f: Facts) -> tuple:
+    if not (f.normals and f.r.shading in ("gouraud", "phong")):
+        return ()
+    out = []
+    for w in ("uniform", "area", "angle"):
+        objs = frozenset(i for i, o in enumerate(f.scene.objects) if o.normals not in ("face", w))
+        if objs:
+            out.append(Variant(w, scene=lambda s, w=w, objs=objs: _with_objects(
+                s, lambda i, o: replace(o, normals=w) if i in objs else o),
+                reproduce=sum((_sets(f"objects.{i}.", normals=w) for i in sorted(objs)), ())))
+    return tuple(out)
+
+
+def untagged_png(path, stored: np.ndarray) -> Path:
+    """What most renderers write: 8-bit values with no colour tag."""
+    from PIL import Image
+
+    Image.fromarray(np.round(np.clip(stored, 0, 1) * 255).astype(np.uint8)).save(path)
+    return Path(path)
+
+
+def _store(fn):
+    """A tagged sRGB PNG of the image rearranged by ``fn``."""
+    def store(path, img):
+        from ..imageio import save_png
+
+        return save_png(fn(img), path)
+
+    return store
+
+
+def _untagged_gamma(path, img):
+    from ..imageio import encode
+
+    return untagged_png(path, encode(img, "gamma 2.2"))
+
+
+#: An open cylinder seen from above, back faces drawn: its inside shows through the top.
+OPEN = {"mesh": {"generator": "cylinder", "radius": 0.7, "height": 1.2, "cols": 16}, "normals": "analytic",
+        "cull": "none", "camera": {"eye": (0.0, 2.2, 2.4)}}
+#: The demo's view under a parallel projection.
+ORTHOGRAPHIC = {"camera": {"projection": "orthographic", "ortho_height": 2.4}}
+
+
+def _row(id, meaning, states, touches, tries, **kw) -> Convention:
+    return Convention(id, meaning, states, frozenset(touches), tries, **kw)
+
+
+# ---- the table ------------------------------------------------------------------------------------
+
+CONVENTIONS: tuple[Convention, ...] = (
+    # ---- the image: how the file was written ----
+    _row("srgb_vs_linear", "values encoded with the other curve (sRGB where linear was meant, or the reverse)",
+         "--encoding linear | srgb", {"encoding"},
+         lambda f: tuple(_decode(o) for o in ("linear", "srgb") if f.candidate is None or f.candidate.encoding != o),
+         stores=untagged_png),
+    _row("gamma_2_2", "a pure 2.2 power instead of the sRGB curve", '--encoding "gamma 2.2"', {"encoding"},
+         lambda f: (_decode("gamma 2.2"),) if f.candidate is None or f.candidate.encoding != "gamma 2.2" else (),
+         stores=_untagged_gamma),
+    _row("flipped_vertically", "rows in the other order (row 0 at the bottom, as glReadPixels returns them)",
+         "the image's rows reversed (no option)", {"rows"}, lambda f: (_image(lambda a: a[::-1]),),
+         stores=_store(lambda a: a[::-1]), reproducible=False),
+    _row("bgr_order", "blue and red swapped", "the image's channels reversed (no option)", {"channels"},
+         lambda f: (_image(lambda a: a[..., ::-1]),), stores=_store(lambda a: a[..., ::-1]), reproducible=False),
+    # ---- the model: render options ----
+    _row("half_pixel_offset", "sampling at pixel corners, not centres", "render.pixel_offset = 0.0", {"pixel_offset"},
+         _when(lambda f: f.r.pixel_offset == 0.5, _render(pixel_offset=0.0))),
+    _row("blinn_vs_phong", "Blinn's n·h where the scene asks for Phong's v·r", 'render.specular = "blinn"', {"specular"},
+         _when(lambda f: _lit(f) and f.r.specular == "phong", _render(specular="blinn"))),
+    _row("phong_vs_blinn", "Phong's v·r where the scene asks for Blinn's n·h", 'render.specular = "phong"', {"specular"},
+         _when(lambda f: _lit(f) and f.r.specular == "blinn", _render(specular="phong")), asks={"specular": "blinn"}),
+    _row("missing_highlight_guard", "specular not zeroed where n·l ≤ 0", "render.highlight_guard = false", {"guard"},
+         _when(lambda f: _lit(f) and f.r.highlight_guard, _render(highlight_guard=False)),
+         asks={"light": (0.0, 3.0, -2.0)}),
+    _row("not_renormalized", "the interpolated normal used without renormalizing it", "render.renormalize = false",
+         {"shading"}, _when(lambda f: f.r.shading == "phong" and f.normals and f.r.renormalize,
+                            _render(renormalize=False))),
+    _row("gouraud_for_phong", "colours interpolated (Gouraud) where the scene asks for per-pixel (Phong) shading",
+         'render.shading = "gouraud"', {"shading"}, _when(lambda f: f.r.shading == "phong", _render(shading="gouraud"))),
+    _row("phong_for_gouraud", "per-pixel (Phong) shading where the scene asks for Gouraud", 'render.shading = "phong"',
+         {"shading"}, _when(lambda f: f.r.shading == "gouraud", _render(shading="phong")), asks={"shading": "gouraud"}),
+    _row("flat_at_vertex", "flat colour evaluated at a corner (first or last) instead of the centroid",
+         'render.flat_at = "first" | "last"', {"flat_at"},
+         _when(lambda f: f.r.shading == "flat" and f.r.flat_at == "centroid" and f.positions,
+               _render("first", flat_at="first"), _render("last", flat_at="last")),
+         asks={"shading": "flat"}, made="last"),
+    _row("inverted_normals", "face normals from the clockwise cross product on counter-clockwise faces (the seed's formula)",
+         "the mesh's winding reversed (no option)", {"normals", "cull"}, _tries_inverted, makes=_inverted_normals,
+         reproducible=False),
+    _row("inverse_square_falloff", "diffuse and specular of point lights scaled by 1/d²",
+         'lights[i].falloff = "inverse_square"', {"falloff"}, _tries_falloff),
+    _row("other_normal_weighting", "vertex normals averaged with another weighting (uniform / area / angle)",
+         'objects[i].normals = "uniform" | "area" | "angle"', {"normals"}, _tries_weighting,
+         asks={"mesh": {"generator": "torus", "rows": 6, "cols": 10}}, made="uniform"),
+    _row("flat_per_fragment", "flat shading lit per fragment (the face normal, the model at every sample's position: "
+                              "GLSL derivative normals, three.js flatShading) where the scene asks for one colour per face",
+         'render.flat_at = "fragment"', {"flat_at"},
+         _when(lambda f: f.r.shading == "flat" and f.r.flat_at != "fragment" and f.positions,
+               _render(flat_at="fragment")), asks={"shading": "flat"}),
+    _row("two_sided_lighting", "back faces lit with −n (OpenGL's two-sided lighting) where the scene lights them with n",
+         "render.two_sided = true", {"two_sided"},
+         _when(lambda f: f.normals and f.r.cull == "none" and not f.r.two_sided, _render(two_sided=True)), asks=OPEN),
+    _row("one_sided_lighting", "back faces lit with n where the scene asks for two-sided lighting (−n)",
+         "render.two_sided = false", {"two_sided"},
+         _when(lambda f: f.normals and f.r.cull == "none" and f.r.two_sided, _render(two_sided=False)),
+         asks={**OPEN, "two_sided": True}),
+    _row("local_viewer", "a viewer at the eye, v = normalize(eye − p), where the scene's is at infinity "
+                         "(an orthographic camera, or render.viewer = \"infinite\")", 'render.viewer = "local"', {"viewer"},
+         _when(lambda f: _lit(f) and not f.scene.local_viewer, _render(viewer="local")), asks=ORTHOGRAPHIC),
+    _row("infinite_viewer", "a viewer at infinity, v = −view direction (OpenGL's fixed-function default), where the "
+                            "scene's is at the eye", 'render.viewer = "infinite"', {"viewer"},
+         _when(lambda f: _lit(f) and f.scene.local_viewer, _render(viewer="infinite"))),
+    _row("normalized_specular", "the energy-normalized specular lobe, ·(α + 2)/(2π) for v·r or ·(α + 8)/(8π) for n·h, "
+                                "as physically based engines scale it", 'render.specular_normalization = "energy"',
+         {"specular_normalization"},
+         _when(lambda f: _lit(f) and f.r.specular_normalization == "none", _render(specular_normalization="energy"))),
+    _row("flat_for_smooth", "one colour per face (flat) where the scene asks for smooth shading (Gouraud or Phong)",
+         'render.shading = "flat"', {"shading"},
+         _when(lambda f: f.r.shading in ("gouraud", "phong"), _render(shading="flat"))),
+    _row("smooth_for_flat", "smooth shading (Gouraud or Phong) where the scene asks for flat",
+         'render.shading = "gouraud" | "phong"', {"shading"},
+         _when(lambda f: f.r.shading == "flat", _render("gouraud", shading="gouraud"), _render("phong", shading="phong")),
+         asks={"shading": "flat"}, made="phong"),
+    _row("supersampled", "an antialiased image (k×k samples a pixel, box-filtered) where the scene asks for fewer",
+         "render.ssaa = 2 | 3 | 4", {"ssaa"},
+         # another renderer's antialiasing (more would be lost in 8 bits at silhouettes alike)
+         lambda f: tuple(_render(f"ssaa {k}", ssaa=k) for k in (2, 3, 4) if k > f.r.ssaa), made="ssaa 3"),
+)
+
+#: id → row.
+BY_ID = {c.id: c for c in CONVENTIONS}
+#: The diagnosis vocabulary: id → what the candidate did (``a_vs_b`` / ``a_for_b``: *a* where the scene asked for *b*).
+DIAGNOSES = {c.id: c.meaning for c in CONVENTIONS}
+#: The ids no scene option or encoding reproduces (fix them in the image or the mesh).
+UNREPRODUCIBLE = tuple(c.id for c in CONVENTIONS if not c.reproducible)

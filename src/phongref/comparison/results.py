@@ -1,0 +1,84 @@
+"""What a comparison's diagnosis returns: :class:`Diagnosis` entries and :class:`Tried`, the record
+of what the search tried. Plain frozen data with their JSON; no measuring, no search."""
+
+from __future__ import annotations
+
+import math
+import shlex
+from dataclasses import dataclass
+
+from ..metrics import METRICS
+
+__all__ = ["Diagnosis", "Tried", "json_metrics"]
+
+
+def json_metrics(m: dict) -> dict:
+    """The metrics of :data:`phongref.metrics.METRICS`, infinities spelled for JSON."""
+    out = {}
+    for k in METRICS:
+        v = m.get(k)
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+        out[k] = v
+    return out
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """One tried explanation: the causes, the corrected comparison's metrics, and whether it passes.
+
+    ``explained`` is the fraction of the squared difference the correction removes, over the pixels
+    the verdict judges (:func:`phongref.comparison.measuring.judged`); ``detail`` names the variant
+    tried where a cause has several (``"first"``, ``"uniform"``, ...).
+    """
+
+    causes: tuple[str, ...]
+    metrics: dict
+    explains: bool
+    explained: float
+    detail: str = ""
+    #: The ``phongref compare`` argv tokens (``"--encoding", "gamma 2.2"``, ``"--set", "render.ssaa=4"``)
+    #: that make phongref render and read the candidate under its conventions, for the causes that are
+    #: scene options or encodings (row and channel order are not: they have none).
+    reproduce: tuple[str, ...] = ()
+    #: The complete command that re-checks the image under those conventions, as argv
+    #: (``phongref compare SCENE IMAGE`` with the comparison's own flags); empty where no file names
+    #: the scene and the image, or nothing reproduces the causes.
+    command: tuple[str, ...] = ()
+
+    @property
+    def command_line(self) -> str:
+        """:attr:`command` as one shell-quoted string ("" when there is none)."""
+        return shlex.join(self.command) if self.command else ""
+
+    def as_json(self) -> dict:
+        return {"causes": list(self.causes), "metrics": json_metrics(self.metrics), "explains": self.explains,
+                "explained": round(self.explained, 6), "detail": self.detail, "reproduce": list(self.reproduce),
+                "command": list(self.command), "command_line": self.command_line}
+
+
+@dataclass(frozen=True)
+class Tried:
+    """What a diagnosis tried: the single ids that apply to the scene (``singles``; ``inapplicable``:
+    those it cannot show), how many pairs of independent ids (``pairs``, every one; ``dependent``: the
+    pairs of ids touching the same setting, not tried), and which triples, with the seconds it took."""
+
+    singles: tuple[str, ...] = ()
+    inapplicable: tuple[str, ...] = ()
+    pairs: int = 0
+    dependent: int = 0
+    triples: tuple[tuple[str, ...], ...] = ()
+    seconds: float = 0.0
+
+    def sentence(self) -> str:
+        """One sentence for the CLI and the report: what was tried."""
+        n = len(self.singles)
+        triples = "; ".join(" + ".join(t) for t in self.triples)
+        return (f"tried {n} single ids ({', '.join(self.singles) or 'none'}), all {self.pairs} pairs of independent "
+                f"ids ({self.dependent} pairs touch the same setting and were not tried), "
+                f"{len(self.triples)} triples{f' ({triples})' if triples else ''}")
+
+    def as_json(self) -> dict:
+        return {"singles": list(self.singles), "inapplicable": list(self.inapplicable), "pairs": self.pairs,
+                "dependent_pairs": self.dependent, "triples": [list(t) for t in self.triples],
+                "seconds": round(self.seconds, 3)}

@@ -1,0 +1,220 @@
+"""The search for the conventions that explain a difference (:func:`search`, :func:`diagnose_image`).
+
+Contract
+--------
+Every row of :data:`~.conventions.CONVENTIONS` that applies to the scene is tried alone (each of its
+variants; the best variant stands for the id); then **every pair** of applicable ids that touch no
+setting in common (each with its best variant: the search does not skip a pair whose halves each
+make things worse); then triples grown from the :data:`TRIPLE_POOL` best pairs, each with every single id
+independent of both. A try corrects the candidate (image rows) and/or renders the reference under the
+candidate's convention with ``render`` (default phongref's rasterizer, which the suite checks against
+every reference); it is measured on the pixels the verdict judges (:func:`.measuring.judged`), near
+edges with the values a GPU may give them (:func:`.measuring.edge_tolerance`).
+
+An entry is listed when its correction removes at least :data:`MIN_EXPLAINED` of the squared
+difference, a pair only when it also halves what each of its members leaves, a triple only when it
+halves what its pair and each of its members leave. Best first: entries that explain (the corrected
+comparison meets the thresholds) before those that do not, then by the squared difference that
+remains. :class:`~.results.Tried` records what was tried.
+
+Cost: with N applicable ids, at most N(N − 1)/2 pairs (fewer: ids touching the same setting are not
+paired), and TRIPLE_POOL·(N − 2) triples; a try that corrects only the image
+renders nothing, any other one image at the candidate's size (cached by its scene change).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SceneWarning
+from ..imageio import LoadedImage
+from ..metrics import METRICS
+from ..scene import Scene
+from ..verdict import judge
+from .conventions import CONVENTIONS, Variant, facts
+from .measuring import EdgeTolerance, edge_tolerance, judged, measure, shown, squared_error
+from .results import Diagnosis, Tried
+from .thresholds import check_thresholds
+
+__all__ = ["search", "diagnose_image", "MIN_EXPLAINED", "TRIPLE_POOL"]
+
+#: An entry is listed when its correction removes at least this fraction of the squared difference.
+MIN_EXPLAINED = 0.25
+#: Triples: this many best pairs, each with every single cause independent of both.
+TRIPLE_POOL = 3
+
+
+@dataclass(frozen=True)
+class _Fix:
+    """One or more rows' variants applied together."""
+
+    causes: tuple[str, ...]
+    variants: tuple[Variant, ...]
+    touches: frozenset
+
+    @property
+    def detail(self) -> str:
+        return "; ".join(v.detail for v in self.variants if v.detail)
+
+    @property
+    def reproduce(self) -> tuple[str, ...]:
+        return tuple(t for v in self.variants for t in v.reproduce)
+
+    @property
+    def scene_key(self) -> tuple:
+        return tuple((c, v.detail) for c, v in zip(self.causes, self.variants) if v.scene is not None)
+
+    def __add__(self, other: "_Fix") -> "_Fix":
+        return _Fix(self.causes + other.causes, self.variants + other.variants, self.touches | other.touches)
+
+    def candidate(self, c: LoadedImage) -> LoadedImage:
+        for v in self.variants:
+            if v.candidate is not None:
+                c = v.candidate(c)
+        return c
+
+    def scene(self, s: Scene) -> Scene:
+        for v in self.variants:
+            if v.scene is not None:
+                s = v.scene(s)
+        return s
+
+
+@dataclass
+class _Try:
+    fix: _Fix
+    candidate: LoadedImage
+    reference: np.ndarray
+    mse: float
+    explained: float
+
+
+def _public(m: dict) -> dict:
+    return {k: m[k] for k in METRICS if k in m}
+
+
+def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thresholds: dict | None = None,
+           render: Callable[[Scene], np.ndarray] | None = None, reference_bits: int | None = None,
+           tolerance: EdgeTolerance | None = None, failures=None) -> tuple[tuple[Diagnosis, ...], Tried]:
+    """Try the known conventions (module docstring) and rank the tries by what they explain.
+
+    Parameters
+    ----------
+    scene : Scene
+        What the candidate should have rendered.
+    candidate : LoadedImage
+    reference : ndarray, [H, W, 3]
+        The scene's reference (linear).
+    thresholds : dict, optional
+        Judge of ``explains`` (default :data:`~.thresholds.DEFAULT_THRESHOLDS`).
+    render : callable, optional
+        Scene → linear image, for the model's alternative conventions (default: phongref's rasterizer).
+    reference_bits : int, optional
+        The reference's own linear quantization (:func:`~.measuring.measure`).
+    tolerance : EdgeTolerance, optional
+        What a GPU's snapping may change (default: :func:`~.measuring.edge_tolerance` of ``scene``).
+    failures : sequence of str, optional
+        The candidate's failed conditions, when the caller has judged it already (else measured here).
+
+    Returns
+    -------
+    (tuple of Diagnosis, Tried)
+        The entries, best first, and what was tried.
+    """
+    t0 = time.perf_counter()
+    thresholds = check_thresholds(thresholds)
+    if render is None:
+        from ..backends import render as render_scene
+
+        render = render_scene
+    if tolerance is None:
+        tolerance = edge_tolerance(scene)
+    bg = scene.render.background
+    if failures is None:
+        failures = judge(measure(candidate, reference, bg, reference_bits=reference_bits, tolerance=tolerance), thresholds)
+    error = squared_error(judged(failures, shown(candidate, candidate.pixels, bg), shown(candidate, reference, bg)),
+                          tolerance)
+    base = error(candidate.pixels, reference)
+    renders: dict = {}
+
+    def model(key, make: Callable[[], Scene]) -> np.ndarray:
+        if key not in renders:
+            # the alternatives are phongref's own constructions (an inverted winding, say): what
+            # they would warn about is the mistake being tried, not the user's input
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SceneWarning)
+                renders[key] = render(make())
+        return renders[key]
+
+    def attempt(fix: _Fix) -> _Try | None:
+        cand = fix.candidate(candidate)
+        ref = reference
+        if fix.scene_key:
+            alt, plain = model(fix.scene_key, lambda: fix.scene(scene)), model((), lambda: scene)
+            if cand is candidate and np.array_equal(alt, plain):
+                return None  # the other convention renders this scene the same: it cannot be a cause here
+            # the reference with the convention's own change (alternatives are rendered by ``render``, the
+            # reference may be another backend: adding the difference keeps that backend's rounding out)
+            ref = reference + (alt - plain)
+        mse = error(cand.pixels, ref)
+        return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
+
+    # ---- single ids: every variant; the best stands for the id ----
+    f = facts(scene, candidate)
+    variants: dict = {}
+    inapplicable = []
+    for row in CONVENTIONS:
+        tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in row.tries(f)) if t is not None]
+        if tries:
+            variants[row.id] = sorted(tries, key=lambda t: t.mse)
+        else:
+            inapplicable.append(row.id)
+    best = {cause: ts[0] for cause, ts in variants.items()}
+    singles = sorted(best.values(), key=lambda t: t.mse)
+    tries = [t for t in singles if t.explained >= MIN_EXPLAINED]
+    # ---- every pair of independent ids, each with the variant that did best alone ----
+    ids = [t.fix.causes[0] for t in singles]
+    tried_pairs, dependent, n_pairs = [], 0, 0
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            if best[a].fix.touches & best[b].fix.touches:
+                dependent += 1
+                continue
+            n_pairs += 1
+            t = attempt(best[a].fix + best[b].fix)
+            if t is None:
+                continue
+            tried_pairs.append(t)
+            if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(best[a].mse, best[b].mse):
+                tries.append(t)
+    # ---- triples, grown from the best pairs ----
+    seen, triples = set(), []
+    for p in sorted(tried_pairs, key=lambda t: t.mse)[:TRIPLE_POOL]:
+        for c in singles:
+            causes = frozenset(p.fix.causes + c.fix.causes)
+            if p.fix.touches & c.fix.touches or len(causes) < 3 or causes in seen:
+                continue
+            seen.add(causes)
+            triples.append(p.fix.causes + c.fix.causes)
+            t = attempt(p.fix + c.fix)
+            bar = min([p.mse] + [best[x].mse for x in causes])  # its pair, and each of its causes alone
+            if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
+                tries.append(t)
+    entries = []
+    for t in tries:
+        m = measure(t.candidate, t.reference, bg, reference_bits=reference_bits, tolerance=tolerance)
+        entries.append((t.mse, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained,
+                                         t.fix.detail, t.fix.reproduce)))
+    entries.sort(key=lambda e: (not e[1].explains, e[0]))
+    tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0)
+    return tuple(d for _, d in entries), tried
+
+
+def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, **kw) -> tuple[Diagnosis, ...]:
+    """The entries of :func:`search` (same parameters), best first."""
+    return search(scene, candidate, reference, **kw)[0]
