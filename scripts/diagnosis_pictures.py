@@ -2,10 +2,11 @@
 
     .venv/bin/python scripts/diagnosis_pictures.py [OUT_DIR]     (default docs/img)
 
-For every diagnosis id (the injections of :mod:`phongref.mistakes`, on 96² scenes): the scene's
-reference (left) and the candidate with that mistake, as its file is read (right), written as
-``diagnosis-<id>.png`` (sRGB, for a browser). Prints, as a Markdown table, each candidate's SSIM,
-its share of pixels within one code of the reference (all, and interior), the default verdict, and
+For every row of the conventions table (:data:`phongref.comparison.CONVENTIONS`; the injections of
+:mod:`phongref.mistakes`, on 96² scenes): the scene's reference (left) and the candidate with that
+mistake, as its file is read (right), written as ``diagnosis-<id>.png`` (sRGB, for a browser).
+Prints, as a Markdown table, each row's meaning and what states it, the candidate's SSIM, its share
+of pixels within one code of the reference (all, interior, silhouettes), the default verdict, and
 what the diagnosis names first.
 """
 
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from phongref import render
-from phongref.comparison import DIAGNOSES, compare_image
+from phongref.comparison import BY_ID, CONVENTIONS, compare_image
 from phongref.imageio import save_png
 from phongref.mistakes import candidate, mistakes
 
@@ -27,10 +28,11 @@ SIZE = 96
 
 def main(out: Path) -> None:
     table = mistakes(SIZE)
-    assert set(table) == set(DIAGNOSES)
+    assert list(table) == [c.id for c in CONVENTIONS]
     out.mkdir(parents=True, exist_ok=True)
-    print("| id | the mistake | SSIM | within 1 code | interior within 1 code | default verdict | named first | picture |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| id | the mistake | stated by | SSIM | within 1 code | interior within 1 code | silhouettes within 1 code "
+          "| default verdict | named first | picture |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for cause, mistake in table.items():
             ref = render(mistake.scene)
@@ -40,8 +42,10 @@ def main(out: Path) -> None:
             save_png(np.concatenate([ref, gap, c.maps["candidate"]], axis=1), out / f"diagnosis-{cause}.png")
             m = c.metrics
             named = f"{' + '.join(first.causes)}{', explains' if first.explains else ''}" if first else "—"
-            print(f"| `{cause}` | {DIAGNOSES[cause]} | {m['ssim']:.4f} | {100 * m['within_1lsb']:.1f} % | "
-                  f"{100 * m['within_1lsb_interior']:.1f} % | {'pass' if c.passed else 'FAIL'} | {named} | "
+            row = BY_ID[cause]
+            print(f"| `{cause}` | {row.meaning} | {row.states.replace('|', '/')} | {m['ssim']:.4f} | "
+                  f"{100 * m['within_1lsb']:.1f} % | {100 * m['within_1lsb_interior']:.1f} % | "
+                  f"{100 * m['within_1lsb_silhouette']:.1f} % | {'pass' if c.passed else 'FAIL'} | {named} | "
                   f"![](img/diagnosis-{cause}.png) |")
 
 

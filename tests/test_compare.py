@@ -547,3 +547,90 @@ def test28_against_an_8_bit_reference_one_code_allows_for_its_step(tmp_path):
     wrong = save_png(render(scene.with_render(shading="phong")), tmp_path / "wrong.png")
     c = compare_image(scene, wrong, reference="pyrender", diagnose=True)
     assert not c.passed and c.diagnosis[0].causes == ("phong_for_gouraud",) and c.diagnosis[0].explains, c.diagnosis
+
+
+def _torus16(width=160, height=128):
+    """The suite's torus-16 (rows 16, cols 48), Phong shading."""
+    from phongref import load_scene
+    from phongref.validate import DEFAULT_SUITE
+
+    s = load_scene(DEFAULT_SUITE.parent / "scenes" / "torus.toml")
+    o = s.objects[0]
+    s = replace(s, objects=(replace(o, mesh={**o.mesh, "rows": 16, "cols": 48}),)).with_render(shading="phong")
+    return replace(s, camera=replace(s.camera, width=width, height=height))
+
+
+def test29_a_pair_whose_halves_each_make_it_worse_is_named(tmp_path):
+    """torus-16 in Phong drawn with Blinn's n·h and no renormalization: each fix alone makes the squared
+    difference larger, so a greedy pair search never tried the pair ("no known mistake explains" was
+    false). Every pair of independent ids is tried: the pair is named first, explains, and its
+    command passes."""
+    from phongref.comparison import BY_ID, search
+
+    scene = _torus16()
+    path = save_png(render(scene.with_render(specular="blinn", renormalize=False)), tmp_path / "c.png")
+    c = compare_image(scene, path)
+    assert not c.passed
+    entries, tried = search(scene, c.candidate, c.maps["reference"], tolerance=c.tolerance, failures=c.failures)
+    assert set(entries[0].causes) == {"blinn_vs_phong", "not_renormalized"} and entries[0].explains, entries
+    assert not any(d.causes in (("blinn_vs_phong",), ("not_renormalized",)) for d in entries)  # each alone: worse
+    # what was tried: every single that applies, every pair of them touching no common setting
+    ids = tried.singles
+    independent = sum(1 for i, a in enumerate(ids) for b in ids[i + 1:] if not BY_ID[a].touches & BY_ID[b].touches)
+    assert tried.pairs == independent and tried.pairs + tried.dependent == len(ids) * (len(ids) - 1) // 2
+    assert {"blinn_vs_phong", "not_renormalized"} <= set(ids) and len(tried.triples) > 0
+    # through the CLI, on the suite's own file with --set: the command keeps them and adds the pair's
+    from phongref.validate import DEFAULT_SUITE
+
+    sets = ["objects.0.mesh.rows=16", "objects.0.mesh.cols=48", "render.shading=phong"]
+    torus = DEFAULT_SUITE.parent / "scenes" / "torus.toml"
+    out = CliRunner().invoke(main, ["compare", str(torus), str(path), "--json", str(tmp_path / "c.json"),
+                                    *[t for x in sets for t in ("--set", x)]])
+    first = json.loads((tmp_path / "c.json").read_text())["diagnosis"][0]
+    assert out.exit_code == 1 and set(first["causes"]) == {"blinn_vs_phong", "not_renormalized"}, out.output
+    assert first["command"][4:10] == [t for x in sets for t in ("--set", x)]
+    again = CliRunner().invoke(main, first["command"][1:])
+    assert again.exit_code == 0 and again.output.strip().splitlines()[-1].startswith("PASS under --set"), again.output
+
+
+def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
+    """An image no convention explains (another object: a torus where the scene has a sphere): the CLI
+    says so with what it tried — the single ids, all pairs, which triples — and the JSON records it."""
+    scene = make()
+    other = make(mesh={"generator": "torus", "rows": 8, "cols": 16})
+    path = save_png(render(other), tmp_path / "c.png")
+    out = CliRunner().invoke(main, ["compare", str(_file(tmp_path, scene)), str(path), "--json", str(tmp_path / "c.json")])
+    assert out.exit_code == 1
+    data = json.loads((tmp_path / "c.json").read_text())
+    assert not any(d["explains"] for d in data["diagnosis"])
+    tried = data["tried"]
+    assert len(tried["singles"]) >= 10 and tried["pairs"] >= 40 and tried["triples"]
+    line = next(x for x in out.output.splitlines() if "no known convention explains it" in x)
+    assert f"tried {len(tried['singles'])} single ids (" in line and f"all {tried['pairs']} pairs of independent ids" in line
+    assert " + ".join(tried["triples"][0]) in line
+
+
+def test31_the_diagnosis_judges_the_pixels_the_verdict_judges(tmp_path):
+    """A per-pixel "Gouraud" on a fine sphere whose renderer also has another tie rule (one in eight
+    left and top silhouette pixels grown outwards, as in test21) fails on the interior only; its 20
+    silhouette pixels carry over three quarters of the squared difference over the whole frame, so a
+    cause ranked over every pixel could remove at most a quarter of it: the diagnosis was empty.
+    Ranked on the pixels the verdict judges (the interior here), phong_for_gouraud is named first and
+    explains."""
+    from phongref.metrics import interior
+
+    scene = make(size=96, shading="gouraud", mesh={"generator": "icosphere", "subdivisions": 4})
+    img = render(scene.with_render(shading="phong"))
+    ref = render(scene)
+    covered = ref.max(-1) > 0
+    grow = ~covered & (np.roll(covered, -1, axis=1) | np.roll(covered, -1, axis=0))
+    rows, cols = np.nonzero(grow)
+    src_c = np.where(np.roll(covered, -1, axis=1)[rows, cols], cols + 1, cols)
+    src_r = np.where(src_c == cols, rows + 1, rows)
+    pick = (rows + cols) % 8 == 0
+    img[rows[pick], cols[pick]] = img[src_r[pick], src_c[pick]]
+    whole = ((np.clip(img, 0, 1) - ref) ** 2).sum(-1)
+    assert pick.sum() <= 25 and whole[~interior(covered, covered)].sum() > 0.75 * whole.sum()
+    c = compare_image(scene, save_png_bytes(img), diagnose=True)
+    assert [f.split(" ")[0] for f in c.failures] == ["within_1lsb_interior"], c.failures
+    assert c.diagnosis and c.diagnosis[0].causes == ("phong_for_gouraud",) and c.diagnosis[0].explains, c.diagnosis
