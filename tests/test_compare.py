@@ -634,3 +634,22 @@ def test31_the_diagnosis_judges_the_pixels_the_verdict_judges(tmp_path):
     c = compare_image(scene, save_png_bytes(img), diagnose=True)
     assert [f.split(" ")[0] for f in c.failures] == ["within_1lsb_interior"], c.failures
     assert c.diagnosis and c.diagnosis[0].causes == ("phong_for_gouraud",) and c.diagnosis[0].explains, c.diagnosis
+
+
+@pytest.mark.parametrize("k, common", [((0.5, 0.3, 0.1), False), ((1.0, 0.09, 0.032), True)])
+def test32_attenuation_is_named_with_its_coefficients(tmp_path, k, common):
+    """A point light attenuated by 1/(kc + kl·d + kq·d²): a common (kc, kl, kq) is named as it is; any
+    other is estimated (three renders: the ambient alone, the light unattenuated and by 1/d give each
+    pixel's term and distance, and 1/s is fitted), and the estimate's command passes."""
+    scene = make()
+    lit = replace(scene, lights=tuple(replace(L, attenuation=k) for L in scene.lights))
+    path = save_png(render(lit), tmp_path / "c.png")
+    c = compare_image(scene, path, diagnose=True, scene_file=_file(tmp_path, scene))
+    first = c.diagnosis[0]
+    assert first.causes == ("attenuation",) and first.explains, c.diagnosis
+    label = "kc, kl, kq = " if common else "estimated kc, kl, kq = "
+    assert first.detail.startswith(label), first.detail
+    got = tuple(float(x) for x in first.detail[len(label):].split(", "))
+    np.testing.assert_allclose(got, k, rtol=0.15, atol=0.01)
+    again = CliRunner().invoke(main, list(first.command[1:]))
+    assert again.exit_code == 0, again.output

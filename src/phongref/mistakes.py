@@ -27,12 +27,15 @@ __all__ = ["Mistake", "MISTAKES", "mistakes", "demo_scene", "candidate", "untagg
 
 
 def demo_scene(*, size: int = 64, normals: str = "angle", light=(1.5, 2.5, 1.0), mesh=None, camera=None,
-               **render_settings) -> Scene:
-    """A coloured (so channel order shows), coarse icosphere under one point light, ``size``²."""
+               lighting=None, material=None, **render_settings) -> Scene:
+    """A coloured (so channel order shows), coarse icosphere under one point light, ``size``²
+    (``lighting``, ``material``: other fields of that light and of the material, e.g.
+    ``{"attenuation": (1, 0, 0.2)}``)."""
     obj = SceneObject(mesh=mesh or {"generator": "icosphere", "subdivisions": 1}, normals=normals,
-                      material=Material(ambient=(0.2, 0.1, 0.05), diffuse=(0.8, 0.4, 0.2), specular=(0.6, 0.6, 0.6),
-                                        shininess=12.0))
-    L = Light(kind="point", position=light, ambient=(0.3, 0.3, 0.3), diffuse=(0.9, 0.85, 0.8))
+                      material=Material(**{"ambient": (0.2, 0.1, 0.05), "diffuse": (0.8, 0.4, 0.2),
+                                           "specular": (0.6, 0.6, 0.6), "shininess": 12.0, **(material or {})}))
+    L = Light(**{"kind": "point", "position": light, "ambient": (0.3, 0.3, 0.3), "diffuse": (0.9, 0.85, 0.8),
+                 **(lighting or {})})
     cam = Camera(**{"eye": (0.0, 0.3, 3.0), "width": size, "height": size, "fov_y": 45.0, **(camera or {})})
     return Scene(camera=cam, render=RenderSettings(**render_settings), lights=(L,), objects=(obj,))
 

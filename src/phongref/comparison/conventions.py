@@ -30,7 +30,7 @@ from ..imageio import LoadedImage
 from ..scene import Scene
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
-           "untagged_png", "toml_value"]
+           "untagged_png", "toml_value", "estimate_attenuation", "COMMON_ATTENUATIONS"]
 
 
 # ---- the parts of a row ---------------------------------------------------------------------------
@@ -57,18 +57,21 @@ class Facts:
     normals: bool
     specular: bool
     positions: bool
+    #: The search's renderer (scene → linear image), for rows that estimate a parameter (attenuation).
+    render: Callable[[Scene], np.ndarray] | None = None
 
     @property
     def r(self):
         return self.scene.render
 
 
-def facts(scene: Scene, candidate: LoadedImage | None = None) -> Facts:
-    """The :class:`Facts` of ``scene`` (and the candidate, for the rows that read its encoding)."""
+def facts(scene: Scene, candidate: LoadedImage | None = None, render=None) -> Facts:
+    """The :class:`Facts` of ``scene`` (and the candidate, for the rows that read its encoding or
+    estimate from it; ``render`` for those that estimate)."""
     from ..geometry import requirements
 
     needs = requirements(scene)
-    return Facts(scene, candidate, bool(needs.normals), any(s for _, s in needs.lights), bool(needs.positions))
+    return Facts(scene, candidate, bool(needs.normals), any(s for _, s in needs.lights), bool(needs.positions), render)
 
 
 @dataclass(frozen=True)
@@ -195,7 +198,7 @@ def _tries_inverted(f: Facts) -> tuple:
 
 
 def _tries_falloff(f: Facts) -> tuple:
-    lights = [i for i, L in enumerate(f.scene.lights) if L.kind == "point" and L.falloff == "none"]
+    lights = _unattenuated(f)
     if not (f.normals and lights):
         return ()
 
@@ -217,6 +220,125 @@ def _tries_weighting(f: Facts) -> tuple:
                 s, lambda i, o: replace(o, normals=w) if i in objs else o),
                 reproduce=sum((_sets(f"objects.{i}.", normals=w) for i in sorted(objs)), ())))
     return tuple(out)
+
+
+# ---- attenuation: the common ones, and an estimate ----------------------------------------------
+
+#: Attenuation coefficients (kc, kl, kq) renderers commonly use: 1/d, OpenGL tutorials' tables for a
+#: range of 50, 20 and 7 units, and 1/(1 + d²).
+COMMON_ATTENUATIONS = ((0.0, 1.0, 0.0), (1.0, 0.09, 0.032), (1.0, 0.22, 0.2), (1.0, 0.7, 1.8), (1.0, 0.0, 1.0))
+
+
+def _unattenuated(f: Facts) -> list[int]:
+    return [i for i, L in enumerate(f.scene.lights) if L.kind == "point" and L.attenuation_factors is None]
+
+
+def _attenuated(lights, k) -> Callable[[Scene], Scene]:
+    return lambda s: replace(s, lights=tuple(replace(L, attenuation=tuple(k)) if i in lights else L
+                                             for i, L in enumerate(s.lights)))
+
+
+def _attenuation_variant(lights, k, detail) -> Variant:
+    value = "[" + ", ".join(f"{c:.6g}" for c in k) + "]"
+    return Variant(detail, scene=_attenuated(lights, k),
+                   reproduce=tuple(t for i in lights for t in ("--set", f"lights.{i}.attenuation={value}")))
+
+
+def _attenuation_data(scene: Scene, candidate: LoadedImage, render):
+    """(X [K, 3] = (1, d, d²), 1/s [K], weights [K]) over the pixels that show the one point light
+    (:func:`estimate_attenuation`); None where there is no such light or too few pixels."""
+    lights = [i for i, L in enumerate(scene.lights) if L.kind == "point" and L.attenuation_factors is None]
+    if len(lights) != 1 or len(scene.lights) != 1:
+        return None
+    raw = scene.with_render(clamp=False)
+    dark = replace(raw, lights=tuple(replace(L, diffuse=(0.0,) * 3, specular=(0.0,) * 3) for L in raw.lights))
+    A, plain, by_d = render(dark), render(raw), render(_attenuated(lights, (0.0, 1.0, 0.0))(raw))
+    R, Rd = plain - A, by_d - A
+    c = candidate.pixels.astype(np.float64)
+    ok = (R > 0.05) & (Rd > 1e-6) & (c > 2.0 / 255) & (c < 253.0 / 255) & (A < 0.9)
+    if ok.sum() < 20:
+        return None
+    d = (R / np.where(ok, Rd, 1.0))[ok]
+    inv = (R / np.maximum(c - A, 1e-6))[ok]
+    return np.stack([np.ones_like(d), d, d * d], 1), inv, R[ok]  # brighter terms are measured more finely
+
+
+def _residual(data, k) -> float:
+    X, inv, w = data
+    return float(np.sum(((X @ np.asarray(k, dtype=np.float64) - inv) * w) ** 2))
+
+
+def estimate_attenuation(scene: Scene, candidate: LoadedImage, render, data=None) -> tuple[float, float, float] | None:
+    """(kc, kl, kq) ≥ 0 that best explain ``candidate`` as ``scene`` with its one point light attenuated
+    (None where the scene has not exactly one such light, or too few pixels show it).
+
+    Three renders, unclamped: the ambient alone (A: the light's diffuse and specular off), the scene
+    (A + R) and the scene attenuated by 1/d (A + R/d), give per pixel the light's own term R and its
+    distance d; the candidate's term over R is the factor s = 1/(kc + kl·d + kq·d²), so 1/s is fitted
+    by least squares, linear in (kc, kl, kq), over the pixels where R is bright and the candidate is
+    not clipped (every subset of the coefficients tried, the best with none negative kept), to three
+    significant digits. Over the narrow range of distances one object spans the three are nearly
+    interchangeable: the estimate reproduces the image, not necessarily the renderer's own numbers.
+    """
+    data = data or _attenuation_data(scene, candidate, render)
+    if data is None:
+        return None
+    X, inv, w = data
+    best = None
+    for cols in ((0,), (1,), (2,), (0, 1), (0, 2), (1, 2), (0, 1, 2)):
+        k, *_ = np.linalg.lstsq(X[:, cols] * w[:, None], inv * w, rcond=None)
+        if (k < 0).any():
+            continue
+        full = np.zeros(3)
+        full[list(cols)] = k
+        res = _residual(data, full)
+        if best is None or res < best[0]:
+            best = (res, full)
+    if best is None or not best[1].any():
+        return None
+    return tuple(float(f"{x:.3g}") for x in best[1])
+
+
+def _tries_attenuation(f: Facts) -> tuple:
+    lights = _unattenuated(f)
+    if not (f.normals and lights):
+        return ()
+    out = [_attenuation_variant(lights, k, "kc, kl, kq = " + ", ".join(f"{c:g}" for c in k)) for k in COMMON_ATTENUATIONS]
+    data = _attenuation_data(f.scene, f.candidate, f.render) if f.candidate is not None and f.render else None
+    k = estimate_attenuation(f.scene, f.candidate, f.render, data) if data is not None else None
+    # the estimate only where no common one fits the data about as well (within twice its residual)
+    if k is not None and min(_residual(data, c) for c in COMMON_ATTENUATIONS) > 2.0 * _residual(data, k):
+        out.append(_attenuation_variant(lights, k, "estimated kc, kl, kq = " + ", ".join(f"{c:g}" for c in k)))
+    return tuple(out)
+
+
+def _tries_attenuated_ambient(f: Facts) -> tuple:
+    lights = [i for i, L in enumerate(f.scene.lights)
+              if L.kind == "point" and L.attenuation_factors is not None and not L.attenuate_ambient]
+    if not lights:
+        return ()
+
+    def change(s):
+        return replace(s, lights=tuple(replace(L, attenuate_ambient=True) if i in lights else L
+                                       for i, L in enumerate(s.lights)))
+
+    return (Variant(scene=change, reproduce=tuple(t for i in lights
+                                                  for t in ("--set", f"lights.{i}.attenuate_ambient=true"))),)
+
+
+def _tries_flat_vertex_normal(f: Facts) -> tuple:
+    if not (f.normals and f.r.shading == "flat" and f.r.flat_normal == "face"):
+        return ()
+    if f.r.flat_at in ("first", "last"):
+        return (_render(flat_normal="vertex"),)
+    if f.r.flat_at == "centroid":  # GL_FLAT: the last vertex, lit with its own normal
+        return (_render("last", flat_at="last", flat_normal="vertex"), _render("first", flat_at="first", flat_normal="vertex"))
+    return ()
+
+
+def _makes_attenuation(scene: Scene) -> Scene:
+    """The mistake made on purpose: attenuation no common table has (the diagnosis must estimate it)."""
+    return _attenuated([i for i, L in enumerate(scene.lights) if L.kind == "point"], (0.5, 0.3, 0.1))(scene)
 
 
 def untagged_png(path, stored: np.ndarray) -> Path:
@@ -333,6 +455,32 @@ CONVENTIONS: tuple[Convention, ...] = (
          "render.ssaa = 2 | 3 | 4", {"ssaa"},
          # another renderer's antialiasing (more would be lost in 8 bits at silhouettes alike)
          lambda f: tuple(_render(f"ssaa {k}", ssaa=k) for k in (2, 3, 4) if k > f.r.ssaa), made="ssaa 3"),
+    # ---- issue 27: OpenGL's fixed function and physically based engines' "Phong" ----
+    _row("vertex_clamp", "each Gouraud vertex colour clamped to [0, 1] before interpolating (OpenGL's fixed function) "
+                         "where the scene clamps each pixel after it", 'render.gouraud_clamp = "vertex"', {"gouraud_clamp"},
+         _when(lambda f: f.r.shading == "gouraud" and f.r.gouraud_clamp == "pixel" and f.r.clamp,
+               _render(gouraud_clamp="vertex")),
+         asks={"shading": "gouraud", "lighting": {"diffuse": (1.3, 1.2, 1.1), "specular": (1.0,) * 3}}),
+    _row("attenuation", "point lights attenuated by 1/(kc + kl·d + kq·d²) (OpenGL, VTK): a common (kc, kl, kq), "
+                        "or the estimated one", "lights[i].attenuation = [kc, kl, kq]", {"falloff"}, _tries_attenuation,
+         makes=_makes_attenuation),
+    _row("attenuated_ambient", "the light's ambient term attenuated with its diffuse and specular (OpenGL's fixed "
+                               "function) where the scene leaves it unattenuated", "lights[i].attenuate_ambient = true",
+         {"attenuate_ambient"}, _tries_attenuated_ambient, asks={"lighting": {"attenuation": (1.0, 0.0, 0.2)}}),
+    _row("flat_vertex_normal", "flat shading lit with the provoking vertex's own normal (GL_FLAT) where the scene "
+                               "lights each face with its face normal", 'render.flat_normal = "vertex"',
+         {"flat_normal", "flat_at"}, _tries_flat_vertex_normal, asks={"shading": "flat", "flat_at": "last"}),
+    _row("specular_times_nl", "the specular term multiplied by max(0, n·l) (physically based engines)",
+         "render.specular_nl = true", {"specular_nl"},
+         _when(lambda f: _lit(f) and not f.r.specular_nl, _render(specular_nl=True))),
+    _row("schlick_fresnel", "Schlick's Fresnel F = Rs + (1 − Rs)(1 − v·h)^5 in place of Rs (physically based engines)",
+         'render.fresnel = "schlick"', {"fresnel"},
+         _when(lambda f: _lit(f) and f.r.fresnel == "none", _render(fresnel="schlick")),
+         asks={"material": {"specular": (0.1,) * 3}, "light": (1.5, 2.5, -1.0)}),  # a weak specular, lit from behind
+    _row("brdf_normalized_specular", "the specular lobe scaled by (α + 2)/8 (three.js's BRDF_BlinnPhong with its "
+                                     "π-scaled light intensity)", 'render.specular_normalization = "brdf"',
+         {"specular_normalization"},
+         _when(lambda f: _lit(f) and f.r.specular_normalization == "none", _render(specular_normalization="brdf"))),
 )
 
 #: id → row.

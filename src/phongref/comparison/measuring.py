@@ -140,6 +140,9 @@ def edge_tolerance(scene, *, bits: int = SNAP_BITS, ids: np.ndarray | None = Non
     P = np.c_[g.vertices, np.ones(len(g.vertices))] @ (projection_matrix(cam) @ view_matrix(cam)).T
     front = P[:, 3] > 1e-9 * np.abs(P[:, :3]).max(initial=1.0)
     x, y, _, _ = project(None, tuple(P.T), W, H, 0.5 - scene.render.pixel_offset)
+    snap = getattr(scene.render, "snap_bits", 0)
+    if snap:  # the reference's own snapping (render.snap_bits), as the rasterizer rounds (its edges are there)
+        x, y = np.round(x * 2.0 ** snap) / 2.0 ** snap, np.round(y * 2.0 ** snap) / 2.0 ** snap
     faces = g.faces[front[g.faces].all(1)]
     tri = np.flatnonzero(front[g.faces].all(1))
     a, b = faces, np.roll(faces, -1, axis=1)  # edges (0,1), (1,2), (2,0)

@@ -165,7 +165,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
 
     # ---- single ids: every variant; the best stands for the id ----
-    f = facts(scene, candidate)
+    f = facts(scene, candidate, render)
     variants: dict = {}
     inapplicable = []
     for row in CONVENTIONS:
