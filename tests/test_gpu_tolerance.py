@@ -151,8 +151,8 @@ def test05_the_tolerance_does_not_forgive_a_convention(dense):
 @pytest.mark.parametrize("size, eye", [(96, (0.0, 0.3, 3.0)), (512, (0.0, 0.0, 2.45))])
 @pytest.mark.parametrize("k", [2, 4])
 def test06_antialiasing_fails_on_the_silhouettes_at_every_size(size, eye, k):
-    """An antialiased image (k×k samples a pixel) of a small object (96², 30 % of the frame) and of
-    one filling the frame (512²): the same answer, FAIL on ``within_1lsb_silhouette``, its interior
+    """An antialiased image (k×k samples a pixel) of a small object (96², half the frame covered) and
+    of one filling the frame (512², 83 % covered): the same answer, FAIL on ``within_1lsb_silhouette``, its interior
     agreeing; ``iou`` alone passed the frame-filling one (issue 27)."""
     scene = demo_scene(size=size, camera={"eye": eye})
     c = compare_image(scene, as_png(render(scene.with_render(ssaa=k))))

@@ -352,7 +352,7 @@ def run_case(case: Case, *, raster_overrides: dict | None = None, keep_images: b
         bad = m["error_map"] > 1.0 / 255.0 + 1e-9
         result.silhouette_mismatch = int(np.sum(bad & silhouette_band(mask_r | mask_t)))
         for k in RECORDED:
-            setattr(result, k, m[k])
+            setattr(result, k, m.get(k))  # within_1lsb_silhouette: candidates only (comparison.measure)
         result.failures = judge(m, case.threshold)
         result.passed = not result.failures
         if keep_images:

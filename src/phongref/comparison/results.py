@@ -69,16 +69,20 @@ class Tried:
     dependent: int = 0
     triples: tuple[tuple[str, ...], ...] = ()
     seconds: float = 0.0
+    #: Single ids that explain the difference alone: then only the pairs holding one of them are tried.
+    explaining: tuple[str, ...] = ()
 
     def sentence(self) -> str:
         """One sentence for the CLI and the report: what was tried."""
         n = len(self.singles)
         triples = "; ".join(" + ".join(t) for t in self.triples)
-        return (f"tried {n} single ids ({', '.join(self.singles) or 'none'}), all {self.pairs} pairs of independent "
-                f"ids ({self.dependent} pairs touch the same setting and were not tried), "
+        scope = (f"the {self.pairs} independent pairs with {' or '.join(self.explaining)} (which explains alone)"
+                 if self.explaining else f"all {self.pairs} pairs of independent ids")
+        return (f"tried {n} single ids ({', '.join(self.singles) or 'none'}), {scope} "
+                f"({self.dependent} pairs touch the same setting and were not tried), "
                 f"{len(self.triples)} triples{f' ({triples})' if triples else ''}")
 
     def as_json(self) -> dict:
         return {"singles": list(self.singles), "inapplicable": list(self.inapplicable), "pairs": self.pairs,
-                "dependent_pairs": self.dependent, "triples": [list(t) for t in self.triples],
-                "seconds": round(self.seconds, 3)}
+                "dependent_pairs": self.dependent, "explaining": list(self.explaining),
+                "triples": [list(t) for t in self.triples], "seconds": round(self.seconds, 3)}

@@ -5,7 +5,8 @@ Contract
 Every row of :data:`~.conventions.CONVENTIONS` that applies to the scene is tried alone (each of its
 variants; the best variant stands for the id); then **every pair** of applicable ids that touch no
 setting in common (each with its best variant: the search does not skip a pair whose halves each
-make things worse); then triples grown from the :data:`TRIPLE_POOL` best pairs, each with every single id
+make things worse) — where single ids explain the difference already, every pair that holds one of
+them (:attr:`~.results.Tried.explaining`); then triples grown from the :data:`TRIPLE_POOL` best pairs, each with every single id
 independent of both. A try corrects the candidate (image rows) and/or renders the reference under the
 candidate's convention with ``render`` (default phongref's rasterizer, which the suite checks against
 every reference); it is measured on the pixels the verdict judges (:func:`.measuring.judged`), near
@@ -177,13 +178,26 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     best = {cause: ts[0] for cause, ts in variants.items()}
     singles = sorted(best.values(), key=lambda t: t.mse)
     tries = [t for t in singles if t.explained >= MIN_EXPLAINED]
-    # ---- every pair of independent ids, each with the variant that did best alone ----
+    measured: dict = {}
+
+    def entry(t: _Try) -> Diagnosis:
+        if id(t) not in measured:
+            m = measure(t.candidate, t.reference, bg, reference_bits=reference_bits, tolerance=tolerance)
+            measured[id(t)] = (t, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained,
+                                            t.fix.detail, t.fix.reproduce))
+        return measured[id(t)][1]
+
+    # ---- every pair of independent ids, each with the variant that did best alone; where single ids
+    # explain already, only the pairs that hold one of them (a pair can still explain better) ----
     ids = [t.fix.causes[0] for t in singles]
+    explaining = {t.fix.causes[0] for t in tries if entry(t).explains}
     tried_pairs, dependent, n_pairs = [], 0, 0
     for i, a in enumerate(ids):
         for b in ids[i + 1:]:
             if best[a].fix.touches & best[b].fix.touches:
                 dependent += 1
+                continue
+            if explaining and not {a, b} & explaining:
                 continue
             n_pairs += 1
             t = attempt(best[a].fix + best[b].fix)
@@ -205,13 +219,9 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             bar = min([p.mse] + [best[x].mse for x in causes])  # its pair, and each of its causes alone
             if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
                 tries.append(t)
-    entries = []
-    for t in tries:
-        m = measure(t.candidate, t.reference, bg, reference_bits=reference_bits, tolerance=tolerance)
-        entries.append((t.mse, Diagnosis(t.fix.causes, _public(m), not judge(m, thresholds), t.explained,
-                                         t.fix.detail, t.fix.reproduce)))
-    entries.sort(key=lambda e: (not e[1].explains, e[0]))
-    tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0)
+    entries = sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))
+    tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0,
+                  tuple(sorted(explaining)))
     return tuple(d for _, d in entries), tried
 
 
