@@ -1,6 +1,8 @@
 """Wall-clock time of one diagnosis (`phongref compare --diagnose`), with and without triples.
 
-    .venv/bin/python benchmarks/diagnosis_time.py [SIZE]      (default 256)
+    .venv/bin/python benchmarks/diagnosis_time.py [SIZE [CASE ...]]      (default 256, every case)
+
+CASE: an id below, ``three`` or ``torus`` (only those are timed).
 
 Five injected mistakes of :mod:`phongref.mistakes`, one candidate differing in three conventions
 (untagged linear values, per-pixel "Gouraud", a viewer at infinity) and the suite's ``torus-16``
@@ -58,7 +60,7 @@ def named(entries) -> str:
     return f"{' + '.join(first.causes)} ({'explains' if first.explains else 'does not explain'})"
 
 
-def main(size: int) -> None:
+def main(size: int, only=()) -> None:
     shipped = POOL.TRIPLE_POOL
     table = mistakes(size)
     print(f"phongref from {Path(comparison.__file__).parent}")
@@ -70,18 +72,21 @@ def main(size: int) -> None:
         pair = save_png(render(ring.with_render(specular="blinn", renormalize=False)), Path(tmp) / "torus.png")
         for label, pool in (("with triples", shipped), ("without triples", 0)):
             times = []
-            for cause in CASES:
+            for cause in (c for c in CASES if not only or c in only):
                 m = table[cause]
                 t, entries = best_time(m.scene, candidate(m, Path(tmp) / f"{cause}.png"), pool)
                 times.append(t)
                 print(f"{label:16s} {cause:20s} {t:5.2f} s  first: {named(entries)}")
-            t, entries = best_time(three_scene, three, pool)
-            print(f"{label:16s} {'three causes':20s} {t:5.2f} s  first: {named(entries)}")
-            t, entries = best_time(ring, pair, pool)
-            print(f"{label:16s} {'torus blinn+renorm':20s} {t:5.2f} s  first: {named(entries)}")
-            print(f"{label:16s} single causes: median {statistics.median(times):.2f} s, max {max(times):.2f} s")
+            if not only or "three" in only:
+                t, entries = best_time(three_scene, three, pool)
+                print(f"{label:16s} {'three causes':20s} {t:5.2f} s  first: {named(entries)}")
+            if not only or "torus" in only:
+                t, entries = best_time(ring, pair, pool)
+                print(f"{label:16s} {'torus blinn+renorm':20s} {t:5.2f} s  first: {named(entries)}")
+            if times:
+                print(f"{label:16s} single causes: median {statistics.median(times):.2f} s, max {max(times):.2f} s")
     POOL.TRIPLE_POOL = shipped
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 256)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 256, tuple(sys.argv[2:]))

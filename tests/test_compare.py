@@ -325,6 +325,8 @@ def test17_every_row_of_the_table_is_complete():
         assert c.meaning and c.states and c.touches, c.id
         assert (c.id in UNREPRODUCIBLE) == (not c.reproducible)
     assert set(UNREPRODUCIBLE) == {"flipped_vertically", "bgr_order", "inverted_normals"}
+    helptext = CliRunner().invoke(main, ["compare", "--help"]).output
+    assert all(c.id in helptext for c in CONVENTIONS) and "within_1lsb_silhouette=0.9" in helptext
     doc = (Path(__file__).resolve().parents[1] / "docs" / "checking-your-renderer.md").read_text()
     table = doc[doc.index("| id | the mistake |"):]
     assert re.findall(r"^\| `([a-z0-9_]+)` \|", table, flags=re.M) == ids
