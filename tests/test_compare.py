@@ -332,8 +332,18 @@ def test17_every_row_of_the_table_is_complete():
     assert re.findall(r"^\| `([a-z0-9_]+)` \|", table, flags=re.M) == ids
 
 
-def test18_every_id_has_an_injection_test():
-    assert set(MISTAKES) == set(DIAGNOSES)
+def test18_every_row_makes_its_mistake_on_purpose():
+    """Each row's mistake changes something: the scene the mistaken renderer draws differs from the
+    scene asked for, or (rows of the image) the image is stored another way and the scene is kept."""
+    from phongref.comparison import CONVENTIONS
+    from phongref.mistakes import tagged_png
+
+    for row in CONVENTIONS:
+        m = MISTAKES[row.id]
+        if row.stores is not None:
+            assert m.change is None and m.store is row.stores, row.id
+        else:
+            assert m.store is tagged_png and m.change(m.scene) != m.scene, row.id
 
 
 def test19_integer_arrays_are_read_as_codes_not_clipped():

@@ -23,7 +23,7 @@ import numpy as np
 from .comparison.conventions import untagged_png
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
-__all__ = ["Mistake", "MISTAKES", "mistakes", "demo_scene", "candidate", "untagged_png"]
+__all__ = ["Mistake", "MISTAKES", "mistakes", "demo_scene", "candidate", "untagged_png", "tagged_png"]
 
 
 def demo_scene(*, size: int = 64, normals: str = "angle", light=(1.5, 2.5, 1.0), mesh=None, camera=None,
@@ -40,7 +40,8 @@ def demo_scene(*, size: int = 64, normals: str = "angle", light=(1.5, 2.5, 1.0),
     return Scene(camera=cam, render=RenderSettings(**render_settings), lights=(L,), objects=(obj,))
 
 
-def _png(path, image: np.ndarray) -> Path:
+def tagged_png(path, image: np.ndarray) -> Path:
+    """What phongref writes: a tagged sRGB PNG."""
     from .imageio import save_png
 
     return save_png(image, path)
@@ -55,7 +56,7 @@ class Mistake:
     id: str
     scene: Scene
     change: Callable[[Scene], Scene] | None
-    store: Callable[[Path, np.ndarray], Path] = _png
+    store: Callable[[Path, np.ndarray], Path] = tagged_png
 
 
 def _mistakes(size: int) -> dict:
@@ -66,7 +67,7 @@ def _mistakes(size: int) -> dict:
     for row in CONVENTIONS:
         scene = demo_scene(size=size, **row.asks)
         change = None if row.stores is not None else (lambda s, row=row: row.mistake(s)(s))
-        out[row.id] = Mistake(row.id, scene, change, row.stores or _png)
+        out[row.id] = Mistake(row.id, scene, change, row.stores or tagged_png)
     return out
 
 
