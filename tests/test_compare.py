@@ -665,3 +665,19 @@ def test32_attenuation_is_named_with_its_coefficients(tmp_path, k, common):
     np.testing.assert_allclose(got, k, rtol=0.15, atol=0.01)
     again = CliRunner().invoke(main, list(first.command[1:]))
     assert again.exit_code == 0, again.output
+
+
+def test33_opengl_attenuation_of_the_ambient_too_is_named_as_the_pair(tmp_path):
+    """OpenGL's fixed function attenuates the light's ambient term with its diffuse and specular. On a
+    scene with no attenuation at all, attenuated_ambient cannot show alone; it is tried after each
+    attenuation id, and the image is named as the pair, whose command passes."""
+    scene = make()
+    lit = replace(scene, lights=tuple(replace(L, attenuation=(1.0, 0.22, 0.2), attenuate_ambient=True)
+                                      for L in scene.lights))
+    path = save_png(render(lit), tmp_path / "c.png")
+    c = compare_image(scene, path, diagnose=True, scene_file=_file(tmp_path, scene))
+    first = c.diagnosis[0]
+    assert set(first.causes) == {"attenuation", "attenuated_ambient"} and first.explains, c.diagnosis
+    assert first.detail == "kc, kl, kq = 1, 0.22, 0.2"
+    assert not any(d.explains for d in c.diagnosis if len(d.causes) == 1)
+    assert CliRunner().invoke(main, list(first.command[1:])).exit_code == 0

@@ -99,6 +99,9 @@ class Convention:
         How the mistaken renderer stored the image, (path, linear image) → path (None: a tagged sRGB PNG).
     reproducible : bool
         Whether a scene option or encoding states it (row and channel order, inverted normals: no).
+    shows_with : tuple of str
+        Ids whose change it needs to show at all (the ambient's attenuation needs an attenuation):
+        where it cannot show alone, the search still tries it after each of them, as a pair.
     """
 
     id: str
@@ -111,6 +114,7 @@ class Convention:
     makes: Callable[[Scene], Scene] | None = None
     stores: Callable[[Path, np.ndarray], Path] | None = None
     reproducible: bool = True
+    shows_with: tuple[str, ...] = ()
 
     def mistake(self, scene: Scene) -> Callable[[Scene], Scene] | None:
         """The change a renderer making this mistake applies to ``scene`` (None: none, the mistake is
@@ -313,9 +317,9 @@ def _tries_attenuation(f: Facts) -> tuple:
 
 
 def _tries_attenuated_ambient(f: Facts) -> tuple:
-    lights = [i for i, L in enumerate(f.scene.lights)
-              if L.kind == "point" and L.attenuation_factors is not None and not L.attenuate_ambient]
-    if not lights:
+    # every point light not attenuating its ambient: without an attenuation it shows only after one (shows_with)
+    lights = [i for i, L in enumerate(f.scene.lights) if L.kind == "point" and not L.attenuate_ambient]
+    if not (lights and f.normals):
         return ()
 
     def change(s):
@@ -466,7 +470,8 @@ CONVENTIONS: tuple[Convention, ...] = (
          makes=_makes_attenuation),
     _row("attenuated_ambient", "the light's ambient term attenuated with its diffuse and specular (OpenGL's fixed "
                                "function) where the scene leaves it unattenuated", "lights[i].attenuate_ambient = true",
-         {"attenuate_ambient"}, _tries_attenuated_ambient, asks={"lighting": {"attenuation": (1.0, 0.0, 0.2)}}),
+         {"attenuate_ambient"}, _tries_attenuated_ambient, asks={"lighting": {"attenuation": (1.0, 0.0, 0.2)}},
+         shows_with=("attenuation", "inverse_square_falloff")),
     _row("flat_vertex_normal", "flat shading lit with the provoking vertex's own normal (GL_FLAT) where the scene "
                                "lights each face with its face normal", 'render.flat_normal = "vertex"',
          {"flat_normal", "flat_at"}, _tries_flat_vertex_normal, asks={"shading": "flat", "flat_at": "last"}),

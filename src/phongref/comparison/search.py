@@ -6,7 +6,9 @@ Every row of :data:`~.conventions.CONVENTIONS` that applies to the scene is trie
 variants; the best variant stands for the id); then **every pair** of applicable ids that touch no
 setting in common (each with its best variant: the search does not skip a pair whose halves each
 make things worse) — where single ids explain the difference already, every pair that holds one of
-them (:attr:`~.results.Tried.explaining`); then triples grown from the :data:`TRIPLE_POOL` best pairs, each with every single id
+them (:attr:`~.results.Tried.explaining`); a row that cannot show alone but after another id's
+change (:attr:`~.conventions.Convention.shows_with`: the ambient's attenuation after an
+attenuation) is tried after each such id; then triples grown from the :data:`TRIPLE_POOL` best pairs, each with every single id
 independent of both. A try corrects the candidate (image rows) and/or renders the reference under the
 candidate's convention with ``render`` (default phongref's rasterizer, which the suite checks against
 every reference); it is measured on the pixels the verdict judges (:func:`.measuring.judged`), near
@@ -206,6 +208,19 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             tried_pairs.append(t)
             if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(best[a].mse, best[b].mse):
                 tries.append(t)
+    # ---- rows that show only after another's change (shows_with): tried after each such id ----
+    for row in CONVENTIONS:
+        if row.id in best or not row.shows_with:
+            continue
+        for v in row.tries(f):
+            for partner in (p for p in row.shows_with if p in best):
+                n_pairs += 1
+                t = attempt(best[partner].fix + _Fix((row.id,), (v,), row.touches))
+                if t is None:
+                    continue
+                tried_pairs.append(t)
+                if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * best[partner].mse:
+                    tries.append(t)
     # ---- triples, grown from the best pairs ----
     seen, triples = set(), []
     for p in sorted(tried_pairs, key=lambda t: t.mse)[:TRIPLE_POOL]:
@@ -216,7 +231,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             seen.add(causes)
             triples.append(p.fix.causes + c.fix.causes)
             t = attempt(p.fix + c.fix)
-            bar = min([p.mse] + [best[x].mse for x in causes])  # its pair, and each of its causes alone
+            bar = min([p.mse] + [best[x].mse for x in causes if x in best])  # its pair, and each of its causes alone
             if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
                 tries.append(t)
     entries = sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))
