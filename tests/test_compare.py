@@ -192,7 +192,7 @@ def test08_bad_input_exits_2_with_one_line(tmp_path, scene_file):
         compare_image(make(), np.zeros((64, 64, 3)), reference="blender")
     assert parse_threshold("flip=0.05") == ("flip", 0.05)
     assert thresholds_with(["ssim=0.995"]) == {"ssim": 0.995, "iou": 0.99, "within_1lsb_interior": 0.99,
-                                               "within_1lsb_silhouette": 0.9}
+                                               "within_1lsb_silhouette": 0.8}
 
 
 def test09_blank_candidate_never_passes():
@@ -326,7 +326,7 @@ def test17_every_row_of_the_table_is_complete():
         assert (c.id in UNREPRODUCIBLE) == (not c.reproducible)
     assert set(UNREPRODUCIBLE) == {"flipped_vertically", "bgr_order", "inverted_normals"}
     helptext = CliRunner().invoke(main, ["compare", "--help"]).output
-    assert all(c.id in helptext for c in CONVENTIONS) and "within_1lsb_silhouette=0.9" in helptext
+    assert all(c.id in helptext for c in CONVENTIONS) and "within_1lsb_silhouette=0.8" in helptext
     doc = (Path(__file__).resolve().parents[1] / "docs" / "checking-your-renderer.md").read_text()
     table = doc[doc.index("| id | the mistake |"):]
     assert re.findall(r"^\| `([a-z0-9_]+)` \|", table, flags=re.M) == ids

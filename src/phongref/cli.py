@@ -510,7 +510,7 @@ class _VocabularyCommand(click.Command):
               help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
 @click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
               help="Override a threshold (default ssim=0.99, iou=0.99, within_1lsb_interior=0.99, "
-                   "within_1lsb_silhouette=0.9); repeatable.")
+                   "within_1lsb_silhouette=0.8); repeatable.")
 @click.option("--diagnose/--no-diagnose", default=None,
               help="Try the known conventions (below) and rank them (default: when IMAGE fails).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),

@@ -262,8 +262,10 @@ def squared_error(where: np.ndarray, tolerance: EdgeTolerance | None = None):
     gathered once: a search measures hundreds of tries with the same function."""
     idx = np.flatnonzero(where.ravel())
     n = len(idx)
+    if n == where.size:
+        idx = slice(None)  # every pixel: a view, not a gather
     pos = np.full(where.size, -1, np.int64)
-    pos[idx] = np.arange(n)
+    pos[idx] = np.arange(n)  # a pixel's place among those judged
     pixel = other = starts = None
     if tolerance is not None and len(tolerance.pixel):
         keep = pos[tolerance.pixel] >= 0
@@ -274,17 +276,25 @@ def squared_error(where: np.ndarray, tolerance: EdgeTolerance | None = None):
         else:
             pixel = None
 
+    seen: dict = {}  # the candidate's gathered pixels, by array (most tries share the candidate)
+
     def error(candidate: np.ndarray, reference: np.ndarray) -> float:
         if not n:
             return 0.0
-        a = np.clip(candidate.reshape(-1, 3)[idx], 0.0, 1.0).astype(np.float64)
-        b = np.clip(reference.reshape(-1, 3), 0.0, 1.0)
-        err = ((a - b[idx]) ** 2).sum(-1)
+        key = id(candidate)
+        if key not in seen:
+            seen.clear()
+            a = np.clip(candidate.reshape(-1, 3)[idx], 0.0, 1.0).astype(np.float32)
+            seen[key] = (candidate, a, a[pixel] if pixel is not None else None)
+        a, a_alt = seen[key][1], seen[key][2]
+        flat = reference.reshape(-1, 3)
+        diff = a - np.clip(flat[idx], 0.0, 1.0)
+        err = np.einsum("ij,ij->i", diff, diff)
         if pixel is not None:
-            alt = ((a[pixel] - b[other]) ** 2).sum(-1)
-            lowest = np.minimum.reduceat(alt, starts)
+            alt = a_alt - np.clip(flat[other], 0.0, 1.0)
+            lowest = np.minimum.reduceat(np.einsum("ij,ij->i", alt, alt), starts)
             at = pixel[starts]
             err[at] = np.minimum(err[at], lowest)
-        return float(err.sum() / (3 * n))
+        return float(err.sum(dtype=np.float64) / (3 * n))
 
     return error

@@ -71,6 +71,8 @@ class Tried:
     seconds: float = 0.0
     #: Single ids that explain the difference alone: then only the pairs holding one of them are tried.
     explaining: tuple[str, ...] = ()
+    #: Pairs tried besides: an id that cannot show alone after each id it needs (``shows_with``).
+    partnered: int = 0
 
     def sentence(self) -> str:
         """One sentence for the CLI and the report: what was tried."""
@@ -78,11 +80,12 @@ class Tried:
         triples = "; ".join(" + ".join(t) for t in self.triples)
         scope = (f"the {self.pairs} independent pairs with {' or '.join(self.explaining)} (which explains alone)"
                  if self.explaining else f"all {self.pairs} pairs of independent ids")
+        more = f", {self.partnered} pairs of an id after the one it needs to show" if self.partnered else ""
         return (f"tried {n} single ids ({', '.join(self.singles) or 'none'}), {scope} "
-                f"({self.dependent} pairs touch the same setting and were not tried), "
+                f"({self.dependent} pairs touch the same setting and were not tried){more}, "
                 f"{len(self.triples)} triples{f' ({triples})' if triples else ''}")
 
     def as_json(self) -> dict:
         return {"singles": list(self.singles), "inapplicable": list(self.inapplicable), "pairs": self.pairs,
-                "dependent_pairs": self.dependent, "explaining": list(self.explaining),
+                "dependent_pairs": self.dependent, "explaining": list(self.explaining), "partnered": self.partnered,
                 "triples": [list(t) for t in self.triples], "seconds": round(self.seconds, 3)}

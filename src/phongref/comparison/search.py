@@ -209,12 +209,13 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             if t.explained >= MIN_EXPLAINED and t.mse < 0.5 * min(best[a].mse, best[b].mse):
                 tries.append(t)
     # ---- rows that show only after another's change (shows_with): tried after each such id ----
+    partnered = 0
     for row in CONVENTIONS:
         if row.id in best or not row.shows_with:
             continue
         for v in row.tries(f):
             for partner in (p for p in row.shows_with if p in best):
-                n_pairs += 1
+                partnered += 1
                 t = attempt(best[partner].fix + _Fix((row.id,), (v,), row.touches))
                 if t is None:
                     continue
@@ -236,7 +237,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
                 tries.append(t)
     entries = sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))
     tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0,
-                  tuple(sorted(explaining)))
+                  tuple(sorted(explaining)), partnered)
     return tuple(d for _, d in entries), tried
 
 

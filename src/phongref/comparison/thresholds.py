@@ -19,10 +19,11 @@ __all__ = ["DEFAULT_THRESHOLDS", "REFERENCES", "SNAP_BITS", "snap_tolerance", "p
 
 #: Thresholds for a renderer that is not phongref: structure, coverage, 99 % of the interior pixels
 #: within one code of the candidate's own encoding (other fill rules legitimately differ at
-#: silhouettes, so those pixels are not held to it; every known convention fails it), and 90 % of
-#: the silhouette pixels within one code (a tie rule moves a few of them; antialiasing changes most,
-#: whatever the object's size: 53-73 % at 96² and at 512² for 2-4 samples a side).
-DEFAULT_THRESHOLDS = {"ssim": 0.99, "iou": 0.99, "within_1lsb_interior": 0.99, "within_1lsb_silhouette": 0.9}
+#: silhouettes, so those pixels are not held to it; every known convention fails it), and 80 % of
+#: the silhouette pixels within one code (a tie rule moves a few of them, Mitsuba's BSDFs at grazing
+#: angles about 10 %; antialiasing changes most, whatever the object's size: 53-73 % at 96² and at
+#: 512² for 2-4 samples a side).
+DEFAULT_THRESHOLDS = {"ssim": 0.99, "iou": 0.99, "within_1lsb_interior": 0.99, "within_1lsb_silhouette": 0.8}
 #: The backends a candidate can be compared against.
 REFERENCES = ("raster", "pyrender", "mitsuba", "truth")
 #: The sub-pixel precision a conformant GPU snaps window coordinates to, at least (Vulkan requires
