@@ -180,19 +180,19 @@ _MODEL = _every("render.shading", "render.specular", "render.interpolation", "re
                 "render.cull", "render.renormalize", "render.clamp", "render.highlight_guard", "render.depth",
                 "render.flat_at", "render.pixel_offset", "render.origin", "render.two_sided", "render.viewer",
                 "camera.projection", "lights.kind", "lights.falloff")
-#: The conventions of issue 27 the model renders wherever it is evaluated (``shade.evaluate``,
-#: ``model.glsl``): the lobe's normalizations, n·l, Fresnel, attenuation (with the ambient term).
-_MODEL_27 = _every("render.specular_normalization", "render.specular_nl", "render.fresnel", "lights.attenuation",
-                   "lights.attenuate_ambient")
-#: ... and those of the shading modes (the rasterizer's, pyrender's and Mitsuba's flat and Gouraud).
-_MODES_27 = _every("render.gouraud_clamp", "render.flat_normal")
+#: The model's own terms, rendered wherever the model is evaluated (``shade.evaluate``, ``model.glsl``):
+#: the lobe's normalizations, n·l, Fresnel, attenuation (with the ambient term).
+_TERMS = _every("render.specular_normalization", "render.specular_nl", "render.fresnel", "lights.attenuation",
+                "lights.attenuate_ambient")
+#: The shading modes' variants (the rasterizer's, pyrender's and Mitsuba's flat and Gouraud stages).
+_VARIANTS = _every("render.gouraud_clamp", "render.flat_normal")
 
 for _b in (
     Backend("raster", ".raster.pipeline:RasterRenderer", "phongref's Dr.Jit rasterizer", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, **_every("render.precision", "render.snap_bits")}),
+            honours={**_MODEL, **_TERMS, **_VARIANTS, **_every("render.precision", "render.snap_bits")}),
     Backend("pyrender", ".references.opengl:OpenGLRenderer",
             "OpenGL: pyrender on Mesa OSMesa running phongref's GLSL (8-bit framebuffer)", ("cpu",),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.clamp": (True,), "render.depth": ("standard",)},
+            honours={**_MODEL, **_TERMS, **_VARIANTS, "render.clamp": (True,), "render.depth": ("standard",)},
             limits=".references.opengl:check_limits", framebuffer_bits=8),
     # the seed's shaders fix the specular form, the guard and the renormalization themselves
     # (opengl.seed_equivalent states them): whatever the scene says there, they render theirs
@@ -205,7 +205,7 @@ for _b in (
             limits=".references.opengl:check_seed", coverage="pyrender", framebuffer_bits=8),
     Backend("mitsuba", ".references.mitsuba:MitsubaRenderer",
             "Mitsuba 3 ray casting, phongref's model at each hit", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27, "render.interpolation": ("perspective",)}),
+            honours={**_MODEL, **_TERMS, **_VARIANTS, "render.interpolation": ("perspective",)}),
     Backend("mitsuba-bsdf", ".references.mitsuba_bsdf:MitsubaBsdfRenderer",
             "Mitsuba 3's own BSDFs, emitters and direct integrator", ("llvm", "cuda"),
             honours={**_MODEL, "render.shading": ("flat", "phong"), "lights.kind": ("directional",),
@@ -218,9 +218,37 @@ for _b in (
     Backend("truth", ".references.truth:TruthRenderer",
             "the exact smooth surface (spheres, one torus), ray-cast and shaded per sample: the limit every "
             "shading mode converges to, so it renders the same image whatever render.shading asks", ("llvm", "cuda"),
-            honours={**_MODEL, **_MODEL_27, **_MODES_27}, limits=".references.truth:check_supported",
+            honours={**_MODEL, **_TERMS, **_VARIANTS}, limits=".references.truth:check_supported",
             fixed=("render.shading", "render.interpolation", "render.renormalize", "render.flat_at",
                    "render.flat_normal", "render.gouraud_clamp")),
+):
+    register(_b)
+
+# ---- the established renderers as peers (issue 28; docs/references.md, "Peers") ----
+#: What every peer honours as the option says (the frame's data); each peer's row adds its
+#: conventions. An option a peer's convention depends on another's value (flat_at only in flat
+#: shading, two_sided only with cull = "none") is EVERY here and checked by the peer's limits.
+_PEER = _every("render.ssaa", "render.background", "render.cull", "render.origin", "render.flat_at",
+               "render.two_sided", "render.viewer", "camera.projection", "lights.kind", "lights.falloff",
+               "lights.attenuation")
+for _b in (
+    Backend("gl-fixed", ".references.gl_fixed:GLFixedRenderer",
+            "OpenGL's fixed function (glLight/glMaterial/glShadeModel, no shader) on Mesa OSMesa, 8-bit", ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "gouraud"), "render.specular": ("blinn",),
+                     "render.renormalize": EVERY, "render.gouraud_clamp": EVERY, "render.flat_normal": EVERY,
+                     "render.snap_bits": (0, 8), "lights.attenuate_ambient": EVERY},
+            limits=".references.gl_fixed:check_limits", framebuffer_bits=8),
+    Backend("vtk", ".references.vtk_peer:VTKRenderer",
+            "VTK's own OpenGL2 shaders (vtkPolyData, vtkProperty, vtkLight) off-screen on Mesa, 8-bit", ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "phong"), "render.snap_bits": (0, 8)},
+            limits=".references.vtk_peer:check_limits", framebuffer_bits=8),
+    Backend("three", ".references.three_peer:ThreeRenderer",
+            "three.js (MeshPhongMaterial, PointLight/DirectionalLight/AmbientLight) in headless Chromium, float",
+            ("cpu",),
+            honours={**_PEER, "render.shading": ("flat", "phong"), "render.specular": ("blinn",),
+                     "render.clamp": (False,), "render.specular_normalization": ("brdf",),
+                     "render.specular_nl": (True,), "render.fresnel": ("schlick",), "render.snap_bits": (0, 4)},
+            limits=".references.three_peer:check_limits"),
 ):
     register(_b)
 

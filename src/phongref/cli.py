@@ -77,27 +77,57 @@ class _Group(click.Group):
                 sys.exit(2)
 
 
+def _print_version(ctx, _param, value):
+    if not value or ctx.resilient_parsing:
+        return
+    from .environment import text, versions
+
+    click.echo(text(versions()))
+    ctx.exit()
+
+
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="phongref")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_print_version,
+              help="Show phongref's version and those of the libraries that draw and judge, then exit.")
 def main():
     """phongref — reference renderer and validation suite for flat, Gouraud and Phong shading."""
 
 
+def _keep_profile(ctx, param, value):
+    ctx.meta["phongref.profile"] = value
+    return value
+
+
 def _set_option(f):
-    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides."""
+    """``--set PATH=VALUE`` (repeatable): a value at a dotted path of the scene file, as the suite's overrides;
+    ``--profile NAME``: every value of a renderer's profile (phongref.profiles) over the file's."""
+    from .profiles import PROFILES
+
+    f = click.option("--profile", type=click.Choice(list(PROFILES)), expose_value=False, callback=_keep_profile,
+                     help="Render with the conventions of an established renderer (see `phongref profile-show "
+                          "NAME`); --set wins over it.")(f)
     return click.option("--set", "sets", multiple=True, metavar="PATH=VALUE",
                         help="Set a scene value at a dotted path (repeatable), e.g. render.renormalize=false, "
                              "objects.0.normals=face, objects.0.mesh.subdivisions=1.")(f)
 
 
 def _load(scene_file: Path, sets):
-    """The scene file with its ``--set`` values applied."""
+    """The scene file with its ``--profile`` and ``--set`` values applied."""
     from .loader import load_scene
+    from .profiles import get_profile
     from .validate import parse_value, scene_with_overrides
 
-    if not sets:
+    ctx = click.get_current_context(silent=True)
+    profile = ctx.meta.get("phongref.profile") if ctx is not None else None
+    if not sets and not profile:
         return load_scene(scene_file)
     overrides = {}
+    if profile:  # every value of the profile over the file's (those of profiles.CONDITIONAL fill in where they act)
+        from .profiles import CONDITIONAL
+
+        overrides["render.profile"] = profile
+        overrides.update({f"render.{k}": v for k, v in get_profile(profile, "--profile").render.items()
+                          if k not in CONDITIONAL})
     for item in sets:
         path, eq, value = item.partition("=")
         if not eq or not path.strip():
@@ -533,7 +563,8 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     scene = _load(scene_file, sets)
     encoding = encoding.strip().lower()
     c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
-                      diagnose=bool(diagnose), encoding=encoding, sets=sets, scene_file=scene_file)
+                      diagnose=bool(diagnose), encoding=encoding, sets=sets, scene_file=scene_file,
+                      profile=click.get_current_context().meta.get("phongref.profile"))
     if diagnose is None and not c.passed:
         c = c.with_diagnosis(scene)
     m = c.metrics
@@ -573,6 +604,21 @@ def _join(tokens) -> str:
     return shlex.join(tokens)
 
 
+@main.command("profile-show")
+@click.argument("name")
+def profile_show(name):
+    """List the conventions of profile NAME (gl-fixed, vtk, three): each option, its value, what the renderer does."""
+    from .profiles import get_profile, profile_rows
+
+    p = get_profile(name, "profile")
+    click.echo(f"profile {p.name}: {p.renderer} (`--profile {p.name}`, or [render] profile = \"{p.name}\")")
+    rows = profile_rows(name)
+    width = max(len(r[0]) for r in rows)
+    vwidth = max(len(r[1]) for r in rows)
+    for option, value, note in rows:
+        click.echo(f"  {option:<{width}}  {value:<{vwidth}}  {note}")
+
+
 @main.command("export-suite")
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
@@ -585,3 +631,24 @@ def export_suite(out_dir, suites, only):
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
     click.echo(f"wrote {index}")
+
+
+@main.command("env")
+@click.option("--json", "as_json", is_flag=True, help="Print the record as JSON (as the validation JSON holds it).")
+@click.option("--no-gl", is_flag=True, help="Leave out Mesa's GL strings (they take a child process, about a second).")
+def env(as_json, no_gl):
+    """What draws and judges here: phongref, Dr.Jit, Mitsuba, pyrender, PyOpenGL, numpy, scikit-image,
+    Mesa's GL renderer and version (as OSMesa reports them), Python and the platform; and whether the
+    installed versions are the pinned ones."""
+    import json
+
+    from .environment import describe, pin_mismatches, text
+
+    record = describe(gl=not no_gl)
+    drift = pin_mismatches()
+    if as_json:
+        click.echo(json.dumps(dict(record, pin_mismatches=drift), indent=1))
+        return
+    click.echo(text(record))
+    click.echo("pins: " + ("the installed versions are the pinned ones" if not drift
+                           else f"{len(drift)} differ from their pins: " + "; ".join(drift)))

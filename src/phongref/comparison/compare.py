@@ -155,8 +155,8 @@ def _candidate(image, encoding: str) -> LoadedImage:
 
 
 def compare_image(scene, image, *, reference: str = "raster", thresholds: dict | None = None,
-                  diagnose: bool = False, encoding: str = "auto", sets=(), snap_bits: int = SNAP_BITS,
-                  scene_file=None) -> Comparison:
+                  diagnose: bool = False, encoding: str = "auto", sets=(), profile: str | None = None,
+                  snap_bits: int = SNAP_BITS, scene_file=None) -> Comparison:
     """Compare an image from another renderer with phongref's reference of ``scene``.
 
     Parameters
@@ -175,6 +175,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     sets : sequence of str
         The ``PATH=VALUE`` changes already applied to ``scene`` (``phongref compare --set``): recorded
         in :attr:`Comparison.conventions` and the commands, not applied again.
+    profile : str, optional
+        The renderer profile already applied to ``scene`` (``--profile NAME``), recorded alike.
     snap_bits : int
         The sub-pixel snapping tolerated at edges (default :data:`~.thresholds.SNAP_BITS`; 0: none).
     scene_file : path, optional
@@ -205,7 +207,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     tolerance = edge_tolerance(scene, bits=snap_bits)
     m = measure(cand, ref, scene.render.background, maps=True, reference_bits=bits, tolerance=tolerance)
     failures = tuple(judge(m, thresholds))
-    set_tokens = tuple(t for s in sets for t in ("--set", s))
+    set_tokens = (("--profile", profile) if profile else ()) + tuple(t for s in sets for t in ("--set", s))
     conventions = set_tokens + (encoding_flag(encoding) if encoding != "auto" else ())
     command = ()
     if scene_file is not None and isinstance(image, (str, Path)):
