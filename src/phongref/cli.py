@@ -114,13 +114,14 @@ def _set_option(f):
 def _load(scene_file: Path, sets):
     """The scene file with its ``--profile`` and ``--set`` values applied."""
     from .loader import load_scene
-    from .profiles import get_profile
-    from .validate import parse_value, scene_with_overrides
 
     ctx = click.get_current_context(silent=True)
     profile = ctx.meta.get("phongref.profile") if ctx is not None else None
     if not sets and not profile:
         return load_scene(scene_file)
+    from .profiles import get_profile
+    from .validate import parse_value, scene_with_overrides
+
     overrides = {}
     if profile:  # every value of the profile over the file's (those of profiles.CONDITIONAL fill in where they act)
         from .profiles import CONDITIONAL
@@ -134,6 +135,13 @@ def _load(scene_file: Path, sets):
             raise SceneError("--set", item, "expected PATH=VALUE, e.g. render.renormalize=false")
         overrides[path.strip()] = parse_value(value.strip())
     return scene_with_overrides(scene_file, overrides, what="--set")
+
+
+def _no_cache_option(f):
+    """``--no-cache``: render every reference (and read no stored result) for this command."""
+    return click.option("--no-cache", is_flag=True,
+                        help="Render every image again: neither read nor write the reference cache "
+                             "(phongref cache info: where it is).")(f)
 
 
 def _shading_list(text: str) -> tuple:
@@ -250,8 +258,10 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
               show_default=True, help="Report folder (index.html, results.json, img/).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the results JSON here.")
+@click.option("--junit", "junit_file", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write JUnit XML here (one testcase per comparison: a renderer's CI reads it).")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Worker processes (each renders whole cases).")
+              help="Worker processes (each renders whole cases; not with --candidates).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
 @click.option("--only", metavar="PATTERN", multiple=True,
@@ -262,26 +272,72 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
               help="Judge another renderer's images DIR/<case>/<shading>.png (or .exr, .npy) against each "
                    "agreement case's references instead of phongref's own render (see export-suite; "
                    "runs in this process, without --jobs and the stress study).")
-def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidates):
+@click.option("--pack", type=click.Path(file_okay=False, path_type=Path), metavar="PACK",
+              help="With --candidates: the cases of this reference pack (its index.json), each judged against "
+                   "the pack's stored reference (no renderer needed; diagnosis where Dr.Jit is installed).")
+@_no_cache_option
+def validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, stress, candidates, pack, no_cache):
     """Run the validation suite (default: validation/suite.toml) and write the HTML report.
 
-    Exit status: 0 when every case meets its thresholds, 1 when any fails, 2 on usage or input errors.
+    Exit status: 0 when every comparison passes, 1 when any fails, 2 when any is an error (a
+    missing, unreadable, wrong-size or non-finite image, a reference that could not render) or
+    on usage or input errors — phongref compare exits the same on the same image.
     """
+    from .cache import disabled
+
+    with disabled(no_cache):
+        _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, stress, candidates, pack)
+
+
+def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, stress, candidates, pack):
     import time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import write_json, write_report
-    from .validate import DEFAULT_SUITE, load_suite, plan, run_suite
+    from .verdict import STATUSES, exit_status
 
     only = only or None
-    cases = load_suite(suites or (DEFAULT_SUITE,), only=only)
-    if not cases:
-        raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
     if candidates is not None and not candidates.is_dir():
         raise SceneError("--candidates", str(candidates), "no such folder")
+    if pack is not None and candidates is None:
+        raise SceneError("--pack", str(pack), "judges another renderer's images: give them with --candidates DIR")
+    if candidates is not None:  # another renderer's images: checked here, one after another
+        for flag, value, given in (("--jobs", jobs, jobs != 1), ("--scheduler", scheduler, scheduler),
+                                   ("--stress", stress, stress)):
+            if given:
+                raise SceneError(flag, value, "applies to phongref's own cases; --candidates checks the images "
+                                 "in this process (leave it out)")
+    if pack is not None:
+        from .export import load_pack
+
+        if suites:
+            raise SceneError("--pack", str(pack), "takes its cases from the pack's index.json; leave out the suite files")
+        all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
+        cases = load_pack(pack, only=only)
+    else:
+        from .validate import DEFAULT_SUITE, load_suite, select
+
+        all_cases = load_suite(suites or (DEFAULT_SUITE,))
+        cases = select(all_cases, only)
+        if not cases:
+            raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
-    click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
+    if candidates is not None:
+        from .export import agreement_cases, candidate_plan
+
+        if pack is None:
+            judged = agreement_cases(cases)
+            if not judged:
+                raise SceneError("--only", ",".join(only or ()), "matches no agreement case (one that must match "
+                                 "its references): nothing to check")
+            click.echo(candidate_plan(judged, candidates, suite_cases=cases))
+        else:
+            click.echo(candidate_plan(cases, candidates, pack=pack))
+    else:
+        from .validate import plan
+
+        click.echo(plan(cases, stress=with_stress, suites=suites or (DEFAULT_SUITE,)))
     t0 = time.perf_counter()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True, disable=not sys.stderr.isatty()) as bar:
@@ -293,16 +349,27 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
         if candidates is not None:
             from .export import run_candidates
 
-            results = run_candidates(cases, candidates, progress=progress)
+            results = run_candidates(cases, candidates, progress=progress, known=all_cases,
+                                     diagnose=None if pack is not None else True)
         else:
+            from .validate import run_suite
+
             results = run_suite(cases, jobs=jobs, scheduler=scheduler, keep_images=True, progress=progress)
     stress_data = None
     if with_stress:
         from .stress import run_stress
 
+        from .cache import entry_key, load_entry, store_entry
+
         t_stress = time.perf_counter()
-        stress_data = run_stress(quick=True)
-        click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
+        key = entry_key("stress", {"quick": True}, code=("phongref.stress",))
+        stress_data = load_entry("stress", key)
+        if stress_data is None:
+            stress_data = run_stress(quick=True)
+            store_entry("stress", key, stress_data)
+            click.echo(f"stress study: {time.perf_counter() - t_stress:.1f} s")
+        else:
+            click.echo("stress study: from the cache (phongref and its libraries unchanged)")
     seconds = time.perf_counter() - t0
     # the normal-vector study belongs to a run of phongref's whole suite, not to a filtered run or
     # to another renderer's images
@@ -311,22 +378,37 @@ def validate(suites, out_dir, json_file, jobs, scheduler, only, stress, candidat
                          **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
-    failed = [r for r in results if not r.passed]
-    for r in failed:
-        if candidates is not None:  # another renderer's image: its verdict names the known conventions
-            from .verdict import verdict_line
+    if junit_file:
+        from .report import write_junit
 
-            click.echo(f"{r.id}: {verdict_line(r.failures, r.diagnosis)}")
+        write_junit(results, junit_file, name=title or "phongref validate")
+    for r in results:
+        if r.status == "pass":
+            continue
+        if candidates is not None:  # another renderer's image: its verdict names the known conventions
+            click.echo(f"{r.id}: {r.verdict}")
         else:
-            click.echo(f"FAIL {r.id}: {'; '.join(r.failures)}")
+            click.echo(f"{r.status.upper()} {r.id}: {'; '.join(r.failures)}")
+    if candidates is not None and any(r.status == "fail" and not r.diagnosis for r in results):
+        from .export import NO_DIAGNOSIS, can_diagnose
+
+        if not can_diagnose():
+            click.echo(f"diagnosis: {NO_DIAGNOSIS}")
+    statuses = [r.status for r in results]
     if stress_data is not None:
         click.echo(f"stress: {stress_data['nan_total']} NaN/Inf pixels in {stress_data['images']} images "
                    "(single and double precision)")
         if stress_data["nan_total"]:
-            failed.append("stress")
-    n_failed = sum(not r.passed for r in results)
-    click.echo(f"{len(results) - n_failed} passed, {n_failed} failed in {seconds:.1f} s — report: {index}")
-    sys.exit(1 if failed else 0)
+            statuses.append("fail")
+    if candidates is None:
+        reused = sum("result" in r.from_cache for r in results)
+        refs = sum("reference" in r.from_cache for r in results)
+        tests = sum("test" in r.from_cache for r in results)
+        click.echo(f"cache: {reused} of {len(results)} cases unchanged (reused); references from the cache "
+                   f"{refs} of {len(results)}, images under test {tests} of {len(results)}")
+    counts = ", ".join(f"{statuses[:len(results)].count(w)} {w}" for w in STATUSES)
+    click.echo(f"{counts} in {seconds:.1f} s — report: {index}")
+    sys.exit(exit_status(statuses))
 
 
 def _scan_table(scan: dict) -> dict:
@@ -411,6 +493,12 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     click.echo(f"start-up: {st['command']}: {st['median_s']:.2f} s wall (median of {st['runs']} processes), "
                f"imports {st['imports_s']:.2f} s: " + ", ".join(f"{d['module']} {d['ms']:.0f} ms"
                                                               for d in st["slowest_imports"][:5]))
+    data["compare_startup"] = cs = b.compare_startup(runs=3 if quick else 7)
+    for row in cs["rows"]:
+        click.echo(f"start-up: {cs['command']}{' with PYTHONDONTWRITEBYTECODE=1' if row['dont_write_bytecode'] else ''}: "
+                   f"{row['cached_s']:.2f} s with the reference cached, {row['uncached_s']:.2f} s without "
+                   f"(--no-cache), against a bare start of {row['bare_s']:.2f} s: {row['cached_ratio']:.2f}× and "
+                   f"{row['uncached_ratio']:.2f}× (target ≤ 2; medians of {cs['runs']})")
     data["rebase"] = rb = b.rebase_cost(subdivisions=5 if quick else 7, runs=runs)
     click.echo(f"camera change, {rb['triangles']} triangles {rb['size']}², origin = camera: "
                f"{rb['camera_camera_change_ms']:.1f} ms (re-based positions) against {rb['camera_still_ms']:.1f} ms "
@@ -532,8 +620,8 @@ class _VocabularyCommand(click.Command):
 
 
 @main.command(cls=_VocabularyCommand)
-@click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
-@click.argument("image", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("scene_file", type=click.Path(path_type=Path))  # a folder, JSON, an image: the loader says so
+@click.argument("image", type=click.Path(path_type=Path))
 @click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
               show_default=True, help="The backend that renders the reference.")
 @click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",
@@ -547,30 +635,46 @@ class _VocabularyCommand(click.Command):
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
 @_set_option
-def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
+@_no_cache_option
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, no_cache):
     """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
 
     Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input. A failing IMAGE
     is diagnosed unless --no-diagnose; the last line is the verdict.
     """
+    from .cache import disabled
+
+    with disabled(no_cache):
+        _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets)
+
+
+def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
     import json
     import time
 
+    from .cache import tally
     from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
-    from .metrics import percent
+    from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
     scene = _load(scene_file, sets)
     encoding = encoding.strip().lower()
-    c = compare_image(scene, image, reference=reference, thresholds=thresholds_with(thresholds),
-                      diagnose=bool(diagnose), encoding=encoding, sets=sets, scene_file=scene_file,
-                      profile=click.get_current_context().meta.get("phongref.profile"))
-    if diagnose is None and not c.passed:
-        c = c.with_diagnosis(scene)
+    bounds = thresholds_with(thresholds)
+    before = tally()["hit"]
+    # FLIP only where it is judged, recorded or reported (it costs as much as the rest)
+    with without_flip(not (json_file or out_dir or "flip" in bounds)):
+        c = compare_image(scene, image, reference=reference, thresholds=bounds, diagnose=bool(diagnose),
+                          encoding=encoding, sets=sets, scene_file=scene_file,
+                          profile=click.get_current_context().meta.get("phongref.profile"))
+        if diagnose is None and not c.passed:
+            c = c.with_diagnosis(scene)
+    cached = tally()["hit"] > before  # the reference came from the cache
     m = c.metrics
-    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}: "
+    click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}"
+               f"{' (from the cache)' if cached else ''}: "
                + ", ".join(f"{k} {m[k]:.4f}" for k in ("ssim", "psnr", "flip", "max_abs", "within_1lsb",
-                                                       "within_1lsb_interior", "iou", "within_1lsb_silhouette")))
+                                                       "within_1lsb_interior", "iou", "within_1lsb_silhouette")
+                                                       if m.get(k) is not None))
     for d in c.diagnosis:
         click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
                    f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
@@ -586,11 +690,13 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
         click.echo("  diagnosis: nothing to explain (the image passes)")
     if json_file:
         json_file.parent.mkdir(parents=True, exist_ok=True)
-        json_file.write_text(json.dumps(c.as_json(), indent=1))
+        json_file.write_text(json.dumps({**c.as_json(), "reference_from_cache": cached}, indent=1))
     if out_dir is not None:
         from .report import write_report
 
-        index = write_report([c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)],
+        record = c.case_result(shading=scene.render.shading, seconds=time.perf_counter() - t0)
+        record.from_cache = ["reference"] if cached else []
+        index = write_report([record],
                              out_dir, seconds=time.perf_counter() - t0, normal_rows=[],
                              title=f"phongref comparison of {c.image} — {'PASS' if c.passed else 'FAIL'}")
         click.echo(f"report: {index}")
@@ -652,3 +758,26 @@ def env(as_json, no_gl):
     click.echo(text(record))
     click.echo("pins: " + ("the installed versions are the pinned ones" if not drift
                            else f"{len(drift)} differ from their pins: " + "; ".join(drift)))
+
+
+@main.group()
+def cache():
+    """The reference cache: rendered references and measured cases, reused while nothing they depend on changes."""
+
+
+@cache.command("info")
+def cache_info():
+    """Where the cache is, what it holds, and its size bound ($PHONGREF_CACHE_SIZE)."""
+    from .cache import info
+
+    i = info()
+    entries = ", ".join(f"{n} {kind}" for kind, n in i["entries"].items()) or "nothing"
+    click.echo(f"{i['directory']}: {entries}; {i['bytes'] / 2**20:.1f} MiB of {i['bound'] / 2**20:.0f} MiB")
+
+
+@cache.command("clear")
+def cache_clear():
+    """Delete every entry of the cache."""
+    from .cache import clear, directory
+
+    click.echo(f"removed {clear()} files from {directory()}")

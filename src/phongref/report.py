@@ -10,7 +10,7 @@ first), the figures the suite's cases feed (``figure = "..."`` in the suite, see
 :data:`FIGURES`), then the cases grouped by kind (agreement, demonstration,
 accuracy), each card with its thresholds beside the measured values, then the
 stress study, collapsed. Every card carries ``data-case="<case>/<shading>/<reference>"``
-and ``data-status="pass|fail|missing"``; the search input and status toggles
+and ``data-status="pass|fail|error"``; the search input and status toggles
 filter on them.
 """
 
@@ -26,10 +26,11 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
-from .verdict import KINDS, MINIMA, judge
+from .verdict import KINDS, MINIMA, STATUSES, judge
+from .verdict import status as status_word
 from .version import __version__
 
-__all__ = ["write_report", "write_json", "figure", "save_plot", "natural_key", "status", "FIGURES",
+__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "FIGURES",
            "INSPECT_BUDGET_BYTES"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
@@ -59,10 +60,8 @@ def natural_key(text: str):
 
 
 def status(r) -> str:
-    """``pass``, ``fail`` (measured, a threshold missed) or ``missing`` (nothing measured: the case errored)."""
-    if r.passed:
-        return "pass"
-    return "missing" if r.error and r.ssim is None else "fail"
+    """``pass``, ``fail`` (measured, a threshold missed) or ``error`` (nothing judged): :data:`phongref.verdict.STATUSES`."""
+    return status_word(r.passed, r.error)
 
 
 def _colormap(values: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray:
@@ -122,10 +121,43 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     return data
 
 
+def _inspect_command(r) -> str:
+    """The ``phongref inspect`` command of a card's pixel, X and Y left for the page to fill in: a
+    pack case names its folder's scene.toml, a suite case its scene file and shading."""
+    if r.reference == "pack":
+        return f"phongref inspect {r.scene}"
+    return f"phongref inspect {r.scene} --shading {r.shading}"
+
+
+def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
+    """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, ``name``
+    its shading and reference), a ``failure`` (its verdict line, the failed bounds and the diagnosis)
+    or an ``error`` (why nothing was judged) where it did not pass — what CI services read."""
+    import xml.etree.ElementTree as ET
+
+    words = [status(r) for r in results]
+    suite = ET.Element("testsuite", name=name, tests=str(len(results)), failures=str(words.count("fail")),
+                       errors=str(words.count("error")), skipped="0",
+                       time=f"{sum(r.seconds for r in results):.3f}")
+    for r, word in zip(results, words):
+        case = ET.SubElement(suite, "testcase", classname=r.name, name=r.id, time=f"{r.seconds:.3f}")
+        if word == "pass":
+            continue
+        lines = list(r.failures) + [
+            f"{' + '.join(d['causes'])}: {'explains' if d['explains'] else 'does not explain'}"
+            + (f" (reproduce: {' '.join(d['reproduce'])})" if d.get("reproduce") else "") for d in r.diagnosis]
+        tag = ET.SubElement(case, "error" if word == "error" else "failure",
+                            message=r.verdict or "; ".join(r.failures), type=word)
+        tag.text = "\n".join(lines)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
 def _summary(results, seconds: float) -> dict:
-    return {"total": len(results), "passed": sum(r.passed for r in results),
-            "failed": sum(not r.passed and not r.error for r in results),
-            "errors": sum(bool(r.error) for r in results), "seconds": seconds}
+    words = [status(r) for r in results]
+    return {"total": len(results), **{s: words.count(s) for s in STATUSES}, "seconds": seconds}
 
 
 def _grid(results) -> dict:
@@ -142,6 +174,14 @@ def _grid(results) -> dict:
     return {"shadings": shadings, "rows": rows}
 
 
+def _saved(path: Path, make, *inputs) -> Path | None:
+    """``make(path)``, or the file it wrote before from the same ``inputs`` (arrays, records) with
+    this module's code, from the reference cache: a report of unchanged cases encodes nothing again."""
+    from .cache import produce
+
+    return produce(path, {"inputs": inputs, "suffix": path.suffix}, make, code=(__name__,))
+
+
 def _save_case_images(r, img_dir: Path) -> dict:
     if not r.images:
         return {}
@@ -149,13 +189,16 @@ def _save_case_images(r, img_dir: Path) -> dict:
     err = np.asarray(r.images["error"], float)
     scale = max(float(err.max()), 1.0 / 255.0)  # the data's own range (at least one 8-bit step)
     files = {
-        "test": save_png(r.images["test"], img_dir / f"{stem}-test.png", encoding="linear", tagged=False),
-        "reference": save_png(r.images["reference"], img_dir / f"{stem}-ref.png", encoding="linear", tagged=False),
-        "error": save_png(_colormap(err, 0.0, scale, "magma"), img_dir / f"{stem}-err.png", encoding="linear", tagged=False),
+        "test": _saved(img_dir / f"{stem}-test.png", lambda p: save_png(r.images["test"], p, encoding="linear",
+                                                                         tagged=False), r.images["test"]),
+        "reference": _saved(img_dir / f"{stem}-ref.png", lambda p: save_png(r.images["reference"], p, encoding="linear",
+                                                                            tagged=False), r.images["reference"]),
+        "error": _saved(img_dir / f"{stem}-err.png", lambda p: save_png(_colormap(err, 0.0, scale, "magma"), p,
+                                                                        encoding="linear", tagged=False), err),
     }
     if "flip" in r.images:
-        files["flip"] = save_png(_colormap(r.images["flip"], 0.0, 1.0, "magma"), img_dir / f"{stem}-flip.png",
-                                 encoding="linear", tagged=False)
+        files["flip"] = _saved(img_dir / f"{stem}-flip.png", lambda p: save_png(
+            _colormap(r.images["flip"], 0.0, 1.0, "magma"), p, encoding="linear", tagged=False), r.images["flip"])
     out = {k: f"img/{v.name}" for k, v in files.items()}
     out["error_scale"] = scale
     h, w = np.asarray(r.images["test"]).shape[:2]
@@ -393,14 +436,15 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     out_dir = Path(out_dir)
     img_dir = out_dir / "img"
     img_dir.mkdir(parents=True, exist_ok=True)
-    order = {"fail": 0, "missing": 1, "pass": 2}
+    order = {"fail": 0, "error": 1, "pass": 2}
     ordered = sorted(results, key=lambda r: (order[status(r)], natural_key(r.id)))
     view = []
     for r in ordered:
         v = dict(vars(r))
         v.pop("images")
         v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
-                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False)
+                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False,
+                 inspect_cmd=_inspect_command(r))
         view.append(v)
     for f in img_dir.glob("*-inspect.js"):  # a previous report's, in the same folder
         f.unlink()
@@ -413,17 +457,27 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
                        f"its own API: each must pass the default candidate verdict.",
                "cases": [v for v in view if v["reference"] == name]} for name, p in PROFILES.items()]
     kinds = [k for k in kinds if k["cases"]]
-    normal_rows = normal_error_study() if normal_rows is None else normal_rows
+    if normal_rows is None:
+        from .cache import entry_key, load_entry, store_entry
+
+        key = entry_key("study", {"study": "normal_error_study"}, code=("phongref.studies",))
+        normal_rows = load_entry("study", key, count=False)
+        if normal_rows is None:
+            normal_rows = normal_error_study()
+            store_entry("study", key, normal_rows)
     plots = []
     for name, (title, fn) in FIGURES.items():
         rows = [r for r in results if name in r.figures]
-        path = fn(rows, img_dir / f"figure-{name}.png") if rows else None
+        inputs = [({k: v for k, v in r.as_json().items() if k not in ("seconds", "from_cache")},
+                   {k: v for k, v in r.images.items() if k != "inspect"}) for r in rows]
+        path = _saved(img_dir / f"figure-{name}.png", lambda p, fn=fn, rows=rows: fn(rows, p), name,
+                      inputs) if rows else None
         if path is not None:
             plots.append({"title": title, "file": f"img/{path.name}", "figure": name,
                           "cases": sorted({r.group for r in rows}, key=natural_key)})
     orders = []
     if normal_rows:
-        path = _plot_normals(normal_rows, img_dir / "figure-normals.png")
+        path = _saved(img_dir / "figure-normals.png", lambda p: _plot_normals(normal_rows, p), normal_rows)
         plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals",
                       "cases": []})
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
@@ -436,7 +490,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
-        counts={s: sum(v["status"] == s for v in view) for s in ("pass", "fail", "missing")},
+        counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
         summary=_summary(results, seconds), title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
         made_by=made_by,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
