@@ -181,6 +181,10 @@ CATCHERS = {
     "two_sided_lighting": "one-sided/phong", "one_sided_lighting": "two-sided/phong",
     "local_viewer": "orthographic/phong", "infinite_viewer": "sphere-1/phong", "normalized_specular": "sphere-1/phong",
     "flat_for_smooth": "sphere-1/phong", "smooth_for_flat": "sphere-1/flat", "supersampled": "sphere-1/phong",
+    # issue 27's ids (phongref.testing.mistaken reads their rows of the conventions table)
+    "vertex_clamp": "two-lights/gouraud", "attenuation": "sphere-1/phong", "attenuated_ambient": "attenuation/phong",
+    "flat_vertex_normal": "sphere-1/flat", "specular_times_nl": "sphere-1/phong", "schlick_fresnel": "highlight-guard/phong",
+    "brdf_normalized_specular": "sphere-1/phong",
 }
 
 

@@ -216,7 +216,19 @@ def mistaken(mistake: str, scene):
         if r.shading == "flat":
             return None
         return replace(scene, objects=tuple(replace(o, normals="uniform") for o in scene.objects)), png()
-    raise SceneError("mistake", mistake, "not an id of the diagnosis vocabulary")
+    # any other id: its row of the conventions table (the variant that makes it on purpose, where it applies)
+    from .comparison.conventions import BY_ID, facts
+
+    row = BY_ID.get(mistake)
+    if row is None:
+        raise SceneError("mistake", mistake, "not an id of the diagnosis vocabulary")
+    variants = row.tries(facts(scene))
+    if not variants:
+        return None
+    if row.makes is not None:
+        return row.makes(scene), png()
+    v = next((v for v in variants if v.detail == row.made), variants[0])
+    return (v.scene(scene), png()) if v.scene is not None else None
 
 
 def catches(cases, mistakes=None, *, out: str | Path, progress=None) -> dict:
