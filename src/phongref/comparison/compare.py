@@ -94,6 +94,8 @@ class Comparison:
     command: tuple[str, ...] = ()
     tried: Tried | None = None
     tolerance: EdgeTolerance | None = field(default=None, repr=False)
+    #: The sub-pixel snapping tolerated (``tolerance`` is made from it where needed).
+    snap_bits: int = SNAP_BITS
 
     @property
     def passed(self) -> bool:
@@ -110,13 +112,14 @@ class Comparison:
         """This comparison with its diagnosis (:func:`~.search.search`) filled in."""
         if self.diagnosed:
             return self
+        tolerance = self.tolerance or edge_tolerance(scene, bits=self.snap_bits)
         entries, tried = search(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds,
-                                reference_bits=BACKENDS[self.reference].framebuffer_bits, tolerance=self.tolerance,
+                                reference_bits=BACKENDS[self.reference].framebuffer_bits, tolerance=tolerance,
                                 failures=self.failures)
         if self.command:
             entries = tuple(replace(d, command=recheck_command(self.command, d.reproduce)) if d.reproduce else d
                             for d in entries)
-        return replace(self, diagnosis=entries, diagnosed=True, tried=tried)
+        return replace(self, diagnosis=entries, diagnosed=True, tried=tried, tolerance=tolerance)
 
     def case_result(self, *, shading: str, seconds: float = 0.0):
         """A :class:`~phongref.validate.CaseResult` for the HTML report, the candidate labelled by its file name."""
@@ -205,7 +208,13 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
                          f"the scene renders {cam.width}×{cam.height} (camera.width × camera.height)")
     ref = render(scene, backend=reference)
     bits = BACKENDS[reference].framebuffer_bits
-    tolerance = edge_tolerance(scene, bits=snap_bits)
+    made: dict = {}
+
+    def tolerance() -> EdgeTolerance:  # the edges, only where a pixel is not close (they take a rasterization)
+        if "edges" not in made:
+            made["edges"] = edge_tolerance(scene, bits=snap_bits)
+        return made["edges"]
+
     m = measure(cand, ref, scene.render.background, maps=True, reference_bits=bits, tolerance=tolerance)
     failures = tuple(judge(m, thresholds))
     set_tokens = (("--profile", profile) if profile else ()) + tuple(t for s in sets for t in ("--set", s))
@@ -221,5 +230,5 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
                    encoding=cand.encoding, bits=cand.bits,
                    metrics={k: v for k, v in m.items() if not k.endswith("_map")}, thresholds=thresholds,
                    failures=failures, maps=maps, candidate=cand, conventions=conventions, command=command,
-                   tolerance=tolerance)
+                   tolerance=made.get("edges"), snap_bits=snap_bits)
     return c.with_diagnosis(scene) if diagnose else c

@@ -205,8 +205,8 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     and not next to a silhouette in either (:func:`phongref.metrics.interior`), the default
     verdict's strict test; ``within_1lsb_silhouette``: the same over the silhouette pixels
     (:func:`phongref.metrics.silhouette_band` of either image's coverage; 1 where there are none).
-    With ``tolerance`` (:func:`edge_tolerance`) a pixel near an edge is close when it is within one
-    code of any value it may take. ``iou`` and ``coverage`` / ``coverage_test`` use what each image
+    With ``tolerance`` (:func:`edge_tolerance`, or a function making it, called only where some pixel
+    is not close) a pixel near an edge is close when it is within one code of any value it may take. ``iou`` and ``coverage`` / ``coverage_test`` use what each image
     shows (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``, and the
     ``close_map`` [H, W] bool behind the shares.
 
@@ -221,6 +221,8 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     m["coverage_test"] = float(mask_c.mean())
     half = 0.5 / ((1 << reference_bits) - 1) if reference_bits else 0.0
     close = _close(candidate, reference, half)
+    if callable(tolerance):  # made only where some pixel is not close (a passing image needs no rasterizer)
+        tolerance = tolerance() if not close.all() else None
     if tolerance is not None and len(tolerance.pixel):
         flat = close.ravel().copy()
         hit = ~flat[tolerance.pixel]
