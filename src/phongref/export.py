@@ -595,10 +595,14 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         ch, cw = cand.pixels.shape[:2]
         if (cw, ch) != (w, h):
             raise SceneError("image", f"{case.name}/{path.name}: {cw}×{ch}", f"the scene renders {w}×{h}")
+        tolerance = None  # offline (the pack's stored reference): no rasterizer to name the edges, no snapping allowance
         if not pack:
+            from .comparison import edge_tolerance
+
             ref = render(scene, backend=case.reference)
             bits = BACKENDS[case.reference].framebuffer_bits
-        m = measure(cand, ref, background, maps=True, reference_bits=bits)
+            tolerance = lambda: edge_tolerance(scene)  # noqa: E731  (made only where a pixel is not close)
+        m = measure(cand, ref, background, maps=True, reference_bits=bits, tolerance=tolerance)
         for k in RECORDED:
             setattr(result, k, m[k])
         result.failures = judge(m, threshold)
