@@ -608,7 +608,8 @@ def test29_a_pair_whose_halves_each_make_it_worse_is_named(tmp_path):
 
 def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
     """An image no convention explains (another object: a torus where the scene has a sphere): the CLI
-    says so with what it tried — the single ids, all pairs, which triples — and the JSON records it."""
+    says so with what it tried — the profiles, the single ids, all pairs, which triples — and the JSON
+    records it."""
     scene = make()
     other = make(mesh={"generator": "torus", "rows": 8, "cols": 16})
     path = save_png(render(other), tmp_path / "c.png")
@@ -619,7 +620,8 @@ def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
     tried = data["tried"]
     assert len(tried["singles"]) >= 10 and tried["pairs"] >= 40 and tried["triples"]
     line = next(x for x in out.output.splitlines() if "no known convention explains it" in x)
-    assert f"tried {len(tried['singles'])} single ids (" in line and f"all {tried['pairs']} pairs of independent ids" in line
+    assert f"tried the profiles {', '.join(tried['profiles'])}, {len(tried['singles'])} single ids (" in line
+    assert tried["profiles"] and f"all {tried['pairs']} pairs of independent ids" in line
     assert " + ".join(tried["triples"][0]) in line
 
 

@@ -434,8 +434,9 @@ def test17_cli_renders_a_peer_under_its_profile(tmp_path, gl_fixed):
 
 @pytest.mark.parametrize("peer", list(PROFILE_CASES))
 def test18_a_peers_image_fails_the_plain_scene_and_passes_under_its_profile(peer, request):
-    """What `phongref compare` says of a peer's image: FAIL against the plain scene, PASS under
-    ``--profile`` (the conventions the profile changes are listed by ``profile_changes``)."""
+    """What `phongref compare` says of a peer's image: FAIL against the plain scene, naming the peer's
+    profile first ("differs by the conventions of …"), PASS under ``--profile`` (the conventions the
+    profile changes are listed by ``profile_changes`` and in the entry's detail)."""
     from phongref.comparison import compare_image
     from phongref.profiles import apply_profile, profile_changes
 
@@ -453,3 +454,20 @@ def test18_a_peers_image_fails_the_plain_scene_and_passes_under_its_profile(peer
           f"{'FAIL' if passed.failures else 'PASS'}; the profile changes {[c[0] for c in changes]}; "
           f"today's diagnosis names first: {first}")
     assert failed.failures and not passed.failures, (failed.metrics, passed.metrics)
+    # the diagnosis tries the profiles first and names this peer's: the verdict says so, it explains,
+    # and its reproduce flags are the profile; no other profile passes
+    from phongref.profiles import PROFILES
+
+    single = [d for d in failed.diagnosis if d.explains and len(d.causes) == 1 and not d.profile]
+    entry = next(d for d in failed.diagnosis if d.profile == peer)
+    assert entry.explains and entry.reproduce == ("--profile", peer) and entry.causes == (f"profile {peer}",)
+    assert all(path in entry.detail for path, _, _ in changes)
+    assert [d.profile for d in failed.diagnosis if d.profile] == [peer]  # no other renderer's conventions pass
+    if single:  # one convention explains alone: it is named first, the renderer after it
+        assert first is single[0] and failed.verdict.startswith(f"FAIL: differs by known conventions: {first.causes[0]}")
+    else:
+        assert first is entry and failed.verdict.startswith(
+            f"FAIL: differs by the conventions of {PROFILES[peer].renderer} (--profile {peer})"), failed.verdict
+        assert any(not d.profile for d in failed.diagnosis[1:])  # followed by the individual conventions
+    print(f"  diagnosis: {failed.verdict}; then {[d.causes for d in failed.diagnosis[1:4]]}")
+    assert peer in failed.tried.profiles and "the profiles" in failed.tried.sentence()

@@ -55,7 +55,8 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
     """The verdict line of another renderer's image from its failed conditions and its diagnosis
     (:class:`~phongref.comparison.Diagnosis` entries or their JSON, best first): ``PASS``;
     ``FAIL: differs by known conventions: a + b (the failed conditions)`` when an entry explains
-    the difference; else ``FAIL: `` and the failed conditions. ``under``: the compare flags
+    the difference (``FAIL: differs by the conventions of RENDERER (--profile NAME) (…)`` when that
+    entry is a named profile's); else ``FAIL: `` and the failed conditions. ``under``: the compare flags
     that changed the scene or the file's reading, said after ``PASS`` / ``FAIL`` (a pass
     under the candidate's own conventions is not a pass of the scene as written)."""
     said = f" under {' '.join(under)}" if under else ""
@@ -64,6 +65,12 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
     first = next((d for d in diagnosis if (d["explains"] if isinstance(d, dict) else d.explains)), None)
     if first is None:
         return f"FAIL{said}: " + "; ".join(failures)
+    profile = first.get("profile", "") if isinstance(first, dict) else first.profile
+    if profile:
+        from .profiles import PROFILES
+
+        return (f"FAIL{said}: differs by the conventions of {PROFILES[profile].renderer} (--profile {profile}) "
+                f"({'; '.join(failures)})")
     causes = first["causes"] if isinstance(first, dict) else first.causes
     return f"FAIL{said}: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
 

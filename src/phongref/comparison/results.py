@@ -45,6 +45,9 @@ class Diagnosis:
     #: (``phongref compare SCENE IMAGE`` with the comparison's own flags); empty where no file names
     #: the scene and the image, or nothing reproduces the causes.
     command: tuple[str, ...] = ()
+    #: The named profile (:data:`phongref.profiles.PROFILES`) this entry stands for: the image passes
+    #: under that renderer's conventions (``causes`` is then ``("profile NAME",)``); "" for ids.
+    profile: str = ""
 
     @property
     def command_line(self) -> str:
@@ -54,7 +57,7 @@ class Diagnosis:
     def as_json(self) -> dict:
         return {"causes": list(self.causes), "metrics": json_metrics(self.metrics), "explains": self.explains,
                 "explained": round(self.explained, 6), "detail": self.detail, "reproduce": list(self.reproduce),
-                "command": list(self.command), "command_line": self.command_line}
+                "command": list(self.command), "command_line": self.command_line, "profile": self.profile}
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,8 @@ class Tried:
     explaining: tuple[str, ...] = ()
     #: Pairs tried besides: an id that cannot show alone after each id it needs (``shows_with``).
     partnered: int = 0
+    #: The named profiles tried first (those that change the scene).
+    profiles: tuple[str, ...] = ()
 
     def sentence(self) -> str:
         """One sentence for the CLI and the report: what was tried."""
@@ -81,11 +86,13 @@ class Tried:
         scope = (f"the {self.pairs} independent pairs with {' or '.join(self.explaining)} (which explains alone)"
                  if self.explaining else f"all {self.pairs} pairs of independent ids")
         more = f", {self.partnered} pairs of an id after the one it needs to show" if self.partnered else ""
-        return (f"tried {n} single ids ({', '.join(self.singles) or 'none'}), {scope} "
+        profiles = f"the profiles {', '.join(self.profiles)}, " if self.profiles else ""
+        return (f"tried {profiles}{n} single ids ({', '.join(self.singles) or 'none'}), {scope} "
                 f"({self.dependent} pairs touch the same setting and were not tried){more}, "
                 f"{len(self.triples)} triples{f' ({triples})' if triples else ''}")
 
     def as_json(self) -> dict:
         return {"singles": list(self.singles), "inapplicable": list(self.inapplicable), "pairs": self.pairs,
                 "dependent_pairs": self.dependent, "explaining": list(self.explaining), "partnered": self.partnered,
-                "triples": [list(t) for t in self.triples], "seconds": round(self.seconds, 3)}
+                "triples": [list(t) for t in self.triples], "profiles": list(self.profiles),
+                "seconds": round(self.seconds, 3)}

@@ -23,10 +23,19 @@ remains. :class:`~.results.Tried` records what was tried.
 Cost: with N applicable ids, at most N(N − 1)/2 pairs (fewer: ids touching the same setting are not
 paired), and TRIPLE_POOL·(N − 2) triples; a try that corrects only the image
 renders nothing, any other one image at the candidate's size (cached by its scene change).
+
+Before the single ids, each named profile (:data:`phongref.profiles.PROFILES`: an established
+renderer's measured conventions, all at once) that changes the scene is tried: an entry when the
+image passes under it (``Diagnosis.profile``; its ``detail`` lists the options the profile changes,
+its ``reproduce`` is ``--profile NAME``). Where no single id explains the difference alone, such
+entries come first (fewest changes first), then the individual conventions as below, so that the ids
+that matter for this scene are named too; where one id explains alone, that id is named first and
+the profiles follow the explaining entries (one convention is not blamed on a whole renderer).
 """
 
 from __future__ import annotations
 
+import json
 import time
 import warnings
 from dataclasses import dataclass
@@ -34,9 +43,10 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import SceneWarning
+from ..errors import SceneError, SceneWarning
 from ..imageio import LoadedImage
 from ..metrics import METRICS
+from ..profiles import PROFILES, apply_profile, profile_changes
 from ..scene import Scene
 from ..verdict import judge
 from .conventions import CONVENTIONS, Variant, facts
@@ -167,6 +177,26 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         mse = error(cand.pixels, ref)
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
 
+    # ---- the profiles: an established renderer's conventions at once ----
+    profiled, profiles_tried = [], []
+    for name in PROFILES if failures else ():  # nothing to explain: no renderer to name
+        changes = profile_changes(scene, name)
+        if not changes:
+            continue
+        try:
+            alt = model(("profile", name), lambda: apply_profile(scene, name))
+        except SceneError:
+            continue  # the profile cannot state this scene (the rasterizer refuses it)
+        profiles_tried.append(name)
+        ref = reference + (alt - model((), lambda: scene))
+        m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
+        if judge(m, thresholds):
+            continue  # only a profile under which the image passes is named
+        mse = error(candidate.pixels, ref)
+        detail = "; ".join(f"{path} = {json.dumps(new)}" for path, _, new in changes)  # as a scene file spells it
+        profiled.append((len(changes), Diagnosis((f"profile {name}",), _public(m), True,
+                                                 (1.0 - mse / base) if base > 0 else 1.0, detail,
+                                                 ("--profile", name), profile=name)))
     # ---- single ids: every variant; the best stands for the id ----
     f = facts(scene, candidate, render)
     variants: dict = {}
@@ -235,10 +265,16 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             bar = min([p.mse] + [best[x].mse for x in causes if x in best])  # its pair, and each of its causes alone
             if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
                 tries.append(t)
-    entries = sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))
+    entries = [d for _, d in sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))]
+    profiled = [d for _, d in sorted(profiled, key=lambda p: p[0])]
+    if any(e.explains and len(e.causes) == 1 for e in entries):  # one convention explains: no renderer is blamed first
+        at = sum(e.explains for e in entries)
+        entries = entries[:at] + profiled + entries[at:]
+    else:  # several conventions at once: a renderer's image, its name first, then its conventions one by one
+        entries = profiled + entries
     tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0,
-                  tuple(sorted(explaining)), partnered)
-    return tuple(d for _, d in entries), tried
+                  tuple(sorted(explaining)), partnered, tuple(profiles_tried))
+    return tuple(entries), tried
 
 
 def diagnose_image(scene: Scene, candidate: LoadedImage, reference: np.ndarray, **kw) -> tuple[Diagnosis, ...]:
