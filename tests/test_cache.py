@@ -334,3 +334,19 @@ def test12_a_file_made_from_unchanged_inputs_is_written_from_the_cache(tmp_path,
     with cache.disabled():
         cache.produce(tmp_path / "e.png", {"inputs": [image]}, make, code=("phongref.report",))
     assert len(calls) == 3
+
+
+def test13_a_cached_coverage_mask_is_the_backends_own(reference_cache):
+    """Through the cache, a backend that draws no Phong (OpenGL's fixed function) gets its coverage
+    scene in Gouraud, as :func:`phongref.references.coverage_mask` makes it (the cached path once
+    asked gl-fixed for Phong: the suite's peer-gl-fixed Gouraud cases were errors); the mask equals
+    the uncached one, covers pixels, and a second call hits."""
+    pytest.importorskip("OpenGL")
+    from phongref.profiles import apply_profile
+    from phongref.references import coverage_mask
+
+    scene = apply_profile(make_scene(shading="gouraud"), "gl-fixed")
+    mask, hit = cache.coverage_mask(scene, "gl-fixed")
+    assert not hit and mask.any() and np.array_equal(mask, coverage_mask(scene, "gl-fixed"))
+    again, hit = cache.coverage_mask(scene, "gl-fixed")
+    assert hit and np.array_equal(again, mask)

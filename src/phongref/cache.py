@@ -415,10 +415,10 @@ def render(scene, *, backend: str = "raster", device: str | None = None) -> np.n
 
 def coverage_mask(scene, backend: str) -> tuple[np.ndarray, bool]:
     """(:func:`phongref.references.coverage_mask` of ``scene``, whether its image came from the cache)."""
-    from .backends import get_backend
-    from .references import coverage_scene
+    from .references import coverage_request
 
-    image, hit = lookup(coverage_scene(scene), backend=get_backend(backend).coverage or backend)
+    cover, name = coverage_request(scene, backend)
+    image, hit = lookup(cover, backend=name)
     return image[..., 0] > 0.5, hit
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["box_filter", "split_materials", "coverage_scene", "coverage_mask"]
+__all__ = ["box_filter", "split_materials", "coverage_scene", "coverage_request", "coverage_mask"]
 
 
 def box_filter(image: np.ndarray, k: int) -> np.ndarray:
@@ -57,11 +57,20 @@ def coverage_scene(scene, keep_gouraud: bool = False):
     return replace(scene, objects=objects, lights=(light,), render=render)
 
 
+def coverage_request(scene, backend: str):
+    """``(coverage scene, backend name)``: what to render for ``backend``'s coverage mask — its
+    :attr:`~phongref.backends.Backend.coverage` stand-in (or itself) drawing :func:`coverage_scene`,
+    with Gouraud kept where that backend draws no Phong."""
+    from ..backends import get_backend
+
+    name = get_backend(backend).coverage or backend
+    keep = "phong" not in get_backend(name).honoured("render.shading")
+    return coverage_scene(scene, keep_gouraud=keep), name
+
+
 def coverage_mask(scene, backend: str):
     """[H, W] bool: the pixel centres ``backend`` covers (see :func:`coverage_scene`)."""
-    from ..backends import get_backend, render
+    from ..backends import render
 
-    spec = get_backend(backend)
-    name = spec.coverage or backend
-    keep = "phong" not in get_backend(name).honoured("render.shading")
-    return render(coverage_scene(scene, keep_gouraud=keep), backend=name)[..., 0] > 0.5
+    cover, name = coverage_request(scene, backend)
+    return render(cover, backend=name)[..., 0] > 0.5
