@@ -45,10 +45,21 @@ UV="uv"
 command -v uv >/dev/null 2>&1 || UV="$PY -m uv"
 
 export UV_PYTHON_DOWNLOADS=never
-# Exactly the pinned versions (uv sync also removes what they do not list), with compiled bytecode,
-# so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every module again.
-$UV sync -q --compile-bytecode --python "$(command -v "$PY")" --extra test --extra distributed --extra peers
-# uv compiles the installed packages, not the editable project's own sources: compile those too.
+# Exactly the pinned versions (uv sync also removes what they do not list).
+# The interpreter by its real path (a pyenv shim, or a link, is another request to uv: it would remove
+# and re-create the whole .venv on every set-up).
+PY_EXE=$("$PY" -c 'import os, sys; print(os.path.realpath(sys.executable))')
+$UV sync -q --python "$PY_EXE" --extra test --extra distributed --extra peers
+# Compiled bytecode, so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every
+# module again: the installed packages once per change of what is installed (uv's --compile-bytecode
+# would recompile all of them on every set-up, 17 s), and phongref's own sources (compileall skips
+# what is up to date).
+stamp=.venv/.phongref-bytecode
+installed=$(ls -d .venv/lib/python*/site-packages/*.dist-info | sha1sum)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$installed" ]; then
+  .venv/bin/python -m compileall -q -j 0 .venv/lib/python*/site-packages >/dev/null 2>&1 || true
+  echo "$installed" > "$stamp"
+fi
 .venv/bin/python -m compileall -q src/phongref
 # The npm side of the peers: three.js at the version peers/package.json pins.
 bash scripts/setup_peers.sh >/dev/null

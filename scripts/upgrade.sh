@@ -19,7 +19,9 @@ restore() {
 .venv/bin/python scripts/pins.py clear
 UV="uv"; command -v uv >/dev/null 2>&1 || UV="python3 -m uv"
 export UV_PYTHON_DOWNLOADS=never
-if ! $UV sync -q --upgrade --compile-bytecode --python "$(command -v "${PYTHON:-python3.11}" || command -v python3)" \
+PY=${PYTHON:-python3.11}; command -v "$PY" >/dev/null 2>&1 || PY=python3
+PY_EXE=$("$PY" -c 'import os, sys; print(os.path.realpath(sys.executable))')   # as scripts/setup.sh asks for it
+if ! $UV sync -q --upgrade --python "$PY_EXE" \
       --extra test --extra distributed --extra peers; then
   restore; exit 1
 fi
