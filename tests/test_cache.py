@@ -113,13 +113,14 @@ def test04_a_hit_is_bit_identical_to_a_fresh_render(reference_cache):
     again, hit = cache.lookup(scene)
     assert hit and again.dtype == fresh.dtype and again.tobytes() == fresh.tobytes()
     assert fresh.max() > 0  # not a blank image
-    assert cache.info()["entries"] == {"image": 1} and cache.info()["bytes"] >= fresh.nbytes
+    # (the import graph of phongref's sources is stored once per process beside the images)
+    assert cache.info()["entries"].get("image") == 1 and cache.info()["bytes"] >= fresh.nbytes
     with cache.disabled():  # neither read nor written
         before = cache.tally()
         image, hit = cache.lookup(scene.with_render(shading="flat"))
         assert not hit and cache.tally()["off"] == before["off"] + 1
-    assert cache.info()["entries"] == {"image": 1}
-    assert cache.clear() == 1 and cache.info()["entries"] == {}
+    assert cache.info()["entries"].get("image") == 1
+    assert cache.clear() >= 1 and cache.info()["entries"] == {}
 
 
 def _package_copy(tmp_path, name: str, edit: str | None = None) -> Path:
@@ -134,7 +135,7 @@ def _package_copy(tmp_path, name: str, edit: str | None = None) -> Path:
 
 
 RASTER = ("phongref.backends", "phongref.raster.pipeline")
-OPENGL = ("phongref.backends", "phongref.references.opengl", "phongref.references.opengl")
+OPENGL = ("phongref.backends", "phongref.references.opengl")
 MITSUBA = ("phongref.backends", "phongref.references.mitsuba")
 
 

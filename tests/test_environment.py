@@ -32,7 +32,6 @@ def test01_every_dependency_has_an_exact_pin():
     for extra in project["optional-dependencies"].values():
         direct |= _requirement_names(extra)
     pinned = {n.lower() for n in pins()}
-    assert len(pinned) >= len(direct)
     assert direct - pinned == set(), f"dependencies without a pin: {sorted(direct - pinned)}"
     assert all(re.fullmatch(r"[0-9][0-9A-Za-z.+!-]*", v) for v in pins().values())
     assert "://" not in (ROOT / "pyproject.toml").read_text()

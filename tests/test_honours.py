@@ -79,10 +79,14 @@ def _where(path: str) -> str:
 
 def test00_every_option_has_a_row_and_every_declaration_names_an_option():
     assert set(CASES) == set(OPTIONS)
-    for b in BACKENDS.values():
-        assert set(b.honours) <= set(OPTIONS), b.name
-        for path in OPTIONS:  # an option left out is honoured at its default only
-            assert b.honoured(path) == b.honours.get(path, (OPTIONS[path],)), (b.name, path)
+    # a declaration names options only: a misspelt one is refused when the row is made
+    from phongref.backends import EVERY, Backend
+
+    with pytest.raises(SceneError, match="render.nope"):
+        Backend("x", "m:a", "", ("llvm",), honours={"render.nope": EVERY})
+    for b in BACKENDS.values():  # an option left out is honoured at its default only
+        for path in set(OPTIONS) - set(b.honours):
+            assert OPTIONS[path] in b.honoured(path) and len(tuple(b.honoured(path))) == 1, (b.name, path)
     # the new options of issue 27 are refused by a backend that has not declared them
     assert "render.fresnel" not in BACKENDS["pyrender-seed"].honours
     assert BACKENDS["pyrender-seed"].honoured("render.fresnel") == ("none",)
@@ -107,8 +111,9 @@ def test01_every_option_is_honoured_or_refused_by_name(backend):
                 assert e.field == _where(path), (path, value, str(e))
                 assert backend in str(e)
                 refused += 1
-                # refused by the declaration (which names what it honours) or by a combination limit
-                assert not declared or path.split(".")[1] in str(e)
+                # refused by the declaration, which names the option and what it honours (a declared
+                # value may still be refused by a combination limit, with its own reason)
+                assert declared or ("honours" in e.reason and path.split(".")[1] in e.reason), (path, e.reason)
                 continue
             assert declared, f"{backend} accepted {path} = {value!r} without declaring it"
             honoured += 1

@@ -595,13 +595,17 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         ch, cw = cand.pixels.shape[:2]
         if (cw, ch) != (w, h):
             raise SceneError("image", f"{case.name}/{path.name}: {cw}×{ch}", f"the scene renders {w}×{h}")
-        tolerance = None  # offline (the pack's stored reference): no rasterizer to name the edges, no snapping allowance
+        tolerance, made = None, {}  # offline (the pack's stored reference): no rasterizer to name the edges
         if not pack:
             from .comparison import edge_tolerance
 
             ref = render(scene, backend=case.reference)
             bits = BACKENDS[case.reference].framebuffer_bits
-            tolerance = lambda: edge_tolerance(scene)  # noqa: E731  (made only where a pixel is not close)
+
+            def tolerance():  # made only where a pixel is not close, kept for the diagnosis
+                if "edges" not in made:
+                    made["edges"] = edge_tolerance(scene)
+                return made["edges"]
         m = measure(cand, ref, background, maps=True, reference_bits=bits, tolerance=tolerance)
         for k in RECORDED:
             setattr(result, k, m[k])
@@ -615,8 +619,9 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
                 from .loader import load_scene
 
                 scene = load_scene(case.scene_file) if scene is None else scene
-                result.diagnosis = [d.as_json() for d in diagnose_image(scene, cand, ref, thresholds=threshold,
-                                                                        reference_bits=bits)]
+                result.diagnosis = [d.as_json() for d in diagnose_image(
+                    scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
+                    tolerance=made.get("edges"))]
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}

@@ -113,7 +113,10 @@ class Comparison:
         if self.diagnosed:
             return self
         tolerance = self.tolerance or edge_tolerance(scene, bits=self.snap_bits)
+        from ..cache import render as cached  # the alternatives too: a repeated diagnosis renders nothing again
+
         entries, tried = search(scene, self.candidate, self.maps["reference"], thresholds=self.thresholds,
+                                render=cached,
                                 reference_bits=BACKENDS[self.reference].framebuffer_bits, tolerance=tolerance,
                                 failures=self.failures)
         if self.command:

@@ -45,7 +45,7 @@ import numpy as np
 
 from ..errors import SceneError, SceneWarning
 from ..imageio import LoadedImage
-from ..metrics import METRICS
+from ..metrics import METRICS, without_flip
 from ..profiles import PROFILES, apply_profile, profile_changes
 from ..scene import Scene
 from ..verdict import judge
@@ -189,9 +189,11 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             continue  # the profile cannot state this scene (the rasterizer refuses it)
         profiles_tried.append(name)
         ref = reference + (alt - model((), lambda: scene))
-        m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
+        with without_flip("flip" not in thresholds):  # judged first; FLIP only for a profile that passes
+            m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
         if judge(m, thresholds):
             continue  # only a profile under which the image passes is named
+        m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
         mse = error(candidate.pixels, ref)
         detail = "; ".join(f"{path} = {json.dumps(new)}" for path, _, new in changes)  # as a scene file spells it
         profiled.append((len(changes), Diagnosis((f"profile {name}",), _public(m), True,
