@@ -1,27 +1,28 @@
-"""The light install against the full one: what one check of a candidate image imports, its size
-on disk, and its start-up time in a fresh process.
+"""The light install against the full one: its size on disk, and the start-up time of one check.
 
     .venv/bin/python benchmarks/light_check.py [RUNS]      (default 5)
 
-Exports the ``cube`` pack, writes its Gouraud reference as the candidate, then times (median of
-RUNS fresh processes, each of the two alternated):
+Builds the light install for real: a new virtual environment with ``uv pip install`` of this source
+tree *without extras* (phongref's core: numpy, the image readers, the metrics, the report, the CLI),
+at the pinned versions (``scripts/pins.py show``). Exports the ``cube`` pack, writes its Gouraud
+reference as the candidate, then times (median of RUNS fresh processes, the commands alternated):
 
-- light: ``phongref validate --candidates C --pack P --only cube/gouraud`` in a process where
-  Dr.Jit, Mitsuba, pyrender, PyOpenGL and trimesh cannot be imported (as when they are not
-  installed: the check needs numpy, the image readers and the metrics only);
-- full: ``phongref validate --candidates C --only cube/gouraud/mitsuba`` (the same check and report,
-  the reference rendered by Mitsuba, as without ``--pack``), and ``phongref compare
-  cube/gouraud/scene.toml C/cube/gouraud.png`` (no report; the reference rendered by phongref's
-  rasterizer: Dr.Jit).
+- light: ``phongref validate --candidates C --pack P --only cube/gouraud`` (with its report) in the
+  light install;
+- the same command in the full install (this environment: ``--extra render`` and the rest);
+- full, rendering: ``phongref validate --candidates C --only cube/gouraud/mitsuba`` (the same check and
+  report, the reference rendered by Mitsuba, as without ``--pack``; ``--no-cache``), and ``phongref compare
+  cube/gouraud/scene.toml C/cube/gouraud.png --no-cache`` (no report; the reference rendered by
+  phongref's rasterizer: Dr.Jit).
 
-Sizes: the installed files (``importlib.metadata`` RECORDs) of the distributions each process
-imported, and of every distribution in the environment (the full install). The light install is
-those distributions with phongref itself. docs/checking-your-renderer.md quotes the output.
+It also checks that the light install says, in one line, what a render needs (``phongref compare``
+there: exit 2, ``pip install 'phongref[render]'``). Sizes are ``du`` of the two environments.
+docs/checking-your-renderer.md quotes the output. Needs uv (the set-up installs it) and the package
+index the set-up used (or uv's cache of it).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import statistics
@@ -29,47 +30,39 @@ import subprocess
 import sys
 import tempfile
 import time
-from importlib import metadata
 from pathlib import Path
 
-HEAVY = ("drjit", "mitsuba", "pyrender", "OpenGL", "trimesh")
-LIGHT = """
-import sys, importlib.abc, json
-HEAVY = %r
-class NotInstalled(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in HEAVY:
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-if %r:
-    sys.meta_path.insert(0, NotInstalled())
-from phongref.cli import main
-try:
-    main(sys.argv[1:])
-except SystemExit as exc:
-    code = exc.code
-print(json.dumps({"exit": code, "modules": sorted({m.split(".")[0] for m in sys.modules})}))
-"""
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def _size(dist) -> int:
-    total = 0
-    for f in dist.files or ():
-        p = Path(dist.locate_file(f))
-        if p.is_file():
-            total += p.stat().st_size
-    return total
+def _uv() -> list[str]:
+    found = shutil.which("uv")
+    return [found] if found else [sys.executable, "-m", "uv"]
 
 
-def _dists(modules) -> set:
-    owners = metadata.packages_distributions()
-    return {d for m in modules for d in owners.get(m, ())}
+def _du(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file() and not p.is_symlink())
 
 
-def run(args, light: bool) -> tuple[float, dict]:
+def light_install(where: Path) -> Path:
+    """A new environment at ``where`` with phongref's core install (no extras) at the pinned versions;
+    returns its ``bin`` folder."""
+    pins = where.parent / "pins.txt"
+    shown = subprocess.run([sys.executable, str(ROOT / "scripts" / "pins.py"), "show"], check=True,
+                           capture_output=True, text=True).stdout
+    pins.write_text(shown)
+    subprocess.run([*_uv(), "venv", "-q", str(where), "--python", sys._base_executable], check=True)
+    # --compile-bytecode: as pip does on install (uv leaves it to the first import, which writes nothing
+    # where PYTHONDONTWRITEBYTECODE is set)
+    subprocess.run([*_uv(), "pip", "install", "-q", "--compile-bytecode", "--python", str(where / "bin" / "python"),
+                    "-c", str(pins), str(ROOT)], check=True)
+    return where / "bin"
+
+
+def _timed(cmd: list[str]) -> tuple[float, subprocess.CompletedProcess]:
     t0 = time.perf_counter()
-    done = subprocess.run([sys.executable, "-c", LIGHT % (HEAVY, light), *args], capture_output=True, text=True)
-    seconds = time.perf_counter() - t0
-    return seconds, json.loads(done.stdout.strip().splitlines()[-1])
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
+    return time.perf_counter() - t0, done
 
 
 def main(runs: int = 5) -> None:
@@ -77,37 +70,43 @@ def main(runs: int = 5) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        light_bin = light_install(tmp / "light")
+        full_bin = Path(sys.executable).parent
         export_suite(tmp / "pack", only="cube")
         (tmp / "c" / "cube").mkdir(parents=True)
         shutil.copy(tmp / "pack" / "cube" / "gouraud" / "reference.png", tmp / "c" / "cube" / "gouraud.png")
-        light_args = ["validate", "--candidates", str(tmp / "c"), "--pack", str(tmp / "pack"), "--only", "cube/gouraud",
-                      "--out", str(tmp / "r")]
-        full_args = ["validate", "--candidates", str(tmp / "c"), "--only", "cube/gouraud/mitsuba", "--out", str(tmp / "r2")]
-        compare_args = ["compare", str(tmp / "pack" / "cube" / "gouraud" / "scene.toml"),
-                        str(tmp / "c" / "cube" / "gouraud.png")]
-        times = {"light": [], "full": [], "compare": []}
-        seen = {}
+        pack_args = ["validate", "--candidates", str(tmp / "c"), "--pack", str(tmp / "pack"), "--only", "cube/gouraud",
+                     "--out", str(tmp / "r")]
+        commands = {
+            "light": [str(light_bin / "phongref"), *pack_args],
+            "full, --pack": [str(full_bin / "phongref"), *pack_args],
+            "full, Mitsuba reference": [str(full_bin / "phongref"), "validate", "--candidates", str(tmp / "c"),
+                                        "--only", "cube/gouraud/mitsuba", "--out", str(tmp / "r2"), "--no-cache"],
+            "full, compare": [str(full_bin / "phongref"), "compare", str(tmp / "pack" / "cube" / "gouraud" / "scene.toml"),
+                              str(tmp / "c" / "cube" / "gouraud.png"), "--no-cache"],
+        }
+        times = {name: [] for name in commands}
         for _ in range(runs):
-            for name, args in (("light", light_args), ("full", full_args), ("compare", compare_args)):
-                s, out = run(args, name == "light")
-                assert out["exit"] == 0, (name, out)
-                times[name].append(s)
-                seen[name] = out["modules"]
-    assert not set(seen["light"]) & set(HEAVY), seen["light"]
-    sizes = {name: sum(_size(metadata.distribution(d)) for d in _dists(mods) | {"phongref"}) for name, mods in seen.items()}
-    everything = sum(_size(d) for d in metadata.distributions())
-    light_dists = sorted(_dists(seen["light"]) - {"phongref"})
+            for name, cmd in commands.items():
+                seconds, done = _timed(cmd)
+                assert done.returncode == 0, (name, done.stdout, done.stderr)
+                times[name].append(seconds)
+        _, refused = _timed([str(light_bin / "phongref"), *commands["full, compare"][1:]])
+        assert refused.returncode == 2 and "pip install 'phongref[render]'" in refused.stderr, refused.stderr
+        assert "Traceback" not in refused.stderr, refused.stderr
+        listed = subprocess.run([*_uv(), "pip", "list", "--python", str(light_bin / "python")], check=True,
+                                capture_output=True, text=True).stdout.splitlines()[2:]
+        light_size, full_size = _du(tmp / "light"), _du(Path(sys.prefix))
     med = {k: statistics.median(v) for k, v in times.items()}
-    print(f"light check (validate --pack, one case): {med['light']:.2f} s median of {runs} fresh processes; "
-          f"imports {len(light_dists)} distributions: {', '.join(light_dists)}; "
-          f"{sizes['light'] / 2**20:.0f} MiB installed")
-    print(f"full check (validate --candidates, the reference rendered by Mitsuba): {med['full']:.2f} s; "
-          f"{sizes['full'] / 2**20:.0f} MiB of distributions imported; the environment's distributions "
-          f"{everything / 2**20:.0f} MiB")
-    print(f"phongref compare (no report, the reference rendered by the rasterizer): {med['compare']:.2f} s; "
-          f"{sizes['compare'] / 2**20:.0f} MiB of distributions imported")
-    print(f"ratio light / full: time {med['light'] / med['full']:.2f}, size {sizes['light'] / everything:.2f}")
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores")
+    dists = sorted(line.split()[0] for line in listed if line.split()[0] != "phongref")
+    print(f"light install (no extras): {len(dists)} distributions besides phongref ({', '.join(dists)}), "
+          f"{light_size / 2**20:.0f} MiB; the full install (this environment) {full_size / 2**20:.0f} MiB "
+          f"(ratio {light_size / full_size:.2f})")
+    for name, seconds in med.items():
+        print(f"{name}: {seconds:.2f} s (median of {runs} fresh processes; ratio to light {seconds / med['light']:.2f})")
+    print(f"without the render extra, phongref compare exits 2: {refused.stderr.strip()}")
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, load average "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

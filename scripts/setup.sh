@@ -49,7 +49,7 @@ export UV_PYTHON_DOWNLOADS=never
 # The interpreter by its real path (a pyenv shim, or a link, is another request to uv: it would remove
 # and re-create the whole .venv on every set-up).
 PY_EXE=$("$PY" -c 'import os, sys; print(os.path.realpath(sys.executable))')
-$UV sync -q --python "$PY_EXE" --extra test --extra distributed --extra peers
+$UV sync -q --python "$PY_EXE" --extra render --extra test --extra distributed --extra peers
 # Compiled bytecode, so that a process started with PYTHONDONTWRITEBYTECODE=1 does not compile every
 # module again: the installed packages once per change of what is installed (uv's --compile-bytecode
 # would recompile all of them on every set-up, 17 s), and phongref's own sources (compileall skips

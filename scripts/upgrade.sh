@@ -22,7 +22,7 @@ export UV_PYTHON_DOWNLOADS=never
 PY=${PYTHON:-python3.11}; command -v "$PY" >/dev/null 2>&1 || PY=python3
 PY_EXE=$("$PY" -c 'import os, sys; print(os.path.realpath(sys.executable))')   # as scripts/setup.sh asks for it
 if ! $UV sync -q --upgrade --python "$PY_EXE" \
-      --extra test --extra distributed --extra peers; then
+      --extra render --extra test --extra distributed --extra peers; then
   restore; exit 1
 fi
 .venv/bin/python scripts/pins.py write          # the candidates, so that the pin test checks them too

@@ -56,6 +56,26 @@ def device(request):
     return request.param
 
 
+def backend_missing(name: str) -> str | None:
+    """What this machine lacks to render with backend ``name`` (None: it renders here): OSMesa for
+    pyrender, Mitsuba for the ray casters, each peer's runtime."""
+    import importlib.util
+
+    from phongref.errors import SceneError
+    from phongref.references import gl_fixed, three_peer, vtk_peer
+
+    if name.startswith("pyrender"):
+        return None if importlib.util.find_spec("pyrender") else "pyrender is not installed"
+    if name.startswith("mitsuba") or name == "truth":
+        return None if importlib.util.find_spec("mitsuba") else "Mitsuba is not installed"
+    peer = {"gl-fixed": gl_fixed, "vtk": vtk_peer, "three": three_peer}.get(name)
+    try:
+        peer is None or peer.runtime()
+    except SceneError as err:
+        return str(err)
+    return None
+
+
 def make_scene(*, mesh=None, objects=None, lights=None, camera=None, **render) -> Scene:
     if objects is None:
         objects = (SceneObject(mesh=mesh or {"generator": "icosphere", "subdivisions": 2}, normals="analytic"),)

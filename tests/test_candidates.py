@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -206,10 +207,10 @@ def test07_the_pack_drives_the_check_and_junit_says_each_case(pack, tmp_path):
 
 LIGHT = """
 import sys, importlib.abc, json
-HEAVY = ("drjit", "mitsuba", "pyrender", "OpenGL", "trimesh")
+BLOCKED = set(json.loads(sys.argv.pop(1)))
 class NotInstalled(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in HEAVY:
+        if name.split(".")[0] in BLOCKED:
             raise ModuleNotFoundError(f"No module named {name!r}", name=name)
 sys.meta_path.insert(0, NotInstalled())
 from phongref.cli import main
@@ -217,27 +218,43 @@ try:
     main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code
-loaded = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY))
+loaded = sorted({m.split(".")[0] for m in sys.modules} & BLOCKED)
 print(json.dumps({"exit": code, "loaded": loaded}))
 """
 
 
+def light_blocked() -> list[str]:
+    """The top-level modules a core install (``pip install phongref``, no extra) does not have: those of
+    every installed distribution outside the core requirements' closure (Dr.Jit, Mitsuba, pyrender,
+    PyOpenGL, trimesh, SciPy, scikit-image, VTK, Dask, pytest, ...)."""
+    from importlib import metadata
+
+    from phongref.environment import core_distributions
+
+    core = core_distributions()
+    canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
+    owners = metadata.packages_distributions()
+    return sorted(m for m, dists in owners.items() if not any(canon(d) in core for d in dists))
+
+
 def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
-    """In a process where Dr.Jit, Mitsuba, pyrender, PyOpenGL and trimesh cannot be imported (as
-    without them installed), --pack gives the same verdicts and metrics, and says where the
-    diagnosis needs the full install."""
+    """In a process where nothing outside the core install can be imported (Dr.Jit, Mitsuba, pyrender,
+    PyOpenGL, trimesh, SciPy, scikit-image, ...: as with only ``pip install phongref``), --pack gives
+    the same verdicts and metrics, and says where the diagnosis needs the full install."""
+    blocked = light_blocked()
+    assert {"drjit", "mitsuba", "pyrender", "OpenGL", "trimesh", "scipy", "skimage"} <= set(blocked)
     cands = _copy_references(pack, tmp_path / "c")
     img = load_image(cands / "cube" / "gouraud.png")
     save_png(img[::-1], cands / "cube" / "gouraud.png")
     args = ["validate", "--candidates", str(cands), "--pack", str(pack), "--out", str(tmp_path / "r")]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    light = subprocess.run([sys.executable, "-c", LIGHT, *args, "--json", str(tmp_path / "light.json")],
+    light = subprocess.run([sys.executable, "-c", LIGHT, json.dumps(blocked), *args, "--json", str(tmp_path / "light.json")],
                            capture_output=True, text=True, env=env)
     assert light.returncode == 0, light.stderr
     last = json.loads(light.stdout.strip().splitlines()[-1])
     assert last == {"exit": 1, "loaded": []}, light.stdout
     assert "diagnosis: not diagnosed: naming the mistake renders alternatives with phongref's rasterizer, which " \
-           "needs the full install (Dr.Jit)" in light.stdout
+           "needs the full install (Dr.Jit: pip install 'phongref[render]')" in light.stdout
     with warnings.catch_warnings():
         full = CliRunner().invoke(main, args + ["--json", str(tmp_path / "full.json")])
     assert full.exit_code == 1

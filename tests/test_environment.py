@@ -8,6 +8,7 @@ package, not as a strange error deep in another test.
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -119,3 +120,101 @@ def test07_references_say_what_made_them(tmp_path):
     assert pack["made_by"] == made_by
     folder = tmp_path / "pack" / pack["cases"][0]["folder"]
     assert json.loads((folder / "scene.json").read_text())["made_by"] == made_by
+
+
+def test08_the_core_install_is_light():
+    """``pip install phongref`` (no extra) brings no renderer: the core requirements name no library of
+    an extra, and each extra of pyproject.toml lists exactly the distributions :data:`EXTRAS` names."""
+    from phongref.environment import EXTRAS
+
+    from importlib import metadata
+
+    canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    core = _requirement_names(project["dependencies"])
+    for extra, part in EXTRAS.items():
+        dists = {canon(d) for d in part["modules"].values()}
+        assert core & dists == set(), f"the core requires {sorted(core & dists)} of the {extra!r} extra"
+        listed = project["optional-dependencies"][extra]
+        names = {canon(n) for n in _requirement_names(listed)}
+        # what the extra's requirements bring through their own extras (dask[distributed]: distributed)
+        brought = {canon(re.split(r"[\[<>=!~; ]", r, maxsplit=1)[0]) for spec in listed if "[" in spec
+                   for r in metadata.requires(spec.split("[")[0]) or ()
+                   if f'extra == "{spec.split("[")[1].split("]")[0]}"' in r}
+        assert names <= dists <= names | brought, (extra, names, dists)
+    assert {"numpy", "pillow", "flip-evaluator", "click"} <= core
+
+
+def test09_each_extras_module_is_its_distributions():
+    """The import names of :data:`EXTRAS` are what the named distributions install (here, where every
+    extra is installed), so that a missing one is named right."""
+    from importlib import metadata
+
+    from phongref.environment import EXTRAS
+
+    owners = metadata.packages_distributions()
+    for part in EXTRAS.values():
+        for module, dist in part["modules"].items():
+            canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
+            assert canon(dist) in {canon(d) for d in owners.get(module, ())}, (module, dist, owners.get(module))
+
+
+BLOCK = """
+import sys, importlib.abc
+class NotInstalled(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("drjit", "mitsuba"):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+sys.meta_path.insert(0, NotInstalled())
+from phongref.cli import main
+main(sys.argv[1:])
+"""
+
+
+def test10_a_missing_extra_is_one_line(tmp_path):
+    """Without the render extra, a render is one line naming the extra (exit 2), not a traceback; the
+    Python API raises one PlatformError; any other import error is left alone."""
+    from phongref.environment import missing_extra
+    from phongref.errors import PlatformError
+
+    error = missing_extra(ModuleNotFoundError("No module named 'drjit.llvm'", name="drjit.llvm"))
+    assert isinstance(error, PlatformError) and "'render' extra" in str(error) and "drjit" in str(error)
+    assert "phongref[peers]" in str(missing_extra(ModuleNotFoundError("x", name="vtk")))
+    assert missing_extra(ModuleNotFoundError("x", name="no_such_module")) is None
+    scene = ROOT / "validation" / "scenes" / "cube.toml"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    done = subprocess.run([sys.executable, "-c", BLOCK, "render", str(scene), "-o", str(tmp_path / "x.png")],
+                          capture_output=True, text=True, env=env)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("phongref: error: rendering"), done.stderr
+    assert "pip install 'phongref[render]'" in done.stderr and "validate --candidates DIR --pack PACK" in done.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test11_the_light_install_for_real(tmp_path):
+    """A new environment with only ``uv pip install`` of this tree (no extras) checks a pack's
+    candidates (exit 0, no renderer installed there) and refuses a render in one line (exit 2).
+    It installs ~20 distributions (from uv's cache, filled by the set-up, or the index it used): ~5 s."""
+    import importlib.util
+    import shutil
+
+    from phongref.export import export_suite
+
+    spec = importlib.util.spec_from_file_location("light_check", ROOT / "benchmarks" / "light_check.py")
+    light_check = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(light_check)
+    bin_dir = light_check.light_install(tmp_path / "light")
+    listed = subprocess.run([str(bin_dir / "python"), "-c", "import importlib.util as u; print([m for m in "
+                             "('drjit', 'mitsuba', 'pyrender', 'OpenGL', 'trimesh', 'scipy', 'skimage') if u.find_spec(m)])"],
+                            capture_output=True, text=True, check=True)
+    assert listed.stdout.strip() == "[]"
+    export_suite(tmp_path / "pack", only="cube")
+    (tmp_path / "c" / "cube").mkdir(parents=True)
+    shutil.copy(tmp_path / "pack" / "cube" / "phong" / "reference.png", tmp_path / "c" / "cube" / "phong.png")
+    done = subprocess.run([str(bin_dir / "phongref"), "validate", "--candidates", str(tmp_path / "c"), "--pack",
+                           str(tmp_path / "pack"), "--only", "cube/phong", "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0 and "1 pass, 0 fail, 0 error" in done.stdout, done.stdout + done.stderr
+    refused = subprocess.run([str(bin_dir / "phongref"), "compare", str(tmp_path / "pack" / "cube" / "phong" / "scene.toml"),
+                              str(tmp_path / "c" / "cube" / "phong.png")], capture_output=True, text=True, cwd=tmp_path)
+    assert refused.returncode == 2 and "pip install 'phongref[render]'" in refused.stderr, refused.stderr

@@ -162,3 +162,33 @@ def test06_antialiasing_fails_on_the_silhouettes_at_every_size(size, eye, k):
         assert c.metrics["iou"] >= 0.99  # what used to make it pass
     exact = compare_image(scene, as_png(render(scene)))
     assert exact.passed and exact.metrics["within_1lsb_silhouette"] == 1.0
+
+
+def test07_the_cli_tolerates_the_snapping_it_is_told(dense, tmp_path):
+    """``phongref compare --snap-bits``: the 4-bit snapped cow passes by default (4 bits) and fails with
+    ``--snap-bits 0``, from a scene file that states the dense scene."""
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+    from phongref.imageio import save_png
+
+    text = (DEFAULT_SUITE.parent / "scenes" / "real_cow.toml").read_text()
+    text = text.replace('kind = "point"\nposition = [2.0, 2.5, 3.0]', 'kind = "directional"\ndirection = [-0.4, -0.6, -0.7]')
+    text = text.replace("diffuse = 0.9\nspecular = 0.6", "diffuse = 0.9\nspecular = 0.0")
+    text = text.replace("specular = 0.4\n", "specular = 0.0\n").replace("width = 160\nheight = 160", "width = 224\nheight = 224")
+    text = text.replace('"../meshes/cow.obj"', repr(str(DEFAULT_SUITE.parent / "meshes" / "cow.obj")).replace("'", '"'))
+    scene_file = tmp_path / "dense.toml"
+    scene_file.write_text(text + '\n[render]\nshading = "flat"\n')
+    loaded = load_scene(scene_file)
+    loaded = replace(loaded, objects=(replace(loaded.objects[0], mesh=dense.objects[0].mesh),))  # the path's spelling
+    assert loaded == replace(dense, base_dir=tmp_path, name="dense")
+    image = tmp_path / "snapped.png"
+    save_png(numpy_raster(dense, 4), image)
+    runs = {bits: CliRunner().invoke(main, ["compare", str(scene_file), str(image), "--no-diagnose",
+                                            *(("--snap-bits", str(bits)) if bits is not None else ())])
+            for bits in (None, 4, 0)}
+    assert runs[None].exit_code == 0 and runs[None].output.strip().endswith("PASS"), runs[None].output
+    assert runs[4].exit_code == 0, runs[4].output
+    assert runs[0].exit_code == 1 and "FAIL" in runs[0].output and "within_1lsb_interior" in runs[0].output, runs[0].output
+    bad = CliRunner().invoke(main, ["compare", str(scene_file), str(image), "--snap-bits", "17"])
+    assert bad.exit_code == 2 and "--snap-bits" in bad.output

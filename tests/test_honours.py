@@ -8,6 +8,7 @@ import copy
 import warnings
 
 import pytest
+from conftest import backend_missing
 
 from phongref import SceneError, SceneWarning, scene_from_dict
 from phongref.backends import BACKENDS
@@ -135,17 +136,6 @@ def test02_refusals_name_the_option_the_backend_and_what_it_honours():
         BACKENDS["pyrender-seed"].check(_scene("pyrender-seed", {"lights.attenuation": (1.0, 0.0, 0.0)}))
 
 
-def _available(backend: str) -> bool:
-    """Whether this machine renders ``backend`` (OSMesa for OpenGL, Mitsuba for the ray casters)."""
-    import importlib.util
-
-    if backend.startswith("pyrender"):
-        return importlib.util.find_spec("pyrender") is not None
-    if backend.startswith("mitsuba") or backend == "truth":
-        return importlib.util.find_spec("mitsuba") is not None
-    return True
-
-
 @pytest.mark.parametrize("backend", sorted(set(BACKENDS) - {"raster"}))
 def test03_an_honoured_option_acts_where_it_acts_on_the_rasterizer(backend):
     """Honoured means rendered: a backend's image changes with each option it declares wherever the
@@ -154,8 +144,9 @@ def test03_an_honoured_option_acts_where_it_acts_on_the_rasterizer(backend):
 
     import phongref
 
-    if not _available(backend):
-        pytest.skip(f"{backend} is not installed here")
+    missing = backend_missing(backend)
+    if missing:
+        pytest.skip(missing)
     b = BACKENDS[backend]
     acted = []
     for path, (values, context) in CASES.items():

@@ -9,6 +9,7 @@ same check, so a wrong mapping cannot pass.
 from __future__ import annotations
 
 import importlib.util
+import re
 import time
 from dataclasses import replace
 
@@ -20,6 +21,7 @@ from phongref import Camera, Light, Material, RenderSettings, Scene, SceneError,
 from phongref.references import peers
 
 import peer_models
+from conftest import backend_missing
 
 #: The model check: interior pixels within one code, worst code, and pixels compared at least.
 WITHIN, WORST, PIXELS = 0.999, 1, 150
@@ -85,8 +87,7 @@ GL_CASES = {
 
 @pytest.fixture(scope="module")
 def gl_fixed():
-    missing = importlib.util.find_spec("OpenGL") is None
-    yield from peer_session("gl-fixed", missing and "PyOpenGL (the gl-fixed peer) is not installed")
+    yield from peer_session("gl-fixed", backend_missing("gl-fixed"))
 
 
 def check_model(name, image, model, ras, wrong_models, clip=True):
@@ -208,8 +209,7 @@ VTK_CASES = {
 
 @pytest.fixture(scope="module")
 def vtk_peer():
-    missing = importlib.util.find_spec("vtkmodules") is None
-    yield from peer_session("vtk", missing and "VTK (the vtk peer, `pip install phongref[peers]`) is not installed")
+    yield from peer_session("vtk", backend_missing("vtk"))
 
 
 @pytest.mark.parametrize("case", list(VTK_CASES))
@@ -233,7 +233,7 @@ def test06_vtk_gouraud_lights_per_fragment(vtk_peer):
     per_vertex = np.rint(phongref.render(sc.with_render(shading="gouraud")) * 255)
     lit = (phong > 0).any(axis=-1)
     assert np.abs(per_vertex - gouraud)[lit].max() > 10  # per-vertex lighting is visibly another image
-    with pytest.raises(SceneError, match="honours render.shading = 'flat' | 'phong'"):
+    with pytest.raises(SceneError, match=re.escape('honours render.shading = "flat" | "phong"')):
         phongref.render(sc.with_render(shading="gouraud"), backend="vtk")
 
 
@@ -262,17 +262,6 @@ def test09_vtk_agrees_with_phongref_under_its_conventions(vtk_peer):
 
 # ---- three ---------------------------------------------------------------------------------
 
-def _three_ready():
-    from phongref.references import three_peer
-
-    try:
-        three_peer.check_limits(THREE_CASES["phong-point-perspective"][0])
-    except SceneError as err:
-        if "not installed" in str(err) or "pins" in str(err):
-            return str(err)
-    return None
-
-
 RIM = Light(kind="directional", direction=(-0.35, -0.3, 1.0), diffuse=2.5, specular=2.5)
 RED = Material(ambient=(0.14, 0.06, 0.06), diffuse=(0.7, 0.3, 0.3), specular=(0.6, 0.6, 0.6), shininess=20.0)
 GREEN = Material(ambient=(0.06, 0.12, 0.06), diffuse=(0.3, 0.6, 0.3), specular=(0.5, 0.5, 0.5), shininess=40.0)
@@ -299,8 +288,7 @@ THREE_CASES = {
 
 @pytest.fixture(scope="module")
 def three_peer():
-    why = _three_ready()
-    yield from peer_session("three", why and f"the three peer's runtime: {why}")
+    yield from peer_session("three", backend_missing("three"))
 
 
 @pytest.mark.parametrize("case", list(THREE_CASES))
@@ -324,7 +312,7 @@ def test11_three_refuses_other_conventions(three_peer):
     odd = replace(base, objects=(replace(SPHERE, material=replace(RED, ambient=0.1, diffuse=(0.7, 0.0, 0.3))),))
     # three lights the ambient with Rd
     assert_refused_scene(odd, "three", "objects[0].material.ambient", match="diffuse colour")
-    with pytest.raises(SceneError, match="honours render.shading = 'flat' | 'phong'"):
+    with pytest.raises(SceneError, match=re.escape('honours render.shading = "flat" | "phong"')):
         phongref.render(base.with_render(shading="gouraud"), backend="three")
 
 

@@ -165,7 +165,7 @@ def test06_unsupported_options_are_refused_up_front(backend, change, field):
 
 def test07_the_seed_shaders_take_one_point_light():
     scene = scene_for("pyrender-seed")
-    with pytest.raises(SceneError, match="'point'"):
+    with pytest.raises(SceneError, match='lights.kind = "point" only'):
         phongref.prepare(replace(scene, lights=DIRECTIONAL), backend="pyrender-seed")
     with pytest.raises(SceneError, match="one point light"):
         phongref.prepare(replace(scene, lights=POINT * 2), backend="pyrender-seed")

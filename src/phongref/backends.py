@@ -36,7 +36,7 @@ import numpy as np
 
 from .errors import SceneError
 from .loader import load_scene
-from .scene import OPTIONS, Scene, option_values
+from .scene import OPTIONS, Scene, option_values, toml_text
 
 __all__ = ["Backend", "Renderer", "BACKENDS", "register", "get_backend", "prepare", "render", "render_with_info",
            "clear_cache", "CACHE_SIZE", "EVERY"]
@@ -50,14 +50,8 @@ def _names(values) -> str:
 
 
 def _shown(value) -> str:
-    """A value as a scene file writes it (true, 'phong', [0, 0, 1]; None: not set)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if value is None:
-        return "none (not set)"
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    return repr(value)
+    """A value as a scene file writes it (true, "phong", [0.0, 0.0, 1.0]; None: not set)."""
+    return "none (not set)" if value is None else toml_text(value)
 
 
 class _Every:
@@ -81,8 +75,18 @@ def _module_name(path: str) -> str:
 
 
 def _resolve(path: str):
-    """``"module:attribute"`` relative to the ``phongref`` package (an absolute module works too)."""
-    return getattr(importlib.import_module(_module_name(path)), path.partition(":")[2])
+    """``"module:attribute"`` relative to the ``phongref`` package (an absolute module works too); a
+    library the install lacks is one :class:`PlatformError` naming the extra that brings it."""
+    try:
+        module = importlib.import_module(_module_name(path))
+    except ImportError as exc:
+        from .environment import missing_extra
+
+        missing = missing_extra(exc)
+        if missing is None:
+            raise
+        raise missing from exc
+    return getattr(module, path.partition(":")[2])
 
 
 @dataclass(frozen=True)

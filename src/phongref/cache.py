@@ -143,6 +143,8 @@ def _blake(data: bytes) -> str:
     return hashlib.blake2b(data, digest_size=20).hexdigest()
 
 
+# the content is read for every key (blake2b: about 1 GB/s): a file edited in place with its size and
+# modification time kept is a new file, never a stale hit (tests/test_cache.py test02)
 def _file_digest(path: Path) -> str:
     h = hashlib.blake2b(digest_size=20)
     with open(path, "rb") as f:
@@ -158,10 +160,6 @@ def _array(a) -> dict:
 
 def _normal(value):
     """``value`` as JSON-able data that names what it is (dataclasses by their compared fields)."""
-    from .meshes import Mesh
-
-    if isinstance(value, Mesh):
-        return {"Mesh": {f.name: _normal(getattr(value, f.name)) for f in fields(value) if f.name != "notes"}}
     if is_dataclass(value) and not isinstance(value, type):
         return {type(value).__name__: {f.name: _normal(getattr(value, f.name)) for f in fields(value) if f.compare}}
     if isinstance(value, np.ndarray):

@@ -72,6 +72,14 @@ class _Group(click.Group):
             except (SceneError, PlatformError) as exc:
                 click.echo(f"phongref: error: {exc}", err=True)
                 sys.exit(2)
+            except ImportError as exc:  # a library of an extra this install lacks: one line naming the extra
+                from .environment import missing_extra
+
+                missing = missing_extra(exc)
+                if missing is None:
+                    raise
+                click.echo(f"phongref: error: {missing}", err=True)
+                sys.exit(2)
             except click.UsageError as exc:  # a bad option value: the same one line as bad input
                 click.echo(f"phongref: error: {exc.format_message()}", err=True)
                 sys.exit(2)
@@ -634,9 +642,12 @@ class _VocabularyCommand(click.Command):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
+@click.option("--snap-bits", type=click.IntRange(0, 16), default=None, metavar="BITS",
+              help="The sub-pixel snapping of window coordinates tolerated at edges, as a GPU's bits "
+                   "(default 4: a conformant GPU's least; 0 tolerates nothing).")
 @_set_option
 @_no_cache_option
-def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, no_cache):
+def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, snap_bits, sets, no_cache):
     """Compare IMAGE from another renderer with phongref's reference of SCENE_FILE.
 
     Exit status: 0 when IMAGE meets the thresholds, 1 when not, 2 on bad input. A failing IMAGE
@@ -645,15 +656,15 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
     from .cache import disabled
 
     with disabled(no_cache):
-        _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets)
+        _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, snap_bits)
 
 
-def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets):
+def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, snap_bits):
     import json
     import time
 
     from .cache import tally
-    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
+    from .comparison import SNAP_BITS, UNREPRODUCIBLE, compare_image, thresholds_with
     from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
@@ -665,6 +676,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     with without_flip(not (json_file or out_dir or "flip" in bounds)):
         c = compare_image(scene, image, reference=reference, thresholds=bounds, diagnose=bool(diagnose),
                           encoding=encoding, sets=sets, scene_file=scene_file,
+                          snap_bits=SNAP_BITS if snap_bits is None else snap_bits,
                           profile=click.get_current_context().meta.get("phongref.profile"))
         if diagnose is None and not c.passed:
             c = c.with_diagnosis(scene)

@@ -6,6 +6,11 @@ metadata (cheap: nothing is imported); :func:`gl_strings` asks Mesa's OSMesa for
 version strings in a child process (about a second, once per process); :func:`describe` is both,
 the record written into the validation JSON, the HTML report, the reference pack and
 ``phongref env``. :data:`PINS_FILE` and :func:`pins` read the exact pins the set-up installs.
+
+:data:`EXTRAS` says which optional part of the install each library comes with: the core (``pip install
+phongref``: numpy, the image readers, the metrics, the report) checks images against a pack's stored
+references; rendering needs the ``render`` extra. :func:`missing_extra` turns the import error of a
+library the install lacks into one :class:`~phongref.errors.PlatformError` naming the extra.
 """
 
 from __future__ import annotations
@@ -17,10 +22,64 @@ import sys
 from functools import lru_cache
 from importlib import metadata
 
+from .errors import PlatformError
 from .version import __version__
 
-__all__ = ["LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
+__all__ = ["EXTRAS", "missing_extra", "core_distributions", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
            "pin_mismatches"]
+
+#: The optional parts of the install (pyproject.toml's extras) → the top-level modules they bring, by
+#: import name, and what needs them. The core install (``pip install phongref``) has none of them.
+EXTRAS = {
+    "render": {"modules": {"drjit": "drjit", "mitsuba": "mitsuba", "pyrender": "pyrender", "OpenGL": "PyOpenGL",
+                           "trimesh": "trimesh", "fast_simplification": "fast-simplification", "scipy": "scipy",
+                           "skimage": "scikit-image"},
+               "for": "rendering (phongref's rasterizer, the pyrender and Mitsuba references, mesh files, surfaces)"},
+    "peers": {"modules": {"vtk": "vtk"}, "for": "the VTK peer"},
+    "distributed": {"modules": {"dask": "dask", "distributed": "distributed"}, "for": "running cases on a Dask cluster"},
+}
+
+
+def missing_extra(exc: ImportError) -> PlatformError | None:
+    """The :class:`PlatformError` for ``exc`` where it is the import of a module an extra of
+    :data:`EXTRAS` brings and this install lacks (None for any other import error): one line naming
+    the module, what needs it and the install command."""
+    name = (getattr(exc, "name", None) or "").split(".")[0]
+    for extra, part in EXTRAS.items():
+        if name in part["modules"]:
+            dist = part["modules"][name]
+            line = (f"{part['for']} needs phongref's '{extra}' extra, and {dist} is not installed here: "
+                    f"pip install 'phongref[{extra}]'")
+            if extra == "render":
+                line += (" (checking images against a pack's stored references needs none: "
+                         "phongref validate --candidates DIR --pack PACK)")
+            return PlatformError(line)
+    return None
+
+
+def core_distributions(dist: str = "phongref") -> set[str]:
+    """The distributions the core install of ``dist`` brings (its requirements outside every extra, and
+    theirs, recursively, with their environment markers evaluated here), ``dist`` included, as
+    canonical names; from the installed metadata (a requirement not installed here is listed, not
+    followed)."""
+    from packaging.requirements import Requirement
+
+    seen, todo = set(), [dist]
+    while todo:
+        name = _canonical(todo.pop())
+        if name in seen:
+            continue
+        seen.add(name)
+        try:
+            requires = metadata.requires(name) or []
+        except metadata.PackageNotFoundError:
+            continue
+        for line in requires:
+            req = Requirement(line)
+            if req.marker is None or req.marker.evaluate({"extra": ""}):
+                todo.append(req.name)
+    return seen
+
 
 #: Distribution name → the key it has in :func:`versions` (the libraries a reference depends on).
 LIBRARIES = {"drjit": "drjit", "mitsuba": "mitsuba", "pyrender": "pyrender", "PyOpenGL": "pyopengl",

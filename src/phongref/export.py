@@ -35,7 +35,7 @@ import numpy as np
 from .environment import describe
 from .errors import BackendError, SceneError, SceneWarning
 from .imageio import IMAGE_SUFFIXES
-from .scene import Scene
+from .scene import Scene, toml_text
 
 __all__ = ["agreement_cases", "is_agreement", "export_suite", "export_case", "scene_toml", "candidate_file",
            "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_reference",
@@ -147,20 +147,6 @@ def _folders(cases) -> dict:
 
 # ---- writing one case ----------------------------------------------------------------------
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return repr(float(v))
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def _plain(obj, skip=("where",)) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj) if f.name not in skip and getattr(obj, f.name) is not None}
 
@@ -168,17 +154,17 @@ def _plain(obj, skip=("where",)) -> dict:
 def scene_toml(scene: Scene, meshes: list[str]) -> str:
     """``scene`` as a TOML scene file whose objects are the files ``meshes`` (world space, ``normals = "file"``,
     ``material = "file"``: the MTL beside them)."""
-    lines = [f"# {scene.name}: written by phongref export-suite", f"name = {_toml_value(scene.name)}", "", "[camera]"]
-    lines += [f"{k} = {_toml_value(v)}" for k, v in _plain(scene.camera).items()]
-    lines += ["", "[render]"] + [f"{k} = {_toml_value(v)}" for k, v in _plain(scene.render).items()]
+    lines = [f"# {scene.name}: written by phongref export-suite", f"name = {toml_text(scene.name)}", "", "[camera]"]
+    lines += [f"{k} = {toml_text(v)}" for k, v in _plain(scene.camera).items()]
+    lines += ["", "[render]"] + [f"{k} = {toml_text(v)}" for k, v in _plain(scene.render).items()]
     for L in scene.lights:
-        lines += ["", "[[lights]]"] + [f"{k} = {_toml_value(v)}" for k, v in _plain(L).items()]
+        lines += ["", "[[lights]]"] + [f"{k} = {toml_text(v)}" for k, v in _plain(L).items()]
     for o, mesh in zip(scene.objects, meshes):
-        lines += ["", "[[objects]]", f"mesh = {_toml_value(mesh)}", 'normals = "file"']
+        lines += ["", "[[objects]]", f"mesh = {toml_text(mesh)}", 'normals = "file"']
         if o.name:
-            lines.append(f"name = {_toml_value(o.name)}")
+            lines.append(f"name = {toml_text(o.name)}")
         if o.flat_per != "triangle":  # the OBJ's faces are the polygons
-            lines.append(f"flat_per = {_toml_value(o.flat_per)}")
+            lines.append(f"flat_per = {toml_text(o.flat_per)}")
         # the OBJ's MTL holds its materials at full precision: read from the file, as other renderers do
         lines.append('material = "file"')
     return "\n".join(lines) + "\n"
@@ -540,7 +526,8 @@ def can_diagnose() -> bool:
 
 #: What a failing comparison says where the install cannot diagnose it.
 NO_DIAGNOSIS = ("not diagnosed: naming the mistake renders alternatives with phongref's rasterizer, which needs "
-                "the full install (Dr.Jit); run phongref compare <case>/<shading>/scene.toml IMAGE there")
+                "the full install (Dr.Jit: pip install 'phongref[render]'); run phongref compare "
+                "<case>/<shading>/scene.toml IMAGE there")
 
 
 def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images: bool = True,

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 
 from .errors import SceneError
-from .scene import Scene
+from .scene import Scene, toml_text
 
 __all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows", "profile_changes", "fill_render",
            "fill_light", "CONDITIONAL"]
@@ -138,11 +138,8 @@ def profile_rows(name: str) -> list[tuple[str, str, str]]:
     """``(option, value as a scene file writes it, what the renderer does)`` of profile ``name``."""
     p = get_profile(name, "profile")
 
-    def shown(v):
-        return ("true" if v else "false") if isinstance(v, bool) else (f'"{v}"' if isinstance(v, str) else str(v))
-
-    rows = [(f"render.{k}", shown(v), p.notes.get(k, "")) for k, v in p.render.items()]
-    rows += [(f"lights[point].{k}", shown(v), p.notes.get(k, "")) for k, v in p.point_lights.items()]
+    rows = [(f"render.{k}", toml_text(v), p.notes.get(k, "")) for k, v in p.render.items()]
+    rows += [(f"lights[point].{k}", toml_text(v), p.notes.get(k, "")) for k, v in p.point_lights.items()]
     rows += [("render.shading", "(kept)", p.notes["shading"])] if "shading" in p.notes else []
     return rows
 

@@ -13,6 +13,7 @@ dictionary into these nouns, with the scene's warnings, is :mod:`phongref.loader
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from dataclasses import dataclass, field, fields, replace
@@ -26,7 +27,7 @@ from .modes import MODES, SHADINGS
 
 __all__ = [
     "Camera", "RenderSettings", "Light", "Material", "Transform", "SceneObject", "Scene",
-    "check_number", "MAX_SAMPLES", "MAX_SIDE", "OPTIONS", "option_values",
+    "check_number", "MAX_SAMPLES", "MAX_SIDE", "OPTIONS", "option_values", "toml_text",
 ]
 
 #: Largest number of samples (width × height × ssaa²) one frame may hold. The
@@ -65,6 +66,22 @@ MAX_SNAP_BITS = 16
 INVERSE_SQUARE = (0.0, 0.0, 1.0)
 #: The fields of a light that are conventions (what a backend declares it honours), not its data.
 LIGHT_OPTIONS = ("kind", "falloff", "attenuation", "attenuate_ambient")
+
+
+def toml_text(value) -> str:
+    """``value`` as a scene file writes it (TOML): ``true``, ``3``, ``0.5``, ``"phong"``, ``[0.0, 0.0, 1.0]``;
+    the one spelling of a value in scene files, messages and tables."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_text(x) for x in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 
 # ---- field checks (each names the field and the value) ----------------------

@@ -27,7 +27,7 @@ from typing import Callable
 import numpy as np
 
 from ..imageio import LoadedImage
-from ..scene import Scene
+from ..scene import Scene, toml_text
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
            "untagged_png", "toml_value", "estimate_attenuation", "COMMON_ATTENUATIONS"]
@@ -132,9 +132,7 @@ class Convention:
 
 def toml_value(value) -> str:
     """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value) if isinstance(value, (int, float)) else str(value)
+    return value if isinstance(value, str) else toml_text(value)
 
 
 def _sets(path: str, **changes) -> tuple[str, ...]:

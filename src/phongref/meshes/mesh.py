@@ -6,7 +6,7 @@ range, at least one face. Generators that know their surface exactly also return
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -51,7 +51,7 @@ class Mesh:
     face_polygon: np.ndarray | None = None
     materials: tuple = ()
     face_material: np.ndarray | None = None
-    notes: tuple = ()
+    notes: tuple = field(default=(), compare=False)  # what loading it noticed: not what it is
     mtl: bool = False
 
 

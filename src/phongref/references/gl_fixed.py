@@ -46,7 +46,7 @@ from ..scene import Scene
 from . import box_filter, split_materials
 from .peers import as_f32, call, missing_runtime, require
 
-__all__ = ["GLFixedRenderer", "check_limits", "payload", "versions", "MAX_LIGHTS", "MAX_SHININESS", "NAME"]
+__all__ = ["GLFixedRenderer", "check_limits", "runtime", "payload", "versions", "MAX_LIGHTS", "MAX_SHININESS", "NAME"]
 
 NAME = "gl-fixed"
 MAX_LIGHTS = 8  # GL_MAX_LIGHTS of every implementation (the GL minimum)
@@ -54,7 +54,8 @@ MAX_SHININESS = 128.0  # glMaterialf(GL_SHININESS) accepts [0, 128]
 _DRAW = "phongref.references.gl_fixed_draw"
 
 
-def _runtime() -> None:
+def runtime() -> None:
+    """What the peer runs on (PyOpenGL, Mesa's OSMesa); a :class:`SceneError` naming what is not installed."""
     import importlib.util
 
     if importlib.util.find_spec("OpenGL") is None:
@@ -88,7 +89,7 @@ def check_limits(scene: Scene) -> None:
             if m.shininess > MAX_SHININESS:
                 raise SceneError(f"objects[{i}].material.shininess", m.shininess,
                                  f"backend {p!r}: GL_SHININESS is at most 128")
-    _runtime()
+    runtime()
 
 
 def _objects(scene: Scene, origin) -> list[dict]:

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import BackendError, SceneError
 from ..geometry import assemble, requirements
+from ..scene import toml_text
 from . import split_materials
 
 __all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "require_per_fragment", "missing_runtime",
@@ -133,17 +134,11 @@ def close() -> None:
 atexit.register(close)
 
 
-def _shown(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
-
-
 def require(peer: str, field: str, value, honoured: tuple, why: str = "") -> None:
     """Raise the peer's refusal unless ``value`` (of option ``field``) is one it honours."""
     if value in honoured and not (isinstance(value, bool) and not all(isinstance(h, bool) for h in honoured)):
         return
-    allowed = " or ".join(f"{field} = {_shown(h)}" for h in honoured)
+    allowed = " or ".join(f"{field} = {toml_text(h)}" for h in honoured)
     raise SceneError(field, value, f"backend {peer!r} honours only {allowed}" + (f" ({why})" if why else "")
                      + f"; `--profile {peer}` states all of its conventions")
 

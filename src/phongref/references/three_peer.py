@@ -48,7 +48,7 @@ from ..scene import Scene
 from . import box_filter
 from .peers import call, mesh_slots, missing_runtime, require, require_per_fragment
 
-__all__ = ["ThreeRenderer", "check_limits", "payload", "NAME", "versions", "three_dir", "PACKAGE_JSON"]
+__all__ = ["ThreeRenderer", "check_limits", "runtime", "payload", "NAME", "versions", "three_dir", "PACKAGE_JSON"]
 
 NAME = "three"
 _DRAW = "phongref.references.three_draw"
@@ -64,7 +64,9 @@ def three_dir() -> Path:
     return Path(env) if env else PACKAGE_JSON.parent / "node_modules" / "three"
 
 
-def _runtime() -> tuple[str, str]:
+def runtime() -> tuple[str, str]:
+    """What the peer runs on: (three.js's folder, Chromium's path); a :class:`SceneError` naming what is
+    not installed (three.js at its pin, Playwright, Chromium)."""
     import importlib.util
 
     fix = "bash scripts/setup_peers.sh installs it"
@@ -130,7 +132,7 @@ def check_limits(scene: Scene) -> None:
     for i, o in enumerate(scene.objects):
         require(p, f"objects[{i}].flat_per", o.flat_per, ("triangle",), "three draws the triangles")
     _ambient_ratio(scene)
-    _runtime()
+    runtime()
 
 
 def payload(scene: Scene) -> dict:
@@ -174,7 +176,7 @@ class ThreeRenderer(Renderer):
     timeout = 180.0
 
     def _frame(self, scene: Scene) -> np.ndarray:
-        folder, chromium = _runtime()
+        folder, chromium = runtime()
         image, seconds = call(_DRAW, "three (Chromium)",
                               {"scene": payload(scene), "three_dir": folder, "chromium": chromium}, self.timeout)
         self._info = {"seconds": seconds}
@@ -183,5 +185,5 @@ class ThreeRenderer(Renderer):
 
 def versions() -> dict:
     """three.js's revision, Chromium's version and the WebGL renderer the page draws with."""
-    folder, chromium = _runtime()
+    folder, chromium = runtime()
     return call(_DRAW, "three (Chromium)", {"versions": True, "three_dir": folder, "chromium": chromium})

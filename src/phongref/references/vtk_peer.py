@@ -41,13 +41,14 @@ from ..scene import Scene
 from . import box_filter
 from .peers import as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
 
-__all__ = ["VTKRenderer", "check_limits", "payload", "NAME", "versions"]
+__all__ = ["VTKRenderer", "check_limits", "runtime", "payload", "NAME", "versions"]
 
 NAME = "vtk"
 _DRAW = "phongref.references.vtk_draw"
 
 
-def _runtime() -> None:
+def runtime() -> None:
+    """What the peer runs on (the vtk wheel); a :class:`SceneError` naming what is not installed."""
     import importlib.util
 
     if importlib.util.find_spec("vtkmodules") is None:
@@ -70,7 +71,7 @@ def check_limits(scene: Scene) -> None:
                              f"its diffuse and specular terms; Ls must equal Ld = {L.diffuse}")
     for i, o in enumerate(scene.objects):
         require(p, f"objects[{i}].flat_per", o.flat_per, ("triangle",), "VTK draws the triangles")
-    _runtime()
+    runtime()
 
 
 def payload(scene: Scene) -> dict:
