@@ -44,9 +44,9 @@ def _du(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file() and not p.is_symlink())
 
 
-def light_install(where: Path) -> Path:
-    """A new environment at ``where`` with phongref's core install (no extras) at the pinned versions;
-    returns its ``bin`` folder."""
+def light_install(where: Path, also: tuple[str, ...] = ()) -> Path:
+    """A new environment at ``where`` with phongref's core install (no extras) at the pinned versions,
+    and the distributions ``also`` (a renderer's CI: ``("pytest",)``); returns its ``bin`` folder."""
     pins = where.parent / "pins.txt"
     shown = subprocess.run([sys.executable, str(ROOT / "scripts" / "pins.py"), "show"], check=True,
                            capture_output=True, text=True).stdout
@@ -55,7 +55,7 @@ def light_install(where: Path) -> Path:
     # --compile-bytecode: as pip does on install (uv leaves it to the first import, which writes nothing
     # where PYTHONDONTWRITEBYTECODE is set)
     subprocess.run([*_uv(), "pip", "install", "-q", "--compile-bytecode", "--python", str(where / "bin" / "python"),
-                    "-c", str(pins), str(ROOT)], check=True)
+                    "-c", str(pins), str(ROOT), *also], check=True)
     return where / "bin"
 
 

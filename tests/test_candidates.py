@@ -267,3 +267,7 @@ def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
 def test09_a_pack_with_no_such_case_is_one_error(pack):
     with pytest.raises(SceneError, match="matches no case of the pack"):
         load_pack(pack, only="sphere*")
+    # the pack's index.json names the pack too (export_suite returns it); another file is one clear error
+    assert [c.id for c in load_pack(pack / "index.json")] == [c.id for c in load_pack(pack)]
+    with pytest.raises(SceneError, match="is a file; a reference pack is the folder that holds index.json"):
+        load_pack(pack / "README.md")

@@ -191,30 +191,65 @@ def test10_a_missing_extra_is_one_line(tmp_path):
     assert not (tmp_path / "x.png").exists()
 
 
-def test11_the_light_install_for_real(tmp_path):
-    """A new environment with only ``uv pip install`` of this tree (no extras) checks a pack's
-    candidates (exit 0, no renderer installed there) and refuses a render in one line (exit 2).
-    It installs ~20 distributions (from uv's cache, filled by the set-up, or the index it used): ~5 s."""
+@pytest.fixture(scope="module")
+def light_bin(tmp_path_factory):
+    """A new environment with only ``uv pip install`` of this tree (no extras) and pytest, as a
+    renderer's CI would install it; its ``bin`` folder. About 5 s (from uv's cache, filled by the
+    set-up, or the index it used)."""
     import importlib.util
-    import shutil
-
-    from phongref.export import export_suite
 
     spec = importlib.util.spec_from_file_location("light_check", ROOT / "benchmarks" / "light_check.py")
     light_check = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(light_check)
-    bin_dir = light_check.light_install(tmp_path / "light")
-    listed = subprocess.run([str(bin_dir / "python"), "-c", "import importlib.util as u; print([m for m in "
+    return light_check.light_install(tmp_path_factory.mktemp("light") / "env", also=("pytest",))
+
+
+@pytest.fixture(scope="module")
+def cube_pack(tmp_path_factory):
+    from phongref.export import export_suite
+
+    return export_suite(tmp_path_factory.mktemp("pack") / "pack", only="cube").parent
+
+
+def test11_the_light_install_checks_a_pack_and_refuses_a_render(light_bin, cube_pack, tmp_path):
+    """In that environment no renderer can be imported; ``validate --candidates --pack`` passes the
+    pack's own references (exit 0), and ``compare`` (which renders) is refused in one line (exit 2)."""
+    import shutil
+
+    pack = cube_pack
+    listed = subprocess.run([str(light_bin / "python"), "-c", "import importlib.util as u; print([m for m in "
                              "('drjit', 'mitsuba', 'pyrender', 'OpenGL', 'trimesh', 'scipy', 'skimage') if u.find_spec(m)])"],
                             capture_output=True, text=True, check=True)
     assert listed.stdout.strip() == "[]"
-    export_suite(tmp_path / "pack", only="cube")
     (tmp_path / "c" / "cube").mkdir(parents=True)
-    shutil.copy(tmp_path / "pack" / "cube" / "phong" / "reference.png", tmp_path / "c" / "cube" / "phong.png")
-    done = subprocess.run([str(bin_dir / "phongref"), "validate", "--candidates", str(tmp_path / "c"), "--pack",
-                           str(tmp_path / "pack"), "--only", "cube/phong", "--out", str(tmp_path / "r")],
+    shutil.copy(pack / "cube" / "phong" / "reference.png", tmp_path / "c" / "cube" / "phong.png")
+    done = subprocess.run([str(light_bin / "phongref"), "validate", "--candidates", str(tmp_path / "c"), "--pack",
+                           str(pack), "--only", "cube/phong", "--out", str(tmp_path / "r")],
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0 and "1 pass, 0 fail, 0 error" in done.stdout, done.stdout + done.stderr
-    refused = subprocess.run([str(bin_dir / "phongref"), "compare", str(tmp_path / "pack" / "cube" / "phong" / "scene.toml"),
+    refused = subprocess.run([str(light_bin / "phongref"), "compare", str(pack / "cube" / "phong" / "scene.toml"),
                               str(tmp_path / "c" / "cube" / "phong.png")], capture_output=True, text=True, cwd=tmp_path)
     assert refused.returncode == 2 and "pip install 'phongref[render]'" in refused.stderr, refused.stderr
+    assert "Traceback" not in refused.stderr
+
+
+def test12_a_renderers_ci_on_the_light_install(light_bin, cube_pack, tmp_path):
+    """The documented CI file (docs/checking-your-renderer.md, section 5) run by pytest in the light
+    environment, the renderer being the test suite's own numpy one: one test per case, all pass; a
+    flipped image fails its test with the verdict and the line that says a diagnosis needs the full install."""
+    doc = (ROOT / "docs" / "checking-your-renderer.md").read_text()
+    code = doc.split("<!-- ci-example -->\n```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "test_conformance.py").write_text(code.replace('"reference-pack"', repr(str(cube_pack))))
+    (tmp_path / "pack_renderer.py").write_text((ROOT / "tests" / "pack_renderer.py").read_text())
+    draw = "def draw(scene, folder):\n    image = pack_renderer.render(folder)\n"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    runs = {}
+    for name, body in (("right", draw + "    return image\n"),
+                       ("flipped", draw + "    return image[::-1] if scene['render']['shading'] == 'gouraud' else image\n")):
+        (tmp_path / "myrenderer.py").write_text("import pack_renderer\n\n\n" + body)
+        runs[name] = subprocess.run([str(light_bin / "python"), "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                                     "test_conformance.py"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert runs["right"].returncode == 0 and "3 passed" in runs["right"].stdout, runs["right"].stdout
+    out = runs["flipped"].stdout
+    assert runs["flipped"].returncode == 1 and "1 failed, 2 passed" in out, out
+    assert "cube/gouraud: FAIL" in out and "pip install 'phongref[render]'" in out, out

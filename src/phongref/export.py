@@ -393,12 +393,17 @@ PACK_FORMAT = "phongref reference pack 1"
 
 
 def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
-    """The cases of the reference pack ``pack`` (a folder with ``index.json``), those matching the
-    globs ``only`` (as :func:`phongref.validate.select`). SceneError when it is not a pack."""
+    """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
+    what :func:`export_suite` returns), those matching the globs ``only`` (as
+    :func:`phongref.validate.select`). SceneError when it is not a pack."""
     from .validate import select
 
     pack = Path(pack)
+    if pack.name == "index.json" and pack.is_file():
+        pack = pack.parent
     index = pack / "index.json"
+    if pack.is_file():
+        raise SceneError("--pack", str(pack), "is a file; a reference pack is the folder that holds index.json")
     if not pack.is_dir():
         raise SceneError("--pack", str(pack), "no such folder (phongref export-suite PACK writes one)")
     try:
