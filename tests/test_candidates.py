@@ -253,15 +253,18 @@ def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
     assert light.returncode == 0, light.stderr
     last = json.loads(light.stdout.strip().splitlines()[-1])
     assert last == {"exit": 1, "loaded": []}, light.stdout
-    assert "diagnosis: not diagnosed: naming the mistake renders alternatives with phongref's rasterizer, which " \
-           "needs the full install (Dr.Jit: pip install 'phongref[render]')" in light.stdout
+    assert "diagnosis: only the image's own conventions were tried (row and channel order, encoding: they render " \
+           "nothing); naming a rendering mistake renders alternatives with phongref's rasterizer, which needs the " \
+           "full install (Dr.Jit: pip install 'phongref[render]')" in light.stdout
     with warnings.catch_warnings():
         full = CliRunner().invoke(main, args + ["--json", str(tmp_path / "full.json")])
     assert full.exit_code == 1
     a, b = (json.loads((tmp_path / f).read_text())["cases"] for f in ("light.json", "full.json"))
     for x, y in zip(a, b):
         assert x["status"] == y["status"] and all(x[m] == y[m] for m in ("ssim", "psnr", "within_1lsb_interior", "iou"))
-    assert a[1]["diagnosis"] == [] and b[1]["diagnosis"] and "Not diagnosed" in a[1]["reason"]
+    # the flip is the image's own convention: named without a renderer, as the full install names it
+    assert a[1]["diagnosis"][0]["causes"] == b[1]["diagnosis"][0]["causes"] == ["flipped_vertically"], (a[1], b[1])
+    assert a[1]["diagnosis"][0]["explains"] and "Only the image's own conventions were tried" in a[1]["reason"]
 
 
 def test09_a_pack_with_no_such_case_is_one_error(pack):

@@ -684,3 +684,26 @@ def test33_opengl_attenuation_of_the_ambient_too_is_named_as_the_pair(tmp_path):
     assert first.detail == "kc, kl, kq = 1, 0.22, 0.2"
     assert not any(d.explains for d in c.diagnosis if len(d.causes) == 1)
     assert CliRunner().invoke(main, list(first.command[1:])).exit_code == 0
+
+
+def test34_an_explaining_cause_ranks_before_its_pairs(tmp_path):
+    """Parsimony: the pack's flat cube drawn by an independent renderer (the suite's numpy one) and
+    stored upside down, as floats, is ``flipped_vertically``, first, although the pairs holding it
+    (with smooth_for_flat or flat_vertex_normal, alike on flat faces) leave a hair less of the float
+    rounding (they were ranked first before); and the search without a renderer (image_only) names
+    the same first, trying nothing but the image's own conventions."""
+    import pack_renderer
+
+    from phongref.comparison.search import diagnose_image
+    from phongref.export import export_suite
+    from phongref.loader import load_scene
+
+    folder = export_suite(tmp_path / "pack", only="cube").parent / "cube" / "flat"
+    path = save_npy(pack_renderer.render(folder)[::-1].astype(np.float32), tmp_path / "flat.npy")
+    scene, ref = load_scene(folder / "scene.toml"), np.load(folder / "reference.npy")
+    full = diagnose_image(scene, read_image(path), ref)
+    assert full[0].causes == ("flipped_vertically",) and full[0].explains, full
+    assert any(len(d.causes) > 1 and d.explains for d in full[1:]), full  # the pairs that once ranked first
+    light = diagnose_image(scene, read_image(path), ref, image_only=True)
+    assert light[0].causes == ("flipped_vertically",) and light[0].explains, light
+    assert all(set(d.causes) <= {"flipped_vertically", "bgr_order", "srgb_vs_linear", "gamma_2_2"} for d in light), light

@@ -397,7 +397,7 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
             click.echo(f"{r.id}: {r.verdict}")
         else:
             click.echo(f"{r.status.upper()} {r.id}: {'; '.join(r.failures)}")
-    if candidates is not None and any(r.status == "fail" and not r.diagnosis for r in results):
+    if candidates is not None and any(r.status == "fail" for r in results):
         from .export import NO_DIAGNOSIS, can_diagnose
 
         if not can_diagnose():

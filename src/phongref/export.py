@@ -530,9 +530,9 @@ def can_diagnose() -> bool:
 
 
 #: What a failing comparison says where the install cannot diagnose it.
-NO_DIAGNOSIS = ("not diagnosed: naming the mistake renders alternatives with phongref's rasterizer, which needs "
-                "the full install (Dr.Jit: pip install 'phongref[render]'); run phongref compare "
-                "<case>/<shading>/scene.toml IMAGE there")
+NO_DIAGNOSIS = ("only the image's own conventions were tried (row and channel order, encoding: they render nothing); "
+                "naming a rendering mistake renders alternatives with phongref's rasterizer, which needs the full "
+                "install (Dr.Jit: pip install 'phongref[render]'), where phongref compare SCENE_FILE IMAGE diagnoses it")
 
 
 def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images: bool = True,
@@ -604,16 +604,20 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         result.failures = judge(m, threshold)
         result.passed = not result.failures
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
-            if diagnose is None and not can_diagnose():
-                result.reason += " " + NO_DIAGNOSIS[0].upper() + NO_DIAGNOSIS[1:] + "."
-            else:
-                from .comparison import diagnose_image
-                from .loader import load_scene
+            from .comparison import diagnose_image
+            from .loader import load_scene
 
+            light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
+            try:
                 scene = load_scene(case.scene_file) if scene is None else scene
                 result.diagnosis = [d.as_json() for d in diagnose_image(
                     scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
-                    tolerance=made.get("edges"))]
+                    tolerance=made.get("edges"), image_only=light)]
+            except ImportError:  # a mesh this install cannot read without the render extra
+                if not light:
+                    raise
+            if light:
+                result.reason += " " + NO_DIAGNOSIS[0].upper() + NO_DIAGNOSIS[1:] + "."
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}

@@ -18,7 +18,9 @@ An entry is listed when its correction removes at least :data:`MIN_EXPLAINED` of
 difference, a pair only when it also halves what each of its members leaves, a triple only when it
 halves what its pair and each of its members leave. Best first: entries that explain (the corrected
 comparison meets the thresholds) before those that do not, then by the squared difference that
-remains. :class:`~.results.Tried` records what was tried.
+remains — except that an entry whose causes hold those of another explaining entry comes after it
+(parsimony: a flipped image is ``flipped_vertically``, not ``flipped_vertically + smooth_for_flat``
+because that pair leaves a hair less of the rounding). :class:`~.results.Tried` records what was tried.
 
 Cost: with N applicable ids, at most N(N − 1)/2 pairs (fewer: ids touching the same setting are not
 paired), and TRIPLE_POOL·(N − 2) triples; a try that corrects only the image
@@ -113,7 +115,8 @@ def _public(m: dict) -> dict:
 
 def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thresholds: dict | None = None,
            render: Callable[[Scene], np.ndarray] | None = None, reference_bits: int | None = None,
-           tolerance: EdgeTolerance | None = None, failures=None) -> tuple[tuple[Diagnosis, ...], Tried]:
+           tolerance: EdgeTolerance | None = None, failures=None,
+           image_only: bool = False) -> tuple[tuple[Diagnosis, ...], Tried]:
     """Try the known conventions (module docstring) and rank the tries by what they explain.
 
     Parameters
@@ -133,6 +136,10 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         What a GPU's snapping may change (default: :func:`~.measuring.edge_tolerance` of ``scene``).
     failures : sequence of str, optional
         The candidate's failed conditions, when the caller has judged it already (else measured here).
+    image_only : bool
+        Try only the conventions of the image itself (row and channel order, encoding: variants that
+        correct the candidate and render nothing), no profile, no edge allowance unless ``tolerance``
+        is given: what an install without a renderer can diagnose (the light install).
 
     Returns
     -------
@@ -141,11 +148,11 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     """
     t0 = time.perf_counter()
     thresholds = check_thresholds(thresholds)
-    if render is None:
+    if render is None and not image_only:
         from ..backends import render as render_scene
 
         render = render_scene
-    if tolerance is None:
+    if tolerance is None and not image_only:
         tolerance = edge_tolerance(scene)
     bg = scene.render.background
     if failures is None:
@@ -179,7 +186,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
 
     # ---- the profiles: an established renderer's conventions at once ----
     profiled, profiles_tried = [], []
-    for name in PROFILES if failures else ():  # nothing to explain: no renderer to name
+    for name in PROFILES if failures and not image_only else ():  # nothing to explain: no renderer to name
         changes = profile_changes(scene, name)
         if not changes:
             continue
@@ -203,8 +210,11 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     f = facts(scene, candidate, render)
     variants: dict = {}
     inapplicable = []
+    def row_variants(row) -> tuple:
+        return tuple(v for v in row.tries(f) if v.scene is None) if image_only else row.tries(f)
+
     for row in CONVENTIONS:
-        tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in row.tries(f)) if t is not None]
+        tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in row_variants(row)) if t is not None]
         if tries:
             variants[row.id] = sorted(tries, key=lambda t: t.mse)
         else:
@@ -245,7 +255,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     for row in CONVENTIONS:
         if row.id in best or not row.shows_with:
             continue
-        for v in row.tries(f):
+        for v in row_variants(row):
             for partner in (p for p in row.shows_with if p in best):
                 partnered += 1
                 t = attempt(best[partner].fix + _Fix((row.id,), (v,), row.touches))
@@ -267,7 +277,12 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             bar = min([p.mse] + [best[x].mse for x in causes if x in best])  # its pair, and each of its causes alone
             if t is not None and t.explained >= MIN_EXPLAINED and t.mse < 0.5 * bar:
                 tries.append(t)
-    entries = [d for _, d in sorted(((t.mse, entry(t)) for t in tries), key=lambda e: (not e[1].explains, e[0]))]
+    # explaining entries first; among them, one whose causes hold another explaining entry's comes after
+    # it (the smaller set explains already: its extra cause is not shown to be there), then by what is left
+    ranked = [(t.mse, entry(t)) for t in tries]
+    alone = [frozenset(d.causes) for _, d in ranked if d.explains]
+    entries = [d for _, d in sorted(ranked, key=lambda e: (not e[1].explains,
+                                                          any(a < frozenset(e[1].causes) for a in alone), e[0]))]
     profiled = [d for _, d in sorted(profiled, key=lambda p: p[0])]
     if any(e.explains and len(e.causes) == 1 for e in entries):  # one convention explains: no renderer is blamed first
         at = sum(e.explains for e in entries)
