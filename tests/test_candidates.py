@@ -96,7 +96,7 @@ def test03_compare_says_what_the_arguments_are(pack, tmp_path):
     bad[7, 11, 1] = np.nan
     np.save(tmp_path / "nan.npy", bad)
     line = _one_line_error(["compare", str(folder / "scene.toml"), str(tmp_path / "nan.npy")])
-    assert "nan.npy pixel (row 7, column 11) = nan" in line and "1 pixel hold" in line and "np.float64" not in line
+    assert "nan.npy pixel (row 7, column 11) = nan" in line and "1 pixel holds" in line and "np.float64" not in line
 
 
 def test04_a_bad_candidate_is_an_error_with_the_same_exit_in_validate_and_compare(pack, tmp_path):
@@ -111,7 +111,7 @@ def test04_a_bad_candidate_is_an_error_with_the_same_exit_in_validate_and_compar
     data = json.loads((tmp_path / "r.json").read_text())
     assert [c["status"] for c in data["cases"]] == ["pass", "error", "pass"]
     assert data["summary"]["error"] == 1 and data["summary"]["pass"] == 2 and data["summary"]["fail"] == 0
-    assert "cube/gouraud: ERROR: SceneError:" in res.output and "2 pass, 0 fail, 1 error in" in res.output
+    assert "cube/gouraud: ERROR: image = " in res.output and "2 pass, 0 fail, 1 error in" in res.output
     html = (tmp_path / "r" / "index.html").read_text()
     assert 'value="error" checked> error (1)' in html and "missing" not in html and "fail FAIL" not in html
 

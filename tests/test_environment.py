@@ -236,7 +236,7 @@ def test11_the_light_install_checks_a_pack_and_refuses_a_render(light_bin, cube_
 def test12_a_renderers_ci_on_the_light_install(light_bin, cube_pack, tmp_path):
     """The documented CI file (docs/checking-your-renderer.md, section 5) run by pytest in the light
     environment, the renderer being the test suite's own numpy one: one test per case, all pass; a
-    flipped image fails its test with the verdict and the line that says a diagnosis needs the full install."""
+    flipped image fails its test with the verdict, the flip named (no renderer needed for that)."""
     doc = (ROOT / "docs" / "checking-your-renderer.md").read_text()
     code = doc.split("<!-- ci-example -->\n```python\n", 1)[1].split("```", 1)[0]
     (tmp_path / "test_conformance.py").write_text(code.replace('"reference-pack"', repr(str(cube_pack))))
@@ -252,4 +252,6 @@ def test12_a_renderers_ci_on_the_light_install(light_bin, cube_pack, tmp_path):
     assert runs["right"].returncode == 0 and "3 passed" in runs["right"].stdout, runs["right"].stdout
     out = runs["flipped"].stdout
     assert runs["flipped"].returncode == 1 and "1 failed, 2 passed" in out, out
-    assert "cube/gouraud: FAIL" in out and "pip install 'phongref[render]'" in out, out
+    # named without a renderer: the flip is the image's own convention
+    assert "cube/gouraud: FAIL: differs by known conventions: flipped_vertically" in out, out
+    assert "flipped_vertically: explains" in out, out

@@ -329,7 +329,11 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         all_cases = load_suite(suites or (DEFAULT_SUITE,))
         cases = select(all_cases, only)
         if not cases:
-            raise click.UsageError(f"no case matches {', '.join(only)!r}" if only else "the suite has no cases")
+            if not only:
+                raise click.UsageError("the suite has no cases")
+            from .validate import unmatched
+
+            raise unmatched(all_cases, only)
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
     if candidates is not None:
         from .export import agreement_cases, candidate_plan
@@ -337,8 +341,9 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         if pack is None:
             judged = agreement_cases(cases)
             if not judged:
-                raise SceneError("--only", ",".join(only or ()), "matches no agreement case (one that must match "
-                                 "its references): nothing to check")
+                from .validate import unmatched
+
+                raise unmatched(cases, only, "agreement case (one that must match its references): nothing to check")
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
         else:
             click.echo(candidate_plan(cases, candidates, pack=pack))
@@ -747,8 +752,14 @@ def export_suite(out_dir, suites, only):
     from .export import export_suite as export
 
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
+    import json
+
     index = export(out_dir, suites or None, only=only or None, progress=progress)
-    click.echo(f"wrote {index}")
+    entries = json.loads(index.read_text(encoding="utf-8"))["cases"]
+    size = sum(p.stat().st_size for p in index.parent.rglob("*") if p.is_file())
+    n = len({e['case'] for e in entries})
+    click.echo(f"wrote {index}: {n} case{'' if n == 1 else 's'}, {len(entries)} folders "
+               f"(one per case and shading), {size / 1e6:.1f} MB")
 
 
 @main.command("env")

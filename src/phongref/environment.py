@@ -155,6 +155,14 @@ def gl_strings() -> dict[str, str]:
     """Mesa's ``GL_VENDOR``, ``GL_RENDERER``, ``GL_VERSION`` and ``GL_SHADING_LANGUAGE_VERSION`` as
     OSMesa reports them for the core-profile context pyrender uses (keys ``vendor``, ``renderer``,
     ``version``, ``shading_language_version``); ``{"error": …}`` where no context opens."""
+    import importlib.util
+
+    try:
+        gl = importlib.util.find_spec("OpenGL")
+    except (ImportError, ValueError):
+        gl = None
+    if gl is None:  # the light install: nothing here draws with GL
+        return {"error": "not asked: PyOpenGL is not installed (it comes with the 'render' extra)"}
     env = dict(os.environ, PYOPENGL_PLATFORM="osmesa")
     try:
         done = subprocess.run([sys.executable, "-c", _GL_PROBE], capture_output=True, text=True, env=env,

@@ -89,6 +89,17 @@ viewer is (`render.viewer`) in `conventions.viewer`; `render.two_sided` (with `c
 back-facing triangle lit with −n, Gouraud with its vertex colours for −n, as OpenGL's
 `GL_LIGHT_MODEL_TWO_SIDE`) in `conventions.two_sided`.
 
+## How phongref computed the reference (`render` fields that are no convention to follow)
+
+- `precision = "single"`: the rasterizer's working precision (float32), `origin = "camera"`:
+  positions taken relative to the eye before projecting (precision far from the origin) — both
+  change the image by rounding only, far less than the verdict's tolerance;
+- `depth = "standard"`: the depth test compares window z (nearer wins): any correct depth
+  buffer gives the same visibility;
+- `snap_bits = 0`: the reference's window coordinates are not snapped to a sub-pixel grid (a GPU
+  snaps to 4–8 bits; `phongref compare` and `validate --candidates` without `--pack` tolerate that
+  at edges; the stored-reference check does not — see docs/checking-your-renderer.md).
+
 ## Checking your images
 
 Render each `<case>/<shading>/` and save the image as `CANDIDATES/<case>/<shading>.png`
@@ -329,12 +340,15 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
         A bad suite or scene, an unwritable folder, or no agreement case matching ``only``.
     """
     from .comparison import thresholds_with
-    from .validate import DEFAULT_SUITE, case_scene, load_suite
+    from .validate import DEFAULT_SUITE, case_scene, load_suite, select, unmatched
 
     out_dir = Path(out_dir)
-    groups = _folders(load_suite(suites or (DEFAULT_SUITE,), only=only))
+    every = load_suite(suites or (DEFAULT_SUITE,))
+    groups = _folders(select(every, only))
     if not groups:
-        raise SceneError("--only" if only else "suite", only or "", "no agreement case to export")
+        if only:
+            raise unmatched(every, only, "agreement case to export")
+        raise SceneError("suite", "", "no agreement case to export")
     entries = []
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -396,7 +410,7 @@ def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
     :func:`phongref.validate.select`). SceneError when it is not a pack."""
-    from .validate import select
+    from .validate import select, unmatched
 
     pack = Path(pack)
     if pack.name == "index.json" and pack.is_file():
@@ -425,8 +439,7 @@ def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
             raise SceneError(f"--pack {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
     chosen = select(cases, only)
     if not chosen:
-        raise SceneError("--only", ",".join(only) if isinstance(only, (list, tuple)) else only,
-                         f"matches no case of the pack {pack}")
+        raise unmatched(cases, only, f"case of the pack {pack}")
     return chosen
 
 
@@ -621,8 +634,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}
-    except (BackendError, SceneError) as exc:
-        result.error = f"{exc.__class__.__name__}: {exc}"
+    except (BackendError, SceneError) as exc:  # bad input is its own message; a reference that failed says so
+        result.error = str(exc) if isinstance(exc, SceneError) else f"the reference did not render: {exc}"
         result.failures = [result.error]
         result.passed = False
         result.verdict = f"ERROR: {result.error}"

@@ -250,7 +250,7 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
         bad = np.argwhere(~np.isfinite(a))[0]
         count = int(np.count_nonzero(~np.isfinite(a).all(-1)))
         raise SceneError(f"{source} pixel (row {bad[0]}, column {bad[1]})", float(a[tuple(bad)]),
-                         f"pixels must be finite; {count} pixel{'s' if count != 1 else ''} hold NaN or Inf")
+                         f"pixels must be finite; {count} pixel{'s hold' if count != 1 else ' holds'} NaN or Inf")
     stored = np.clip(a, 0.0, 1.0)
     return LoadedImage(decode(stored, encoding).astype(np.float32), stored, check_encoding(encoding), bits, source)
 

@@ -195,6 +195,15 @@ def select(cases, only) -> list[Case]:
     return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
 
 
+def unmatched(cases, only, what: str = "case") -> SceneError:
+    """The error for globs ``only`` that match none of ``cases`` (or, with ``what``, none of the kind
+    wanted): it says how ``--only`` reads and names the cases there are."""
+    names = sorted({c.name for c in cases})
+    shown = ", ".join(names[:12]) + (f", … ({len(names)} in all)" if len(names) > 12 else "")
+    return SceneError("--only", ",".join(_patterns(only) or ()), f"matches no {what} (--only takes globs of case "
+                      f"ids or names, several comma-separated or repeated: 'cube,sphere*'; the cases here: {shown})")
+
+
 def _check_case(c: dict, where: str) -> None:
     from .backends import BACKENDS
     from .report import FIGURES
