@@ -19,6 +19,7 @@ from __future__ import annotations
 import base64
 import json
 import re
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -30,8 +31,8 @@ from .verdict import KINDS, MINIMA, STATUSES, judge
 from .verdict import status as status_word
 from .version import __version__
 
-__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "FIGURES",
-           "INSPECT_BUDGET_BYTES"]
+__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "command_path",
+           "FIGURES", "INSPECT_BUDGET_BYTES"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
 #: embedded, failing cases first, while they fit; the rest say they were left out.
@@ -105,6 +106,8 @@ def _metric_rows(r) -> list[dict]:
         held = None
         if bound is not None and value is not None:
             held = not judge({metric: value}, {metric: bound})
+        if value is None and bound is None:  # not measured for this kind of case (and not judged)
+            continue
         rows.append({"metric": metric, "value": _fmt(value, digits), "bound": "" if bound is None else _bound_text(metric, bound),
                      "held": held})
     return rows
@@ -121,12 +124,59 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     return data
 
 
-def _inspect_command(r) -> str:
-    """The ``phongref inspect`` command of a card's pixel, X and Y left for the page to fill in: a
-    pack case names its folder's scene.toml, a suite case its scene file and shading."""
-    if r.reference == "pack":
-        return f"phongref inspect {r.scene}"
-    return f"phongref inspect {r.scene} --shading {r.shading}"
+def command_path(path) -> str:
+    """``path`` as a command names it: relative to the current folder where it lies inside it."""
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path.resolve())
+
+
+def _case_files(r, case, candidates) -> dict:
+    """What a card's commands name: ``scene`` (the scene file, as a shell word), ``sets`` (the
+    ``--set`` tokens that make the case's scene of it: a suite case's overrides and shading) and
+    ``image`` (the candidate file); without ``case`` the scene is the card's own name for it
+    (``r.scene``: relative to the pack's folder, or a suite scene's file name) and ``where`` says so."""
+    from .comparison.conventions import toml_value
+
+    out = {"scene": r.scene, "sets": [], "image": None, "where": ""}
+    if case is not None:
+        out["scene"] = command_path(case.scene_file)
+        if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
+            changes = {**getattr(case, "overrides", {}), "render.shading": r.shading}
+            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={toml_value(v)}")]
+    elif r.reference == "pack":
+        out["where"] = "in the pack's folder"
+    else:
+        out["where"] = "in the folder of the suite's scenes, with the case's overrides as --set PATH=VALUE"
+        out["sets"] = ["--set", f"render.shading={r.shading}"]
+    if candidates is not None and r.label and r.error is None:
+        out["image"] = command_path(Path(candidates) / r.label)
+    return out
+
+
+def _inspect_command(files: dict) -> tuple[str, str]:
+    """The ``phongref inspect`` command of a card's pixel as the part before X Y and the part after
+    (the page puts the clicked pixel between them)."""
+    return "phongref inspect " + shlex.quote(files["scene"]), shlex.join(files["sets"])
+
+
+def _diagnosis_commands(r, files: dict) -> list[dict]:
+    """Per diagnosis entry, how to check the image under its conventions: ``{"command": str,
+    "whole": bool}`` — the entry's own command (``phongref compare`` named the files), else
+    ``phongref compare SCENE IMAGE`` with its flags where the card knows both files (``whole``), else
+    the flags alone, to add to ``phongref compare`` (not ``whole``; "" where none state it)."""
+    out = []
+    for d in r.diagnosis:
+        if d.get("command_line"):
+            out.append({"command": d["command_line"], "whole": True})
+        elif d.get("reproduce") and files["image"] is not None and not files["where"]:
+            out.append({"command": shlex.join(["phongref", "compare", files["scene"], files["image"], *files["sets"],
+                                               *d["reproduce"]]), "whole": True})
+        else:
+            out.append({"command": shlex.join(d.get("reproduce") or ()), "whole": False})
+    return out
 
 
 def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
@@ -153,6 +203,24 @@ def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
     return path
+
+
+def _cache_text(r) -> str:
+    """What of a case came from the reference cache (``CaseResult.from_cache``), as its card says it."""
+    got = set(r.from_cache)
+    if "result" in got:
+        return "from the cache: the whole case (nothing it depends on changed)"
+    parts = [word for key, word in (("reference", "the reference"), ("test", "the image under test")) if key in got]
+    return "from the cache: " + " and ".join(parts) if parts else ""
+
+
+def _cache_counts(results) -> dict | None:
+    """How many references, images under test and whole cases came from the reference cache, of the
+    cases whose reference is rendered (a pack's stored references never are: None when all are)."""
+    drawn = [r for r in results if r.reference != "pack"]
+    if not drawn:
+        return None
+    return {"total": len(drawn), **{k: sum(k in r.from_cache for r in drawn) for k in ("reference", "test", "result")}}
 
 
 def _summary(results, seconds: float) -> dict:
@@ -211,26 +279,41 @@ def _b64(a: np.ndarray, dtype) -> str:
 
 
 def _inspection_script(r) -> str:
-    """The per-pixel inspection of one case as a script that hands its data to the page.
+    """The clicked-pixel data of one case as a script that hands it to the page.
 
-    ``r.images["inspect"]`` is what :func:`phongref.inspection.inspect_image` returns: the covered
-    pixels and, per named term, an array [K, c]. The triangle ids go as uint32; the terms and
-    both images (every pixel, so a click shows phongref's and the reference's value and their
-    difference) as float16 — about three significant digits, to keep the default report
-    within :data:`INSPECT_BUDGET_BYTES`; ``phongref inspect`` prints them in full.
+    Both images at every pixel, so a click shows the tested image's value, the reference's and
+    their difference: linear values as float32 (the values measured), and 8-bit sRGB codes as uint8
+    (what an sRGB PNG of each holds — for an 8-bit sRGB candidate, its file's own codes). Where
+    ``r.images["inspect"]`` is there (:func:`phongref.inspection.inspect_image`, kept for phongref's
+    own failing and demonstration cases: the covered pixels and, per named term, an array [K, c]),
+    the model's terms too: the triangle ids as uint32, the terms as float16 — about three
+    significant digits, to keep the default report within :data:`INSPECT_BUDGET_BYTES`;
+    ``phongref inspect`` prints them in full.
     """
-    data = r.images["inspect"]
-    cols = {n: np.asarray(v, np.float64).reshape(len(data["pixel"]), -1) for n, v in data["columns"].items()}
-    tri = cols.pop("triangle", np.zeros((len(data["pixel"]), 1)))[:, 0]
-    names = list(cols)
-    values = np.concatenate([cols[n] for n in names], axis=1) if names else np.zeros((len(tri), 0))
-    payload = {
-        "case": r.id, "width": int(data["width"]), "height": int(data["height"]),
-        "columns": [[n, int(cols[n].shape[1])] for n in names],
-        "pixels": _b64(data["pixel"], np.uint32), "triangles": _b64(tri, np.uint32), "values": _b64(values, np.float16),
-        "test": _b64(r.images["test"], np.float16), "reference": _b64(r.images["reference"], np.float16),
-    }
+    from .imageio import to_uint8
+
+    test, ref = np.asarray(r.images["test"]), np.asarray(r.images["reference"])
+    h, w = test.shape[:2]
+    payload = {"case": r.id, "width": int(w), "height": int(h), "terms": "inspect" in r.images,
+               "test": _b64(test, np.float32), "reference": _b64(ref, np.float32),
+               "test_codes": _b64(to_uint8(test, srgb=True), np.uint8),
+               "reference_codes": _b64(to_uint8(ref, srgb=True), np.uint8),
+               "columns": [], "pixels": "", "triangles": "", "values": ""}
+    if "inspect" in r.images:
+        data = r.images["inspect"]
+        cols = {n: np.asarray(v, np.float64).reshape(len(data["pixel"]), -1) for n, v in data["columns"].items()}
+        tri = cols.pop("triangle", np.zeros((len(data["pixel"]), 1)))[:, 0]
+        names = list(cols)
+        values = np.concatenate([cols[n] for n in names], axis=1) if names else np.zeros((len(tri), 0))
+        payload.update(columns=[[n, int(cols[n].shape[1])] for n in names], pixels=_b64(data["pixel"], np.uint32),
+                       triangles=_b64(tri, np.uint32), values=_b64(values, np.float16))
     return "phongrefInspection(" + json.dumps(payload) + ");\n"
+
+
+def _embedded(r) -> bool:
+    """Whether a card carries its clicked-pixel data: a case that did not pass (values; phongref's
+    own, the model's terms too) or a demonstration (its terms)."""
+    return bool(r.images) and (status(r) != "pass" or "inspect" in r.images)
 
 
 # ---- plots ----------------------------------------------------------------------------
@@ -404,7 +487,7 @@ def _embed_inspections(ordered, view, img_dir: Path, budget: int) -> int:
     ``budget``; returns the bytes written for images and inspections."""
     used = sum(f.stat().st_size for f in img_dir.iterdir() if f.is_file())
     for r, v in zip(ordered, view):
-        if "inspect" not in r.images:
+        if not _embedded(r):
             continue
         text = _inspection_script(r)
         if used + len(text) + HTML_RESERVE_BYTES > budget:
@@ -418,15 +501,26 @@ def _embed_inspections(ordered, view, img_dir: Path, budget: int) -> int:
 
 
 def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None,
-                 budget: int = INSPECT_BUDGET_BYTES, title: str | None = None) -> Path:
+                 budget: int = INSPECT_BUDGET_BYTES, title: str | None = None, cases=None,
+                 candidates: str | Path | None = None) -> Path:
     """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path.
 
     ``title``: what the page is (default: a phongref validation run); a comparison of another
     renderer's image says so. A case with a diagnosis shows the verdict it implies
     (:func:`phongref.verdict.verdict_line`) beside its status.
 
-    Per-pixel inspections (``CaseResult.images["inspect"]``, kept by ``run_case`` for failing and
-    demonstration cases) are embedded while the folder stays within ``budget`` bytes.
+    ``cases``: the suite's :class:`~phongref.validate.Case` or the pack's
+    :class:`~phongref.export.PackCase` objects the results came from (matched by id), and
+    ``candidates``: the folder of the candidate images (``validate --candidates DIR``; a result's
+    ``label`` is its file there). With them every card's commands (``phongref inspect`` at a clicked
+    pixel, ``phongref compare`` under a diagnosis's conventions) name the files themselves, relative to
+    the current folder where they lie in it; without them a command names the scene as the card does
+    and says where to run it.
+
+    Clicked-pixel data (both images' values at every pixel, and the model's terms where
+    ``CaseResult.images["inspect"]`` holds them: ``run_case`` keeps them for failing and
+    demonstration cases) is embedded for the cases that did not pass and for demonstrations, those
+    that did not pass first, while the folder stays within ``budget`` bytes.
     """
     import jinja2
 
@@ -438,13 +532,18 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     img_dir.mkdir(parents=True, exist_ok=True)
     order = {"fail": 0, "error": 1, "pass": 2}
     ordered = sorted(results, key=lambda r: (order[status(r)], natural_key(r.id)))
+    by_id = {c.id: c for c in cases or ()}
     view = []
     for r in ordered:
         v = dict(vars(r))
         v.pop("images")
+        paths = _case_files(r, by_id.get(r.id), candidates)
+        head, tail = _inspect_command(paths)
         v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
-                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False,
-                 inspect_cmd=_inspect_command(r))
+                 status=status(r), metrics=_metric_rows(r), inspect_left_out=False, inspect_cmd=head,
+                 inspect_tail=tail, run_where=paths["where"], scene_shown=paths["scene"], commands=_diagnosis_commands(r, paths),
+                 failures=[f for f in r.failures if f not in (r.verdict or "")], cache_text=_cache_text(r),
+                 reference_label="the pack's reference" if r.reference == "pack" else r.reference)
         view.append(v)
     for f in img_dir.glob("*-inspect.js"):  # a previous report's, in the same folder
         f.unlink()
@@ -491,7 +590,8 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     html = env.get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
-        summary=_summary(results, seconds), title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
+        summary=_summary(results, seconds), cache=_cache_counts(results), where=str(Path.cwd()),
+        title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
         made_by=made_by,
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))

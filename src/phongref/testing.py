@@ -21,6 +21,7 @@ the full install, with Dr.Jit, can give one), and writes the comparison's HTML r
 
 from __future__ import annotations
 
+import shlex
 import shutil
 from pathlib import Path
 
@@ -29,7 +30,7 @@ import numpy as np
 from .errors import SceneError
 from .export import NO_DIAGNOSIS, PackCase, can_diagnose, load_pack, run_candidate
 
-__all__ = ["check_pack", "check_case", "pack_cases", "case_path", "mistaken", "catches", "CaseFailed"]
+__all__ = ["check_pack", "check_case", "pack_cases", "mistaken", "catches", "CaseFailed"]
 
 
 class CaseFailed(AssertionError):
@@ -69,19 +70,17 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
     return dst
 
 
-def case_path(result) -> str:
-    """The case's ``<case>/<shading>/scene.toml`` inside its pack (what a reproduce line names)."""
-    return f"{result.name}/{result.shading}/scene.toml"
+def _message(result, report: Path | None, scene_file: Path, image: Path) -> str:
+    from .report import command_path
 
-
-def _message(result, report: Path | None) -> str:
     lines = [f"{result.id}: {result.verdict}"]
     lines += [f"  {f}" for f in result.failures if f not in (result.verdict or "")]
     for d in result.diagnosis[:5]:
         detail = f" ({d['detail']})" if d.get("detail") else ""
         said = "explains" if d["explains"] else "does not explain"
-        again = (f"; to check everything else under these conventions: phongref compare "
-                 f"{case_path(result)} IMAGE {' '.join(d['reproduce'])}" if d["explains"] and d.get("reproduce") else "")
+        again = ("; to check everything else under these conventions: " + shlex.join(
+            ["phongref", "compare", command_path(scene_file), command_path(image), *d["reproduce"]])
+            if d["explains"] and d.get("reproduce") else "")
         lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
     if result.status == "fail" and not result.diagnosis:
         lines.append("  " + (NO_DIAGNOSIS if not can_diagnose() else "diagnosis: no known mistake explains it"))
@@ -107,8 +106,9 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
     index = None
     if report:
         index = write_report([result], out / "report" / case.name / case.shading, seconds=result.seconds,
-                             normal_rows=[], title=f"phongref check of {case.id} — {result.status}")
-    raise CaseFailed(_message(result, index), result, index)
+                             normal_rows=[], title=f"phongref check of {case.id}", cases=[case],
+                             candidates=out / "candidates")
+    raise CaseFailed(_message(result, index, case.scene_file, path), result, index)
 
 
 def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None = None, encoding: str = "auto",

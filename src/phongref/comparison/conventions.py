@@ -130,11 +130,20 @@ class Convention:
 
 # ---- building blocks of the rows --------------------------------------------------------------
 
-def toml_value(value) -> str:
-    """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
+def toml_value(value, *, bare: bool = True) -> str:
+    """A ``--set`` value as the CLI reads it back (TOML; a string bare where ``bare``, as the CLI
+    reads bare words as strings, quoted inside arrays and inline tables)."""
+    import json
+
     if isinstance(value, bool):
         return "true" if value else "false"
-    return repr(value) if isinstance(value, (int, float)) else str(value)
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return repr(value.item() if isinstance(value, np.generic) else value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v, bare=False) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(v, bare=False)}" for k, v in value.items()) + " }"
+    return str(value) if bare else json.dumps(str(value))
 
 
 def _sets(path: str, **changes) -> tuple[str, ...]:
