@@ -106,20 +106,32 @@ def report(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(report):
+def browser():
     sync_api = pytest.importorskip("playwright.sync_api")
     if not Path(CHROMIUM).exists():
         pytest.skip("Debian chromium is installed by `make test`")
     with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        pg = browser.new_page(viewport={"width": 1400, "height": 1000})
-        pg.errors = []
-        pg.on("console", lambda m: pg.errors.append(m.text) if m.type == "error" else None)
-        pg.on("pageerror", lambda e: pg.errors.append(str(e)))
-        pg.goto(report[0].as_uri())
-        pg.wait_for_function("document.body.hasAttribute('data-images-ok')")
-        yield pg
-        browser.close()
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, index: Path):
+    """A page of ``browser`` showing the report ``index``, its errors collected in ``page.errors``."""
+    pg = browser.new_page(viewport={"width": 1400, "height": 1000})
+    pg.errors = []
+    pg.on("console", lambda m: pg.errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    pg.goto(index.as_uri())
+    pg.wait_for_function("document.body.hasAttribute('data-images-ok')")
+    return pg
+
+
+@pytest.fixture(scope="module")
+def page(browser, report):
+    pg = _open(browser, report[0])
+    yield pg
+    pg.close()
 
 
 def test05_report_loads_without_errors(page, report):
@@ -199,13 +211,16 @@ def test10_clicking_a_pixel_shows_the_model_terms(page, report):
     img.click(position={"x": x * zoom + zoom / 2, "y": y * zoom + zoom / 2})
     page.wait_for_selector('.card[data-case="renorm/phong/raster"] td[data-term="triangle"]')
     assert card.get_attribute("data-pixel") == f"{x},{y}"
-    terms = dict(card.locator(".terms tr").evaluate_all(
+    terms = dict(card.locator(".terms table.model tr").evaluate_all(
         "rows => rows.map(r => [r.querySelector('th').textContent, r.querySelector('td').textContent])"))
     case = next(c for c in load_suite([report[0].parent.parent / "suite.toml"]) if c.id == "renorm/phong/raster")
     want = phongref.inspect(scene_with_overrides(case.scene_file, {**case.overrides, "render.shading": "phong"}), x, y)
     assert terms["triangle"] == str(want["triangle"])
-    for name in ("light0.n_dot_l", "light0.diffuse", "light0.specular", "normal", "colour", "difference"):
+    for name in ("light0.n_dot_l", "light0.diffuse", "light0.specular", "normal", "colour"):
         assert name in terms, terms
+    # both images' values there, and their difference
+    assert card.locator(".terms table.values tr[data-image]").evaluate_all(
+        "rows => rows.map(r => r.dataset.image)") == ["test", "reference", "difference"]
     assert abs(float(terms["light0.n_dot_l"]) - want["lights"][0]["n_dot_l"]) < 2e-3
     # the un-renormalized normal is shorter than 1: that is what the case demonstrates
     n = [float(v) for v in terms["normal"].strip("()").split(",")]
@@ -269,6 +284,171 @@ def test13_inspections_are_embedded_within_the_size_budget(tmp_path, report):
     assert sorted(p.name for p in (small.parent / "img").glob("*-inspect.js")) == ["cube-impossible-flat-mitsuba-inspect.js"]
     assert "data-inspect-left-out" in html.split('data-case="renorm/phong/raster"')[1].split(">")[0]
     assert _folder_bytes(small.parent) <= budget
+
+
+def _card(html: str, case: str) -> str:
+    """The HTML of the card of ``case``."""
+    start = html.index(f'<div class="card" id=')
+    cards = html[start:].split('<div class="card" id=')
+    return next(c for c in cards if f'data-case="{case}"' in c.split(">")[0])
+
+
+def test15_the_cache_is_marked_on_each_card_and_counted_in_the_header(tmp_path, report):
+    """What came from the reference cache (``from_cache``, as the JSON and the CLI say it) is on
+    each case's card and counted in the header; a case rendered afresh carries no mark."""
+    import re
+    from dataclasses import replace
+
+    fresh, ref_only, whole = report[1]
+    results = [replace(fresh, from_cache=[]), replace(ref_only, from_cache=["reference"]),
+               replace(whole, from_cache=["result", "test", "reference"])]
+    html = write_report(results, tmp_path / "r", seconds=1.0, normal_rows=[]).read_text()
+    line = re.search(r'<p class="muted" id="cache">(.*?)</p>', html, re.S).group(1)
+    assert line.startswith("2 of 3 references from the cache · 1 of 3 images under test from the cache · "
+                           "1 of 3 cases reused whole"), line
+    assert "data-from-cache" not in _card(html, fresh.id)
+    assert "from the cache: the reference</span>" in _card(html, ref_only.id)
+    assert "from the cache: the whole case" in _card(html, whole.id)
+    assert 'data-from-cache="result test reference"' in _card(html, whole.id)
+    # nothing from the cache: counted as such
+    html = write_report([replace(r, from_cache=[]) for r in report[1]], tmp_path / "n", seconds=1.0,
+                        normal_rows=[]).read_text()
+    assert re.search(r'id="cache">0 of 3 references from the cache', html) and "data-from-cache" not in html
+
+
+def test16_a_suite_card_s_inspect_command_runs_with_the_case_s_overrides(tmp_path, report):
+    """Given the cases, a card's ``phongref inspect`` command names the scene file and sets the case's
+    overrides and shading: run as it reads, it prints the terms of the image the card shows."""
+    import re
+    import shlex
+
+    from click.testing import CliRunner
+
+    import phongref
+    from phongref.cli import main
+    from phongref.validate import scene_with_overrides
+
+    cases = load_suite([report[0].parent.parent / "suite.toml"])
+    html = write_report(report[1], tmp_path / "r", seconds=1.0, normal_rows=[], cases=cases).read_text()
+    card = _card(html, "renorm/phong/raster")
+    head = re.search(r'data-inspect-cmd="([^"]*)"', card).group(1)
+    tail = re.search(r'data-inspect-tail="([^"]*)"', card).group(1)
+    assert 'data-run-where=""' in card
+    argv = shlex.split(f"{head} 70 60 {tail}".replace("&#39;", "'").replace("&#34;", '"'))
+    assert argv[:2] == ["phongref", "inspect"] and "render.renormalize=false" in argv
+    out = CliRunner().invoke(main, argv[1:] + ["--json"])
+    assert out.exit_code == 0, out.output
+    case = next(c for c in cases if c.id == "renorm/phong/raster")
+    want = phongref.inspect(scene_with_overrides(case.scene_file, {**case.overrides, "render.shading": "phong"}), 70, 60)
+    got = __import__("json").loads(out.output)
+    assert got["triangle"] == want["triangle"] and got["colour"] == pytest.approx(want["colour"], abs=1e-6)
+    # without the cases the card says where its command applies
+    assert "in the folder of the suite&#39;s scenes" in _card(write_report(
+        report[1], tmp_path / "w", seconds=1.0, normal_rows=[]).read_text(), "renorm/phong/raster")
+
+
+@pytest.fixture(scope="module")
+def candidate_report(tmp_path_factory):
+    """A pack of sphere-3 and another renderer's images of it: the pack's own, but its Gouraud
+    image given as the Phong one (one failing case); the report written with the cases and files."""
+    from phongref.export import export_suite, load_pack, run_candidates
+
+    tmp = tmp_path_factory.mktemp("candidate-report")
+    pack, cands = tmp / "pack", tmp / "mine"
+    export_suite(pack, only="sphere-3")
+    for shading in ("flat", "gouraud", "phong"):
+        (cands / "sphere-3").mkdir(parents=True, exist_ok=True)
+        src = "gouraud" if shading == "phong" else shading
+        shutil.copyfile(pack / "sphere-3" / src / "reference.png", cands / "sphere-3" / f"{shading}.png")
+    cases = load_pack(pack)
+    results = run_candidates(cases, cands, diagnose=True)
+    assert [r.status for r in results] == ["pass", "pass", "fail"], [(r.id, r.verdict) for r in results]
+    index = write_report(results, tmp / "out", seconds=1.0, normal_rows=[], title="a check", cases=cases,
+                         candidates=cands)
+    return index, pack, cands
+
+
+def test17_a_candidate_card_names_the_user_s_files_and_drops_empty_rows(candidate_report):
+    import re
+    import shlex
+
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    index, pack, cands = candidate_report
+    html = index.read_text()
+    card = _card(html, "sphere-3/phong")
+    # the diagnosis's command names the pack's scene and the user's image, and passes as it reads
+    commands = [shlex.split(c.replace("&#39;", "'")) for c in re.findall(r'<code class="reproduce">(.*?)</code>', card)]
+    assert commands[0] == ["phongref", "compare", str(pack / "sphere-3" / "phong" / "scene.toml"),
+                           str(cands / "sphere-3" / "phong.png"), "--set", "render.shading=gouraud"]
+    out = CliRunner().invoke(main, commands[0][1:])
+    assert out.exit_code == 0 and out.output.splitlines()[-1] == "PASS under --set render.shading=gouraud", out.output
+    # no failure line repeats the verdict; no metric row without a value; no literal placeholder
+    assert '<li class="fail">' not in card and "FAIL: differs by known conventions: gouraud_for_phong" in card
+    rows = re.findall(r"<tr><td>([^<]*)</td><td[^>]*>([^<]*)</td>", html)
+    assert rows and all(value.strip() for _, value in rows), [r for r in rows if not r[1].strip()]
+    assert "SCENE" not in html and "IMAGE" not in html and "fail FAIL" not in html
+    assert "References: the pack's stored images" in html
+
+
+def test18_clicking_a_candidate_pixel_shows_both_values_as_linear_and_8_bit_codes(browser, candidate_report):
+    """The failing candidate's card embeds both images: a click shows the candidate's and the
+    reference's linear values and 8-bit sRGB codes (the candidate PNG's own, the pack's reference.png's)
+    and their difference; its inspect command runs and prints the reference's colour there."""
+    import re
+    import shlex
+
+    import numpy as np
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from phongref.cli import main
+    from phongref.imageio import load_image
+
+    index, pack, cands = candidate_report
+    mine = np.asarray(Image.open(cands / "sphere-3" / "phong.png").convert("RGB")).astype(int)
+    theirs = np.asarray(Image.open(pack / "sphere-3" / "phong" / "reference.png").convert("RGB")).astype(int)
+    y, x = np.unravel_index(np.argmax(np.abs(mine - theirs).max(-1)), mine.shape[:2])  # the largest difference
+    pg = _open(browser, index)
+    card = pg.locator('.card[data-case="sphere-3/phong"]')
+    img = card.locator("img.flip")
+    img.scroll_into_view_if_needed()
+    zoom = int(img.evaluate("i => i.closest('.imgs').dataset.zoom"))
+    img.click(position={"x": x * zoom + zoom / 2, "y": y * zoom + zoom / 2})
+    pg.wait_for_selector('.card[data-case="sphere-3/phong"] table.values')
+    rows = card.locator("table.values tr[data-image]").evaluate_all(
+        "rows => rows.map(r => [r.dataset.image, r.querySelector('th').textContent, "
+        "r.querySelector('td.linear').textContent, r.querySelector('td.codes').textContent])")
+    said = card.locator(".terms code.inspect-cmd").inner_text()
+    passing = pg.locator('.card[data-case="sphere-3/flat"]')
+    passing.locator("img.flip").scroll_into_view_if_needed()
+    passing.locator("img.flip").click(position={"x": zoom / 2, "y": zoom / 2})
+    other = passing.locator(".terms").inner_text()
+    errors = pg.errors
+    pg.close()
+    assert errors == []
+
+    def numbers(text):
+        return [float(t) for t in re.findall(r"[-+]?\d+(?:\.\d+)?", text)]
+
+    (_, test_name, test_lin, test_codes), (_, ref_name, ref_lin, ref_codes), (_, _, diff_lin, diff_codes) = rows
+    assert test_name == "sphere-3/phong.png" and ref_name == "the pack's reference"
+    assert numbers(test_codes) == list(mine[y, x]) and numbers(ref_codes) == list(theirs[y, x])
+    assert numbers(diff_codes) == list(mine[y, x] - theirs[y, x]) and any(numbers(diff_codes))
+    cand = load_image(cands / "sphere-3" / "phong.png")[y, x]
+    ref = np.load(pack / "sphere-3" / "phong" / "reference.npy")[y, x]
+    assert numbers(test_lin) == pytest.approx(cand, abs=1e-6) and numbers(ref_lin) == pytest.approx(ref, abs=1e-6)
+    assert numbers(diff_lin) == pytest.approx(cand - ref, abs=2e-6)
+    argv = shlex.split(said)
+    assert argv == ["phongref", "inspect", str(pack / "sphere-3" / "phong" / "scene.toml"), str(x), str(y)]
+    out = CliRunner().invoke(main, argv[1:] + ["--json"])
+    assert out.exit_code == 0, out.output
+    assert __import__("json").loads(out.output)["colour"] == pytest.approx(ref, abs=1e-6)
+    # a passing card has no values embedded, and says so with its runnable command
+    assert "embedded for the cases that did not pass" in other
+    assert f"phongref inspect {pack / 'sphere-3' / 'flat' / 'scene.toml'} 0 0" in other
 
 
 @pytest.mark.slow

@@ -42,6 +42,14 @@ def test02_a_failing_image_fails_with_the_verdict_the_diagnosis_and_a_report(pac
     assert "\n  flipped_vertically: explains" in text and info.value.result.status == "fail"
     assert info.value.report == tmp_path / "report" / "cube" / "gouraud" / "index.html"
     assert info.value.report.is_file() and f"report: {info.value.report}" in text
+    # the command under the explaining pair names the case's scene and the image it judged: it runs as it reads
+    import shlex
+
+    line = next(t for t in text.splitlines() if "to check everything else under these conventions: " in t)
+    argv = shlex.split(line.split("to check everything else under these conventions: ", 1)[1])
+    assert argv[:2] == ["phongref", "compare"] and Path(argv[2]).resolve() == case.scene_file.resolve()
+    assert Path(argv[3]).resolve() == (tmp_path / "candidates" / "cube" / "gouraud.npy").resolve()
+    assert argv[4:] == ["--set", "render.shading=phong"]
     # a file path works as well as an array; the wrong size is an error, said as one
     png = tmp_path / "small.png"
     from phongref.imageio import save_png
