@@ -684,3 +684,24 @@ def test33_opengl_attenuation_of_the_ambient_too_is_named_as_the_pair(tmp_path):
     assert first.detail == "kc, kl, kq = 1, 0.22, 0.2"
     assert not any(d.explains for d in c.diagnosis if len(d.causes) == 1)
     assert CliRunner().invoke(main, list(first.command[1:])).exit_code == 0
+
+
+def test34_every_variant_is_a_scene_the_model_takes_gl_flat_included(tmp_path):
+    """A scene lit as GL_FLAT (render.flat_normal = "vertex", flat_at = "last") is diagnosed, not an
+    error: every row's variants are scenes the model takes (flat_per_fragment lights per fragment
+    with the face normal: it needed a provoking vertex otherwise, and the diagnosis raised), and a
+    flipped image of it is named as flipped."""
+    from phongref.comparison import BY_ID, CONVENTIONS
+    from phongref.comparison.conventions import facts
+
+    scene = demo_scene(shading="flat", flat_at="last", flat_normal="vertex")
+    f = facts(scene)
+    for row in CONVENTIONS:
+        for v in row.tries(f):
+            if v.scene is not None:
+                v.scene(scene)  # a SceneError here is the diagnosis failing on this scene
+    fragment = next(v for v in BY_ID["flat_per_fragment"].tries(f))
+    assert fragment.reproduce == ("--set", "render.flat_at=fragment", "--set", "render.flat_normal=face")
+    path = save_png(render(scene)[::-1], tmp_path / "c.png")
+    c = compare_image(scene, path, diagnose=True)
+    assert c.verdict.startswith("FAIL: differs by known conventions: flipped_vertically"), c.verdict

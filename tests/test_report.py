@@ -342,9 +342,28 @@ def test16_a_suite_card_s_inspect_command_runs_with_the_case_s_overrides(tmp_pat
     want = phongref.inspect(scene_with_overrides(case.scene_file, {**case.overrides, "render.shading": "phong"}), 70, 60)
     got = __import__("json").loads(out.output)
     assert got["triangle"] == want["triangle"] and got["colour"] == pytest.approx(want["colour"], abs=1e-6)
+    # every kind of override value is written as --set reads it back (arrays of inline tables, strings)
+    from dataclasses import replace
+
+    from phongref.validate import parse_value
+
+    odd = replace(case, overrides={**case.overrides, "objects.0.normals": "face", "lights": [
+        {"kind": "point", "position": [0.0, 3.0, -2.0], "diffuse": [0.9, 0.9, 0.9], "falloff": "inverse_square"}]})
+    card = _card(write_report(report[1], tmp_path / "o", seconds=1.0, normal_rows=[], cases=[odd]).read_text(),
+                 "renorm/phong/raster")
+    tail = re.search(r'data-inspect-tail="([^"]*)"', card).group(1).replace("&#39;", "'").replace("&#34;", '"')
+    tokens = shlex.split(tail)
+    assert dict(parse_pair(t, parse_value) for t in tokens[1::2]) == {**odd.overrides, "render.shading": "phong"}
+    assert CliRunner().invoke(main, ["inspect", str(case.scene_file), "70", "60", *tokens]).exit_code == 0
     # without the cases the card says where its command applies
     assert "in the folder of the suite&#39;s scenes" in _card(write_report(
         report[1], tmp_path / "w", seconds=1.0, normal_rows=[]).read_text(), "renorm/phong/raster")
+
+
+def parse_pair(token: str, parse):
+    """``PATH=VALUE`` → (PATH, the value as the CLI reads it)."""
+    path, value = token.split("=", 1)
+    return path, parse(value)
 
 
 @pytest.fixture(scope="module")

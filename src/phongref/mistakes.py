@@ -59,6 +59,14 @@ class Mistake:
     store: Callable[[Path, np.ndarray], Path] = tagged_png
 
 
+def _changed(row, scene: Scene) -> Scene:
+    """The scene a renderer making ``row``'s mistake draws instead of ``scene`` (its ``asks`` must let it show)."""
+    changed = row.mistake(scene)
+    if changed is None:
+        raise ValueError(f"{row.id}: the scene asked for cannot show it")
+    return changed
+
+
 def _mistakes(size: int) -> dict:
     """Every row of the conventions table made on purpose on a ``size``² demo scene."""
     from .comparison.conventions import CONVENTIONS
@@ -66,7 +74,7 @@ def _mistakes(size: int) -> dict:
     out = {}
     for row in CONVENTIONS:
         scene = demo_scene(size=size, **row.asks)
-        change = None if row.stores is not None else (lambda s, row=row: row.mistake(s)(s))
+        change = None if row.stores is not None else (lambda s, row=row: _changed(row, s))
         out[row.id] = Mistake(row.id, scene, change, row.stores or tagged_png)
     return out
 
@@ -82,7 +90,13 @@ def mistakes(size: int = 64) -> dict:
 
 def candidate(mistake: Mistake, path) -> Path:
     """Render and store ``mistake``'s candidate image at ``path``; returns the path written."""
+    import warnings
+
     from .backends import render
+    from .errors import SceneWarning
 
     scene = mistake.scene if mistake.change is None else mistake.change(mistake.scene)
-    return mistake.store(Path(path), render(scene))
+    with warnings.catch_warnings():  # the mistaken scene may warn about itself (an inverted winding): it is the mistake
+        warnings.simplefilter("ignore", SceneWarning)
+        image = render(scene)
+    return mistake.store(Path(path), image)

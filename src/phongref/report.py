@@ -133,19 +133,33 @@ def command_path(path) -> str:
         return str(path.resolve())
 
 
+def _set_value(value, *, bare: bool = True) -> str:
+    """A suite override's value as ``--set PATH=VALUE`` writes it: TOML (arrays, inline tables), a
+    string bare at the top (the CLI reads bare words as strings) and quoted inside."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return repr(value.item() if isinstance(value, np.generic) else value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_set_value(v, bare=False) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_set_value(v, bare=False)}" for k, v in value.items()) + " }"
+    return str(value) if bare else json.dumps(str(value))
+
+
 def _case_files(r, case, candidates) -> dict:
     """What a card's commands name: ``scene`` (the scene file, as a shell word), ``sets`` (the
     ``--set`` tokens that make the case's scene of it: a suite case's overrides and shading) and
     ``image`` (the candidate file); without ``case`` the scene is the card's own name for it
     (``r.scene``: relative to the pack's folder, or a suite scene's file name) and ``where`` says so."""
-    from .comparison.conventions import toml_value
-
     out = {"scene": r.scene, "sets": [], "image": None, "where": ""}
     if case is not None:
         out["scene"] = command_path(case.scene_file)
         if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
             changes = {**getattr(case, "overrides", {}), "render.shading": r.shading}
-            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={toml_value(v)}")]
+            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={_set_value(v)}")]
+    elif r.group == "compare":  # phongref compare's own record: its scene file as it was given
+        out["where"] = "with the --set flags the comparison was made with, if any"
     elif r.reference == "pack":
         out["where"] = "in the pack's folder"
     else:

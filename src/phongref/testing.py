@@ -132,103 +132,27 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
 
 # ---- the vocabulary's mistakes, made on a pack case ----------------------------------------------
 
-def _stored(path: Path, image, encoding: str, transform=None) -> Path:
-    """``image`` (linear) written as an 8-bit PNG with ``encoding`` — untagged where the mistake is
-    the encoding (the file then reads as sRGB), tagged otherwise — after ``transform``."""
-    from .imageio import encode, save_png
-
-    path = Path(path)
-    img = np.asarray(image) if transform is None else transform(np.asarray(image))
-    if encoding == "srgb":
-        return save_png(img, path)
-    from PIL import Image
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(np.round(encode(img, encoding) * 255).astype(np.uint8)).save(path)
-    return path
-
-
-def _inverted(scene):
-    """Every object's normals inverted (the clockwise cross product: faces reversed, their normals
-    negated), drawn without culling so the same triangles show."""
-    from dataclasses import replace
-
-    from .geometry import object_mesh
-    from .meshes import Mesh
-
-    def flip(i, o):
-        m = object_mesh(o, scene.base_dir, f"objects[{i}]")
-        N = None if m.normals is None else -m.normals
-        return replace(o, mesh=Mesh(m.vertices, m.faces[:, [0, 2, 1]], N, None, "inverted", m.face_polygon,
-                                    m.materials, m.face_material), orient="keep",
-                       normals="file" if N is not None else o.normals)
-
-    return replace(scene, objects=tuple(flip(i, o) for i, o in enumerate(scene.objects))).with_render(cull="none")
-
-
 def mistaken(mistake: str, scene):
     """How a renderer making ``mistake`` (an id of :data:`phongref.comparison.DIAGNOSES`) renders and
     stores ``scene``: ``(changed scene or None for the scene itself, store(path, linear image) → path)``,
     or None where the scene gives that mistake nothing to change (Blinn asked for, so no
-    ``blinn_vs_phong``; no point light, so no ``inverse_square_falloff``; ...)."""
-    from dataclasses import replace
+    ``blinn_vs_phong``; no point light, so no ``inverse_square_falloff``; ...).
 
-    r = scene.render
-    png = lambda enc="srgb", t=None: (lambda path, image: _stored(path, image, enc, t))  # noqa: E731
-    render_change = {
-        "half_pixel_offset": ({"pixel_offset": 0.0}, r.pixel_offset == 0.5),
-        "blinn_vs_phong": ({"specular": "blinn"}, r.specular == "phong"),
-        "phong_vs_blinn": ({"specular": "phong"}, r.specular == "blinn"),
-        "missing_highlight_guard": ({"highlight_guard": False}, r.highlight_guard),
-        "not_renormalized": ({"renormalize": False}, r.renormalize and r.shading == "phong"),
-        "gouraud_for_phong": ({"shading": "gouraud"}, r.shading == "phong"),
-        "phong_for_gouraud": ({"shading": "phong"}, r.shading == "gouraud"),
-        "flat_at_vertex": ({"flat_at": "last"}, r.shading == "flat" and r.flat_at == "centroid"),
-        "flat_per_fragment": ({"flat_at": "fragment"}, r.shading == "flat" and r.flat_at != "fragment"),
-        "two_sided_lighting": ({"two_sided": True}, r.cull == "none" and not r.two_sided),
-        "one_sided_lighting": ({"two_sided": False}, r.cull == "none" and r.two_sided),
-        "local_viewer": ({"viewer": "local"}, not scene.local_viewer),
-        "infinite_viewer": ({"viewer": "infinite"}, scene.local_viewer),
-        "normalized_specular": ({"specular_normalization": "energy"}, r.specular_normalization == "none"),
-        "flat_for_smooth": ({"shading": "flat"}, r.shading != "flat"),
-        "smooth_for_flat": ({"shading": "phong"}, r.shading == "flat"),
-        "supersampled": ({"ssaa": 3}, r.ssaa < 3),
-    }
-    if mistake in render_change:
-        change, applies = render_change[mistake]
-        return (scene.with_render(**change), png()) if applies else None
-    if mistake == "srgb_vs_linear":
-        return None, png("linear")
-    if mistake == "gamma_2_2":
-        return None, png("gamma 2.2")
-    if mistake == "flipped_vertically":
-        return None, png(t=lambda a: a[::-1])
-    if mistake == "bgr_order":
-        return None, png(t=lambda a: a[..., ::-1])
-    if mistake == "inverted_normals":
-        return _inverted(scene), png()
-    if mistake == "inverse_square_falloff":
-        if not any(L.kind == "point" and L.falloff == "none" for L in scene.lights):
-            return None
-        return replace(scene, lights=tuple(replace(L, falloff="inverse_square") if L.kind == "point" else L
-                                           for L in scene.lights)), png()
-    if mistake == "other_normal_weighting":
-        if r.shading == "flat":
-            return None
-        return replace(scene, objects=tuple(replace(o, normals="uniform") for o in scene.objects)), png()
-    # any other id: its row of the conventions table (the variant that makes it on purpose, where it applies)
-    from .comparison.conventions import BY_ID, facts
+    Read from the mistake's row of the conventions table, as :mod:`phongref.mistakes` makes it on its
+    demo scenes: the scene is :meth:`Convention.mistake <phongref.comparison.Convention.mistake>`'s, the
+    store the row's ``stores`` (an image mistake: the scene itself, stored the wrong way), else a
+    tagged sRGB PNG.
+    """
+    from .comparison.conventions import BY_ID
+    from .mistakes import tagged_png
 
     row = BY_ID.get(mistake)
     if row is None:
         raise SceneError("mistake", mistake, "not an id of the diagnosis vocabulary")
-    variants = row.tries(facts(scene))
-    if not variants:
+    changed = row.mistake(scene)
+    if changed is None:
         return None
-    if row.makes is not None:
-        return row.makes(scene), png()
-    v = next((v for v in variants if v.detail == row.made), variants[0])
-    return (v.scene(scene), png()) if v.scene is not None else None
+    return (None, row.stores) if row.stores is not None else (changed, tagged_png)
 
 
 def catches(cases, mistakes=None, *, out: str | Path, progress=None) -> dict:

@@ -92,11 +92,13 @@ class Convention:
         The scene asked for when the mistake is made on purpose (:func:`phongref.mistakes.demo_scene`
         keywords).
     made : str
-        The detail of the variant that makes it on purpose ("" : the first).
+        The detail of the variant that makes it on purpose (where it is not there, or "": the first).
     makes : callable, optional
-        The scene the mistaken renderer rendered, where it is not the variant's own change.
+        Where it is not the variant's own change: the scene the mistaken renderer draws, ``scene →
+        scene``, or None where the scene gives the mistake nothing to change.
     stores : callable, optional
-        How the mistaken renderer stored the image, (path, linear image) → path (None: a tagged sRGB PNG).
+        How the mistaken renderer stored the image, (path, linear image) → path (None: a tagged sRGB
+        PNG); a row that stores drew the scene itself.
     reproducible : bool
         Whether a scene option or encoding states it (row and channel order, inverted normals: no).
     shows_with : tuple of str
@@ -116,34 +118,27 @@ class Convention:
     reproducible: bool = True
     shows_with: tuple[str, ...] = ()
 
-    def mistake(self, scene: Scene) -> Callable[[Scene], Scene] | None:
-        """The change a renderer making this mistake applies to ``scene`` (None: none, the mistake is
-        in how it stores the image)."""
-        if self.makes is not None or self.stores is not None:
-            return self.makes
+    def mistake(self, scene: Scene) -> Scene | None:
+        """The scene a renderer making this mistake draws when asked for ``scene``: ``scene`` itself
+        where the mistake is in how it stores the image (:attr:`stores`), the row's :attr:`makes`, else
+        its variant :attr:`made` (the first where that one does not apply); None where the scene gives
+        the mistake nothing to change (no variant: Blinn asked for, so no ``blinn_vs_phong``)."""
+        if self.stores is not None:
+            return scene
+        if self.makes is not None:
+            return self.makes(scene)
         variants = self.tries(facts(scene))
         v = next((v for v in variants if v.detail == self.made), None) or (variants[0] if variants else None)
-        if v is None or v.scene is None:
-            raise ValueError(f"{self.id}: the scene asked for cannot show it")
-        return v.scene
+        return None if v is None or v.scene is None else v.scene(scene)
 
 
 # ---- building blocks of the rows --------------------------------------------------------------
 
-def toml_value(value, *, bare: bool = True) -> str:
-    """A ``--set`` value as the CLI reads it back (TOML; a string bare where ``bare``, as the CLI
-    reads bare words as strings, quoted inside arrays and inline tables)."""
-    import json
-
+def toml_value(value) -> str:
+    """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return repr(value.item() if isinstance(value, np.generic) else value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(toml_value(v, bare=False) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(v, bare=False)}" for k, v in value.items()) + " }"
-    return str(value) if bare else json.dumps(str(value))
+    return repr(value) if isinstance(value, (int, float)) else str(value)
 
 
 def _sets(path: str, **changes) -> tuple[str, ...]:
@@ -191,15 +186,20 @@ def _inverted(scene: Scene, which: frozenset) -> Scene:
 
 
 def _inverted_normals(scene: Scene) -> Scene:
-    """The mistake made on purpose: the vertex normals negated (the seed's cross product)."""
+    """The mistake made on purpose (the seed's cross product): every object's faces wound the other
+    way, so the normals computed from them (flat shading's too) point inwards, and the normals a
+    mesh carries (a file's) negated; drawn without culling, so the same triangles show."""
     from ..geometry import object_mesh
     from ..meshes import Mesh
-    from ..normals import vertex_normals
 
-    m = object_mesh(scene.objects[0], scene.base_dir, "objects[0]")
-    N = -vertex_normals(m.vertices, m.faces, weighting="angle")
-    return _with_objects(scene, lambda i, o: replace(o, mesh=Mesh(m.vertices, m.faces, N, None, "inverted"),
-                                                     normals="file"))
+    def flip(i, o):
+        m = object_mesh(o, scene.base_dir, f"objects[{i}]")
+        N = None if m.normals is None else -m.normals
+        return replace(o, mesh=Mesh(m.vertices, m.faces[:, [0, 2, 1]], N, None, "inverted", m.face_polygon,
+                                    m.materials, m.face_material), orient="keep",
+                       normals="file" if N is not None else o.normals)
+
+    return _with_objects(scene, flip).with_render(cull="none")
 
 
 def _tries_inverted(f: Facts) -> tuple:
@@ -349,17 +349,30 @@ def _tries_flat_vertex_normal(f: Facts) -> tuple:
     return ()
 
 
-def _makes_attenuation(scene: Scene) -> Scene:
-    """The mistake made on purpose: attenuation no common table has (the diagnosis must estimate it)."""
+def _tries_flat_per_fragment(f: Facts) -> tuple:
+    if not (f.r.shading == "flat" and f.r.flat_at != "fragment" and f.positions):
+        return ()
+    if f.r.flat_normal == "vertex":  # per fragment is with the face normal (a vertex's needs a provoking vertex)
+        return (_render(flat_at="fragment", flat_normal="face"),)
+    return (_render(flat_at="fragment"),)
+
+
+def _makes_attenuation(scene: Scene) -> Scene | None:
+    """The mistake made on purpose: every point light attenuated as no common table does (the
+    diagnosis must estimate it); None where the row has nothing to try (no unattenuated point light)."""
+    if not _tries_attenuation(facts(scene)):
+        return None
     return _attenuated([i for i, L in enumerate(scene.lights) if L.kind == "point"], (0.5, 0.3, 0.1))(scene)
 
 
 def untagged_png(path, stored: np.ndarray) -> Path:
-    """What most renderers write: 8-bit values with no colour tag."""
+    """What most renderers write: 8-bit values with no colour tag (its folder made where missing)."""
     from PIL import Image
 
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(np.round(np.clip(stored, 0, 1) * 255).astype(np.uint8)).save(path)
-    return Path(path)
+    return path
 
 
 def _store(fn):
@@ -437,9 +450,7 @@ CONVENTIONS: tuple[Convention, ...] = (
          asks={"mesh": {"generator": "torus", "rows": 6, "cols": 10}}, made="uniform"),
     _row("flat_per_fragment", "flat shading lit per fragment (the face normal, the model at every sample's position: "
                               "GLSL derivative normals, three.js flatShading) where the scene asks for one colour per face",
-         'render.flat_at = "fragment"', {"flat_at"},
-         _when(lambda f: f.r.shading == "flat" and f.r.flat_at != "fragment" and f.positions,
-               _render(flat_at="fragment")), asks={"shading": "flat"}),
+         'render.flat_at = "fragment"', {"flat_at"}, _tries_flat_per_fragment, asks={"shading": "flat"}),
     _row("two_sided_lighting", "back faces lit with −n (OpenGL's two-sided lighting) where the scene lights them with n",
          "render.two_sided = true", {"two_sided"},
          _when(lambda f: f.normals and f.r.cull == "none" and not f.r.two_sided, _render(two_sided=True)), asks=OPEN),
