@@ -11,6 +11,7 @@ import subprocess
 import sys
 import warnings
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -190,11 +191,14 @@ def test07_the_pack_drives_the_check_and_junit_says_each_case(pack, tmp_path):
     failure = suite.find("testcase[@name='cube/gouraud']/failure")
     assert failure.get("message").startswith("FAIL: differs by known conventions: flipped_vertically")
     assert "flipped_vertically: explains" in failure.text
+    assert f"report: {tmp_path / 'r' / 'index.html'}#" in failure.text  # the card, for the CI's reader
     assert suite.find("testcase[@name='cube/flat']/failure") is None
     # the report names the user's case and files, with a runnable inspect command and no empty rows
     html = (tmp_path / "r" / "index.html").read_text()
-    assert 'data-inspect-cmd="phongref inspect cube/gouraud/scene.toml"' in html and "inspect SCENE" not in html
-    assert "<code>cube/gouraud/scene.toml</code>" in html and "cube/gouraud.png" in html
+    # (validate tells the report the cases and the candidate folder: the command names the pack's scene file)
+    cmd = re.search(r'data-inspect-cmd="phongref inspect ([^" ]*cube/gouraud/scene\.toml)"', html)
+    assert cmd and Path(cmd.group(1)).resolve() == (pack / "cube" / "gouraud" / "scene.toml").resolve(), cmd
+    assert "inspect SCENE" not in html and "cube/gouraud.png" in html
     assert "silhouette px" not in html and "fail FAIL" not in html and "sphere.toml" not in html
     # the pack's verdict is the full install's: the same images against the suite's references
     full = run_candidates(load_suite(only=ONLY), cands, diagnose=False)

@@ -440,7 +440,7 @@ def test22_cli_verdict_names_the_conventions_and_how_to_reproduce_them(tmp_path)
                                                "render.shading=phong"]
     assert data["thresholds"]["within_1lsb_interior"] == 0.99 and not data["passed"]
     html = (tmp_path / "rep" / "index.html").read_text()
-    assert "<title>phongref comparison of their-gouraud.png — FAIL" in html
+    assert "<title>phongref comparison of their-gouraud.png" in html
     assert '<span class="verdict fail">FAIL: differs by known conventions: phong_for_gouraud' in html
     assert '<span class="fail">fail</span> <span class="verdict' not in html  # the verdict, not "fail FAIL" (issue 29)
     assert 'class="pass"' not in html.split('<div class="card"')[1].split("</h3>")[0]

@@ -179,7 +179,7 @@ def test08_flip_changes_the_shown_image(page):
     after = img.screenshot()
     assert before != after
     page.mouse.move(0, 0)
-    assert img.get_attribute("data-showing") == "phongref"
+    assert img.get_attribute("data-showing") == "test"
 
 
 def test09_srgb_view_and_zoom(page):

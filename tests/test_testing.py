@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,8 +14,9 @@ import numpy as np
 import pytest
 
 import pack_renderer
+from phongref.errors import SceneError
 from phongref.export import export_suite
-from phongref.testing import CaseFailed, check_case, pack_cases
+from phongref.testing import CaseFailed, check_case, check_pack, pack_cases
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "checking-your-renderer.md"
 
@@ -55,7 +57,7 @@ def test02_a_failing_image_fails_with_the_verdict_the_diagnosis_and_a_report(pac
     from phongref.imageio import save_png
 
     save_png(np.zeros((8, 8, 3)), png)
-    with pytest.raises(CaseFailed, match=r"cube/gouraud: ERROR: SceneError: image = 'cube/gouraud.png: 8×8': the scene renders 144×144"):
+    with pytest.raises(CaseFailed, match=r"cube/gouraud: ERROR: image = 'cube/gouraud.png: 8×8': the scene renders 144×144"):
         check_case(case, lambda folder: png, out=tmp_path / "b")
 
 
@@ -90,3 +92,35 @@ def test03_the_documented_ci_file_runs_one_test_per_case(pack, tmp_path):
     assert "cube/gouraud: FAIL: differs by known conventions: flipped_vertically" in done.stdout
     assert (tmp_path / "again" / "pack-report" / "report" / "cube" / "gouraud" / "index.html").is_file()
     assert json.loads((pack / "index.json").read_text())["cases"][1]["folder"] == "cube/gouraud"
+
+
+def test04_the_pack_beside_the_test_file_short_failures_current_reports(pack, tmp_path):
+    """``check_pack("reference-pack", ...)`` finds the pack beside the test file when pytest runs from
+    another folder; a failure shows its message, not phongref's frames; a case that passes again has
+    its old report removed; a render that returns nothing is one clear error."""
+    ci = tmp_path / "ci"
+    shutil.copytree(pack, ci / "reference-pack")
+    (ci / "test_conformance.py").write_text(_example())
+    right = "def draw(scene, folder):\n    return pack_renderer.render(folder)\n"
+    flipped = ("def draw(scene, folder):\n    image = pack_renderer.render(folder)\n"
+               "    return image[::-1] if scene['render']['shading'] == 'gouraud' else image\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ci)] + sys.path)}
+    report = tmp_path / "pack-report" / "report" / "cube" / "gouraud" / "index.html"
+    runs = []
+    for draw in (flipped, right):
+        (ci / "myrenderer.py").write_text(
+            f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\nimport pack_renderer\n\n\n{draw}")
+        runs.append(subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                                    "ci/test_conformance.py"], cwd=tmp_path, capture_output=True, text=True, env=env))
+        if draw is flipped:
+            assert report.is_file()
+    assert runs[0].returncode == 1 and "1 failed, 2 passed" in runs[0].stdout, runs[0].stdout + runs[0].stderr
+    assert "cube/gouraud: FAIL: differs by known conventions: flipped_vertically" in runs[0].stdout
+    assert "testing.py:" not in runs[0].stdout and "def check_case" not in runs[0].stdout, runs[0].stdout
+    assert runs[1].returncode == 0 and "3 passed" in runs[1].stdout, runs[1].stdout
+    assert not report.exists() and not report.parent.exists()
+    case = next(c for c in pack_cases(pack) if c.shading == "phong")
+    with pytest.raises(SceneError, match=r"render\(cube/phong\) = None: returned no image"):
+        check_case(case, lambda folder: None, out=tmp_path / "none")
+    with pytest.raises(SceneError, match=r"check_pack\(pack\) = .*no-such-pack': no such folder"):
+        check_pack("no-such-pack", lambda folder: None)

@@ -387,14 +387,14 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
     # the normal-vector study belongs to a run of phongref's whole suite, not to a filtered run or
     # to another renderer's images
     title = None if candidates is None else f"phongref check of the candidates in {candidates.name}"
-    index = write_report(results, out_dir, seconds=seconds, stress=stress_data, title=title,
-                         **({"normal_rows": []} if candidates is not None or only else {}))
+    index = write_report(results, out_dir, seconds=seconds, stress=stress_data, title=title, cases=cases,
+                         candidates=candidates, **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     if junit_file:
         from .report import write_junit
 
-        write_junit(results, junit_file, name=title or "phongref validate")
+        write_junit(results, junit_file, name=title or "phongref validate", report=index)
     for r in results:
         if r.status == "pass":
             continue
@@ -715,7 +715,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
         record.from_cache = ["reference"] if cached else []
         index = write_report([record],
                              out_dir, seconds=time.perf_counter() - t0, normal_rows=[],
-                             title=f"phongref comparison of {c.image} — {'PASS' if c.passed else 'FAIL'}")
+                             title=f"phongref comparison of {c.image}")
         click.echo(f"report: {index}")
     click.echo(c.verdict)
     sys.exit(0 if c.passed else 1)

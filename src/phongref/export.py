@@ -406,10 +406,11 @@ class PackCase:
 PACK_FORMAT = "phongref reference pack 1"
 
 
-def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
+def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
-    :func:`phongref.validate.select`). SceneError when it is not a pack."""
+    :func:`phongref.validate.select`). SceneError when it is not a pack, naming ``field`` (the CLI's flag,
+    or the Python argument) and the folder as resolved."""
     from .validate import select, unmatched
 
     pack = Path(pack)
@@ -417,18 +418,18 @@ def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
         pack = pack.parent
     index = pack / "index.json"
     if pack.is_file():
-        raise SceneError("--pack", str(pack), "is a file; a reference pack is the folder that holds index.json")
+        raise SceneError(field, str(pack.resolve()), "is a file; a reference pack is the folder that holds index.json")
     if not pack.is_dir():
-        raise SceneError("--pack", str(pack), "no such folder (phongref export-suite PACK writes one)")
+        raise SceneError(field, str(pack.resolve()), "no such folder (phongref export-suite PACK writes one)")
     try:
         data = json.loads(index.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise SceneError("--pack", str(pack), "holds no index.json: not a reference pack "
+        raise SceneError(field, str(pack.resolve()), "holds no index.json: not a reference pack "
                          "(phongref export-suite PACK writes one)") from None
     except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise SceneError("--pack", str(index), f"cannot be read ({exc})") from None
+        raise SceneError(field, str(index), f"cannot be read ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != PACK_FORMAT or not isinstance(data.get("cases"), list):
-        raise SceneError("--pack", str(index), f"is not a reference pack index (expected format {PACK_FORMAT!r})")
+        raise SceneError(field, str(index), f"is not a reference pack index (expected format {PACK_FORMAT!r})")
     cases = []
     for i, e in enumerate(data["cases"]):
         try:
@@ -436,7 +437,7 @@ def load_pack(pack: str | Path, *, only=None) -> list[PackCase]:
                                   references=tuple(e.get("references", ())), thresholds=dict(e["thresholds"]),
                                   group=e.get("group", e["case"])))
         except (KeyError, TypeError):
-            raise SceneError(f"--pack {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
+            raise SceneError(f"{field} {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
     chosen = select(cases, only)
     if not chosen:
         raise unmatched(cases, only, f"case of the pack {pack}")
@@ -592,7 +593,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
             h, w = ref.shape[:2]
         else:
             from .backends import BACKENDS
-            from .cache import render  # the reference, from the cache where nothing it depends on changed
+            from .cache import lookup  # the reference, from the cache where nothing it depends on changed
             from .validate import case_scene
 
             scene = case_scene(case)
@@ -604,7 +605,8 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         if not pack:
             from .comparison import edge_tolerance
 
-            ref = render(scene, backend=case.reference)
+            ref, hit = lookup(scene, backend=case.reference)
+            result.from_cache = ["reference"] if hit else []
             bits = BACKENDS[case.reference].framebuffer_bits
 
             def tolerance():  # made only where a pixel is not close, kept for the diagnosis

@@ -27,6 +27,7 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
+from .scene import toml_text
 from .verdict import KINDS, MINIMA, STATUSES, judge
 from .verdict import status as status_word
 from .version import __version__
@@ -113,10 +114,17 @@ def _metric_rows(r) -> list[dict]:
     return rows
 
 
-def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
+def _made_by(results) -> dict:
+    """What made the images: :func:`phongref.environment.describe`, Mesa's strings left out where
+    nothing was drawn here (every result judged against a pack's stored reference)."""
     from .environment import describe
 
-    data = {"summary": _summary(results, seconds), "environment": describe(), "cases": [r.as_json() for r in results]}
+    return describe(gl=any(r.reference != "pack" for r in results))
+
+
+def write_json(results, path: Path, *, seconds: float, stress: dict | None = None) -> dict:
+
+    data = {"summary": _summary(results, seconds), "environment": _made_by(results), "cases": [r.as_json() for r in results]}
     if stress is not None:
         data["stress"] = stress
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -133,20 +141,6 @@ def command_path(path) -> str:
         return str(path.resolve())
 
 
-def _set_value(value, *, bare: bool = True) -> str:
-    """A suite override's value as ``--set PATH=VALUE`` writes it: TOML (arrays, inline tables), a
-    string bare at the top (the CLI reads bare words as strings) and quoted inside."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return repr(value.item() if isinstance(value, np.generic) else value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_set_value(v, bare=False) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {_set_value(v, bare=False)}" for k, v in value.items()) + " }"
-    return str(value) if bare else json.dumps(str(value))
-
-
 def _case_files(r, case, candidates) -> dict:
     """What a card's commands name: ``scene`` (the scene file, as a shell word), ``sets`` (the
     ``--set`` tokens that make the case's scene of it: a suite case's overrides and shading) and
@@ -157,7 +151,7 @@ def _case_files(r, case, candidates) -> dict:
         out["scene"] = command_path(case.scene_file)
         if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
             changes = {**getattr(case, "overrides", {}), "render.shading": r.shading}
-            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={_set_value(v)}")]
+            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={toml_text(v, bare=True)}")]
     elif r.group == "compare":  # phongref compare's own record: its scene file as it was given
         out["where"] = "with the --set flags the comparison was made with, if any"
     elif r.reference == "pack":
@@ -193,10 +187,12 @@ def _diagnosis_commands(r, files: dict) -> list[dict]:
     return out
 
 
-def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
+def write_junit(results, path: Path, *, name: str = "phongref", report: Path | None = None) -> Path:
     """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, ``name``
-    its shading and reference), a ``failure`` (its verdict line, the failed bounds and the diagnosis)
-    or an ``error`` (why nothing was judged) where it did not pass — what CI services read."""
+    its shading and reference), a ``failure`` (its verdict line, the failed bounds, the diagnosis,
+    what was compared — and, without a renderer, what the diagnosis could try — and the HTML
+    ``report``'s card) or an ``error`` (why nothing was judged) where it did not pass — what CI
+    services read."""
     import xml.etree.ElementTree as ET
 
     words = [status(r) for r in results]
@@ -210,6 +206,8 @@ def write_junit(results, path: Path, *, name: str = "phongref") -> Path:
         lines = list(r.failures) + [
             f"{' + '.join(d['causes'])}: {'explains' if d['explains'] else 'does not explain'}"
             + (f" (reproduce: {' '.join(d['reproduce'])})" if d.get("reproduce") else "") for d in r.diagnosis]
+        lines += [r.reason] if r.reason else []
+        lines += [f"report: {report}#{_anchor(r.id)}"] if report is not None else []
         tag = ET.SubElement(case, "error" if word == "error" else "failure",
                             message=r.verdict or "; ".join(r.failures), type=word)
         tag.text = "\n".join(lines)
@@ -596,9 +594,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
                   for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
-    from .environment import describe
-
-    made_by = describe()
+    made_by = _made_by(results)
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
     html = env.get_template("report.html.j2").render(

@@ -68,9 +68,12 @@ INVERSE_SQUARE = (0.0, 0.0, 1.0)
 LIGHT_OPTIONS = ("kind", "falloff", "attenuation", "attenuate_ambient")
 
 
-def toml_text(value) -> str:
-    """``value`` as a scene file writes it (TOML): ``true``, ``3``, ``0.5``, ``"phong"``, ``[0.0, 0.0, 1.0]``;
-    the one spelling of a value in scene files, messages and tables."""
+def toml_text(value, *, bare: bool = False) -> str:
+    """``value`` as a scene file writes it (TOML): ``true``, ``3``, ``0.5``, ``"phong"``, ``[0.0, 0.0, 1.0]``,
+    ``{ kind = "point" }``; the one spelling of a value in scene files, messages, tables and ``--set``
+    (``bare``: a string at the top unquoted, as the CLI reads bare words as strings)."""
+    if isinstance(value, str) and bare:
+        return value
     if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
     if isinstance(value, (int, np.integer)):
@@ -81,6 +84,8 @@ def toml_text(value) -> str:
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_text(x) for x in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {toml_text(v)}" for k, v in value.items()) + " }"
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 

@@ -62,6 +62,9 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
         if src.resolve() != dst.resolve():
             shutil.copyfile(src, dst)
         return dst
+    if image is None or not hasattr(image, "__array__") and not isinstance(image, (list, tuple)):
+        raise SceneError(f"render({case.id})", image, "returned no image: expected an [H, W, 3] array or the path "
+                         "of a file it wrote")
     a = np.asarray(image)
     if a.ndim != 3 or a.shape[2] not in (3, 4):
         raise SceneError(f"render({case.id})", f"shape {a.shape}", "expected an [H, W, 3] image or the path of a file")
@@ -82,8 +85,10 @@ def _message(result, report: Path | None, scene_file: Path, image: Path) -> str:
             ["phongref", "compare", command_path(scene_file), command_path(image), *d["reproduce"]])
             if d["explains"] and d.get("reproduce") else "")
         lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
-    if result.status == "fail" and not result.diagnosis:
-        lines.append("  " + (NO_DIAGNOSIS if not can_diagnose() else "diagnosis: no known mistake explains it"))
+    if result.status == "fail" and not can_diagnose():  # the light install: the image's own conventions only
+        lines.append("  diagnosis: " + NO_DIAGNOSIS)
+    elif result.status == "fail" and not result.diagnosis:
+        lines.append("  diagnosis: no known mistake explains it")
     if report is not None:
         lines.append(f"  report: {report}")
     return "\n".join(lines)
@@ -98,14 +103,18 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
     """
     from .report import write_report
 
+    __tracebackhide__ = True  # pytest: the failure is the message, not phongref's frames
     out = Path(out)
     path = _candidate(case, render(case.folder), out)
     result = run_candidate(case, out / "candidates", encoding=encoding, path=path, diagnose=diagnose)
+    folder = out / "report" / case.name / case.shading
     if result.status == "pass":
+        if folder.is_dir():  # an earlier failure's report: the case passes now
+            shutil.rmtree(folder)
         return result
     index = None
     if report:
-        index = write_report([result], out / "report" / case.name / case.shading, seconds=result.seconds,
+        index = write_report([result], folder, seconds=result.seconds,
                              normal_rows=[], title=f"phongref check of {case.id}", cases=[case],
                              candidates=out / "candidates")
     raise CaseFailed(_message(result, index, case.scene_file, path), result, index)
@@ -115,15 +124,24 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
                diagnose: bool | None = None):
     """A pytest test function parametrized over the cases of ``pack`` (module docstring).
 
-    Assign it to a ``test_`` name in a test module. ``report``: the folder for failing cases'
-    reports (default: each test's ``tmp_path``); ``only``: globs of case ids or names.
+    Assign it to a ``test_`` name in a test module. ``pack``: the pack's folder; a relative one is
+    found beside the calling test file first, else in the working folder. ``report``: the folder for
+    failing cases' reports (default: each test's ``tmp_path``; a case that passes again has its old
+    report removed); ``only``: globs of case ids or names.
     """
+    import inspect
+
     import pytest
 
-    cases = pack_cases(pack, only=only)
+    pack = Path(pack)
+    if not pack.is_absolute():  # relative to the test file that calls check_pack, where it is there
+        beside = Path(inspect.stack()[1].filename).resolve().parent / pack
+        pack = beside if beside.exists() or not pack.exists() else pack
+    cases = load_pack(pack, only=only, field="check_pack(pack)")
 
     @pytest.mark.parametrize("pack_case", cases, ids=[c.id for c in cases])
     def test_pack_case(pack_case, tmp_path):
+        __tracebackhide__ = True
         out = tmp_path if report is None else Path(report)
         check_case(pack_case, render, out=out, encoding=encoding, diagnose=diagnose)
 

@@ -30,7 +30,7 @@ from ..imageio import LoadedImage
 from ..scene import Scene, toml_text
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
-           "untagged_png", "toml_value", "estimate_attenuation", "COMMON_ATTENUATIONS"]
+           "untagged_png", "estimate_attenuation", "COMMON_ATTENUATIONS"]
 
 
 # ---- the parts of a row ---------------------------------------------------------------------------
@@ -134,13 +134,8 @@ class Convention:
 
 # ---- building blocks of the rows --------------------------------------------------------------
 
-def toml_value(value) -> str:
-    """A ``--set`` value as the CLI reads it back (TOML, bare words as strings)."""
-    return value if isinstance(value, str) else toml_text(value)
-
-
 def _sets(path: str, **changes) -> tuple[str, ...]:
-    return tuple(t for k, v in changes.items() for t in ("--set", f"{path}{k}={toml_value(v)}"))
+    return tuple(t for k, v in changes.items() for t in ("--set", f"{path}{k}={toml_text(v, bare=True)}"))
 
 
 def _render(detail: str = "", **changes) -> Variant:
