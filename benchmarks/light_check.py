@@ -36,8 +36,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _uv() -> list[str]:
+    """uv: on the PATH, else the module the set-up pip-installed into the base interpreter."""
     found = shutil.which("uv")
-    return [found] if found else [sys.executable, "-m", "uv"]
+    return [found] if found else [sys._base_executable, "-m", "uv"]
 
 
 def _du(path: Path) -> int:
