@@ -271,6 +271,21 @@ def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
     assert a[1]["diagnosis"][0]["explains"] and "Only the image's own conventions were tried" in a[1]["reason"]
 
 
+def test08b_the_light_install_refuses_an_exr_candidate_in_one_line(pack, tmp_path):
+    """EXR is read through Mitsuba: in a light process an .exr candidate is that case's error, saying
+    so and what to store instead; the other cases are judged."""
+    cands = _copy_references(pack, tmp_path / "c")
+    (cands / "cube" / "phong.png").unlink()
+    shutil.copy(pack / "cube" / "phong" / "reference.exr", cands / "cube" / "phong.exr")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    light = subprocess.run([sys.executable, "-c", LIGHT, json.dumps(light_blocked()), "validate", "--candidates",
+                            str(cands), "--pack", str(pack), "--out", str(tmp_path / "r")],
+                           capture_output=True, text=True, env=env)
+    assert json.loads(light.stdout.strip().splitlines()[-1]) == {"exit": 2, "loaded": []}, light.stdout + light.stderr
+    assert "cube/phong: ERROR: image = " in light.stdout and "reading EXR needs Mitsuba" in light.stdout
+    assert "2 pass, 0 fail, 1 error" in light.stdout, light.stdout
+
+
 def test09_a_pack_with_no_such_case_is_one_error(pack):
     with pytest.raises(SceneError, match="matches no case of the pack"):
         load_pack(pack, only="sphere*")

@@ -171,16 +171,25 @@ main(sys.argv[1:])
 """
 
 
-def test10_a_missing_extra_is_one_line(tmp_path):
+def test10_a_missing_extra_is_one_line(tmp_path, monkeypatch):
     """Without the render extra, a render is one line naming the extra (exit 2), not a traceback; the
     Python API raises one PlatformError; any other import error is left alone."""
     from phongref.environment import missing_extra
     from phongref.errors import PlatformError
 
+    import importlib.util
+
+    real = importlib.util.find_spec
+    # installed here: as if drjit and vtk were not (what find_spec says without them)
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n in ("drjit", "vtk") else real(n, *a))
     error = missing_extra(ModuleNotFoundError("No module named 'drjit.llvm'", name="drjit.llvm"))
     assert isinstance(error, PlatformError) and "'render' extra" in str(error) and "drjit" in str(error)
     assert "phongref[peers]" in str(missing_extra(ModuleNotFoundError("x", name="vtk")))
     assert missing_extra(ModuleNotFoundError("x", name="no_such_module")) is None
+    # installed but failing to import (a mismatched version): its own error shows, not "not installed"
+    assert missing_extra(ImportError("cannot import name 'x' from 'trimesh'", name="trimesh")) is None
+    assert missing_extra(ModuleNotFoundError("No module named 'trimesh.nope'", name="trimesh.nope")) is None
+    monkeypatch.undo()
     scene = ROOT / "validation" / "scenes" / "cube.toml"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     done = subprocess.run([sys.executable, "-c", BLOCK, "render", str(scene), "-o", str(tmp_path / "x.png")],

@@ -120,7 +120,28 @@ def test04_the_pack_beside_the_test_file_short_failures_current_reports(pack, tm
     assert runs[1].returncode == 0 and "3 passed" in runs[1].stdout, runs[1].stdout
     assert not report.exists() and not report.parent.exists()
     case = next(c for c in pack_cases(pack) if c.shading == "phong")
+    from PIL import Image  # a PIL image is an image (its 8-bit codes sRGB, as a PNG's)
+
+    assert check_case(case, lambda folder: Image.open(folder / "reference.png"), out=tmp_path / "pil").status == "pass"
     with pytest.raises(SceneError, match=r"render\(cube/phong\) = None: returned no image"):
         check_case(case, lambda folder: None, out=tmp_path / "none")
     with pytest.raises(SceneError, match=r"check_pack\(pack\) = .*no-such-pack': no such folder"):
         check_pack("no-such-pack", lambda folder: None)
+
+
+def test05_every_mistake_makes_a_scene_the_renderer_takes(pack):
+    """``mistaken`` on suite scenes (not only pack folders, whose normals are a file's): the sphere with
+    analytic normals, inverted, renders and differs (negated exact normals, reversed winding)."""
+    import warnings
+
+    from phongref import render
+    from phongref.testing import mistaken
+    from phongref.validate import case_scene, load_suite
+
+    case = next(c for c in load_suite(only="sphere-3") if c.shading == "phong")
+    scene = case_scene(case)
+    assert scene.objects[0].normals == "analytic"
+    changed, _ = mistaken("inverted_normals", scene)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert not np.array_equal(render(changed), render(scene))

@@ -341,9 +341,13 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         if pack is None:
             judged = agreement_cases(cases)
             if not judged:
+                if not only:
+                    raise SceneError("suite", ", ".join(str(s) for s in suites) or "the default suite",
+                                     "has no agreement case (one that must match its references): nothing to check")
                 from .validate import unmatched
 
-                raise unmatched(cases, only, "agreement case (one that must match its references): nothing to check")
+                raise unmatched(agreement_cases(all_cases), only,
+                                "agreement case (one that must match its references): nothing to check")
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
         else:
             click.echo(candidate_plan(cases, candidates, pack=pack))
@@ -647,7 +651,7 @@ class _VocabularyCommand(click.Command):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
-@click.option("--snap-bits", type=click.IntRange(0, 16), default=None, metavar="BITS",
+@click.option("--snap-bits", type=int, default=None, metavar="BITS",
               help="The sub-pixel snapping of window coordinates tolerated at edges, as a GPU's bits "
                    "(default 4: a conformant GPU's least; 0 tolerates nothing).")
 @_set_option

@@ -43,8 +43,18 @@ EXTRAS = {
 def missing_extra(exc: ImportError) -> PlatformError | None:
     """The :class:`PlatformError` for ``exc`` where it is the import of a module an extra of
     :data:`EXTRAS` brings and this install lacks (None for any other import error): one line naming
-    the module, what needs it and the install command."""
+    the module, what needs it and the install command. A library that is there but fails to import
+    (a broken or mismatched install) is not "missing": None, so that its own error shows."""
+    import importlib.util
+
     name = (getattr(exc, "name", None) or "").split(".")[0]
+    if not isinstance(exc, ModuleNotFoundError) or not name:
+        return None
+    try:
+        if importlib.util.find_spec(name) is not None:
+            return None
+    except (ImportError, ValueError):
+        pass  # not importable as it stands: missing for what needs it
     for extra, part in EXTRAS.items():
         if name in part["modules"]:
             dist = part["modules"][name]

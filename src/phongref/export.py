@@ -104,7 +104,7 @@ back-facing triangle lit with −n, Gouraud with its vertex colours for −n, as
 
 Render each `<case>/<shading>/` and save the image as `CANDIDATES/<case>/<shading>.png`
 (8-bit; untagged or `sRGB`-tagged codes are read as sRGB, a PNG tagged with `gAMA` = 1.0 as
-linear), `.exr` (linear) or `.npy` (float32 [H, W, 3]: linear; uint8 / uint16 codes: sRGB, as an
+linear), `.exr` (linear; read through Mitsuba: the full install) or `.npy` (float32 [H, W, 3]: linear; uint8 / uint16 codes: sRGB, as an
 untagged PNG). Then
 
     phongref validate --candidates CANDIDATES --pack PACK --out report [--junit report.xml]
@@ -347,7 +347,7 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
     groups = _folders(select(every, only))
     if not groups:
         if only:
-            raise unmatched(every, only, "agreement case to export")
+            raise unmatched(agreement_cases(every), only, "agreement case to export")
         raise SceneError("suite", "", "no agreement case to export")
     entries = []
     try:

@@ -334,7 +334,12 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
         if suffix == ".npy":
             arr = np.load(path, allow_pickle=False)
         elif suffix == ".exr":
-            mi = _mitsuba()
+            try:
+                mi = _mitsuba()
+            except ImportError:  # the light install: EXR is read through Mitsuba's Bitmap
+                raise SceneError("image", str(path), "reading EXR needs Mitsuba, phongref's 'render' extra "
+                                 "(pip install 'phongref[render]'); without it, store the image as .png "
+                                 "(8- or 16-bit) or .npy (float32, linear)") from None
             bmp = mi.Bitmap(str(path))
             arr = np.asarray(bmp.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False))
         else:

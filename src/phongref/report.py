@@ -28,7 +28,7 @@ from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
 from .scene import toml_text
-from .verdict import KINDS, MINIMA, STATUSES, judge
+from .verdict import KINDS, MINIMA, STATUSES, judge, recheck_command
 from .verdict import status as status_word
 from .version import __version__
 
@@ -180,8 +180,8 @@ def _diagnosis_commands(r, files: dict) -> list[dict]:
         if d.get("command_line"):
             out.append({"command": d["command_line"], "whole": True})
         elif d.get("reproduce") and files["image"] is not None and not files["where"]:
-            out.append({"command": shlex.join(["phongref", "compare", files["scene"], files["image"], *files["sets"],
-                                               *d["reproduce"]]), "whole": True})
+            out.append({"command": shlex.join(recheck_command(("phongref", "compare", files["scene"], files["image"],
+                                                               *files["sets"]), d["reproduce"])), "whole": True})
         else:
             out.append({"command": shlex.join(d.get("reproduce") or ()), "whole": False})
     return out
@@ -205,7 +205,7 @@ def write_junit(results, path: Path, *, name: str = "phongref", report: Path | N
             continue
         lines = list(r.failures) + [
             f"{' + '.join(d['causes'])}: {'explains' if d['explains'] else 'does not explain'}"
-            + (f" (reproduce: {' '.join(d['reproduce'])})" if d.get("reproduce") else "") for d in r.diagnosis]
+            + (f" (reproduce: {shlex.join(d['reproduce'])})" if d.get("reproduce") else "") for d in r.diagnosis]
         lines += [r.reason] if r.reason else []
         lines += [f"report: {report}#{_anchor(r.id)}"] if report is not None else []
         tag = ET.SubElement(case, "error" if word == "error" else "failure",

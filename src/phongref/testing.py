@@ -29,6 +29,7 @@ import numpy as np
 
 from .errors import SceneError
 from .export import NO_DIAGNOSIS, PackCase, can_diagnose, load_pack, run_candidate
+from .verdict import recheck_command
 
 __all__ = ["check_pack", "check_case", "pack_cases", "mistaken", "catches", "CaseFailed"]
 
@@ -62,10 +63,10 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
         if src.resolve() != dst.resolve():
             shutil.copyfile(src, dst)
         return dst
-    if image is None or not hasattr(image, "__array__") and not isinstance(image, (list, tuple)):
+    a = None if image is None else np.asarray(image)  # an array, a PIL image, nested lists
+    if a is None or a.dtype.kind not in "buif":
         raise SceneError(f"render({case.id})", image, "returned no image: expected an [H, W, 3] array or the path "
                          "of a file it wrote")
-    a = np.asarray(image)
     if a.ndim != 3 or a.shape[2] not in (3, 4):
         raise SceneError(f"render({case.id})", f"shape {a.shape}", "expected an [H, W, 3] image or the path of a file")
     dst = folder / f"{case.shading}.npy"
@@ -81,8 +82,8 @@ def _message(result, report: Path | None, scene_file: Path, image: Path) -> str:
     for d in result.diagnosis[:5]:
         detail = f" ({d['detail']})" if d.get("detail") else ""
         said = "explains" if d["explains"] else "does not explain"
-        again = ("; to check everything else under these conventions: " + shlex.join(
-            ["phongref", "compare", command_path(scene_file), command_path(image), *d["reproduce"]])
+        again = ("; to check everything else under these conventions: " + shlex.join(recheck_command(
+            ("phongref", "compare", command_path(scene_file), command_path(image)), d["reproduce"]))
             if d["explains"] and d.get("reproduce") else "")
         lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
     if result.status == "fail" and not can_diagnose():  # the light install: the image's own conventions only

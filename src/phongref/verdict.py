@@ -6,7 +6,9 @@ Contract
 conditions, one line each (empty: it passes); a comparison whose images cover less than
 :data:`MIN_COVERAGE` of the pixels fails as blank. A bound is a number (its direction from
 :data:`MINIMA` / :data:`MAXIMA`) or ``{min = x}`` / ``{max = y}``. :data:`KINDS` are what a
-suite case is for; :func:`verdict_line` says another renderer's verdict in one line. Plain data
+suite case is for; :func:`verdict_line` says another renderer's verdict in one line, and
+:func:`recheck_command` the ``phongref compare`` command that checks it under a diagnosis's
+conventions (the CLI, the report, JUnit and ``phongref.testing`` build it alike). Plain data
 and pure functions: the suite (:mod:`phongref.validate`),
 the report, ``phongref compare`` and the exports judge with the same rules, and none of
 them needs another for it.
@@ -14,7 +16,7 @@ them needs another for it.
 
 from __future__ import annotations
 
-__all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES"]
+__all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES", "recheck_command"]
 
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
@@ -85,3 +87,18 @@ def exit_status(statuses) -> int:
     input: ``phongref compare`` exits 2 on the same image), else 1 when any is a ``fail``, else 0."""
     statuses = set(statuses)
     return 2 if "error" in statuses else (1 if "fail" in statuses else 0)
+
+
+def recheck_command(command, reproduce) -> tuple[str, ...]:
+    """``command`` (a ``phongref compare`` argv: program, subcommand, scene, image, then flag–value
+    pairs) with the flag–value pairs of ``reproduce`` put in: an ``--encoding`` replaces the
+    command's, a ``--set PATH=VALUE`` replaces one of the same PATH, anything else is added."""
+    head, flags = list(command[:4]), list(zip(command[4::2], command[5::2]))
+    for flag, value in zip(reproduce[::2], reproduce[1::2]):
+        if flag == "--encoding":
+            flags = [(f, v) for f, v in flags if f != "--encoding"]
+        elif flag == "--set":
+            path = value.partition("=")[0].strip()
+            flags = [(f, v) for f, v in flags if not (f == "--set" and v.partition("=")[0].strip() == path)]
+        flags.append((flag, value))
+    return tuple(head + [t for pair in flags for t in pair])

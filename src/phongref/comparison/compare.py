@@ -17,12 +17,14 @@ import shlex
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from ..backends import BACKENDS
 from ..errors import SceneError
 from ..imageio import LoadedImage, from_array, read_image
 from ..metrics import RECORDED
-from ..scene import Scene
-from ..verdict import judge, verdict_line
+from ..scene import MAX_SNAP_BITS, Scene
+from ..verdict import judge, recheck_command, verdict_line
 from .measuring import EdgeTolerance, edge_tolerance, measure
 from .results import Diagnosis, Tried, json_metrics
 from .search import search
@@ -34,21 +36,6 @@ __all__ = ["compare_image", "Comparison", "recheck_command", "encoding_flag"]
 def encoding_flag(encoding: str) -> tuple[str, ...]:
     """The ``phongref compare`` argv tokens that read a file with ``encoding``."""
     return ("--encoding", encoding)
-
-
-def recheck_command(command, reproduce) -> tuple[str, ...]:
-    """``command`` (a ``phongref compare`` argv: program, subcommand, scene, image, then flag–value
-    pairs) with the flag–value pairs of ``reproduce`` put in: an ``--encoding`` replaces the
-    command's, a ``--set PATH=VALUE`` replaces one of the same PATH, anything else is added."""
-    head, flags = list(command[:4]), list(zip(command[4::2], command[5::2]))
-    for flag, value in zip(reproduce[::2], reproduce[1::2]):
-        if flag == "--encoding":
-            flags = [(f, v) for f, v in flags if f != "--encoding"]
-        elif flag == "--set":
-            path = value.partition("=")[0].strip()
-            flags = [(f, v) for f, v in flags if not (f == "--set" and v.partition("=")[0].strip() == path)]
-        flags.append((flag, value))
-    return tuple(head + [t for pair in flags for t in pair])
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,6 +190,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     if reference not in REFERENCES:
         raise SceneError("reference", reference, "expected one of " + ", ".join(repr(r) for r in REFERENCES))
     thresholds = check_thresholds(thresholds)
+    if isinstance(snap_bits, bool) or not isinstance(snap_bits, (int, np.integer)) or not 0 <= snap_bits <= MAX_SNAP_BITS:
+        raise SceneError("snap_bits", snap_bits, f"expected a whole number of sub-pixel bits, 0 … {MAX_SNAP_BITS}")
     cand = _candidate(image, encoding)
     cam = scene.camera
     h, w = cand.pixels.shape[:2]
@@ -226,7 +215,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     if scene_file is not None and isinstance(image, (str, Path)):
         command = (("phongref", "compare", str(scene_file), str(image))
                    + (("--reference", reference) if reference != "raster" else ())
-                   + (encoding_flag(encoding) if encoding != "auto" else ()) + threshold_flags(thresholds) + set_tokens)
+                   + (encoding_flag(encoding) if encoding != "auto" else ()) + threshold_flags(thresholds)
+                   + (("--snap-bits", str(snap_bits)) if snap_bits != SNAP_BITS else ()) + set_tokens)
     maps = {"candidate": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
             "close": m["close_map"]}
     c = Comparison(scene=name or str(scene_file or scene.name), image=cand.source, reference=reference,

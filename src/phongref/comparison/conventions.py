@@ -183,14 +183,13 @@ def _inverted_normals(scene: Scene) -> Scene:
     way, so the normals computed from them (flat shading's too) point inwards, and the normals a
     mesh carries (a file's) negated; drawn without culling, so the same triangles show."""
     from ..geometry import object_mesh
-    from ..meshes import Mesh
 
     def flip(i, o):
         m = object_mesh(o, scene.base_dir, f"objects[{i}]")
-        N = None if m.normals is None else -m.normals
-        return replace(o, mesh=Mesh(m.vertices, m.faces[:, [0, 2, 1]], N, None, "inverted", m.face_polygon,
-                                    m.materials, m.face_material), orient="keep",
-                       normals="file" if N is not None else o.normals)
+        # the other winding, with the normals the mesh carries (a file's, a generator's exact ones) negated
+        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]], name="inverted",
+                                       normals=None if m.normals is None else -m.normals,
+                                       analytic=None if m.analytic is None else -m.analytic), orient="keep")
 
     return _with_objects(scene, flip).with_render(cull="none")
 
