@@ -38,7 +38,12 @@ ROOT = Path(__file__).resolve().parents[1]
 def _uv() -> list[str]:
     """uv: on the PATH, else the module the set-up pip-installed into the base interpreter."""
     found = shutil.which("uv")
-    return [found] if found else [sys._base_executable, "-m", "uv"]
+    return [found] if found else [_base_python(), "-m", "uv"]
+
+
+def _base_python() -> str:
+    """The interpreter this environment was made from (a venv's python links to it)."""
+    return os.path.realpath(sys.executable)
 
 
 def _du(path: Path) -> int:
@@ -52,11 +57,13 @@ def light_install(where: Path, also: tuple[str, ...] = ()) -> Path:
     shown = subprocess.run([sys.executable, str(ROOT / "scripts" / "pins.py"), "show"], check=True,
                            capture_output=True, text=True).stdout
     pins.write_text(shown)
-    subprocess.run([*_uv(), "venv", "-q", str(where), "--python", sys._base_executable], check=True)
+    subprocess.run([*_uv(), "venv", "-q", str(where), "--python", _base_python()], check=True)
     # --compile-bytecode: as pip does on install (uv leaves it to the first import, which writes nothing
-    # where PYTHONDONTWRITEBYTECODE is set)
-    subprocess.run([*_uv(), "pip", "install", "-q", "--compile-bytecode", "--python", str(where / "bin" / "python"),
-                    "-c", str(pins), str(ROOT), *also], check=True)
+    # where PYTHONDONTWRITEBYTECODE is set); from uv's cache alone where it holds every file, else the index
+    install = [*_uv(), "pip", "install", "-q", "--compile-bytecode", "--python", str(where / "bin" / "python"),
+               "-c", str(pins), str(ROOT), *also]
+    if subprocess.run([*install, "--offline"], capture_output=True).returncode != 0:
+        subprocess.run(install, check=True)
     return where / "bin"
 
 

@@ -56,6 +56,34 @@ def device(request):
     return request.param
 
 
+def core_distributions(dist: str = "phongref") -> set[str]:
+    """The distributions the core install of ``dist`` brings (its requirements outside every extra, and
+    theirs, recursively, with their environment markers evaluated here), ``dist`` included, as
+    canonical names; from the installed metadata (a requirement not installed here is listed, not
+    followed)."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+
+    from phongref.environment import canonical_name
+
+    seen, todo = set(), [dist]
+    while todo:
+        name = canonical_name(todo.pop())
+        if name in seen:
+            continue
+        seen.add(name)
+        try:
+            requires = metadata.requires(name) or []
+        except metadata.PackageNotFoundError:
+            continue
+        for line in requires:
+            req = Requirement(line)
+            if req.marker is None or req.marker.evaluate({"extra": ""}):
+                todo.append(req.name)
+    return seen
+
+
 def backend_missing(name: str) -> str | None:
     """What this machine lacks to render with backend ``name`` (None: it renders here): OSMesa for
     pyrender, Mitsuba for the ray casters, each peer's runtime."""

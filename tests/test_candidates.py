@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import core_distributions
 
 from phongref.cli import main
 from phongref.errors import SceneError, SceneWarning
@@ -233,10 +234,9 @@ def light_blocked() -> list[str]:
     PyOpenGL, trimesh, SciPy, scikit-image, VTK, Dask, pytest, ...)."""
     from importlib import metadata
 
-    from phongref.environment import core_distributions
+    from phongref.environment import canonical_name as canon
 
     core = core_distributions()
-    canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
     owners = metadata.packages_distributions()
     return sorted(m for m, dists in owners.items() if not any(canon(d) in core for d in dists))
 

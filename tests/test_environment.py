@@ -129,7 +129,8 @@ def test08_the_core_install_is_light():
 
     from importlib import metadata
 
-    canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
+    from phongref.environment import canonical_name as canon
+
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     core = _requirement_names(project["dependencies"])
     for extra, part in EXTRAS.items():
@@ -150,13 +151,12 @@ def test09_each_extras_module_is_its_distributions():
     extra is installed), so that a missing one is named right."""
     from importlib import metadata
 
-    from phongref.environment import EXTRAS
+    from phongref.environment import EXTRAS, canonical_name
 
     owners = metadata.packages_distributions()
     for part in EXTRAS.values():
         for module, dist in part["modules"].items():
-            canon = lambda n: re.sub(r"[-_.]+", "-", n).lower()  # noqa: E731
-            assert canon(dist) in {canon(d) for d in owners.get(module, ())}, (module, dist, owners.get(module))
+            assert canonical_name(dist) in {canonical_name(d) for d in owners.get(module, ())}, (module, dist, owners.get(module))
 
 
 BLOCK = """

@@ -229,3 +229,25 @@ def test06_malformed_dictionaries_load_or_raise_value_error(mutations):
     except ValueError:
         return
     assert isinstance(scene, phongref.Scene)
+
+
+_toml_leaf = st.one_of(st.booleans(), st.integers(-2**63, 2**63 - 1), st.floats(allow_nan=False, allow_infinity=False),
+                       st.text(max_size=20))
+_toml_value = st.recursive(_toml_leaf, lambda inner: st.one_of(
+    st.lists(inner, max_size=4), st.dictionaries(st.text(min_size=1, max_size=8), inner, max_size=3)), max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_toml_value)
+def test07_toml_text_reads_back_as_the_value(value):
+    """``scene.toml_text`` is TOML that reads back as the value it wrote (any text: beyond the BMP,
+    control characters, DEL; any key), and with ``bare`` a string reads back through ``--set``'s
+    parser as the same string (never a bool or a number)."""
+    import tomllib
+
+    from phongref.scene import toml_text
+    from phongref.validate import parse_value
+
+    assert tomllib.loads("x = " + toml_text(value))["x"] == value
+    if isinstance(value, str):
+        assert parse_value(toml_text(value, bare=True)) == value

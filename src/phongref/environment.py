@@ -25,7 +25,7 @@ from importlib import metadata
 from .errors import PlatformError
 from .version import __version__
 
-__all__ = ["EXTRAS", "missing_extra", "core_distributions", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
+__all__ = ["EXTRAS", "missing_extra", "canonical_name", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
            "pin_mismatches"]
 
 #: The optional parts of the install (pyproject.toml's extras) → the top-level modules they bring, by
@@ -65,30 +65,6 @@ def missing_extra(exc: ImportError) -> PlatformError | None:
                          "phongref validate --candidates DIR --pack PACK)")
             return PlatformError(line)
     return None
-
-
-def core_distributions(dist: str = "phongref") -> set[str]:
-    """The distributions the core install of ``dist`` brings (its requirements outside every extra, and
-    theirs, recursively, with their environment markers evaluated here), ``dist`` included, as
-    canonical names; from the installed metadata (a requirement not installed here is listed, not
-    followed)."""
-    from packaging.requirements import Requirement
-
-    seen, todo = set(), [dist]
-    while todo:
-        name = _canonical(todo.pop())
-        if name in seen:
-            continue
-        seen.add(name)
-        try:
-            requires = metadata.requires(name) or []
-        except metadata.PackageNotFoundError:
-            continue
-        for line in requires:
-            req = Requirement(line)
-            if req.marker is None or req.marker.evaluate({"extra": ""}):
-                todo.append(req.name)
-    return seen
 
 
 #: Distribution name → the key it has in :func:`versions` (the libraries a reference depends on).
@@ -224,17 +200,17 @@ def pins(pyproject=None) -> dict[str, str]:
     return out
 
 
-def _canonical(name: str) -> str:
+def canonical_name(name: str) -> str:
     return name.lower().replace("_", "-").replace(".", "-")
 
 
 def pin_mismatches(pinned: dict[str, str] | None = None) -> list[str]:
     """One line per pinned distribution whose installed version is not its pin (or is missing)."""
     pinned = pins() if pinned is None else pinned
-    installed = {_canonical(d.metadata["Name"]): d.version for d in metadata.distributions()}
+    installed = {canonical_name(d.metadata["Name"]): d.version for d in metadata.distributions()}
     out = []
     for name, version in sorted(pinned.items()):
-        have = installed.get(_canonical(name))
+        have = installed.get(canonical_name(name))
         if have != version:
             out.append(f"{name}: pinned {version}, installed {have or 'nothing'}")
     return out

@@ -619,20 +619,24 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         result.failures = judge(m, threshold)
         result.passed = not result.failures
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
-            from .comparison import diagnose_image
+            from .comparison import diagnose_image, edge_tolerance
             from .loader import load_scene
 
             light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
             try:
                 scene = load_scene(case.scene_file) if scene is None else scene
+                # a pack case is judged with no edge allowance: its diagnosis explains by the same rule
+                edges = edge_tolerance(scene, bits=0) if pack else made.get("edges")
                 result.diagnosis = [d.as_json() for d in diagnose_image(
                     scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
-                    tolerance=made.get("edges"), image_only=light)]
+                    tolerance=edges, image_only=light)]
+                if light:
+                    result.reason += " " + NO_DIAGNOSIS[0].upper() + NO_DIAGNOSIS[1:] + "."
             except ImportError:  # a mesh this install cannot read without the render extra
                 if not light:
                     raise
-            if light:
-                result.reason += " " + NO_DIAGNOSIS[0].upper() + NO_DIAGNOSIS[1:] + "."
+                result.reason += (" Not diagnosed: reading this case's scene needs phongref's 'render' extra "
+                                  "(pip install 'phongref[render]').")
         result.verdict = verdict_line(result.failures, result.diagnosis)
         if keep_images:
             result.images = {"test": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"]}

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -70,9 +71,12 @@ LIGHT_OPTIONS = ("kind", "falloff", "attenuation", "attenuate_ambient")
 
 def toml_text(value, *, bare: bool = False) -> str:
     """``value`` as a scene file writes it (TOML): ``true``, ``3``, ``0.5``, ``"phong"``, ``[0.0, 0.0, 1.0]``,
-    ``{ kind = "point" }``; the one spelling of a value in scene files, messages, tables and ``--set``
-    (``bare``: a string at the top unquoted, as the CLI reads bare words as strings)."""
-    if isinstance(value, str) and bare:
+    ``{ kind = "point" }``: how scene files, the values a backend honours, profile tables, the report and
+    ``--set`` spell a value (a :class:`SceneError` shows the offending value itself as Python's repr).
+    ``bare``: a plain word at the top unquoted, as the CLI reads bare words as strings (never one that
+    would read back as a bool or a number)."""
+    if isinstance(value, str) and bare and re.fullmatch(r"[A-Za-z][A-Za-z0-9_ -]*", value) \
+            and value.lower() not in ("true", "false", "inf", "nan"):
         return value
     if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
@@ -80,12 +84,13 @@ def toml_text(value, *, bare: bool = False) -> str:
         return str(int(value))
     if isinstance(value, (float, np.floating)):
         return repr(float(value))
-    if isinstance(value, str):
-        return json.dumps(value)
+    if isinstance(value, str):  # a TOML basic string: JSON's escapes, characters beyond ASCII as they are
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007F")
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_text(x) for x in value) + "]"
     if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {toml_text(v)}" for k, v in value.items()) + " }"
+        return "{ " + ", ".join(f"{k if re.fullmatch(r'[A-Za-z0-9_-]+', str(k)) else toml_text(str(k))} = "
+                                f"{toml_text(v)}" for k, v in value.items()) + " }"
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 

@@ -74,7 +74,7 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
     return dst
 
 
-def _message(result, report: Path | None, scene_file: Path, image: Path) -> str:
+def _message(result, report: Path | None, scene_file: Path, image: Path, diagnosed: bool = True) -> str:
     from .report import command_path
 
     lines = [f"{result.id}: {result.verdict}"]
@@ -86,9 +86,11 @@ def _message(result, report: Path | None, scene_file: Path, image: Path) -> str:
             ("phongref", "compare", command_path(scene_file), command_path(image)), d["reproduce"]))
             if d["explains"] and d.get("reproduce") else "")
         lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
-    if result.status == "fail" and not can_diagnose():  # the light install: the image's own conventions only
+    if result.status != "fail" or not diagnosed:  # an error, or diagnose=False: nothing was tried
+        pass
+    elif not can_diagnose():  # the light install: the image's own conventions only
         lines.append("  diagnosis: " + NO_DIAGNOSIS)
-    elif result.status == "fail" and not result.diagnosis:
+    elif not result.diagnosis:
         lines.append("  diagnosis: no known mistake explains it")
     if report is not None:
         lines.append(f"  report: {report}")
@@ -118,7 +120,7 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
         index = write_report([result], folder, seconds=result.seconds,
                              normal_rows=[], title=f"phongref check of {case.id}", cases=[case],
                              candidates=out / "candidates")
-    raise CaseFailed(_message(result, index, case.scene_file, path), result, index)
+    raise CaseFailed(_message(result, index, case.scene_file, path, diagnose is not False), result, index)
 
 
 def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None = None, encoding: str = "auto",
@@ -136,7 +138,7 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
 
     pack = Path(pack)
     if not pack.is_absolute():  # relative to the test file that calls check_pack, where it is there
-        beside = Path(inspect.stack()[1].filename).resolve().parent / pack
+        beside = Path(inspect.currentframe().f_back.f_code.co_filename).resolve().parent / pack
         pack = beside if beside.exists() or not pack.exists() else pack
     cases = load_pack(pack, only=only, field="check_pack(pack)")
 

@@ -244,7 +244,7 @@ def _attenuated(lights, k) -> Callable[[Scene], Scene]:
 
 
 def _attenuation_variant(lights, k, detail) -> Variant:
-    value = "[" + ", ".join(f"{c:.6g}" for c in k) + "]"
+    value = "[" + ", ".join(f"{c:.6g}" for c in k) + "]"  # an estimate, to 6 digits: what a user types
     return Variant(detail, scene=_attenuated(lights, k),
                    reproduce=tuple(t for i in lights for t in ("--set", f"lights.{i}.attenuation={value}")))
 

@@ -123,19 +123,19 @@ def edge_tolerance(scene, *, bits: int = SNAP_BITS, ids: np.ndarray | None = Non
     within :func:`~.thresholds.snap_tolerance` of an edge of triangle t may take the value of its
     neighbour pixels that show t or the background.
     """
+    cam = scene.camera
+    W, H = cam.width, cam.height
+    tol = snap_tolerance(bits)
+    empty = np.zeros(0, np.int64)
+    if tol <= 0:  # no allowance: nothing rendered, nothing assembled (the light install can ask it)
+        return EdgeTolerance(empty, empty, np.zeros((H, W), bool), tol, bits)
     from ..camera import projection_matrix, view_matrix
     from ..geometry import assemble, requirements
     from ..inspection import triangle_ids
     from ..raster.vertex import project
 
-    cam = scene.camera
-    W, H = cam.width, cam.height
-    tol = snap_tolerance(bits)
     if ids is None:
         ids = triangle_ids(scene)
-    empty = np.zeros(0, np.int64)
-    if tol <= 0:
-        return EdgeTolerance(empty, empty, np.zeros((H, W), bool), tol, bits)
     g = assemble(scene, requirements(scene, shading="flat"))
     P = np.c_[g.vertices, np.ones(len(g.vertices))] @ (projection_matrix(cam) @ view_matrix(cam)).T
     front = P[:, 3] > 1e-9 * np.abs(P[:, :3]).max(initial=1.0)

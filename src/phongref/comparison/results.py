@@ -78,6 +78,8 @@ class Tried:
     partnered: int = 0
     #: The named profiles tried first (those that change the scene).
     profiles: tuple[str, ...] = ()
+    #: Ids not tried because they need a render and the search had none (``image_only``: the light install).
+    not_tried: tuple[str, ...] = ()
 
     def sentence(self) -> str:
         """One sentence for the CLI and the report: what was tried."""
@@ -87,12 +89,15 @@ class Tried:
                  if self.explaining else f"all {self.pairs} pairs of independent ids")
         more = f", {self.partnered} pairs of an id after the one it needs to show" if self.partnered else ""
         profiles = f"the profiles {', '.join(self.profiles)}, " if self.profiles else ""
+        skipped = (f"; {len(self.not_tried)} ids that need a render were not tried (no renderer installed)"
+                   if self.not_tried else "")
         return (f"tried {profiles}{n} single ids ({', '.join(self.singles) or 'none'}), {scope} "
                 f"({self.dependent} pairs touch the same setting and were not tried){more}, "
-                f"{len(self.triples)} triples{f' ({triples})' if triples else ''}")
+                f"{len(self.triples)} triples{f' ({triples})' if triples else ''}{skipped}")
 
     def as_json(self) -> dict:
         return {"singles": list(self.singles), "inapplicable": list(self.inapplicable), "pairs": self.pairs,
                 "dependent_pairs": self.dependent, "explaining": list(self.explaining), "partnered": self.partnered,
                 "triples": [list(t) for t in self.triples], "profiles": list(self.profiles),
+                "not_tried": list(self.not_tried),
                 "seconds": round(self.seconds, 3)}

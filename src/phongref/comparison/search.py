@@ -209,7 +209,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     # ---- single ids: every variant; the best stands for the id ----
     f = facts(scene, candidate, render)
     variants: dict = {}
-    inapplicable = []
+    inapplicable, not_tried = [], []
     def row_variants(row) -> tuple:
         return tuple(v for v in row.tries(f) if v.scene is None) if image_only else row.tries(f)
 
@@ -217,6 +217,8 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in row_variants(row)) if t is not None]
         if tries:
             variants[row.id] = sorted(tries, key=lambda t: t.mse)
+        elif image_only and row.tries(f):
+            not_tried.append(row.id)  # it would render: nothing here to render with
         else:
             inapplicable.append(row.id)
     best = {cause: ts[0] for cause, ts in variants.items()}
@@ -290,7 +292,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     else:  # several conventions at once: a renderer's image, its name first, then its conventions one by one
         entries = profiled + entries
     tried = Tried(tuple(ids), tuple(inapplicable), n_pairs, dependent, tuple(triples), time.perf_counter() - t0,
-                  tuple(sorted(explaining)), partnered, tuple(profiles_tried))
+                  tuple(sorted(explaining)), partnered, tuple(profiles_tried), tuple(not_tried))
     return tuple(entries), tried
 
 
