@@ -134,7 +134,12 @@ def compact(T: Types, mask):
     by an inclusive prefix sum and one scatter.
 
     On the LLVM backend this is two to three times faster than ``dr.compress`` on the masks a
-    frame compacts (10⁵–10⁶ lanes; 322 342 lanes with 40 % set: 0.44 ms against 0.99 ms).
+    frame compacts (10⁵–10⁶ lanes; 322 342 lanes with 40 % set: 0.44 ms against 0.99 ms). The
+    scatter is a stable partition — every lane writes once, the true lanes to the front, the
+    false ones behind them — returned as a view of its front: a scatter masked by ``mask``
+    would branch per lane on the CPU (an AVX2 scatter is eight scalar stores), and a random
+    mask mispredicts half of those branches (1.29 M lanes, 40 % set: 5.1 ms masked, 0.9 ms
+    partitioned, one thread).
     """
     import drjit as dr
 
@@ -146,11 +151,16 @@ def compact(T: Types, mask):
     end = dr.cumsum(ones)
     dr.eval(end)
     count = int(end[n - 1])
-    out = dr.empty(T.UInt32, count)
-    if count:
-        dr.scatter(out, dr.arange(T.UInt32, n), end - 1, active=mask)
-        dr.eval(out)
-    return out
+    if count == 0:
+        return T.UInt32()
+    i = dr.arange(T.UInt32, n)
+    if count == n:
+        return i
+    out = dr.empty(T.UInt32, n)
+    # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
+    dr.scatter(out, i, dr.select(mask, end - 1, dr.opaque(T.UInt32, count) + i - end))
+    dr.eval(out)
+    return dr.reshape(out, count, shrink=True)
 
 
 def is_transfer(kernel: dict) -> bool:

@@ -31,7 +31,8 @@ import drjit as dr
 from ..backend import Types, compact, fill
 from .coverage import Spans, fragments
 
-__all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS"]
+__all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS", "SPARE", "spare_entries",
+           "spare_index"]
 
 #: Primitive id of a pixel no fragment covers.
 EMPTY = 0xFFFFFFFF
@@ -55,11 +56,14 @@ def _key_bits(T: Types, depth, mode: str):
     return dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
 
 
-def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
+def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, spare: int | None = None):
     """``target[index] = min(target[index], value)`` for the active lanes, deterministically and
     without atomic operations but for deep overlap (see the module docstring); ``target`` and
     ``value`` are UInt64 or UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of
-    ``target`` is still the largest value (the first writes need not read it).
+    ``target`` is still the largest value (the first writes need not read it). ``spare``: where
+    :data:`SPARE` entries of ``target`` begin that hold no data (:func:`spare_entries`): the lanes
+    that write nothing write there instead, so no scatter is masked (a masked scatter branches per
+    lane on the CPU, and fragment masks are irregular); None: masked scatters.
 
     Returns
     -------
@@ -73,7 +77,12 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False):
     value = dr.select(active, value, top)  # an inactive lane never loses
     # else write only below what is there (a plain write could undo an earlier call's smaller
     # value); every later write is below the value its lane lost to, so the minimum is kept
-    dr.scatter(target, value, index, active=active if fresh else value < dr.gather(kind, target, index))
+    writes = active if fresh else value < dr.gather(kind, target, index)
+    if spare is None:
+        dr.scatter(target, value, index, active=writes)
+    else:
+        # a lane that writes nothing writes to a spare entry (and checks its own entry as before)
+        dr.scatter(target, value, dr.select(writes, index, spare_index(T, spare, dr.width(value))))
     dr.eval(target, value, index)  # one kernel: the values, their scatter, and the values kept to check
     while True:
         now = dr.gather(kind, target, index)
@@ -104,6 +113,21 @@ PLAIN_ROUNDS = 4
 
 _MAX = {True: 0xFFFFFFFFFFFFFFFF, False: 0xFFFFFFFF}
 
+#: Spare entries behind a target's data for the writes of inactive lanes (:func:`scatter_min`):
+#: 16 entries (a cache line or two) per block of 2¹⁴ lanes, 64 such in turn, so the blocks that
+#: threads run at once write to different lines.
+SPARE = 64 * 16
+
+
+def spare_entries(n: int) -> int:
+    """How many entries a target of ``n`` data entries needs with its :data:`SPARE` ones."""
+    return n + SPARE
+
+
+def spare_index(T: Types, spare: int, n: int):
+    """The spare entry lane i of ``n`` writes to: the line of its block of 2¹⁴ lanes."""
+    return dr.opaque(T.UInt32, spare) + ((dr.arange(T.UInt32, n) >> 14) & 63) * 16
+
 
 def _low_bits(T: Types, keys, index):
     """The primitive ids (low 32 bits) of ``keys[index]``; none where no fragment covered a sample
@@ -126,24 +150,26 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     if sp.total == 0:
         return T.UInt32(), T.UInt32()
     if not T.double:
-        key = fill(T, T.UInt64, _MAX[True], n_pixels)
+        # the samples' keys, then the spare entries of scatter_min
+        key = fill(T, T.UInt64, _MAX[True], spare_entries(n_pixels))
         for f0, f1 in chunks(sp.total, chunk):
             pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
             bits = _key_bits(T, depth, depth_mode)
-            won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0)
+            won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0,
+                                     spare=n_pixels)
         if sp.total <= chunk:  # one pass: its winning fragments are the covered samples (no compress of the frame)
             return dr.gather(T.UInt32, pix, won), _low_bits(T, value, won)
-        pixel = compact(T, key != _MAX[True])
+        pixel = compact(T, dr.reshape(key, n_pixels, shrink=True) != _MAX[True])
         return pixel, _low_bits(T, key, pixel)
-    nearest = fill(T, T.UInt64, _MAX[True], n_pixels)
+    nearest = fill(T, T.UInt64, _MAX[True], spare_entries(n_pixels))
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
-        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0)
-    vis = fill(T, T.UInt32, EMPTY, n_pixels)
+        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=n_pixels)
+    vis = fill(T, T.UInt32, EMPTY, spare_entries(n_pixels))
     for f0, f1 in chunks(sp.total, chunk):
         pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
-        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0)
-    pixel = compact(T, vis != EMPTY)
+        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0, spare=n_pixels)
+    pixel = compact(T, dr.reshape(vis, n_pixels, shrink=True) != EMPTY)
     return pixel, dr.gather(T.UInt32, vis, pixel)
