@@ -14,7 +14,7 @@ from ._platform import check_llvm
 from .errors import SceneError
 
 __all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
-           "is_transfer", "DEVICES"]
+           "is_transfer", "DEVICES", "pack", "unpack", "as_bits", "from_bits"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -35,6 +35,9 @@ class Types:
     UInt64: type
     Int32: type
     Bool: type
+    #: Flat arrays of records (:func:`pack`): ``ArrayXu`` / ``ArrayXu64`` of the backend.
+    ArrayXu32: type = None
+    ArrayXu64: type = None
 
 
 def default_device() -> str:
@@ -68,7 +71,7 @@ def types(device: str = "llvm", precision: str = "single", *, ad: bool = False) 
         Float=m.Float64 if double else m.Float32,
         Array3=m.Array3f64 if double else m.Array3f,
         Float32=m.Float32, Array3f32=m.Array3f, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
-        Int32=m.Int32, Bool=m.Bool,
+        Int32=m.Int32, Bool=m.Bool, ArrayXu32=m.ArrayXu, ArrayXu64=m.ArrayXu64,
     )
 
 
@@ -161,6 +164,66 @@ def compact(T: Types, mask):
     dr.scatter(out, i, dr.select(mask, end - 1, dr.opaque(T.UInt32, count) + i - end))
     dr.eval(out)
     return dr.reshape(out, count, shrink=True)
+
+
+def _bits_type(T: Types):
+    """The integer type of one record slot: as wide as the working precision's float."""
+    return T.UInt64 if T.double else T.UInt32
+
+
+def as_bits(T: Types, value):
+    """``value`` (a working-precision Float, an Int32 or a UInt32) as the bits of one record slot
+    (:func:`pack`): a float's bit pattern, an integer zero-extended; exact both ways."""
+    import drjit as dr
+
+    bits = _bits_type(T)
+    if isinstance(value, T.Float):
+        return dr.reinterpret_array(bits, value)
+    if isinstance(value, T.Int32):
+        value = dr.reinterpret_array(T.UInt32, value)
+    return value if bits is T.UInt32 else T.UInt64(value)
+
+
+def from_bits(T: Types, bits, kind):
+    """The inverse of :func:`as_bits`: the slot ``bits`` as ``kind`` (T.Float, T.Int32 or T.UInt32)."""
+    import drjit as dr
+
+    if kind is T.Float:
+        return dr.reinterpret_array(T.Float, bits)
+    if T.double:
+        bits = T.UInt32(bits)
+    return dr.reinterpret_array(T.Int32, bits) if kind is T.Int32 else bits
+
+
+def pack(T: Types, values, width: int):
+    """Records of ``width`` slots (a power of two ≥ len(values)): ``values[k][i]`` in slot k of
+    record i (:func:`as_bits`; slots past the values are 0), one flat array [n · width].
+
+    Written by one packet scatter and read by one packet gather per record (:func:`unpack`): on
+    the LLVM backend a kernel with many output arrays is slow (beyond about eight, the CPU's
+    write-combining buffers for Dr.Jit's streaming stores are exhausted: 14 outputs of 110 000
+    lanes 2.4 ms, the same values packed 0.44 ms, one thread), and so are many gathers from one
+    index (14 gathers of 1.3 M lanes 7.7 ms, one packet gather of 16 slots 2.9 ms).
+    """
+    import drjit as dr
+
+    n = dr.width(values[0])
+    X = T.ArrayXu64 if T.double else T.ArrayXu32
+    slots = [as_bits(T, v) for v in values]
+    zero = _bits_type(T)(0)
+    out = dr.empty(_bits_type(T), n * width)
+    dr.scatter(out, X(slots + [zero] * (width - len(slots))), dr.arange(T.UInt32, n))
+    return out
+
+
+def unpack(T: Types, records, index, width: int, active=True) -> list:
+    """The slots of records ``index`` (:func:`pack`), each as :func:`as_bits` bits (one packet
+    gather; 0 where not ``active``); ``from_bits`` turns a slot back into its type."""
+    import drjit as dr
+
+    X = T.ArrayXu64 if T.double else T.ArrayXu32
+    got = dr.gather(X, records, index, active, shape=(width, dr.width(index)))
+    return [got[k] for k in range(width)]
 
 
 def is_transfer(kernel: dict) -> bool:

@@ -28,10 +28,15 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, compact, concat
+from ..backend import Types, compact, concat, from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
-__all__ = ["Prims", "primitives", "cut_near", "pixel_box"]
+__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "pixel_xy"]
+
+#: The 16 slots of a primitive's record (``Prims.record``, :func:`~phongref.backend.pack`): window
+#: x, y, NDC z, clip w per vertex, the orientation, the original triangle, and its pixel box as
+#: ``xy`` (:func:`pixel_xy`: x0 | y0 << 16) and ``bw`` (its width).
+PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", "w2", "sign", "tri", "xy", "bw")
 
 
 @dataclass
@@ -46,6 +51,10 @@ class Prims:
     triangles, the rest pieces of cut ones, with ``weights[v][j]`` (each [count − n_direct]): the
     weight of original vertex j in piece vertex v (None when nothing was cut). ``triangles``:
     how many triangles were set up; ``pieces``: how many pieces the cut ones gave (before culling).
+
+    ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS` (a pending packet
+    scatter: :func:`~.coverage.spans` evaluates it with the boxes' sizes), what later stages
+    gather from; the other fields are the lazy expressions that compute it.
     """
 
     x: list
@@ -64,10 +73,16 @@ class Prims:
     height: int
     triangles: int = 0
     pieces: int = 0
+    record: object = None
 
     @property
     def count(self) -> int:
         return dr.width(self.tri)
+
+
+def pixel_xy(T: Types, x0, y0):
+    """A pixel's (x, y) in one UInt32 slot: x | y << 16 (images are at most 8192 samples wide)."""
+    return T.UInt32(x0) | (T.UInt32(y0) << 16)
 
 
 def pixel_box(T: Types, xs, ys, width: int, height: int, cull: str):
@@ -102,7 +117,14 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     W, H = win.width, win.height
     # a triangle can cross the near plane only if a vertex is behind it (one reduction says)
     may_cross = not dr.all((win.code & INSIDE_NEAR) != 0)
-    codes = [dr.gather(T.UInt32, win.code, f) for f in faces]
+
+    def corners(index, active=True):
+        """(x, y, z, w, code) of vertices ``index`` from their window records (one packet gather)."""
+        slots = unpack(T, win.record, index, 8, active)
+        return [from_bits(T, b, T.Float) for b in slots[:4]] + [from_bits(T, slots[4], T.UInt32)]
+
+    tri_corners = [corners(f) for f in faces]
+    codes = [c[4] for c in tri_corners]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
     if may_cross:
         n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
@@ -111,8 +133,8 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     else:
         is_direct = ~reject
     # a non-direct triangle's window coordinates may be Inf or NaN: zero them (it is not kept)
-    xs = [dr.select(is_direct, dr.gather(T.Float, win.x, f), 0.0) for f in faces]
-    ys = [dr.select(is_direct, dr.gather(T.Float, win.y, f), 0.0) for f in faces]
+    xs = [dr.select(is_direct, c[0], 0.0) for c in tri_corners]
+    ys = [dr.select(is_direct, c[1], 0.0) for c in tri_corners]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
     if may_cross:
@@ -121,21 +143,23 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     else:
         crossing = T.UInt32()
     direct = compact(T, keep)
-    # the kept triangles' data straight from the per-vertex arrays (one gather of each vertex index)
+    # the kept triangles' data straight from the per-vertex records (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
-    parts = [[[dr.gather(T.Float, a, i) for i in ids] for a in (win.x, win.y, win.z, win.w)]]
+    kept_corners = [corners(i) for i in ids]
+    parts = [[[c[k] for c in kept_corners] for k in range(4)]]
     tris = [direct]
     n_direct = dr.width(direct)
     weights, pieces = None, 0
     if dr.width(crossing) > 0:
+        dr.eval(*clip)  # (the window records hold no clip coordinates)
         ids_c = [dr.gather(T.UInt32, f, crossing) for f in faces]
         cc = [tuple(dr.gather(T.Float, c, i) for c in clip) for i in ids_c]
         piece_clip, piece_w, which, uncut = cut_near(T, cc, ids_c)
         pieces = dr.width(which)
-        pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex arrays
+        pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex records
         for c, (vid, is_uncut) in zip(piece_clip, uncut):
             cut = project(T, c, W, H, win.shift, win.snap)
-            own = [dr.gather(T.Float, a, vid, active=is_uncut) for a in (win.x, win.y, win.z, win.w)]
+            own = corners(vid, is_uncut)[:4]
             pw.append(tuple(dr.select(is_uncut, o, q) for o, q in zip(own, cut)))
         _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)
         dr.eval(keep_p, *[v for p in pw for v in p], *[x for w in piece_w for x in w], which)
@@ -154,8 +178,9 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
     tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
+    record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], 16)
     return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
-                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces)
+                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record)
 
 
 def _pick(idx, values):

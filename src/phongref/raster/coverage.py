@@ -26,66 +26,55 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, compact
-from .clip import Prims
+from ..backend import Types, compact, from_bits, pack, unpack
+from .clip import Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
 
 
 @dataclass
 class Spans:
-    """The primitives with a non-empty bounding box, in fragment order.
+    """The spans of fragment candidates, in fragment order: one per primitive (its pixel box), or
+    one per pixel row of each primitive's box (``rows``).
 
-    ``prim``: index into :class:`~.clip.Prims`; ``x0``, ``y0``, ``bw``: the box's
-    top-left pixel and width; ``offset``: exclusive prefix sum of the box sizes
-    (UInt64); ``total``: the number of fragment candidates. ``x``, ``y``, ``z``,
-    ``sign``: the screen data gathered in this order; ``w`` only for the
-    ``reversed`` and ``linear`` depth modes.
+    ``record``: one record of :data:`~.clip.PRIM_SLOTS` per span (:func:`~phongref.backend.pack`)
+    — the primitive's window data, and in slots ``xy``, ``bw`` the span's top-left pixel and width;
+    with ``rows`` slot ``tri`` holds the span's primitive instead (without, span i *is* primitive
+    i and the records are the primitives' own). ``offset``: exclusive prefix sum of the span
+    sizes (UInt64); ``total``: the number of fragment candidates; ``count``: of spans.
     """
 
-    prim: object
-    x0: object
-    y0: object
-    bw: object
+    record: object
     offset: object
     total: int
-    x: list
-    y: list
-    z: list
-    sign: object
-    w: list | None = None
+    count: int
+    rows: bool = False
 
 
-def spans(T: Types, prims: Prims, *, need_w: bool = False) -> Spans:
+def spans(T: Types, prims: Prims) -> Spans:
     """The primitives' bounding boxes (set up, culled and bounded by :func:`~.clip.primitives`)
     and their fragment offsets; boxes of several rows become row spans (:func:`_row_spans`)."""
     if prims.count == 0:
         return _no_spans(T)
-    bw = T.UInt32(prims.x1 - prims.x0 + 1)
     bh = T.UInt32(prims.y1 - prims.y0 + 1)
-    count = T.UInt64(bw * bh)
-    sp = Spans(prim=dr.arange(T.UInt32, prims.count), x0=T.UInt32(prims.x0), y0=T.UInt32(prims.y0), bw=bw,
-               offset=None, total=0, x=prims.x, y=prims.y, z=prims.z, sign=prims.sign,
-               w=prims.w if need_w else None)
-    # one kernel for the screen data and the boxes: the fragment stage (and the interpolation
-    # stage) gather from them, and a lazy source of a gather is evaluated in a kernel of its own
-    dr.eval(count, bh, sp.prim, sp.x0, sp.y0, sp.bw, prims.x, prims.y, prims.z, prims.w, prims.sign)
+    count = T.UInt64(T.UInt32(prims.x1 - prims.x0 + 1) * bh)
+    # one kernel writes the primitives' records (which the fragment and interpolation stages
+    # gather from) and the sizes of their boxes
+    dr.eval(count, bh, prims.record)
     box_total = int(dr.sum(count)[0])
     rows = int(dr.sum(bh)[0])
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
     # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
     if box_total > ROW_SPANS_MIN * rows:
-        return _row_spans(T, sp, bh, rows, need_w)
-    sp.offset = dr.prefix_sum(count)
-    sp.total = box_total
-    return sp
+        return _row_spans(T, prims, bh, rows)
+    return Spans(record=prims.record, offset=dr.prefix_sum(count), total=box_total, count=prims.count)
 
 
 #: Row spans replace boxes when the boxes hold more than this many candidates per row.
 ROW_SPANS_MIN = 4
 
 
-def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
+def _row_spans(T: Types, prims: Prims, bh, rows: int) -> Spans:
     """One span per pixel row of each box, from the triangle's leftmost to its rightmost crossing
     of the row's pixel-centre line, widened by one pixel on each side and kept inside the box.
 
@@ -98,10 +87,12 @@ def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
     marks = dr.zeros(T.UInt32, rows)
     dr.scatter(marks, T.UInt32(1), row_start, active=row_start > 0)
     j = dr.cumsum(marks)  # the box of each row (every box has at least one row)
-    y = dr.gather(T.UInt32, box.y0, j) + (r - dr.gather(T.UInt32, row_start, j))
+    box = unpack(T, prims.record, j, 16)
+    xs = [from_bits(T, b, T.Float) for b in box[0:3]]
+    ys = [from_bits(T, b, T.Float) for b in box[3:6]]
+    xy = from_bits(T, box[14], T.UInt32)
+    y = (xy >> 16) + (r - dr.gather(T.UInt32, row_start, j))
     yc = T.Float(y) + 0.5
-    xs = [dr.gather(T.Float, v, j) for v in box.x]
-    ys = [dr.gather(T.Float, v, j) for v in box.y]
     inf = float("inf")
     lo_x, hi_x = T.Float(inf), T.Float(-inf)
     for a, b in ((0, 1), (1, 2), (2, 0)):
@@ -114,8 +105,8 @@ def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
         e_hi = dr.select(flat, dr.maximum(xa, xb), xe)
         lo_x = dr.select(hit, dr.minimum(lo_x, e_lo), lo_x)
         hi_x = dr.select(hit, dr.maximum(hi_x, e_hi), hi_x)
-    bx0 = T.Int32(dr.gather(T.UInt32, box.x0, j))
-    bx1 = bx0 + T.Int32(dr.gather(T.UInt32, box.bw, j)) - 1
+    bx0 = T.Int32(xy & 0xFFFF)
+    bx1 = bx0 + T.Int32(from_bits(T, box[15], T.UInt32)) - 1
     crossed = lo_x <= hi_x
     # clamp in float before the integer cast (as the boxes do)
     lo = dr.clip(dr.ceil(lo_x - 0.5) - 1.0, -1.0, T.Float(bx1) + 1.0)
@@ -123,28 +114,25 @@ def _row_spans(T: Types, box: Spans, bh, rows: int, need_w: bool) -> Spans:
     x0 = dr.select(crossed, dr.maximum(T.Int32(lo), bx0), bx0)
     x1 = dr.select(crossed, dr.minimum(T.Int32(hi), bx1), bx1)
     keep = x1 >= x0
-    dr.eval(keep, x0, x1, y, j)
+    # each row as (primitive, top-left pixel, width): one record, one output beside the mask
+    row = pack(T, [j, pixel_xy(T, x0, y), T.UInt32(x1 - x0 + 1)], 4)
+    dr.eval(keep, row)
     live = compact(T, keep)
-    if dr.width(live) == 0:
+    n = dr.width(live)
+    if n == 0:
         return _no_spans(T)
-    jr = dr.gather(T.UInt32, j, live)
-    gp = lambda a: dr.gather(type(a), a, jr)  # noqa: E731
-    x0r = dr.gather(T.Int32, x0, live)
-    bw = T.UInt32(dr.gather(T.Int32, x1, live) - x0r + 1)
-    sp = Spans(prim=gp(box.prim), x0=T.UInt32(x0r), y0=dr.gather(T.UInt32, y, live), bw=bw, offset=None, total=0,
-               x=[gp(v) for v in box.x], y=[gp(v) for v in box.y], z=[gp(v) for v in box.z], sign=gp(box.sign),
-               w=[gp(v) for v in box.w] if need_w else None)
-    count = T.UInt64(bw)
-    dr.eval(count, sp.prim, sp.x0, sp.y0, sp.bw, sp.x, sp.y, sp.z, sp.sign, *([sp.w] if need_w else []))
-    sp.offset = dr.prefix_sum(count)
-    sp.total = int(dr.sum(count)[0])
-    return sp
+    prim, xy, bw = unpack(T, row, live, 4)[:3]
+    slots = unpack(T, prims.record, from_bits(T, prim, T.UInt32), 16)
+    record = pack(T, slots[:13] + [prim, xy, bw], 16)  # the primitive's record, with its row's span
+    count = T.UInt64(from_bits(T, bw, T.UInt32))
+    dr.eval(record, count)
+    offset = dr.prefix_sum(count)
+    dr.eval(offset)
+    return Spans(record=record, offset=offset, total=int(offset[n - 1]) + int(count[n - 1]), count=n, rows=True)
 
 
 def _no_spans(T: Types) -> Spans:
-    empty_f, empty_u = T.Float(), T.UInt32()
-    return Spans(prim=empty_u, x0=empty_u, y0=empty_u, bw=empty_u, offset=T.UInt64(), total=0,
-                 x=[empty_f] * 3, y=[empty_f] * 3, z=[empty_f] * 3, sign=empty_f)
+    return Spans(record=None, offset=T.UInt64(), total=0, count=0)
 
 
 def _edge(ax, ay, bx, by, px, py):
@@ -207,22 +195,24 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     # the span holding candidate f0 (offsets strictly increase from 0: the first chunk starts at span 0)
     base = 0 if f0 == 0 else dr.opaque(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
     j = T.UInt32(base) + dr.cumsum(marks)
+    span = unpack(T, sp.record, j, 16)  # one packet gather of the span's record
     local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))
-    bw = dr.gather(T.UInt32, sp.bw, j)
-    row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
-    px = dr.gather(T.UInt32, sp.x0, j) + (local - row * bw)
-    py = dr.gather(T.UInt32, sp.y0, j) + row
-    xs = [dr.gather(T.Float, v, j) for v in sp.x]
-    ys = [dr.gather(T.Float, v, j) for v in sp.y]
-    sign = dr.gather(T.Float, sp.sign, j)
+    xy = from_bits(T, span[14], T.UInt32)
+    if sp.rows:  # a span of one row
+        px, py = (xy & 0xFFFF) + local, xy >> 16
+    else:
+        bw = from_bits(T, span[15], T.UInt32)
+        row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
+        px, py = (xy & 0xFFFF) + (local - row * bw), (xy >> 16) + row
+    f = [from_bits(T, b, T.Float) for b in span[:13]]
+    xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]
     es, inside = edge_functions(xs, ys, sign, T.Float(px) + 0.5, T.Float(py) + 0.5)
     total = es[0] + es[1] + es[2]
-    zs = [dr.gather(T.Float, v, j) for v in sp.z]
     safe = dr.select(total > 0, total, 1.0)
     depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
     active = inside & (total > 0) & (depth <= 1.0)
     if depth_mode != "standard":
-        ws = [dr.gather(T.Float, v, j) for v in sp.w]
         inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe  # 1/w is linear in screen space
         depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
-    return py * width + px, dr.gather(T.UInt32, sp.prim, j), depth, active, sign
+    prim = from_bits(T, span[13], T.UInt32) if sp.rows else j
+    return py * width + px, prim, depth, active, sign

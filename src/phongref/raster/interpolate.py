@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types
+from ..backend import Types, from_bits, unpack
 from .clip import Prims
 
 __all__ = ["Surface", "barycentrics"]
@@ -46,8 +46,9 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     W = prims.width
     py = pixel // W
     px = pixel - py * W
-    g = lambda a: dr.gather(T.Float, a, prim)  # noqa: E731
-    xs, ys = [g(v) for v in prims.x], [g(v) for v in prims.y]
+    rec = unpack(T, prims.record, prim, 16)  # one packet gather of the primitive's record
+    f = [from_bits(T, b, T.Float) for b in rec[:13]]
+    xs, ys, ws = f[0:3], f[3:6], f[9:12]
     X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
     # each edge function in the primitive's own vertex order: the coverage test's canonical
     # order (watertightness) and orientation (the sign cancels in the normalization) are not needed
@@ -56,7 +57,7 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
         a, b = (i + 1) % 3, (i + 2) % 3
         es.append((xs[b] - xs[a]) * (Y - ys[a]) - (ys[b] - ys[a]) * (X - xs[a]))
     if interpolation == "perspective":
-        es = [e / g(w) for e, w in zip(es, prims.w)]
+        es = [e / w for e, w in zip(es, ws)]
     total = es[0] + es[1] + es[2]
     inv = 1.0 / dr.select(total != 0, total, 1.0)
     b = [e * inv for e in es]
@@ -68,5 +69,5 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
-    back = dr.gather(T.Float, prims.sign, prim) > 0 if facing else None
-    return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b, back=back)
+    back = f[12] > 0 if facing else None
+    return Surface(pixel=pixel, tri=from_bits(T, rec[13], T.UInt32), bary=b, back=back)

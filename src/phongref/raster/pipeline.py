@@ -55,7 +55,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull)
     mark("clip", prims.tri)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
-    sp = spans(T, prims, need_w=depth_mode != "standard")
+    sp = spans(T, prims)
     mark("coverage", sp.offset)
     pixel, prim = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
     mark("depth", pixel, prim)

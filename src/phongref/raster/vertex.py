@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import drjit as dr
 import numpy as np
 
-from ..backend import Types, uniforms
+from ..backend import Types, pack, uniforms
 
-__all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR"]
+__all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR", "WINDOW_SLOTS"]
 
 #: Outcode bits of a vertex beyond the right, left, top, bottom and far frustum planes.
 OUTSIDE = 0b11111
@@ -39,12 +39,20 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
     return tuple(dr.fma(x, M[r][0], dr.fma(y, M[r][1], dr.fma(z, M[r][2], M[r][3]))) for r in range(4))
 
 
+#: The slots of a vertex's window record (``Window.record``, :func:`~phongref.backend.pack`).
+WINDOW_SLOTS = ("x", "y", "z", "w", "code")
+
+
 @dataclass
 class Window:
     """Vertices in window space: ``x``, ``y`` pixels (row 0 at the top), ``z`` NDC depth, ``w``
     clip w, ``code`` the outcode (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Every vertex is
     divided by its w, but the window coordinates are meaningful (and used) only for vertices
-    inside the near plane; behind the eye they may be Inf or NaN (see :mod:`.clip`)."""
+    inside the near plane; behind the eye they may be Inf or NaN (see :mod:`.clip`).
+
+    ``record``: the same five values per vertex as one evaluated record of 8 slots
+    (:data:`WINDOW_SLOTS`, :func:`~phongref.backend.pack`), what later stages gather from; the
+    fields are the lazy expressions that computed it."""
 
     x: object
     y: object
@@ -55,6 +63,7 @@ class Window:
     height: int
     shift: float
     snap: int = 0
+    record: object = None
 
 
 def project(T: Types, clip, width: int, height: int, shift: float = 0.0, snap: int = 0):
@@ -74,7 +83,7 @@ def project(T: Types, clip, width: int, height: int, shift: float = 0.0, snap: i
 
 
 def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 0.5, snap_bits: int = 0) -> Window:
-    """Every vertex's window coordinates and outcode, evaluated with its clip coordinates in one kernel.
+    """Every vertex's window coordinates and outcode, evaluated in one kernel as its window record.
 
     ``pixel_offset = 0.0`` (``render.pixel_offset``) samples each pixel at its top-left corner
     (i, j) instead: the window positions move by half a pixel, and every later stage still
@@ -89,5 +98,6 @@ def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 
     code = T.UInt32(0)
     for test, bit in bits:
         code |= dr.select(test, T.UInt32(bit), T.UInt32(0))
-    dr.eval(*clip, x, y, z, code)
-    return Window(x, y, z, w, code, width, height, shift, snap_bits)
+    record = pack(T, [x, y, z, w, code], 8)
+    dr.eval(record)  # one kernel, one (packet) output
+    return Window(x, y, z, w, code, width, height, shift, snap_bits, record)
