@@ -14,6 +14,7 @@ from ._platform import check_llvm
 from .errors import SceneError
 
 __all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
+           "compact_pair",
            "is_transfer", "DEVICES", "pack", "unpack", "as_bits", "from_bits"]
 
 DEVICES = ("llvm", "cuda")
@@ -153,16 +154,57 @@ def compact(T: Types, mask):
     dr.eval(mask, ones)  # one kernel (the scatter reads the mask again: it must not recompute it)
     end = dr.cumsum(ones)
     dr.eval(end)
-    count = int(end[n - 1])
+    return _shrunk(_partition(T, mask, end, int(end[n - 1]), n))
+
+
+def compact_pair(T: Types, first, second):
+    """:func:`compact` of two masks of one width at once: one prefix sum of both (as the two
+    halves of a UInt64), one read of their counts, one kernel for both partitions.
+
+    Returns
+    -------
+    (UInt32, UInt32)
+        The true lanes of ``first`` and of ``second``, each in increasing order.
+    """
+    import drjit as dr
+
+    n = dr.width(first)
+    if n == 0:
+        return T.UInt32(), T.UInt32()
+    ones = T.UInt64(first) | (T.UInt64(second) << 32)
+    dr.eval(first, second, ones)
+    end = dr.cumsum(ones)
+    dr.eval(end)
+    last = int(end[n - 1])
+    outs = (_partition(T, first, T.UInt32(end), last & 0xFFFFFFFF, n),
+            _partition(T, second, T.UInt32(end >> 32), last >> 32, n))
+    return tuple(_shrunk(o, *outs) for o in outs)
+
+
+def _partition(T: Types, mask, end, count: int, n: int):
+    """The true lanes of ``mask`` (``end``: its inclusive prefix sum, ``count`` true of ``n``):
+    (array, count), the array a pending partition of all ``n`` lanes where some are false."""
+    import drjit as dr
+
     if count == 0:
-        return T.UInt32()
+        return T.UInt32(), 0
     i = dr.arange(T.UInt32, n)
     if count == n:
-        return i
+        return i, n
     out = dr.empty(T.UInt32, n)
     # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
     dr.scatter(out, i, dr.select(mask, end - 1, dr.opaque(T.UInt32, count) + i - end))
-    dr.eval(out)
+    return out, count
+
+
+def _shrunk(part, *together):
+    """The front of a :func:`_partition` (evaluated with ``together``'s arrays: one kernel)."""
+    import drjit as dr
+
+    out, count = part
+    if count == 0 or dr.width(out) == count:
+        return out
+    dr.eval(*(o for o, _ in (together or (part,))))
     return dr.reshape(out, count, shrink=True)
 
 

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Callable
 import drjit as dr
 import numpy as np
 
-from .backend import Types, uniform3, uniforms
+from .backend import Types, from_bits, pack, uniform3, uniforms, unpack
 from .camera import view_direction
 from .modes import MODES, Mode
 
@@ -51,7 +51,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
            "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR",
-           "specular_energy", "specular_brdf", "SCHLICK_POWER"]
+           "specular_energy", "specular_brdf", "SCHLICK_POWER", "vertex_records", "interpolate_records"]
 
 #: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
 #: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
@@ -326,6 +326,60 @@ def interpolate(T: Types, attr, faces, surface):
     return out
 
 
+def _array3(T: Types, slots):
+    return T.Array3(*(from_bits(T, b, T.Float) for b in slots))
+
+
+def vertex_records(T: Types, dg: "DeviceGeometry"):
+    """The positions and normals of ``dg``'s vertices interleaved, one record of 8 slots per vertex
+    (:func:`~phongref.backend.pack`; x y z, then the normal's, then two unused), evaluated; None
+    without normals. What :func:`shade_surface` takes as ``records``: Phong shading then reads a
+    corner's position and normal with one packet gather instead of six gathers."""
+    if dg.normals is None:
+        return None
+    v, n = dg.vertices, dg.normals
+    records = pack(T, [v.x, v.y, v.z, n.x, n.y, n.z], 8)
+    dr.eval(records)
+    return records
+
+
+def interpolate_records(T: Types, records, width: int, firsts, faces, surface) -> list:
+    """:func:`interpolate` of Array3 attributes kept in per-vertex records of ``width`` slots
+    (:func:`~phongref.backend.pack`), the attribute in slots ``first`` … ``first + 2`` for each of
+    ``firsts``: one packet gather per corner for all of them. The same arithmetic as
+    :func:`interpolate` (bit-identical results)."""
+    corners = [unpack(T, records, dr.gather(T.UInt32, f, surface.tri), width) for f in faces]
+    out = []
+    for first in firsts:
+        acc = None
+        for c, b in zip(corners, surface.bary):
+            term = _array3(T, c[first:first + 3]) * b
+            acc = term if acc is None else acc + term
+        out.append(acc)
+    return out
+
+
+def _per_element(T: Types, values, index, n: int) -> list:
+    """``[dr.gather(T.Array3, v, index) for v in values]`` for Array3 values of one width: packed into
+    one record per element first when each has ``n`` > 1 lanes (one packet gather per lane)."""
+    if n > 1 and all(dr.width(v) == n for v in values):
+        width = 4 if len(values) == 1 else 8
+        records = pack(T, [c for v in values for c in (v.x, v.y, v.z)], width)
+        got = unpack(T, records, index, width)
+        return [_array3(T, got[3 * k:3 * k + 3]) for k in range(len(values))]
+    return [dr.gather(T.Array3, v, index) for v in values]
+
+
+def _interpolate_all(T: Types, values, faces, surface, n: int) -> list:
+    """:func:`interpolate` of each of ``values`` (per-vertex Array3 of ``n`` lanes), packed as
+    :func:`_per_element` does (one packet gather per corner)."""
+    if n > 1 and all(dr.width(v) == n for v in values):
+        width = 4 if len(values) == 1 else 8
+        records = pack(T, [c for v in values for c in (v.x, v.y, v.z)], width)
+        return interpolate_records(T, records, width, [3 * k for k in range(len(values))], faces, surface)
+    return [interpolate(T, v, faces, surface) for v in values]
+
+
 def _back_terms(terms):
     """Where the −n evaluation of a two-sided back face records its terms (see :func:`evaluate`)."""
     return None if terms is None else terms.setdefault("back", {})
@@ -364,11 +418,13 @@ def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: b
         mat = None if dg.face_material is None else dr.gather(T.UInt32, dg.face_material, surface.tri)
         return evaluate(T, ctx, p, n, material_fields(T, dg.materials, mat), terms=terms)
     mat = material_fields(T, dg.materials, dg.face_material)
-    colour = dr.gather(T.Array3, evaluate(T, ctx, c, n, mat, terms=terms), surface.tri)
-    if needs.two_sided:  # the same point lit with −n, for the back-facing samples
-        back = evaluate(T, ctx, c, -n, mat, terms=_back_terms(terms))
-        colour = dr.select(surface.back, dr.gather(T.Array3, back, surface.tri), colour)
-    return colour
+    front = evaluate(T, ctx, c, n, mat, terms=terms)
+    if not needs.two_sided:
+        return _per_element(T, [front], surface.tri, dr.width(dg.faces[0]))[0]
+    # the same point lit with −n, for the back-facing samples
+    back = evaluate(T, ctx, c, -n, mat, terms=_back_terms(terms))
+    colour, back = _per_element(T, [front, back], surface.tri, dr.width(dg.faces[0]))
+    return dr.select(surface.back, back, colour)
 
 
 def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
@@ -379,20 +435,26 @@ def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize
     # gouraud_clamp = "vertex": each vertex colour clamped to [0, 1] before it is interpolated (OpenGL)
     clamped = (lambda c: dr.clip(c, 0.0, 1.0)) if ctx.scene.render.gouraud_clamp == "vertex" else (lambda c: c)  # noqa: E731
     front = clamped(evaluate(T, ctx, p, dg.normals if needs.normals else None, mat, terms=terms))
-    colour = interpolate(T, front, dg.faces, surface)
-    if needs.two_sided:
-        back = clamped(evaluate(T, ctx, p, -dg.normals, mat, terms=_back_terms(terms)))
-        colour = dr.select(surface.back, interpolate(T, back, dg.faces, surface), colour)
-    return colour
+    nv = dr.width(dg.vertices)
+    if not needs.two_sided:
+        return _interpolate_all(T, [front], dg.faces, surface, nv)[0]
+    back = clamped(evaluate(T, ctx, p, -dg.normals, mat, terms=_back_terms(terms)))
+    colour, back = _interpolate_all(T, [front, back], dg.faces, surface, nv)
+    return dr.select(surface.back, back, colour)
 
 
-def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
+def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None, records=None):
     # once per sample: position and normal interpolated, the normal renormalized (and −n on a two-sided back face)
     needs = ctx.needs
-    p = interpolate(T, dg.vertices, dg.faces, surface) if needs.positions else None
-    n = None
+    p = n = None
+    if records is not None and needs.normals:  # one packet gather per corner (vertex_records)
+        p, n = interpolate_records(T, records, 8, (0, 3), dg.faces, surface)
+        p = p if needs.positions else None
+    elif needs.positions:
+        p = interpolate(T, dg.vertices, dg.faces, surface)
     if needs.normals:
-        n = interpolate(T, dg.normals, dg.faces, surface)
+        if n is None:
+            n = interpolate(T, dg.normals, dg.faces, surface)
         if renormalize:
             n = normalize_safe(T, n)
         if needs.two_sided:
@@ -428,13 +490,16 @@ def evaluated_at(render) -> str:
 
 
 def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mode: str, renormalize: bool = True,
-                  terms: dict | None = None):
+                  terms: dict | None = None, records=None):
     """Colour of each visible sample of ``surface`` (``tri`` [K], ``bary`` 3 × [K]) in shading ``mode``.
 
     ``terms``: a dict to receive the model's intermediate arrays (:func:`evaluate`), or None.
+    ``records``: ``dg``'s :func:`vertex_records` (Phong reads its corners from them), or None.
 
     Returns
     -------
     Array3, [K] working precision
     """
+    if mode == "phong" and records is not None:
+        return _phong(T, dg, ctx, surface, renormalize, terms, records)
     return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize, terms)

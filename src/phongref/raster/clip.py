@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, compact, concat, from_bits, pack, unpack
+from ..backend import Types, compact, compact_pair, concat, from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
 __all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "pixel_xy"]
@@ -115,8 +115,6 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     space with their outcodes (:func:`~phongref.raster.vertex.to_window`).
     """
     W, H = win.width, win.height
-    # a triangle can cross the near plane only if a vertex is behind it (one reduction says)
-    may_cross = not dr.all((win.code & INSIDE_NEAR) != 0)
 
     def corners(index, active=True):
         """(x, y, z, w, code) of vertices ``index`` from their window records (one packet gather)."""
@@ -126,23 +124,16 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     tri_corners = [corners(f) for f in faces]
     codes = [c[4] for c in tri_corners]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
-    if may_cross:
-        n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
-        is_direct = (n_in == 3) & ~reject
-        is_crossing = (n_in > 0) & (n_in < 3) & ~reject
-    else:
-        is_direct = ~reject
+    n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
+    is_direct = (n_in == 3) & ~reject
+    is_crossing = (n_in > 0) & (n_in < 3) & ~reject
     # a non-direct triangle's window coordinates may be Inf or NaN: zero them (it is not kept)
     xs = [dr.select(is_direct, c[0], 0.0) for c in tri_corners]
     ys = [dr.select(is_direct, c[1], 0.0) for c in tri_corners]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
-    if may_cross:
-        dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
-        crossing = compact(T, is_crossing)
-    else:
-        crossing = T.UInt32()
-    direct = compact(T, keep)
+    # one kernel classifies, culls and bounds every triangle; one prefix sum lists both kinds
+    direct, crossing = compact_pair(T, keep, is_crossing)
     # the kept triangles' data straight from the per-vertex records (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
     kept_corners = [corners(i) for i in ids]

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, compact, from_bits, pack, unpack
+from ..backend import Types, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
@@ -59,31 +59,37 @@ def spans(T: Types, prims: Prims) -> Spans:
     bh = T.UInt32(prims.y1 - prims.y0 + 1)
     count = T.UInt64(T.UInt32(prims.x1 - prims.x0 + 1) * bh)
     # one kernel writes the primitives' records (which the fragment and interpolation stages
-    # gather from) and the sizes of their boxes
+    # gather from) and the sizes of their boxes; the offsets of boxes and of their rows, then one
+    # read of both totals
     dr.eval(count, bh, prims.record)
-    box_total = int(dr.sum(count)[0])
-    rows = int(dr.sum(bh)[0])
+    offset, row_start = dr.prefix_sum(count), dr.prefix_sum(bh)
+    dr.eval(offset, row_start)
+    n = prims.count
+    box_total = int(offset[n - 1]) + int(count[n - 1])
+    rows = int(row_start[n - 1]) + int(bh[n - 1])
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
     # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
     if box_total > ROW_SPANS_MIN * rows:
-        return _row_spans(T, prims, bh, rows)
-    return Spans(record=prims.record, offset=dr.prefix_sum(count), total=box_total, count=prims.count)
+        return _row_spans(T, prims, row_start, rows)
+    return Spans(record=prims.record, offset=offset, total=box_total, count=n)
 
 
 #: Row spans replace boxes when the boxes hold more than this many candidates per row.
 ROW_SPANS_MIN = 4
 
 
-def _row_spans(T: Types, prims: Prims, bh, rows: int) -> Spans:
+def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
     """One span per pixel row of each box, from the triangle's leftmost to its rightmost crossing
     of the row's pixel-centre line, widened by one pixel on each side and kept inside the box.
 
     Conservative: a pixel centre the edge test accepts lies between the row's crossings, and the
     one-pixel margin covers their rounding, so the coverage (and watertightness) is the boxes'
-    — only candidates the edge test would reject are left out. Rows with no candidate are dropped.
+    — only candidates the edge test would reject are left out. A row whose span would be empty
+    (rounding, at a box's edge) keeps one candidate inside the box, so that every row is a span:
+    one kernel writes the spans' records, with no compaction (and no read of how many are left).
+    ``row_start``: the exclusive prefix sum of the boxes' heights.
     """
     r = dr.arange(T.UInt32, rows)
-    row_start = dr.prefix_sum(bh)
     marks = dr.zeros(T.UInt32, rows)
     dr.scatter(marks, T.UInt32(1), row_start, active=row_start > 0)
     j = dr.cumsum(marks)  # the box of each row (every box has at least one row)
@@ -111,24 +117,16 @@ def _row_spans(T: Types, prims: Prims, bh, rows: int) -> Spans:
     # clamp in float before the integer cast (as the boxes do)
     lo = dr.clip(dr.ceil(lo_x - 0.5) - 1.0, -1.0, T.Float(bx1) + 1.0)
     hi = dr.clip(dr.floor(hi_x - 0.5) + 1.0, -1.0, T.Float(bx1) + 1.0)
-    x0 = dr.select(crossed, dr.maximum(T.Int32(lo), bx0), bx0)
-    x1 = dr.select(crossed, dr.minimum(T.Int32(hi), bx1), bx1)
-    keep = x1 >= x0
-    # each row as (primitive, top-left pixel, width): one record, one output beside the mask
-    row = pack(T, [j, pixel_xy(T, x0, y), T.UInt32(x1 - x0 + 1)], 4)
-    dr.eval(keep, row)
-    live = compact(T, keep)
-    n = dr.width(live)
-    if n == 0:
-        return _no_spans(T)
-    prim, xy, bw = unpack(T, row, live, 4)[:3]
-    slots = unpack(T, prims.record, from_bits(T, prim, T.UInt32), 16)
-    record = pack(T, slots[:13] + [prim, xy, bw], 16)  # the primitive's record, with its row's span
-    count = T.UInt64(from_bits(T, bw, T.UInt32))
+    x0 = dr.select(crossed, dr.minimum(dr.maximum(T.Int32(lo), bx0), bx1), bx0)
+    x1 = dr.select(crossed, dr.maximum(dr.minimum(T.Int32(hi), bx1), x0), bx1)
+    count = T.UInt64(T.UInt32(x1 - x0 + 1))
+    # the primitive's record with its row's span in the last slots
+    record = pack(T, box[:13] + [j, pixel_xy(T, x0, y), T.UInt32(x1 - x0 + 1)], 16)
     dr.eval(record, count)
     offset = dr.prefix_sum(count)
     dr.eval(offset)
-    return Spans(record=record, offset=offset, total=int(offset[n - 1]) + int(count[n - 1]), count=n, rows=True)
+    return Spans(record=record, offset=offset, total=int(offset[rows - 1]) + int(count[rows - 1]), count=rows,
+                 rows=True)
 
 
 def _no_spans(T: Types) -> Spans:

@@ -17,7 +17,7 @@ from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..scene import Scene
-from ..shade import Lighting, shade_surface
+from ..shade import Lighting, shade_surface, vertex_records
 from .clip import primitives
 from .coverage import fragments, spans
 from .depth import DEFAULT_CHUNK, chunks, visibility
@@ -146,6 +146,7 @@ class RasterRenderer(Renderer):
         super().__init__(scene, device=device, backend=backend)
         self.chunk = chunk
         self._geometry: dict = {}
+        self._records: dict = {}
         self._last_plan = None
         self._device_geometry(scene, requirements(scene), frame_origin(scene))
 
@@ -168,6 +169,18 @@ class RasterRenderer(Renderer):
             got = (got[0], got[1].rebased(T, got[0], origin), origin)
         self._geometry[key] = got
         return got[1].with_materials(scene_materials(scene))
+
+    def _vertex_records(self, T: Types, dg: DeviceGeometry):
+        """``dg``'s positions and normals as per-vertex records (:func:`~phongref.shade.vertex_records`),
+        made once per uploaded geometry (at most :data:`KEEP` kept; each holds its arrays, so an
+        entry is never mistaken for a later upload's)."""
+        key = (id(dg.vertices), id(dg.normals))
+        got = self._records.get(key)
+        if got is None or got[0] is not dg.vertices or got[1] is not dg.normals:
+            if len(self._records) >= self.KEEP:
+                self._records.pop(next(iter(self._records)))
+            got = self._records[key] = (dg.vertices, dg.normals, vertex_records(T, dg))
+        return got[2]
 
     def _plan(self, scene: Scene):
         """What a frame of ``scene`` takes from the scene alone: (origin, the scene relative to that
@@ -193,8 +206,9 @@ class RasterRenderer(Renderer):
                                    facing=needs.two_sided)
         colour = None
         if stats["covered"]:
+            records = self._vertex_records(T, dg) if scene.render.shading == "phong" else None
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
-                                   renormalize=scene.render.renormalize)
+                                   renormalize=scene.render.renormalize, records=records)
             mark("shade", colour)
         self._info = {"needs": needs.describe(), **stats}
         image = resolve(T, scene, surface.pixel, colour)
@@ -238,6 +252,7 @@ class RasterRenderer(Renderer):
 
     def close(self) -> None:
         self._geometry.clear()
+        self._records.clear()
         self._last_plan = None
 
 
