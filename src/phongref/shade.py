@@ -348,7 +348,8 @@ def interpolate_records(T: Types, records, width: int, firsts, faces, surface) -
     (:func:`~phongref.backend.pack`), the attribute in slots ``first`` … ``first + 2`` for each of
     ``firsts``: one packet gather per corner for all of them. The same arithmetic as
     :func:`interpolate` (bit-identical results)."""
-    corners = [unpack(T, records, dr.gather(T.UInt32, f, surface.tri), width) for f in faces]
+    ids = surface.corners or [dr.gather(T.UInt32, f, surface.tri) for f in faces]
+    corners = [unpack(T, records, i, width) for i in ids]
     out = []
     for first in firsts:
         acc = None

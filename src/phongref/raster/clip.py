@@ -31,12 +31,16 @@ import drjit as dr
 from ..backend import Types, compact, compact_pair, concat, from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
-__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "pixel_xy"]
+__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "pixel_xy"]
 
 #: The 16 slots of a primitive's record (``Prims.record``, :func:`~phongref.backend.pack`): window
 #: x, y, NDC z, clip w per vertex, the orientation, the original triangle, and its pixel box as
 #: ``xy`` (:func:`pixel_xy`: x0 | y0 << 16) and ``bw`` (its width).
 PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", "w2", "sign", "tri", "xy", "bw")
+#: The 16 slots of a primitive's record for interpolation (``Prims.surface_record``): what
+#: :func:`~.interpolate.barycentrics` and the shading read per sample — window x, y and clip w
+#: per vertex, the orientation, the original triangle and its three vertices (two unused).
+SURFACE_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "w0", "w1", "w2", "sign", "tri", "v0", "v1", "v2")
 
 
 @dataclass
@@ -52,9 +56,10 @@ class Prims:
     weight of original vertex j in piece vertex v (None when nothing was cut). ``triangles``:
     how many triangles were set up; ``pieces``: how many pieces the cut ones gave (before culling).
 
-    ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS` (a pending packet
-    scatter: :func:`~.coverage.spans` evaluates it with the boxes' sizes), what later stages
-    gather from; the other fields are the lazy expressions that compute it.
+    ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS`, and
+    ``surface_record`` what interpolation reads as one of :data:`SURFACE_SLOTS` (pending packet
+    scatters: :func:`~.coverage.spans` evaluates them with the boxes' sizes, in one kernel), what
+    later stages gather from; the other fields are the lazy expressions that compute them.
     """
 
     x: list
@@ -74,6 +79,7 @@ class Prims:
     triangles: int = 0
     pieces: int = 0
     record: object = None
+    surface_record: object = None
 
     @property
     def count(self) -> int:
@@ -170,8 +176,10 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
     record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], 16)
+    surface = pack(T, [*xs, *ys, *ws, sign, tri, *(dr.gather(T.UInt32, f, tri) for f in faces)], 16)
     return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
-                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record)
+                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record,
+                 surface_record=surface)
 
 
 def _pick(idx, values):

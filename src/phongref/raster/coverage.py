@@ -61,7 +61,7 @@ def spans(T: Types, prims: Prims) -> Spans:
     # one kernel writes the primitives' records (which the fragment and interpolation stages
     # gather from) and the sizes of their boxes; the offsets of boxes and of their rows, then one
     # read of both totals
-    dr.eval(count, bh, prims.record)
+    dr.eval(count, bh, prims.record, prims.surface_record)
     offset, row_start = dr.prefix_sum(count), dr.prefix_sum(bh)
     dr.eval(offset, row_start)
     n = prims.count

@@ -27,13 +27,16 @@ class Surface:
     ``pixel``: UInt32 [K] linear pixel index; ``tri``: UInt32 [K] original
     triangle; ``bary``: list of 3 Float [K], weights of the triangle's vertices 0, 1, 2;
     ``back``: Bool [K], whether the visible triangle faces away from the viewer (clockwise in
-    the window), or None where the shading does not ask (two-sided lighting only).
+    the window), or None where the shading does not ask (two-sided lighting only);
+    ``corners``: list of 3 UInt32 [K], the triangle's vertices (its index buffer's entries), or
+    None (then they are looked up from ``tri``).
     """
 
     pixel: object
     tri: object
     bary: list
     back: object = None
+    corners: list | None = None
 
 
 def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective",
@@ -46,9 +49,9 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     W = prims.width
     py = pixel // W
     px = pixel - py * W
-    rec = unpack(T, prims.record, prim, 16)  # one packet gather of the primitive's record
-    f = [from_bits(T, b, T.Float) for b in rec[:13]]
-    xs, ys, ws = f[0:3], f[3:6], f[9:12]
+    rec = unpack(T, prims.surface_record, prim, 16)  # one packet gather of the primitive's record
+    f = [from_bits(T, b, T.Float) for b in rec[:10]]
+    xs, ys, ws = f[0:3], f[3:6], f[6:9]
     X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
     # each edge function in the primitive's own vertex order: the coverage test's canonical
     # order (watertightness) and orientation (the sign cancels in the normalization) are not needed
@@ -69,5 +72,6 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
-    back = f[12] > 0 if facing else None
-    return Surface(pixel=pixel, tri=from_bits(T, rec[13], T.UInt32), bary=b, back=back)
+    back = f[9] > 0 if facing else None
+    return Surface(pixel=pixel, tri=from_bits(T, rec[10], T.UInt32), bary=b, back=back,
+                   corners=[from_bits(T, v, T.UInt32) for v in rec[11:14]])
