@@ -14,8 +14,8 @@ from ._platform import check_llvm
 from .errors import SceneError
 
 __all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
-           "compact_pair",
-           "is_transfer", "DEVICES", "pack", "unpack", "as_bits", "from_bits"]
+           "COMPRESS_MAX",
+           "is_transfer", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -133,13 +133,17 @@ def fill(T: Types, cls, value, n: int):
     return dr.select(dr.arange(T.UInt32, n) < dr.opaque(T.UInt32, n), dr.opaque(cls, value), cls(0))
 
 
-def compact(T: Types, mask):
-    """The indices of the true lanes of ``mask`` in increasing order (what ``dr.compress`` gives),
-    by an inclusive prefix sum and one scatter.
+#: Masks up to this many lanes are compacted by ``dr.compress`` (on the LLVM backend one pass on
+#: the calling thread, no kernel launch: 3 µs for 1 280 lanes, 40 µs for 32 768, against 48 and
+#: 102 µs for the prefix sum and partition; beyond about 2¹⁶ lanes the parallel partition wins).
+COMPRESS_MAX = 1 << 15
 
-    On the LLVM backend this is two to three times faster than ``dr.compress`` on the masks a
-    frame compacts (10⁵–10⁶ lanes; 322 342 lanes with 40 % set: 0.44 ms against 0.99 ms). The
-    scatter is a stable partition — every lane writes once, the true lanes to the front, the
+
+def compact(T: Types, mask):
+    """The indices of the true lanes of ``mask`` in increasing order (what ``dr.compress`` gives).
+
+    Up to :data:`COMPRESS_MAX` lanes ``dr.compress`` itself; beyond, an inclusive prefix sum and
+    one scatter, a stable partition — every lane writes once, the true lanes to the front, the
     false ones behind them — returned as a view of its front: a scatter masked by ``mask``
     would branch per lane on the CPU (an AVX2 scatter is eight scalar stores), and a random
     mask mispredicts half of those branches (1.29 M lanes, 40 % set: 5.1 ms masked, 0.9 ms
@@ -150,35 +154,17 @@ def compact(T: Types, mask):
     n = dr.width(mask)
     if n == 0:
         return T.UInt32()
+    if n <= COMPRESS_MAX:
+        return dr.compress(mask)
     ones = T.UInt32(mask)
     dr.eval(mask, ones)  # one kernel (the scatter reads the mask again: it must not recompute it)
     end = dr.cumsum(ones)
     dr.eval(end)
-    return _shrunk(_partition(T, mask, end, int(end[n - 1]), n))
-
-
-def compact_pair(T: Types, first, second):
-    """:func:`compact` of two masks of one width at once: one prefix sum of both (as the two
-    halves of a UInt64), one read of their counts, one kernel for both partitions.
-
-    Returns
-    -------
-    (UInt32, UInt32)
-        The true lanes of ``first`` and of ``second``, each in increasing order.
-    """
-    import drjit as dr
-
-    n = dr.width(first)
-    if n == 0:
-        return T.UInt32(), T.UInt32()
-    ones = T.UInt64(first) | (T.UInt64(second) << 32)
-    dr.eval(first, second, ones)
-    end = dr.cumsum(ones)
-    dr.eval(end)
-    last = int(end[n - 1])
-    outs = (_partition(T, first, T.UInt32(end), last & 0xFFFFFFFF, n),
-            _partition(T, second, T.UInt32(end >> 32), last >> 32, n))
-    return tuple(_shrunk(o, *outs) for o in outs)
+    out, count = _partition(T, mask, end, int(end[n - 1]), n)
+    if count == 0 or dr.width(out) == count:
+        return out
+    dr.eval(out)
+    return dr.reshape(out, count, shrink=True)
 
 
 def _partition(T: Types, mask, end, count: int, n: int):
@@ -195,77 +181,6 @@ def _partition(T: Types, mask, end, count: int, n: int):
     # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
     dr.scatter(out, i, dr.select(mask, end - 1, dr.opaque(T.UInt32, count) + i - end))
     return out, count
-
-
-def _shrunk(part, *together):
-    """The front of a :func:`_partition` (evaluated with ``together``'s arrays: one kernel)."""
-    import drjit as dr
-
-    out, count = part
-    if count == 0 or dr.width(out) == count:
-        return out
-    dr.eval(*(o for o, _ in (together or (part,))))
-    return dr.reshape(out, count, shrink=True)
-
-
-def _bits_type(T: Types):
-    """The integer type of one record slot: as wide as the working precision's float."""
-    return T.UInt64 if T.double else T.UInt32
-
-
-def as_bits(T: Types, value):
-    """``value`` (a working-precision Float, an Int32 or a UInt32) as the bits of one record slot
-    (:func:`pack`): a float's bit pattern, an integer zero-extended; exact both ways."""
-    import drjit as dr
-
-    bits = _bits_type(T)
-    if isinstance(value, T.Float):
-        return dr.reinterpret_array(bits, value)
-    if isinstance(value, T.Int32):
-        value = dr.reinterpret_array(T.UInt32, value)
-    return value if bits is T.UInt32 else T.UInt64(value)
-
-
-def from_bits(T: Types, bits, kind):
-    """The inverse of :func:`as_bits`: the slot ``bits`` as ``kind`` (T.Float, T.Int32 or T.UInt32)."""
-    import drjit as dr
-
-    if kind is T.Float:
-        return dr.reinterpret_array(T.Float, bits)
-    if T.double:
-        bits = T.UInt32(bits)
-    return dr.reinterpret_array(T.Int32, bits) if kind is T.Int32 else bits
-
-
-def pack(T: Types, values, width: int):
-    """Records of ``width`` slots (a power of two ≥ len(values)): ``values[k][i]`` in slot k of
-    record i (:func:`as_bits`; slots past the values are 0), one flat array [n · width].
-
-    Written by one packet scatter and read by one packet gather per record (:func:`unpack`): on
-    the LLVM backend a kernel with many output arrays is slow (beyond about eight, the CPU's
-    write-combining buffers for Dr.Jit's streaming stores are exhausted: 14 outputs of 110 000
-    lanes 2.4 ms, the same values packed 0.44 ms, one thread), and so are many gathers from one
-    index (14 gathers of 1.3 M lanes 7.7 ms, one packet gather of 16 slots 2.9 ms).
-    """
-    import drjit as dr
-
-    n = dr.width(values[0])
-    X = T.ArrayXu64 if T.double else T.ArrayXu32
-    slots = [as_bits(T, v) for v in values]
-    zero = _bits_type(T)(0)
-    out = dr.empty(_bits_type(T), n * width)
-    dr.scatter(out, X(slots + [zero] * (width - len(slots))), dr.arange(T.UInt32, n))
-    return out
-
-
-def unpack(T: Types, records, index, width: int, active=True) -> list:
-    """The slots of records ``index`` (:func:`pack`), each as :func:`as_bits` bits (one packet
-    gather; 0 where not ``active``); ``from_bits`` turns a slot back into its type."""
-    import drjit as dr
-
-    X = T.ArrayXu64 if T.double else T.ArrayXu32
-    got = dr.gather(X, records, index, active, shape=(width, dr.width(index)))
-    return [got[k] for k in range(width)]
 
 
 def is_transfer(kernel: dict) -> bool:

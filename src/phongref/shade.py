@@ -41,7 +41,8 @@ from typing import TYPE_CHECKING, Callable
 import drjit as dr
 import numpy as np
 
-from .backend import Types, from_bits, pack, uniform3, uniforms, unpack
+from .backend import Types, uniform3, uniforms
+from .raster.records import from_bits, pack, unpack
 from .camera import view_direction
 from .modes import MODES, Mode
 

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, compact, compact_pair, concat, from_bits, pack, unpack
+from ..backend import Types, compact, concat
+from .records import from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
 __all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "pixel_xy"]
@@ -138,8 +139,9 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     ys = [dr.select(is_direct, c[1], 0.0) for c in tri_corners]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
-    # one kernel classifies, culls and bounds every triangle; one prefix sum lists both kinds
-    direct, crossing = compact_pair(T, keep, is_crossing)
+    dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
+    crossing = compact(T, is_crossing) if dr.any(is_crossing) else T.UInt32()
+    direct = compact(T, keep)
     # the kept triangles' data straight from the per-vertex records (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
     kept_corners = [corners(i) for i in ids]

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import drjit as dr
 
-from ..backend import Types, compact, compact_pair, fill
+from ..backend import Types, compact, fill
 from .coverage import Spans, fragments
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS", "SPARE", "spare_entries",
@@ -86,10 +86,11 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, 
     dr.eval(target, value, index)  # one kernel: the values, their scatter, and the values kept to check
     while True:
         now = dr.gather(kind, target, index)
-        # one kernel checks every lane, one prefix sum counts and orders the winners and losers
-        won, losers = compact_pair(T, (value == now) & (value != top), value < now)
-        if dr.width(losers) == 0:
-            return won, value
+        lost, won = value < now, (value == now) & (value != top)
+        dr.eval(lost, won)  # one kernel checks every lane
+        if not dr.any(lost):
+            return compact(T, won), value
+        losers = compact(T, lost)
         sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
         for _ in range(PLAIN_ROUNDS):  # the losers again, until none is left
             dr.scatter(target, sub_value, sub_index)

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types, from_bits, unpack
+from ..backend import Types
+from .records import from_bits, unpack
 from .clip import Prims
 
 __all__ = ["Surface", "barycentrics"]
