@@ -149,19 +149,25 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     """
     if sp.total == 0:
         return T.UInt32(), T.UInt32()
+    # one chunk reads a sample's entry only where an active fragment wrote it (its fresh scatter,
+    # its check and the losers' rounds): then the entries start as they are; several chunks read
+    # every entry a later chunk's fragments land on, and take the covered samples from them all
+    one = sp.total <= chunk
+    start = (lambda kind, top: dr.empty(kind, spare_entries(n_pixels))) if one else (  # noqa: E731
+        lambda kind, top: fill(T, kind, top, spare_entries(n_pixels)))
     if not T.double:
         # the samples' keys, then the spare entries of scatter_min
-        key = fill(T, T.UInt64, _MAX[True], spare_entries(n_pixels))
+        key = start(T.UInt64, _MAX[True])
         for f0, f1 in chunks(sp.total, chunk):
             pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
             bits = _key_bits(T, depth, depth_mode)
             won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0,
                                      spare=n_pixels)
-        if sp.total <= chunk:  # one pass: its winning fragments are the covered samples (no compress of the frame)
+        if one:  # one pass: its winning fragments are the covered samples (no compress of the frame)
             return dr.gather(T.UInt32, pix, won), _low_bits(T, value, won)
         pixel = compact(T, dr.reshape(key, n_pixels, shrink=True) != _MAX[True])
         return pixel, _low_bits(T, key, pixel)
-    nearest = fill(T, T.UInt64, _MAX[True], spare_entries(n_pixels))
+    nearest = start(T.UInt64, _MAX[True])
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=n_pixels)
