@@ -142,45 +142,38 @@ COMPRESS_MAX = 1 << 15
 def compact(T: Types, mask):
     """The indices of the true lanes of ``mask`` in increasing order (what ``dr.compress`` gives).
 
-    Up to :data:`COMPRESS_MAX` lanes ``dr.compress`` itself; beyond, an inclusive prefix sum and
-    one scatter, a stable partition — every lane writes once, the true lanes to the front, the
-    false ones behind them — returned as a view of its front: a scatter masked by ``mask``
-    would branch per lane on the CPU (an AVX2 scatter is eight scalar stores), and a random
-    mask mispredicts half of those branches (1.29 M lanes, 40 % set: 5.1 ms masked, 0.9 ms
-    partitioned, one thread).
+    ``mask``: a Bool, or a UInt32 of 0 and 1 (one evaluated 32-bit output is what the LLVM
+    backend writes fastest: a kernel writing two Bool arrays took 5 times as long as one writing
+    a UInt32 holding both, 148 066 lanes). Up to :data:`COMPRESS_MAX` lanes ``dr.compress``
+    itself; beyond, an inclusive prefix sum and one scatter, a stable partition — every lane
+    writes once, the true lanes to the front, the false ones behind them — returned as a view of
+    its front: a scatter masked by ``mask`` would branch per lane on the CPU (an AVX2 scatter is
+    eight scalar stores), and a random mask mispredicts half of those branches (1.29 M lanes,
+    40 % set: 5.1 ms masked, 0.9 ms partitioned, one thread).
     """
     import drjit as dr
 
     n = dr.width(mask)
     if n == 0:
         return T.UInt32()
+    flags = isinstance(mask, T.UInt32)
     if n <= COMPRESS_MAX:
-        return dr.compress(mask)
-    ones = T.UInt32(mask)
-    dr.eval(mask, ones)  # one kernel (the scatter reads the mask again: it must not recompute it)
+        return dr.compress(mask != 0 if flags else mask)
+    ones = mask if flags else T.UInt32(mask)
+    dr.eval(ones)  # one kernel, one output (the partition reads it again: it must not recompute it)
     end = dr.cumsum(ones)
     dr.eval(end)
-    out, count = _partition(T, mask, end, int(end[n - 1]), n)
-    if count == 0 or dr.width(out) == count:
-        return out
-    dr.eval(out)
-    return dr.reshape(out, count, shrink=True)
-
-
-def _partition(T: Types, mask, end, count: int, n: int):
-    """The true lanes of ``mask`` (``end``: its inclusive prefix sum, ``count`` true of ``n``):
-    (array, count), the array a pending partition of all ``n`` lanes where some are false."""
-    import drjit as dr
-
+    count = int(end[n - 1])
     if count == 0:
-        return T.UInt32(), 0
+        return T.UInt32()
     i = dr.arange(T.UInt32, n)
     if count == n:
-        return i, n
+        return i
     out = dr.empty(T.UInt32, n)
     # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
-    dr.scatter(out, i, dr.select(mask, end - 1, dr.opaque(T.UInt32, count) + i - end))
-    return out, count
+    dr.scatter(out, i, dr.select(ones != 0, end - 1, dr.opaque(T.UInt32, count) + i - end))
+    dr.eval(out)
+    return dr.reshape(out, count, shrink=True)
 
 
 def is_transfer(kernel: dict) -> bool:

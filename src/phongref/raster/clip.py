@@ -139,9 +139,13 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     ys = [dr.select(is_direct, c[1], 0.0) for c in tri_corners]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
-    dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
-    crossing = compact(T, is_crossing) if dr.any(is_crossing) else T.UInt32()
-    direct = compact(T, keep)
+    # one kernel classifies, culls and bounds every triangle: 1 kept, 2 crossing the near plane
+    code = T.UInt32(keep) | (T.UInt32(is_crossing) << 1)
+    dr.eval(code)
+    if dr.max(code)[0] < 2:  # nothing crosses: the codes are the kept triangles' flags
+        direct, crossing = compact(T, code), T.UInt32()
+    else:
+        direct, crossing = compact(T, code & 1), compact(T, code >> 1)
     # the kept triangles' data straight from the per-vertex records (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
     kept_corners = [corners(i) for i in ids]

@@ -201,7 +201,13 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
         px, py = (xy & 0xFFFF) + local, xy >> 16
     else:
         bw = from_bits(T, span[15], T.UInt32)
-        row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
+        if T.device == "llvm":
+            # the CPU has no vector integer division (LLVM emits eight scalar ones): divide in
+            # float64, exact here — local < 2²⁶ and bw ≤ 2¹³ put local / bw at least 2⁻¹³ from
+            # the next integer, far more than its rounding error — and floor
+            row = T.UInt32(dr.floor(T.Float64(local) / T.Float64(bw)))
+        else:
+            row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
         px, py = (xy & 0xFFFF) + (local - row * bw), (xy >> 16) + row
     f = [from_bits(T, b, T.Float) for b in span[:13]]
     xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]

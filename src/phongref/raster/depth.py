@@ -86,11 +86,12 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, 
     dr.eval(target, value, index)  # one kernel: the values, their scatter, and the values kept to check
     while True:
         now = dr.gather(kind, target, index)
-        lost, won = value < now, (value == now) & (value != top)
-        dr.eval(lost, won)  # one kernel checks every lane
-        if not dr.any(lost):
-            return compact(T, won), value
-        losers = compact(T, lost)
+        # one kernel checks every lane: 1 won, 2 lost, 0 neither (one output)
+        code = T.UInt32((value == now) & (value != top)) | (T.UInt32(value < now) << 1)
+        dr.eval(code)
+        if dr.max(code)[0] < 2:  # no lane lost: the codes are the winners' flags
+            return compact(T, code), value
+        losers = compact(T, code >> 1)
         sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
         for _ in range(PLAIN_ROUNDS):  # the losers again, until none is left
             dr.scatter(target, sub_value, sub_index)
