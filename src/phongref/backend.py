@@ -7,6 +7,7 @@ runs on the LLVM (CPU) and CUDA (GPU) backends, in single or double precision.
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -86,16 +87,35 @@ def concat(parts):
     return parts[0] if len(parts) == 1 else dr.concat(parts)
 
 
+#: The :func:`uniforms` made last (least recently used dropped): a frame whose camera, lights or
+#: materials did not change finds its constants uploaded already.
+UNIFORMS_KEPT = 256
+_UNIFORMS: OrderedDict = OrderedDict()
+
+
 def uniforms(T: Types, values) -> list:
     """Per-frame constants that do not enter the kernel's code: each an opaque one-lane ``T.Float``
     (``dr.opaque``), which a kernel reads once and broadcasts, so a kernel reading them is the same
     kernel whatever their values — a new camera, light or material compiles nothing. (A gather
     from a table per lane would do the same at the price of a gather per lane and value: 15
-    constants over 2¹⁹ lanes, 1.2 ms against 0.12 ms for the same kernel with opaque values.)"""
+    constants over 2¹⁹ lanes, 1.2 ms against 0.12 ms for the same kernel with opaque values.)
+
+    The same values (bit for bit, as float64) give the same Dr.Jit variables again, from the last
+    :data:`UNIFORMS_KEPT` lists made (variables are immutable: sharing them is safe), so a
+    repeated frame uploads none of its constants again."""
     import drjit as dr
     import numpy as np
 
-    return [dr.opaque(T.Float, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    key = (T, flat.tobytes())
+    got = _UNIFORMS.get(key)
+    if got is None:
+        got = _UNIFORMS[key] = [dr.opaque(T.Float, float(v)) for v in flat]
+        if len(_UNIFORMS) > UNIFORMS_KEPT:
+            _UNIFORMS.popitem(last=False)
+    else:
+        _UNIFORMS.move_to_end(key)
+    return list(got)
 
 
 def uniform3(T: Types, v):

@@ -148,6 +148,7 @@ class RasterRenderer(Renderer):
         self._geometry: dict = {}
         self._records: dict = {}
         self._last_plan = None
+        self._checked = None
         self._device_geometry(scene, requirements(scene), frame_origin(scene))
 
     def _device_geometry(self, scene: Scene, needs, origin) -> DeviceGeometry:
@@ -195,6 +196,15 @@ class RasterRenderer(Renderer):
         plan = (origin, rel, projection_matrix(rel.camera) @ view_matrix(rel.camera))
         self._last_plan = (scene, plan)
         return plan
+
+    def frame(self, scene: Scene) -> np.ndarray:
+        """:meth:`~phongref.backends.Renderer.frame`, without checking again the scene object it
+        checked last (scenes are immutable: a loop rendering one scene checks it once)."""
+        if scene is self._checked:
+            return self._frame(scene)
+        image = super().frame(scene)
+        self._checked = scene
+        return image
 
     def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
@@ -253,7 +263,7 @@ class RasterRenderer(Renderer):
     def close(self) -> None:
         self._geometry.clear()
         self._records.clear()
-        self._last_plan = None
+        self._last_plan = self._checked = None
 
 
 def coverage_counts(scene: Scene, *, device: str | None = None):
