@@ -57,6 +57,9 @@ def test04_grid_cell_is_a_row_with_lean_anchors_that_draw_the_same_image():
     assert sum(cell.stage_kernels.values()) > 5
     row = json.loads(json.dumps(cell.as_json()))
     assert row["triangles"] == 320 and row["fastest_lean"] in cell.lean_ms
+    # the machine's floor beside the ratio: the frame's operations ÷ (cores × SIMD width × clock)
+    assert cell.lane_ops > 128 * 128 and 0 < cell.floor_ms < cell.prepared_ms
+    assert row["floor_ratio"] == pytest.approx(cell.floor_ms / cell.lean_ms[cell.fastest_lean])
 
 
 def test05_startup_measures_a_whole_process_with_its_import_profile():
@@ -76,3 +79,33 @@ def test06_compare_startup_pairs_compare_with_a_bare_start_with_and_without_byte
     for r in cs["rows"]:
         assert r["bare_s"] > 0 and r["cached_s"] > 0 and r["uncached_s"] > 0
         assert r["cached_ratio"] == r["cached_s"] / r["bare_s"] and r["uncached_ratio"] == r["uncached_s"] / r["bare_s"]
+
+
+def test07_frame_floor_closed_form():
+    """A compiled kernel counts lanes × operations, any other pass one operation per element, over
+    cores × SIMD width × clock."""
+    import drjit as dr
+
+    from phongref.bench import frame_floor
+
+    history = [{"type": dr.KernelType.JIT, "size": 1000, "operation_count": 50},
+               {"type": dr.KernelType.BlockPrefixReduce, "size": 400},
+               {"type": dr.KernelType.Memset, "size": 100, "operation_count": 0}]
+    ops, ms = frame_floor(history, cores=2, width=8, ghz=2.5)
+    assert ops == 50_500 and ms == pytest.approx(1000 * 50_500 / (2 * 8 * 2.5e9))
+
+
+def test08_machine_names_the_simd_width_dr_jit_compiles_for():
+    """The width read from a Dr.Jit kernel's LLVM IR is the one the CPU's flags imply (AVX-512 16, AVX
+    8, else 4), and the clock is the kernel's report."""
+    import re
+    from pathlib import Path
+
+    from phongref.bench import llvm_vector_width, machine
+
+    width, how = llvm_vector_width()
+    assert how == "LLVM IR of a Dr.Jit kernel"
+    flags = Path("/proc/cpuinfo").read_text()
+    assert width == (16 if re.search(r"\bavx512f\b", flags) else 8 if re.search(r"\bavx\b", flags) else 4)
+    m = machine()
+    assert m["simd_width"] == width and m["clock_ghz"] > 0.1 and m["cpus"] >= 1

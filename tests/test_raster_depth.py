@@ -74,31 +74,36 @@ def test04_chunked_equals_unchunked():
     assert np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("spare", [False, True])
 @pytest.mark.parametrize("bits", [32, 64])
-def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
+def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, spare, device):
     """The atomic-free minimum (plain writes, then the losers again) equals numpy's, over several
     calls into one target (a fresh first call; a later call never undoes an earlier smaller
     value), with many lanes per target entry, masked lanes, and the largest value as data; the
-    winning lanes it returns are the active lanes that hold their entry's value."""
+    winning lanes it returns are the active lanes that hold their entry's value. With ``spare``
+    the lanes that write nothing write to the target's spare entries (no masked scatter): the 64
+    data entries are the same, and calls of more than 2¹⁴ lanes use several spare lines."""
     import drjit as dr
 
     from phongref.backend import types
-    from phongref.raster.depth import scatter_min
+    from phongref.raster.depth import SPARE, scatter_min, spare_entries
 
     T = types(device)
     kind, dtype = (T.UInt64, np.uint64) if bits == 64 else (T.UInt32, np.uint32)
     top = np.iinfo(dtype).max
     rng = np.random.default_rng(bits)
     want = np.full(64, top, dtype=dtype)
-    target = dr.full(kind, int(top), 64)
-    for call, n in enumerate((1000, 17, 5000, 3)):
+    target = dr.full(kind, int(top), spare_entries(64) if spare else 64)
+    assert spare_entries(64) == 64 + SPARE
+    for call, n in enumerate((1000, 17, 50_000, 3)):
         value = rng.integers(0, 400, n).astype(dtype)
         value[::7] = top
         index = rng.integers(0, 64, n).astype(np.uint32)
         active = rng.random(n) < 0.6
         np.minimum.at(want, index[active], value[active])
-        won, _ = scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active), fresh=call == 0)
-        assert np.array_equal(np.asarray(target), want)
+        won, _ = scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active), fresh=call == 0,
+                             spare=64 if spare else None)
+        assert np.array_equal(np.asarray(target)[:64], want)
         # the lanes returned are the active ones whose value is now their entry's
         wins = active & (value == want[index]) & (value != top)
         assert np.array_equal(np.asarray(won), np.flatnonzero(wins))
@@ -107,16 +112,19 @@ def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, device):
 
 
 def test06_compact_equals_the_true_lanes(device):
-    """backend.compact (prefix sum and scatter) gives the true lanes in increasing order, as
-    dr.compress would, for empty, all-false, all-true and random masks."""
-    from phongref.backend import compact, types
+    """backend.compact (dr.compress up to COMPRESS_MAX lanes, else a prefix sum and a partition)
+    gives the true lanes in increasing order, as dr.compress would, for empty, all-false,
+    all-true and random masks on both sides of COMPRESS_MAX, as a Bool or as UInt32 flags."""
+    from phongref.backend import COMPRESS_MAX, compact, types
 
     T = types(device)
     rng = np.random.default_rng(6)
+    big = COMPRESS_MAX + 1
     for mask in (np.zeros(0, bool), np.zeros(77, bool), np.ones(1000, bool), rng.random(5000) < 0.3,
-                 rng.random(300_001) < 0.9):
-        got = np.asarray(compact(T, T.Bool(mask)))
-        assert np.array_equal(got, np.flatnonzero(mask))
+                 np.zeros(big, bool), np.ones(big, bool), rng.random(big) < 0.5, rng.random(300_001) < 0.9):
+        want = np.flatnonzero(mask)
+        assert np.array_equal(np.asarray(compact(T, T.Bool(mask))), want)
+        assert np.array_equal(np.asarray(compact(T, T.UInt32(mask.astype(np.uint32)))), want)
 
 
 @pytest.mark.parametrize("rounds", [0, 1, 1000])
@@ -161,3 +169,29 @@ def test08_primitives_that_cover_no_sample(precision, chunk, device):
         img = r.render()
         assert r.info["primitives"] == 1 and r.info["fragments"] > 0 and r.info["covered"] == 0
     assert np.array_equal(img, np.broadcast_to(np.float32([0.25, 0.5, 0.75]), (64, 64, 3)))
+
+
+def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
+    """A frame of one chunk starts its key buffer as Dr.Jit's allocator hands it over
+    (depth.visibility), and records and compactions fill theirs: every ``dr.empty`` buffer of a
+    frame handed over full of zeros — the smallest keys there are — or of ones changes no pixel,
+    in either precision and with back faces drawn too (a first write that compared with what
+    the buffer held would lose to the zeros)."""
+    import drjit as dr
+
+    empty = dr.empty
+    for precision in ("single", "double"):
+        for cull in ("back", "none"):
+            scene = make_scene(objects=_two_spheres(), precision=precision, cull=cull)
+            want = phongref.render(scene, device=device)
+            assert (want > 0).any(-1).mean() > 0.2
+            for fill in (0, 1):
+                def poisoned(kind, n, _fill=fill):
+                    out = dr.full(kind, _fill, n) + 0
+                    dr.eval(out)
+                    return out
+
+                monkeypatch.setattr(dr, "empty", poisoned)
+                got = phongref.render(scene, device=device)
+                monkeypatch.setattr(dr, "empty", empty)
+                assert np.array_equal(got, want)

@@ -22,8 +22,8 @@ from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-ex
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
-           "kernel_history", "startup", "trade_study", "pareto", "fastest_within",
-           "scaling", "memory_probe", "parse_budget", "write_scan", "scan_first_image", "SCAN_TRIANGLES",
+           "kernel_history", "frame_floor", "FLOOR_NOTE", "llvm_vector_width", "cpu_clock_ghz", "machine", "startup",
+           "trade_study", "pareto", "fastest_within", "scaling", "memory_probe", "parse_budget", "write_scan", "scan_first_image", "SCAN_TRIANGLES",
            "SCAN_QUICK_TRIANGLES", "SCAN_VIEW"]
 
 
@@ -66,7 +66,8 @@ class CellResult:
     backends; ``kernels_per_frame`` (compute launches: compiled kernels, reductions, prefix sums),
     ``transfers_per_frame`` (memsets and copies: mostly the one-value uploads of the frame's opaque
     constants) and ``kernel_ms`` from Dr.Jit's kernel history of one unprofiled frame;
-    ``stage_ms`` / ``stage_kernels`` from one frame profiled per stage.
+    ``stage_ms`` / ``stage_kernels`` from one frame profiled per stage; ``lane_ops`` and
+    ``floor_ms``: that frame's operations and the machine's floor for them (:func:`frame_floor`).
     """
 
     triangles: int
@@ -84,6 +85,8 @@ class CellResult:
     compiled_in_warm_frame: int = 0
     stage_ms: dict = field(default_factory=dict)
     stage_kernels: dict = field(default_factory=dict)
+    lane_ops: int = 0
+    floor_ms: float = math.nan
     error: str | None = None
 
     @property
@@ -94,6 +97,11 @@ class CellResult:
     def ratio(self) -> float:
         """Prepared frame / the faster lean anchor (target ≤ 0.5)."""
         return self.prepared_ms / self.lean_ms[self.fastest_lean] if self.lean_ms else math.nan
+
+    @property
+    def floor_ratio(self) -> float:
+        """The machine's floor for the frame (:func:`frame_floor`) / the faster lean anchor."""
+        return self.floor_ms / self.lean_ms[self.fastest_lean] if self.lean_ms else math.nan
 
     @property
     def public_ratio(self) -> float:
@@ -107,7 +115,7 @@ class CellResult:
     def as_json(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d.update(ratio=self.ratio, public_ratio=self.public_ratio, fastest_lean=self.fastest_lean,
-                 lean_ok=self.lean_ok)
+                 lean_ok=self.lean_ok, floor_ratio=self.floor_ratio)
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
@@ -129,6 +137,85 @@ def lean_anchors() -> dict:
         sys.modules[spec.name] = module
         spec.loader.exec_module(module)
     return module.ANCHORS
+
+
+def llvm_vector_width() -> tuple[int, str]:
+    """The SIMD width (32-bit lanes) of the kernels Dr.Jit's LLVM backend compiles on this machine,
+    and how it was found: read from the LLVM IR of one small kernel (``JitFlag.PrintIR``, which
+    Dr.Jit writes to the process's standard output or error), else from the CPU's flags the
+    way Dr.Jit picks it (AVX-512: 16, AVX: 8, otherwise 4)."""
+    import os
+    import re
+    import sys
+    import tempfile
+
+    import drjit as dr
+    import drjit.llvm as m
+
+    import io
+
+    # (whichever way it is written: to the file descriptors, or through Python's sys.stdout/stderr)
+    streams = (sys.stdout, sys.stderr)
+    caught = io.StringIO()
+    with tempfile.TemporaryFile() as out:
+        for s in streams:
+            s.flush()
+        saved = [os.dup(1), os.dup(2)]
+        os.dup2(out.fileno(), 1)
+        os.dup2(out.fileno(), 2)
+        sys.stdout = sys.stderr = caught
+        try:
+            with dr.scoped_set_flag(dr.JitFlag.PrintIR, True):
+                x = dr.arange(m.Float, 37) * dr.opaque(m.Float, 3.0) + dr.opaque(m.Float, 0.25)
+                dr.eval(x)
+                dr.sync_thread()
+        finally:
+            sys.stdout, sys.stderr = streams
+            for fd, copy in zip((1, 2), saved):
+                os.dup2(copy, fd)
+                os.close(copy)
+        out.seek(0)
+        text = out.read().decode("utf-8", "replace") + caught.getvalue()
+    widths = [int(w) for w in re.findall(r"<(\d+) x float>", text)]
+    if widths:
+        return max(widths), "LLVM IR of a Dr.Jit kernel"
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        flags = ""
+    if re.search(r"\bavx512f\b", flags):
+        return 16, "CPU flags (avx512f)"
+    if re.search(r"\bavx\b", flags):
+        return 8, "CPU flags (avx)"
+    return 4, "CPU flags (no AVX)"
+
+
+def cpu_clock_ghz() -> float | None:
+    """The CPU clock the kernel reports (the largest ``cpu MHz`` of /proc/cpuinfo), in GHz; None
+    where there is none."""
+    import re
+
+    try:
+        mhz = [float(v) for v in re.findall(r"(?m)^cpu MHz\s*:\s*([0-9.]+)", Path("/proc/cpuinfo").read_text())]
+    except OSError:
+        return None
+    return max(mhz) / 1000.0 if mhz else None
+
+
+def frame_floor(history: list[dict], *, cores: int, width: int, ghz: float) -> tuple[int, float]:
+    """The machine's floor for one frame whose Dr.Jit kernel history is ``history``: (lane
+    operations, ms). Each compiled kernel counts its size × its IR operation count (Dr.Jit's
+    ``operation_count``), each other pass (reductions, prefix sums, compressions, memsets,
+    copies) one operation per element; the floor is that count ÷ (``cores`` × ``width`` SIMD
+    lanes × ``ghz``): every operation one vector instruction per cycle on every core, no memory
+    stalls, no launch or Python cost. A lower bound on what the frame's kernels can take."""
+    import drjit as dr
+
+    ops = 0
+    for k in history:
+        size = int(k.get("size", 0) or 0)
+        ops += size * int(k.get("operation_count", 0) or 0) if k["type"] == dr.KernelType.JIT else size
+    return ops, 1000.0 * ops / (cores * width * ghz * 1e9)
 
 
 def kernel_history(fn) -> list[dict]:
@@ -181,6 +268,10 @@ def grid_cell(spec: tuple) -> CellResult:
         for anchor in anchors.values():
             anchor.close()
     history = kernel_history(renderer.render)
+    m = machine()
+    if m.get("clock_ghz"):
+        cell.lane_ops, cell.floor_ms = frame_floor(history, cores=m["cpus"], width=m["simd_width"],
+                                                   ghz=m["clock_ghz"])
     cell.kernels_per_frame = sum(1 for k in history if not is_transfer(k))
     cell.transfers_per_frame = len(history) - cell.kernels_per_frame
     cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
@@ -396,13 +487,39 @@ def memory_probe(*, size: int = 4096, ssaa: int = 2, subdivisions: int = 8) -> d
             "peak_rss_before_mib": before / 1024, "finite": bool(np.isfinite(image).all())}
 
 
+_MACHINE: dict = {}
+
+
 def machine() -> dict:
+    """Python, CPU count, Dr.Jit, architecture, the LLVM backend's SIMD width (and how it was
+    found: :func:`llvm_vector_width`) and the CPU clock (:func:`cpu_clock_ghz`); measured once."""
     import os
 
     import drjit as dr
 
-    return {"python": platform.python_version(), "cpus": os.cpu_count(), "drjit": dr.__version__,
-            "machine": platform.machine()}
+    if not _MACHINE:
+        width, how = llvm_vector_width()
+        _MACHINE.update(python=platform.python_version(), cpus=os.cpu_count(), drjit=dr.__version__,
+                        machine=platform.machine(), simd_width=width, simd_width_from=how, clock_ghz=cpu_clock_ghz())
+    return dict(_MACHINE)
+
+
+#: How the floor beside each grid cell is derived (:func:`frame_floor`), as the report says it.
+FLOOR_NOTE = ("floor = one frame's operations (each compiled kernel: lanes × its IR operation count; each "
+              "reduction, prefix sum, compression, memset or copy: one per element), from Dr.Jit's kernel "
+              "history, ÷ (cores × the SIMD width of Dr.Jit's LLVM kernels × the CPU clock): every operation "
+              "one vector instruction per cycle on every core, no memory stalls, no launch or Python cost")
+
+_FLOOR_TABLE = """<h3>The machine's floor for each cell</h3>
+<p>{{ note }}; here {{ machine.cpus }} cores × {{ machine.simd_width }} lanes ({{ machine.simd_width_from }}) ×
+{{ '%.2f'|format(machine.clock_ghz or 0) }} GHz.</p>
+<table id="floor"><tr><th>triangles</th><th>pixels</th><th>prepared ms</th><th>prepared / faster lean</th>
+<th>lane operations</th><th>floor ms</th><th>floor / faster lean</th></tr>
+{% for r in grid %}{% if not r.error and r.floor_ms %}<tr><td>{{ r.triangles }}</td><td>{{ r.size }}²</td>
+<td>{{ '%.1f'|format(r.prepared_ms) }}</td><td>{{ '%.2f'|format(r.ratio) }}</td><td>{{ '{:,}'.format(r.lane_ops) }}</td>
+<td>{{ '%.2f'|format(r.floor_ms) }}</td><td>{{ '%.2f'|format(r.floor_ratio) }}</td></tr>{% endif %}{% endfor %}
+</table>
+"""
 
 
 def write_bench_report(data: dict, out_dir) -> Path:
@@ -452,6 +569,9 @@ def write_bench_report(data: dict, out_dir) -> Path:
     lean = sorted({n for r in grid for n in (r.get("lean_ms") or {})})
     html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts, lean=lean,
                                                     references=REFERENCE_COLUMNS, stages=STAGES, lean_ssim=LEAN_SSIM)
+    if any(r.get("floor_ms") for r in grid):  # the floor beside each cell's ratio (FLOOR_NOTE)
+        floor = env.from_string(_FLOOR_TABLE).render(grid=grid, machine=data.get("machine") or {}, note=FLOOR_NOTE)
+        html = html.replace("</body>", floor + "</body>", 1)
     (out / "index.html").write_text(html, encoding="utf-8")
     (out / "bench.json").write_text(json.dumps(data, indent=1))
     return out / "index.html"

@@ -1,0 +1,54 @@
+"""Packed records (raster.records) and the reused per-frame constants (backend.uniforms)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test01_pack_unpack_is_bit_exact(precision, device):
+    """Every slot comes back bit for bit — floats with their sign of zero, infinities, NaN payloads
+    and denormals, Int32 with its sign, UInt32 — through one packet scatter and one packet gather,
+    at any index (repeated, reversed, masked lanes read 0); unused slots hold 0."""
+    import drjit as dr
+
+    from phongref.backend import types
+    from phongref.raster.records import from_bits, pack, unpack
+
+    T = types(device, precision)
+    ftype = np.float64 if precision == "double" else np.float32
+    rng = np.random.default_rng(1)
+    n = 1000
+    f = rng.standard_normal(n).astype(ftype)
+    f[:6] = [0.0, -0.0, np.inf, -np.inf, np.finfo(ftype).tiny / 4, np.nan]
+    nan_bits = f.view(np.uint64 if precision == "double" else np.uint32).copy()
+    nan_bits[6] = (0x7FF0000000000123 if precision == "double" else 0x7F800123)  # a NaN with a payload
+    f = nan_bits.view(ftype)
+    i = rng.integers(-2**31, 2**31, n).astype(np.int32)
+    u = rng.integers(0, 2**32, n, dtype=np.uint64).astype(np.uint32)
+    rec = pack(T, [T.Float(f), T.Int32(i), T.UInt32(u)], 4)
+    dr.eval(rec)
+    assert dr.width(rec) == 4 * n
+    index = np.concatenate([np.arange(n)[::-1], rng.integers(0, n, 500)]).astype(np.uint32)
+    active = rng.random(len(index)) < 0.8
+    slots = unpack(T, rec, T.UInt32(index), 4, T.Bool(active))
+    got_f = np.asarray(from_bits(T, slots[0], T.Float))
+    assert np.array_equal(got_f.view(nan_bits.dtype), np.where(active, nan_bits[index], 0))
+    assert np.array_equal(np.asarray(from_bits(T, slots[1], T.Int32)), np.where(active, i[index], 0))
+    assert np.array_equal(np.asarray(from_bits(T, slots[2], T.UInt32)), np.where(active, u[index], 0))
+    assert not np.asarray(slots[3]).any()
+
+
+def test02_uniforms_repeat_only_for_the_same_bits():
+    """The same values give the same (evaluated, opaque) Dr.Jit variables again; a different value,
+    or −0.0 for 0.0, gives new ones; and the values are what was asked."""
+    from phongref.backend import types, uniforms
+
+    T = types("llvm")
+    a, b = uniforms(T, [1.5, 0.0, -2.0]), uniforms(T, [1.5, 0.0, -2.0])
+    assert [x.index for x in a] == [x.index for x in b]
+    c = uniforms(T, [1.5, -0.0, -2.0])
+    assert c[1].index != a[1].index and np.signbit(np.asarray(c[1])[0]) and not np.signbit(np.asarray(a[1])[0])
+    d = uniforms(T, np.array([[1.5, 0.25]]))
+    assert d[0].index != a[0].index and [float(np.asarray(x)[0]) for x in d] == [1.5, 0.25]
