@@ -128,8 +128,13 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
         slots = unpack(T, win.record, index, 8, active)
         return [from_bits(T, b, T.Float) for b in slots[:4]] + [from_bits(T, slots[4], T.UInt32)]
 
-    tri_corners = [corners(f) for f in faces]
-    codes = [c[4] for c in tri_corners]
+    # (x, y, code) per corner: what classification reads of the window records
+    tri_corners = []
+    for f in faces:
+        slots = unpack(T, win.record, f, 8)
+        tri_corners.append((from_bits(T, slots[0], T.Float), from_bits(T, slots[1], T.Float),
+                            from_bits(T, slots[4], T.UInt32)))
+    codes = [c[2] for c in tri_corners]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
     n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
     is_direct = (n_in == 3) & ~reject
