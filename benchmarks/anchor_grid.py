@@ -35,7 +35,8 @@ def main() -> None:
         ref = [f"{c.reference_ms[b]:>8.1f}" if b in c.reference_ms else f"{'–':>8}" for b in ("pyrender", "mitsuba")]
         print(f"{c.triangles:>10} {c.size:>6}² {c.prepared_ms:>9.1f} {c.public_ms:>7.1f} "
               f"{c.lean_ms['lean-pyrender']:>8.1f} {c.lean_ms['lean-mitsuba']:>8.1f} {c.ratio:>6.2f} "
-              f"{c.floor_ms:>6.2f} {c.floor_ratio:>8.2f} {c.public_ratio:>8.2f} {c.kernels_per_frame:>7} {' '.join(ref)}")
+              f"{c.floor_ms:>6.2f} {c.floor_ratio:>8.2f} {c.public_ratio:>8.2f} {c.kernels_per_frame:>7} "
+              f"{' '.join(ref)}")
     m = machine()
     print(f"floor (ms): {FLOOR_NOTE}; here {m['cpus']} cores × {m['simd_width']} lanes ({m['simd_width_from']}) × "
           f"{m['clock_ghz']:.2f} GHz. Load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}.")

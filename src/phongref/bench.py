@@ -23,8 +23,8 @@ from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, 
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "frame_floor", "FLOOR_NOTE", "llvm_vector_width", "cpu_clock_ghz", "machine", "startup",
-           "trade_study", "pareto", "fastest_within", "scaling", "memory_probe", "parse_budget", "write_scan", "scan_first_image", "SCAN_TRIANGLES",
-           "SCAN_QUICK_TRIANGLES", "SCAN_VIEW"]
+           "trade_study", "pareto", "fastest_within", "scaling", "memory_probe", "parse_budget", "write_scan",
+           "scan_first_image", "SCAN_TRIANGLES", "SCAN_QUICK_TRIANGLES", "SCAN_VIEW"]
 
 
 def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phong", ssaa: int = 1,
@@ -95,7 +95,7 @@ class CellResult:
 
     @property
     def ratio(self) -> float:
-        """Prepared frame / the faster lean anchor (target ≤ 0.5)."""
+        """Prepared frame / the faster lean anchor (issue 30's target: ≤ 0.3)."""
         return self.prepared_ms / self.lean_ms[self.fastest_lean] if self.lean_ms else math.nan
 
     @property

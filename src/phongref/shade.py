@@ -361,25 +361,33 @@ def interpolate_records(T: Types, records, width: int, firsts, faces, surface) -
     return out
 
 
-def _per_element(T: Types, values, index, n: int) -> list:
-    """``[dr.gather(T.Array3, v, index) for v in values]`` for Array3 values of one width: packed into
-    one record per element first when each has ``n`` > 1 lanes (one packet gather per lane)."""
+def _packed(T: Types, values, n: int):
+    """One or two Array3 ``values`` of ``n`` > 1 lanes each as one record per element (slots 0–2,
+    then 3–5: :func:`~phongref.raster.records.pack`), and the record width; None otherwise (a
+    literal colour without lanes stays a gather)."""
     if n > 1 and all(dr.width(v) == n for v in values):
         width = 4 if len(values) == 1 else 8
-        records = pack(T, [c for v in values for c in (v.x, v.y, v.z)], width)
-        got = unpack(T, records, index, width)
-        return [_array3(T, got[3 * k:3 * k + 3]) for k in range(len(values))]
-    return [dr.gather(T.Array3, v, index) for v in values]
+        return pack(T, [c for v in values for c in (v.x, v.y, v.z)], width), width
+    return None
+
+
+def _per_element(T: Types, values, index, n: int) -> list:
+    """``[dr.gather(T.Array3, v, index) for v in values]`` for Array3 values of one width: read with
+    one packet gather per lane when they pack (:func:`_packed`)."""
+    packed = _packed(T, values, n)
+    if packed is None:
+        return [dr.gather(T.Array3, v, index) for v in values]
+    got = unpack(T, packed[0], index, packed[1])
+    return [_array3(T, got[3 * k:3 * k + 3]) for k in range(len(values))]
 
 
 def _interpolate_all(T: Types, values, faces, surface, n: int) -> list:
-    """:func:`interpolate` of each of ``values`` (per-vertex Array3 of ``n`` lanes), packed as
-    :func:`_per_element` does (one packet gather per corner)."""
-    if n > 1 and all(dr.width(v) == n for v in values):
-        width = 4 if len(values) == 1 else 8
-        records = pack(T, [c for v in values for c in (v.x, v.y, v.z)], width)
-        return interpolate_records(T, records, width, [3 * k for k in range(len(values))], faces, surface)
-    return [interpolate(T, v, faces, surface) for v in values]
+    """:func:`interpolate` of each of ``values`` (per-vertex Array3 of ``n`` lanes): one packet
+    gather per corner when they pack (:func:`_packed`)."""
+    packed = _packed(T, values, n)
+    if packed is None:
+        return [interpolate(T, v, faces, surface) for v in values]
+    return interpolate_records(T, packed[0], packed[1], [3 * k for k in range(len(values))], faces, surface)
 
 
 def _back_terms(terms):

@@ -203,7 +203,7 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
         bw = from_bits(T, span[15], T.UInt32)
         if T.device == "llvm":
             # the CPU has no vector integer division (LLVM emits eight scalar ones): divide in
-            # float64, exact here — local < 2²⁶ and bw ≤ 2¹³ put local / bw at least 2⁻¹³ from
+            # float64, exact here — local < 2²⁶ and bw ≤ 2¹⁴ put local / bw at least 2⁻¹⁴ from
             # the next integer, far more than its rounding error — and floor
             row = T.UInt32(dr.floor(T.Float64(local) / T.Float64(bw)))
         else:
