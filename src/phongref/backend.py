@@ -7,6 +7,7 @@ runs on the LLVM (CPU) and CUDA (GPU) backends, in single or double precision.
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -14,6 +15,7 @@ from ._platform import check_llvm
 from .errors import SceneError
 
 __all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
+           "COMPRESS_MAX",
            "is_transfer", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
@@ -35,6 +37,9 @@ class Types:
     UInt64: type
     Int32: type
     Bool: type
+    #: Flat arrays of records (:func:`pack`): ``ArrayXu`` / ``ArrayXu64`` of the backend.
+    ArrayXu32: type = None
+    ArrayXu64: type = None
 
 
 def default_device() -> str:
@@ -68,7 +73,7 @@ def types(device: str = "llvm", precision: str = "single", *, ad: bool = False) 
         Float=m.Float64 if double else m.Float32,
         Array3=m.Array3f64 if double else m.Array3f,
         Float32=m.Float32, Array3f32=m.Array3f, Float64=m.Float64, UInt32=m.UInt32, UInt64=m.UInt64,
-        Int32=m.Int32, Bool=m.Bool,
+        Int32=m.Int32, Bool=m.Bool, ArrayXu32=m.ArrayXu, ArrayXu64=m.ArrayXu64,
     )
 
 
@@ -82,16 +87,35 @@ def concat(parts):
     return parts[0] if len(parts) == 1 else dr.concat(parts)
 
 
+#: The :func:`uniforms` made last (least recently used dropped): a frame whose camera, lights or
+#: materials did not change finds its constants uploaded already.
+UNIFORMS_KEPT = 256
+_UNIFORMS: OrderedDict = OrderedDict()
+
+
 def uniforms(T: Types, values) -> list:
     """Per-frame constants that do not enter the kernel's code: each an opaque one-lane ``T.Float``
     (``dr.opaque``), which a kernel reads once and broadcasts, so a kernel reading them is the same
     kernel whatever their values — a new camera, light or material compiles nothing. (A gather
     from a table per lane would do the same at the price of a gather per lane and value: 15
-    constants over 2¹⁹ lanes, 1.2 ms against 0.12 ms for the same kernel with opaque values.)"""
+    constants over 2¹⁹ lanes, 1.2 ms against 0.12 ms for the same kernel with opaque values.)
+
+    The same values (bit for bit, as float64) give the same Dr.Jit variables again, from the last
+    :data:`UNIFORMS_KEPT` lists made (variables are immutable: sharing them is safe), so a
+    repeated frame uploads none of its constants again."""
     import drjit as dr
     import numpy as np
 
-    return [dr.opaque(T.Float, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    key = (T, flat.tobytes())
+    got = _UNIFORMS.get(key)
+    if got is None:
+        got = _UNIFORMS[key] = [dr.opaque(T.Float, float(v)) for v in flat]
+        if len(_UNIFORMS) > UNIFORMS_KEPT:
+            _UNIFORMS.popitem(last=False)
+    else:
+        _UNIFORMS.move_to_end(key)
+    return list(got)
 
 
 def uniform3(T: Types, v):
@@ -129,28 +153,47 @@ def fill(T: Types, cls, value, n: int):
     return dr.select(dr.arange(T.UInt32, n) < dr.opaque(T.UInt32, n), dr.opaque(cls, value), cls(0))
 
 
-def compact(T: Types, mask):
-    """The indices of the true lanes of ``mask`` in increasing order (what ``dr.compress`` gives),
-    by an inclusive prefix sum and one scatter.
+#: Masks up to this many lanes are compacted by ``dr.compress`` (on the LLVM backend one pass on
+#: the calling thread, no kernel launch: 3 µs for 1 280 lanes, 40 µs for 32 768, against 48 and
+#: 102 µs for the prefix sum and partition; beyond about 2¹⁶ lanes the parallel partition wins).
+COMPRESS_MAX = 1 << 15
 
-    On the LLVM backend this is two to three times faster than ``dr.compress`` on the masks a
-    frame compacts (10⁵–10⁶ lanes; 322 342 lanes with 40 % set: 0.44 ms against 0.99 ms).
+
+def compact(T: Types, mask):
+    """The indices of the true lanes of ``mask`` in increasing order (what ``dr.compress`` gives).
+
+    ``mask``: a Bool, or a UInt32 of 0 and 1 (one evaluated 32-bit output is what the LLVM
+    backend writes fastest: a kernel writing two Bool arrays took 5 times as long as one writing
+    a UInt32 holding both, 148 066 lanes). Up to :data:`COMPRESS_MAX` lanes ``dr.compress``
+    itself; beyond, an inclusive prefix sum and one scatter, a stable partition — every lane
+    writes once, the true lanes to the front, the false ones behind them — returned as a view of
+    its front: a scatter masked by ``mask`` would branch per lane on the CPU (an AVX2 scatter is
+    eight scalar stores), and a random mask mispredicts half of those branches (1.29 M lanes,
+    40 % set: 5.1 ms masked, 0.9 ms partitioned, one thread).
     """
     import drjit as dr
 
     n = dr.width(mask)
     if n == 0:
         return T.UInt32()
-    ones = T.UInt32(mask)
-    dr.eval(mask, ones)  # one kernel (the scatter reads the mask again: it must not recompute it)
+    flags = isinstance(mask, T.UInt32)
+    if n <= COMPRESS_MAX:
+        return dr.compress(mask != 0 if flags else mask)
+    ones = mask if flags else T.UInt32(mask)
+    dr.eval(ones)  # one kernel, one output (the partition reads it again: it must not recompute it)
     end = dr.cumsum(ones)
     dr.eval(end)
     count = int(end[n - 1])
-    out = dr.empty(T.UInt32, count)
-    if count:
-        dr.scatter(out, dr.arange(T.UInt32, n), end - 1, active=mask)
-        dr.eval(out)
-    return out
+    if count == 0:
+        return T.UInt32()
+    i = dr.arange(T.UInt32, n)
+    if count == n:
+        return i
+    out = dr.empty(T.UInt32, n)
+    # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
+    dr.scatter(out, i, dr.select(ones != 0, end - 1, dr.opaque(T.UInt32, count) + i - end))
+    dr.eval(out)
+    return dr.reshape(out, count, shrink=True)
 
 
 def is_transfer(kernel: dict) -> bool:

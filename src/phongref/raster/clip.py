@@ -29,9 +29,19 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types, compact, concat
+from .records import from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
-__all__ = ["Prims", "primitives", "cut_near", "pixel_box"]
+__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "pixel_xy"]
+
+#: The 16 slots of a primitive's record (``Prims.record``, :func:`~phongref.backend.pack`): window
+#: x, y, NDC z, clip w per vertex, the orientation, the original triangle, and its pixel box as
+#: ``xy`` (:func:`pixel_xy`: x0 | y0 << 16) and ``bw`` (its width).
+PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", "w2", "sign", "tri", "xy", "bw")
+#: The 16 slots of a primitive's record for interpolation (``Prims.surface_record``): what
+#: :func:`~.interpolate.barycentrics` and the shading read per sample — window x, y and clip w
+#: per vertex, the orientation, the original triangle and its three vertices (two unused).
+SURFACE_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "w0", "w1", "w2", "sign", "tri", "v0", "v1", "v2")
 
 
 @dataclass
@@ -46,6 +56,11 @@ class Prims:
     triangles, the rest pieces of cut ones, with ``weights[v][j]`` (each [count − n_direct]): the
     weight of original vertex j in piece vertex v (None when nothing was cut). ``triangles``:
     how many triangles were set up; ``pieces``: how many pieces the cut ones gave (before culling).
+
+    ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS`, and
+    ``surface_record`` what interpolation reads as one of :data:`SURFACE_SLOTS` (pending packet
+    scatters: :func:`~.coverage.spans` evaluates them with the boxes' sizes, in one kernel), what
+    later stages gather from; the other fields are the lazy expressions that compute them.
     """
 
     x: list
@@ -64,10 +79,17 @@ class Prims:
     height: int
     triangles: int = 0
     pieces: int = 0
+    record: object = None
+    surface_record: object = None
 
     @property
     def count(self) -> int:
         return dr.width(self.tri)
+
+
+def pixel_xy(T: Types, x0, y0):
+    """A pixel's (x, y) in one UInt32 slot: x | y << 16 (images are at most 8192 samples wide)."""
+    return T.UInt32(x0) | (T.UInt32(y0) << 16)
 
 
 def pixel_box(T: Types, xs, ys, width: int, height: int, cull: str):
@@ -100,42 +122,52 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     space with their outcodes (:func:`~phongref.raster.vertex.to_window`).
     """
     W, H = win.width, win.height
-    # a triangle can cross the near plane only if a vertex is behind it (one reduction says)
-    may_cross = not dr.all((win.code & INSIDE_NEAR) != 0)
-    codes = [dr.gather(T.UInt32, win.code, f) for f in faces]
+
+    def corners(index, active=True):
+        """(x, y, z, w, code) of vertices ``index`` from their window records (one packet gather)."""
+        slots = unpack(T, win.record, index, 8, active)
+        return [from_bits(T, b, T.Float) for b in slots[:4]] + [from_bits(T, slots[4], T.UInt32)]
+
+    # (x, y, code) per corner: what classification reads of the window records
+    tri_corners = []
+    for f in faces:
+        slots = unpack(T, win.record, f, 8)
+        tri_corners.append((from_bits(T, slots[0], T.Float), from_bits(T, slots[1], T.Float),
+                            from_bits(T, slots[4], T.UInt32)))
+    codes = [c[2] for c in tri_corners]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
-    if may_cross:
-        n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
-        is_direct = (n_in == 3) & ~reject
-        is_crossing = (n_in > 0) & (n_in < 3) & ~reject
-    else:
-        is_direct = ~reject
+    n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
+    is_direct = (n_in == 3) & ~reject
+    is_crossing = (n_in > 0) & (n_in < 3) & ~reject
     # a non-direct triangle's window coordinates may be Inf or NaN: zero them (it is not kept)
-    xs = [dr.select(is_direct, dr.gather(T.Float, win.x, f), 0.0) for f in faces]
-    ys = [dr.select(is_direct, dr.gather(T.Float, win.y, f), 0.0) for f in faces]
+    xs = [dr.select(is_direct, c[0], 0.0) for c in tri_corners]
+    ys = [dr.select(is_direct, c[1], 0.0) for c in tri_corners]
     _, keep, *_ = pixel_box(T, xs, ys, W, H, cull)
     keep &= is_direct
-    if may_cross:
-        dr.eval(keep, is_crossing)  # one kernel classifies, culls and bounds every triangle
-        crossing = compact(T, is_crossing)
+    # one kernel classifies, culls and bounds every triangle: 1 kept, 2 crossing the near plane
+    code = T.UInt32(keep) | (T.UInt32(is_crossing) << 1)
+    dr.eval(code)
+    if dr.max(code)[0] < 2:  # nothing crosses: the codes are the kept triangles' flags
+        direct, crossing = compact(T, code), T.UInt32()
     else:
-        crossing = T.UInt32()
-    direct = compact(T, keep)
-    # the kept triangles' data straight from the per-vertex arrays (one gather of each vertex index)
+        direct, crossing = compact(T, code & 1), compact(T, code >> 1)
+    # the kept triangles' data straight from the per-vertex records (one gather of each vertex index)
     ids = [dr.gather(T.UInt32, f, direct) for f in faces]
-    parts = [[[dr.gather(T.Float, a, i) for i in ids] for a in (win.x, win.y, win.z, win.w)]]
+    kept_corners = [corners(i) for i in ids]
+    parts = [[[c[k] for c in kept_corners] for k in range(4)]]
     tris = [direct]
     n_direct = dr.width(direct)
     weights, pieces = None, 0
     if dr.width(crossing) > 0:
+        dr.eval(*clip)  # (the window records hold no clip coordinates)
         ids_c = [dr.gather(T.UInt32, f, crossing) for f in faces]
         cc = [tuple(dr.gather(T.Float, c, i) for c in clip) for i in ids_c]
         piece_clip, piece_w, which, uncut = cut_near(T, cc, ids_c)
         pieces = dr.width(which)
-        pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex arrays
+        pw = []  # (x, y, z, w) per piece vertex: an uncut vertex's from the per-vertex records
         for c, (vid, is_uncut) in zip(piece_clip, uncut):
             cut = project(T, c, W, H, win.shift, win.snap)
-            own = [dr.gather(T.Float, a, vid, active=is_uncut) for a in (win.x, win.y, win.z, win.w)]
+            own = corners(vid, is_uncut)[:4]
             pw.append(tuple(dr.select(is_uncut, o, q) for o, q in zip(own, cut)))
         _, keep_p, *_ = pixel_box(T, [p[0] for p in pw], [p[1] for p in pw], W, H, cull)
         dr.eval(keep_p, *[v for p in pw for v in p], *[x for w in piece_w for x in w], which)
@@ -154,8 +186,11 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
     tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
+    record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], 16)
+    surface = pack(T, [*xs, *ys, *ws, sign, tri, *(dr.gather(T.UInt32, f, tri) for f in faces)], 16)
     return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
-                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces)
+                 weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record,
+                 surface_record=surface)
 
 
 def _pick(idx, values):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types
+from .records import from_bits, unpack
 from .clip import Prims
 
 __all__ = ["Surface", "barycentrics"]
@@ -27,13 +28,16 @@ class Surface:
     ``pixel``: UInt32 [K] linear pixel index; ``tri``: UInt32 [K] original
     triangle; ``bary``: list of 3 Float [K], weights of the triangle's vertices 0, 1, 2;
     ``back``: Bool [K], whether the visible triangle faces away from the viewer (clockwise in
-    the window), or None where the shading does not ask (two-sided lighting only).
+    the window), or None where the shading does not ask (two-sided lighting only);
+    ``corners``: list of 3 UInt32 [K], the triangle's vertices (its index buffer's entries), or
+    None (then they are looked up from ``tri``).
     """
 
     pixel: object
     tri: object
     bary: list
     back: object = None
+    corners: list | None = None
 
 
 def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective",
@@ -46,8 +50,9 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     W = prims.width
     py = pixel // W
     px = pixel - py * W
-    g = lambda a: dr.gather(T.Float, a, prim)  # noqa: E731
-    xs, ys = [g(v) for v in prims.x], [g(v) for v in prims.y]
+    rec = unpack(T, prims.surface_record, prim, 16)  # one packet gather of the primitive's record
+    f = [from_bits(T, b, T.Float) for b in rec[:10]]
+    xs, ys, ws = f[0:3], f[3:6], f[6:9]
     X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
     # each edge function in the primitive's own vertex order: the coverage test's canonical
     # order (watertightness) and orientation (the sign cancels in the normalization) are not needed
@@ -56,7 +61,7 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
         a, b = (i + 1) % 3, (i + 2) % 3
         es.append((xs[b] - xs[a]) * (Y - ys[a]) - (ys[b] - ys[a]) * (X - xs[a]))
     if interpolation == "perspective":
-        es = [e / g(w) for e, w in zip(es, prims.w)]
+        es = [e / w for e, w in zip(es, ws)]
     total = es[0] + es[1] + es[2]
     inv = 1.0 / dr.select(total != 0, total, 1.0)
     b = [e * inv for e in es]
@@ -68,5 +73,6 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
-    back = dr.gather(T.Float, prims.sign, prim) > 0 if facing else None
-    return Surface(pixel=pixel, tri=dr.gather(T.UInt32, prims.tri, prim), bary=b, back=back)
+    back = f[9] > 0 if facing else None
+    return Surface(pixel=pixel, tri=from_bits(T, rec[10], T.UInt32), bary=b, back=back,
+                   corners=[from_bits(T, v, T.UInt32) for v in rec[11:14]])

@@ -17,7 +17,7 @@ from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..scene import Scene
-from ..shade import Lighting, shade_surface
+from ..shade import Lighting, shade_surface, vertex_records
 from .clip import primitives
 from .coverage import fragments, spans
 from .depth import DEFAULT_CHUNK, chunks, visibility
@@ -55,7 +55,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull)
     mark("clip", prims.tri)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
-    sp = spans(T, prims, need_w=depth_mode != "standard")
+    sp = spans(T, prims)
     mark("coverage", sp.offset)
     pixel, prim = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
     mark("depth", pixel, prim)
@@ -146,7 +146,9 @@ class RasterRenderer(Renderer):
         super().__init__(scene, device=device, backend=backend)
         self.chunk = chunk
         self._geometry: dict = {}
+        self._records: dict = {}
         self._last_plan = None
+        self._checked = None
         self._device_geometry(scene, requirements(scene), frame_origin(scene))
 
     def _device_geometry(self, scene: Scene, needs, origin) -> DeviceGeometry:
@@ -169,6 +171,18 @@ class RasterRenderer(Renderer):
         self._geometry[key] = got
         return got[1].with_materials(scene_materials(scene))
 
+    def _vertex_records(self, T: Types, dg: DeviceGeometry):
+        """``dg``'s positions and normals as per-vertex records (:func:`~phongref.shade.vertex_records`),
+        made once per uploaded geometry (at most :data:`KEEP` kept; each holds its arrays, so an
+        entry is never mistaken for a later upload's)."""
+        key = (id(dg.vertices), id(dg.normals))
+        got = self._records.get(key)
+        if got is None or got[0] is not dg.vertices or got[1] is not dg.normals:
+            if len(self._records) >= self.KEEP:
+                self._records.pop(next(iter(self._records)))
+            got = self._records[key] = (dg.vertices, dg.normals, vertex_records(T, dg))
+        return got[2]
+
     def _plan(self, scene: Scene):
         """What a frame of ``scene`` takes from the scene alone: (origin, the scene relative to that
         origin, its view-projection matrix). Kept for the last scene rendered, so a loop that renders
@@ -183,6 +197,15 @@ class RasterRenderer(Renderer):
         self._last_plan = (scene, plan)
         return plan
 
+    def frame(self, scene: Scene) -> np.ndarray:
+        """:meth:`~phongref.backends.Renderer.frame`, without checking again the scene object it
+        checked last (scenes are immutable: a loop rendering one scene checks it once)."""
+        if scene is self._checked:
+            return self._frame(scene)
+        image = super().frame(scene)
+        self._checked = scene
+        return image
+
     def _frame(self, scene: Scene, mark=_no_mark) -> np.ndarray:
         T = types(self.device, scene.render.precision)
         origin, rel, view_proj = self._plan(scene)
@@ -193,8 +216,9 @@ class RasterRenderer(Renderer):
                                    facing=needs.two_sided)
         colour = None
         if stats["covered"]:
+            records = self._vertex_records(T, dg) if scene.render.shading == "phong" else None
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
-                                   renormalize=scene.render.renormalize)
+                                   renormalize=scene.render.renormalize, records=records)
             mark("shade", colour)
         self._info = {"needs": needs.describe(), **stats}
         image = resolve(T, scene, surface.pixel, colour)
@@ -238,7 +262,8 @@ class RasterRenderer(Renderer):
 
     def close(self) -> None:
         self._geometry.clear()
-        self._last_plan = None
+        self._records.clear()
+        self._last_plan = self._checked = None
 
 
 def coverage_counts(scene: Scene, *, device: str | None = None):
