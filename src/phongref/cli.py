@@ -492,9 +492,11 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
     data["grid"] = [c.as_json() for c in cells]
     lean = list(b.lean_anchors())
-    table = Table(title="speed grid: warm frame (ms); ratio = prepared / faster lean anchor (target ≤ 0.5); "
+    table = Table(title="speed grid: warm frame (ms); ratio = prepared / faster lean anchor (target ≤ 0.3); "
+                        "floor = the frame's lane operations on this machine's cores and SIMD width; "
                         "public = repeated render() / prepared (target ≤ 1.2)")
-    for col in ("triangles", "pixels", "prepared", "public", *lean, "ratio", "public/prep", "kernels/frame",
+    for col in ("triangles", "pixels", "prepared", "public", *lean, "ratio", "floor", "floor/anchor", "public/prep",
+                "kernels/frame",
                 *(f"{r} (phongref)" for r in b.REFERENCE_COLUMNS)):
         table.add_column(col, justify="right")
     for c in cells:
@@ -503,7 +505,8 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
             continue
         table.add_row(str(c.triangles), f"{c.size}²", f"{c.prepared_ms:.1f}", f"{c.public_ms:.1f}",
                       *(f"{c.lean_ms[n]:.1f}" + ("" if c.lean_ssim[n] >= b.LEAN_SSIM else " (SSIM!)") for n in lean),
-                      f"{c.ratio:.2f}", f"{c.public_ratio:.2f}", str(c.kernels_per_frame),
+                      f"{c.ratio:.2f}", f"{c.floor_ms:.2f}", f"{c.floor_ratio:.2f}", f"{c.public_ratio:.2f}",
+                      str(c.kernels_per_frame),
                       *(f"{c.reference_ms[r]:.1f}" if r in c.reference_ms else "–" for r in b.REFERENCE_COLUMNS))
     Console(width=None if sys.stdout.isatty() else 200).print(table)
     data["startup"] = st = b.startup(runs=3 if quick else 5)
