@@ -35,7 +35,7 @@ LAYERS = (
     # an object's mesh, the scene's warnings, scene files read with their warnings
     ("phongref.sources", "phongref.checks", "phongref.loader"),
     # the engine: Dr.Jit types, assembly, the reflection model
-    ("phongref.backend", "phongref.geometry", "phongref.shade"),
+    ("phongref.backend", "phongref.records", "phongref.geometry", "phongref.shade"),
     # renderers: the registry, the rasterizer, the references, a pixel's terms, the reference cache
     ("phongref.backends", "phongref.raster", "phongref.references", "phongref.inspection", "phongref.cache"),
     # verdicts and the report's pages

@@ -1,4 +1,4 @@
-"""Packed records (raster.records) and the reused per-frame constants (backend.uniforms)."""
+"""Packed records (phongref.records) and the reused per-frame constants (backend.uniforms)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def test01_pack_unpack_is_bit_exact(precision, device):
     import drjit as dr
 
     from phongref.backend import types
-    from phongref.raster.records import from_bits, pack, unpack
+    from phongref.records import from_bits, pack, unpack
 
     T = types(device, precision)
     ftype = np.float64 if precision == "double" else np.float32

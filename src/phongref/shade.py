@@ -42,7 +42,7 @@ import drjit as dr
 import numpy as np
 
 from .backend import Types, uniform3, uniforms
-from .raster.records import from_bits, pack, unpack
+from .records import from_bits, pack, unpack
 from .camera import view_direction
 from .modes import MODES, Mode
 
@@ -363,7 +363,7 @@ def interpolate_records(T: Types, records, width: int, firsts, faces, surface) -
 
 def _packed(T: Types, values, n: int):
     """One or two Array3 ``values`` of ``n`` > 1 lanes each as one record per element (slots 0–2,
-    then 3–5: :func:`~phongref.raster.records.pack`), and the record width; None otherwise (a
+    then 3–5: :func:`~phongref.records.pack`), and the record width; None otherwise (a
     literal colour without lanes stays a gather)."""
     if n > 1 and all(dr.width(v) == n for v in values):
         width = 4 if len(values) == 1 else 8

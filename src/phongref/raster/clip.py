@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types, compact, concat
-from .records import from_bits, pack, unpack
+from ..records import from_bits, pack, unpack
 from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
 
 __all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "pixel_xy"]

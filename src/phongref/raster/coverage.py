@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types
-from .records import from_bits, pack, unpack
+from ..records import from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types
-from .records import from_bits, unpack
+from ..records import from_bits, unpack
 from .clip import Prims
 
 __all__ = ["Surface", "barycentrics"]

@@ -8,7 +8,7 @@ import drjit as dr
 import numpy as np
 
 from ..backend import Types, uniforms
-from .records import pack
+from ..records import pack
 
 __all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR", "WINDOW_SLOTS"]
 

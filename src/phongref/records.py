@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import drjit as dr
 
-from ..backend import Types
+from .backend import Types
 
 __all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type"]
 
