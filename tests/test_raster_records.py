@@ -52,3 +52,48 @@ def test02_uniforms_repeat_only_for_the_same_bits():
     assert c[1].index != a[1].index and np.signbit(np.asarray(c[1])[0]) and not np.signbit(np.asarray(a[1])[0])
     d = uniforms(T, np.array([[1.5, 0.25]]))
     assert d[0].index != a[0].index and [float(np.asarray(x)[0]) for x in d] == [1.5, 0.25]
+
+
+def test03_records_refuse_what_they_cannot_hold():
+    """More values than slots, a width that is no power of two, another precision's float or a 64-bit
+    integer in a 32-bit slot: an error, never a silent write past the buffer or a cast."""
+    import drjit as dr
+
+    from phongref.backend import types
+    from phongref.records import as_bits, pack
+
+    T, D = types("llvm", "single"), types("llvm", "double")
+    five = [T.UInt32(dr.arange(T.UInt32, 5))] * 5
+    with pytest.raises(ValueError, match="5 values in records of 4 slots"):
+        pack(T, five, 4)
+    with pytest.raises(ValueError, match="power of two"):
+        pack(T, five, 6)
+    with pytest.raises(TypeError, match="holds Float64, Int32 or UInt32, not Float"):
+        as_bits(D, T.Float([0.75, 2.5]))
+    with pytest.raises(TypeError, match="not UInt64"):
+        as_bits(T, T.UInt64([2**40]))
+    assert list(as_bits(D, D.UInt64([2**40]))) == [2**40]  # a 64-bit slot holds it
+
+
+def test04_a_reused_constant_is_a_callers_own_handle():
+    """``uniforms`` hands out new handles of its cached variables: a caller's ``+=`` changes its own
+    value, never what the next frame with the same constants gets."""
+    from phongref.backend import types, uniforms
+
+    T = types("llvm", "single")
+    a = uniforms(T, [2.0])[0]
+    a += 1.0
+    assert float(a[0]) == 3.0 and float(uniforms(T, [2.0])[0][0]) == 2.0
+
+
+def test05_more_row_spans_than_a_frame_holds_is_one_scene_error(monkeypatch):
+    """Row spans of more rows than Dr.Jit's largest array holds (16 slots each) are one SceneError
+    naming the camera, not Dr.Jit's RuntimeError (the limit lowered here to reach it cheaply)."""
+    import phongref
+    from phongref import SceneError
+    from phongref.raster import coverage
+
+    scene = phongref.load_scene(phongref.validate.DEFAULT_SUITE.parent / "scenes" / "sphere.toml")
+    monkeypatch.setattr(coverage, "MAX_ENTRIES", 64)
+    with pytest.raises(SceneError, match="more row spans than the rasterizer holds in one frame"):
+        phongref.prepare(scene).render()

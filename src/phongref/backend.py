@@ -115,7 +115,7 @@ def uniforms(T: Types, values) -> list:
             _UNIFORMS.popitem(last=False)
     else:
         _UNIFORMS.move_to_end(key)
-    return list(got)
+    return [type(v)(v) for v in got]  # new handles of the cached variables: a caller's += changes only its own
 
 
 def uniform3(T: Types, v):

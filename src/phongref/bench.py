@@ -208,7 +208,10 @@ def frame_floor(history: list[dict], *, cores: int, width: int, ghz: float) -> t
     ``operation_count``), each other pass (reductions, prefix sums, compressions, memsets,
     copies) one operation per element; the floor is that count ÷ (``cores`` × ``width`` SIMD
     lanes × ``ghz``): every operation one vector instruction per cycle on every core, no memory
-    stalls, no launch or Python cost. A lower bound on what the frame's kernels can take."""
+    stalls, no launch or Python cost. An estimate, not a bound either way: a core may issue
+    several vector instructions per cycle and many IR operations (broadcasts, casts) cost almost
+    nothing, while gathers, scatters, 64-bit operations and divisions take several cycles (a plain
+    kernel of independent FMA chains ran in 0.8× its estimate here)."""
     import drjit as dr
 
     ops = 0
@@ -269,7 +272,7 @@ def grid_cell(spec: tuple) -> CellResult:
             anchor.close()
     history = kernel_history(renderer.render)
     m = machine()
-    if m.get("clock_ghz"):
+    if m.get("clock_ghz") and renderer.device == "llvm":  # the CPU's estimate: not for a GPU's frame
         cell.lane_ops, cell.floor_ms = frame_floor(history, cores=m["cpus"], width=m["simd_width"],
                                                    ghz=m["clock_ghz"])
     cell.kernels_per_frame = sum(1 for k in history if not is_transfer(k))
@@ -508,7 +511,8 @@ def machine() -> dict:
 FLOOR_NOTE = ("floor = one frame's operations (each compiled kernel: lanes × its IR operation count; each "
               "reduction, prefix sum, compression, memset or copy: one per element), from Dr.Jit's kernel "
               "history, ÷ (cores × the SIMD width of Dr.Jit's LLVM kernels × the CPU clock): every operation "
-              "one vector instruction per cycle on every core, no memory stalls, no launch or Python cost")
+              "one vector instruction per cycle on every core, no memory stalls, no launch or Python cost: an estimate, "
+              "not a bound (several instructions may issue per cycle; gathers, 64-bit operations, divisions cost more)")
 
 _FLOOR_TABLE = """<h3>The machine's floor for each cell</h3>
 <p>{{ note }}; here {{ machine.cpus }} cores × {{ machine.simd_width }} lanes ({{ machine.simd_width_from }}) ×

@@ -18,7 +18,10 @@ import drjit as dr
 
 from .backend import Types
 
-__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type"]
+__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type", "MAX_ENTRIES"]
+
+#: Dr.Jit's largest array: ``n · width`` slots of one pack must stay below it.
+MAX_ENTRIES = 2 ** 32
 
 
 def slot_type(T: Types):
@@ -32,6 +35,10 @@ def as_bits(T: Types, value):
     kind = type(value)
     if kind is T.Float:
         return dr.reinterpret_array(slot_type(T), value)
+    if kind is T.UInt64 and T.double:  # a 64-bit slot holds it as it is
+        return value
+    if kind not in (T.Int32, T.UInt32):  # another precision's float, a 64-bit integer in 32 bits: not exact
+        raise TypeError(f"a record slot holds {T.Float.__name__}, Int32 or UInt32, not {kind.__name__}")
     if kind is T.Int32:
         value = dr.reinterpret_array(T.UInt32, value)
     return T.UInt64(value) if T.double else value
@@ -51,6 +58,10 @@ def pack(T: Types, values, width: int):
     in slot k of record i (:func:`as_bits`; the slots past the values hold 0), as one flat array
     [n · width] written by one packet scatter (pending until evaluated)."""
     n = dr.width(values[0])
+    if width & (width - 1) or len(values) > width:
+        raise ValueError(f"{len(values)} values in records of {width} slots (a power of two ≥ the values)")
+    if n * width >= MAX_ENTRIES:
+        raise OverflowError(f"{n} records of {width} slots exceed Dr.Jit's {MAX_ENTRIES} entries")
     bits = slot_type(T)
     slots = [as_bits(T, v) for v in values]
     if len(slots) < width:

@@ -88,7 +88,7 @@ class Prims:
 
 
 def pixel_xy(T: Types, x0, y0):
-    """A pixel's (x, y) in one UInt32 slot: x | y << 16 (images are at most 8192 samples wide)."""
+    """A pixel's (x, y) in one UInt32 slot: x | y << 16 (images are at most MAX_SIDE = 16384 samples wide: 16 bits each)."""
     return T.UInt32(x0) | (T.UInt32(y0) << 16)
 
 

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types
-from ..records import from_bits, pack, unpack
+from ..errors import SceneError
+from ..records import MAX_ENTRIES, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
@@ -71,6 +72,10 @@ def spans(T: Types, prims: Prims) -> Spans:
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
     # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
     if box_total > ROW_SPANS_MIN * rows:
+        if rows * 16 >= MAX_ENTRIES:
+            raise SceneError("camera", f"{rows} rows of pixels under the frame's triangles",
+                             f"more row spans than the rasterizer holds in one frame ({MAX_ENTRIES // 16}); "
+                             "lower camera.width × camera.height or render.ssaa")
         return _row_spans(T, prims, row_start, rows)
     return Spans(record=prims.record, offset=offset, total=box_total, count=n)
 

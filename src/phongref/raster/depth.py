@@ -154,6 +154,9 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     # its check and the losers' rounds): then the entries start as they are; several chunks read
     # every entry a later chunk's fragments land on, and take the covered samples from them all
     one = sp.total <= chunk
+    # idle lanes write to spare entries on the CPU (a masked scatter branches per lane there); a GPU
+    # predicates a masked store for free, and many warps on one spare line would contend: masked there
+    spare = n_pixels if T.device == "llvm" else None
     start = (lambda kind, top: dr.empty(kind, spare_entries(n_pixels))) if one else (  # noqa: E731
         lambda kind, top: fill(T, kind, top, spare_entries(n_pixels)))
     if not T.double:
@@ -163,7 +166,7 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
             pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
             bits = _key_bits(T, depth, depth_mode)
             won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0,
-                                     spare=n_pixels)
+                                     spare=spare)
         if one:  # one pass: its winning fragments are the covered samples (no compress of the frame)
             return dr.gather(T.UInt32, pix, won), _low_bits(T, value, won)
         pixel = compact(T, dr.reshape(key, n_pixels, shrink=True) != _MAX[True])
@@ -171,12 +174,12 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     nearest = start(T.UInt64, _MAX[True])
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
-        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=n_pixels)
+        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=spare)
     vis = fill(T, T.UInt32, EMPTY, spare_entries(n_pixels))
     for f0, f1 in chunks(sp.total, chunk):
         pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
-        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0, spare=n_pixels)
+        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0, spare=spare)
     pixel = compact(T, dr.reshape(vis, n_pixels, shrink=True) != EMPTY)
     return pixel, dr.gather(T.UInt32, vis, pixel)
