@@ -146,3 +146,29 @@ def test07_row_spans_cover_what_boxes_cover_with_fewer_candidates(monkeypatch, m
     assert np.array_equal(fb, fr) and np.array_equal(bb, br) and fb.sum() > 100
     assert np.array_equal(img_b, img_r) and img_b.max() > 0.1
     assert n_r < 0.8 * n_b
+
+
+@pytest.mark.parametrize("far", [1e6, 1e7])
+def test08_row_spans_of_slivers_reaching_far_off_screen_lose_no_pixel(monkeypatch, far):
+    """Slivers with one vertex 10⁶–10⁷ units (about 5·10⁷–5·10⁸ px) off-screen: the rounding of a
+    row's crossing there is far more than a pixel, and the row spans are widened by a bound on it
+    (``coverage.ROW_SLACK``), so they cover exactly what the boxes cover (3 501 and 10 171 of the
+    samples were lost before)."""
+    from phongref.raster import coverage
+
+    rng = np.random.default_rng(5)
+    n = 400
+    P = np.zeros((n, 3, 3))
+    P[:, 0, :2] = rng.uniform(-far, far, (n, 2))
+    P[:, 1, :2] = rng.uniform(-1, 1, (n, 2))
+    P[:, 2, :2] = P[:, 1, :2] + rng.normal(0, 0.05, (n, 2))
+    mesh = Mesh(P.reshape(-1, 3), np.arange(3 * n).reshape(n, 3), None, None, "soup")
+    scene = make_scene(mesh=mesh, camera=Camera(projection="orthographic", ortho_height=2.6, width=128, height=128,
+                                                far=1e9), shading="flat", cull="none")
+    out = {}
+    for name, v in (("boxes", 10**9), ("rows", 0)):
+        monkeypatch.setattr(coverage, "ROW_SPANS_MIN", v)
+        out[name] = coverage_counts(scene)
+    assert sum(int(a.sum()) for a in out["boxes"]) > 30000  # the slivers cover much of the frame
+    for a, b in zip(out["boxes"], out["rows"]):
+        np.testing.assert_array_equal(a, b)

@@ -31,7 +31,7 @@ from ..errors import SceneError
 from ..records import MAX_ENTRIES, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
-__all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN"]
+__all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN", "ROW_SLACK"]
 
 
 @dataclass
@@ -82,6 +82,9 @@ def spans(T: Types, prims: Prims) -> Spans:
 
 #: Row spans replace boxes when the boxes hold more than this many candidates per row.
 ROW_SPANS_MIN = 4
+#: A row span's crossing x is widened by this × (|xb − xa| + |xa|): a bound on float rounding of the
+#: crossing (a few units of the last place in single precision; generous in double).
+ROW_SLACK = 2.0 ** -20
 
 
 def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
@@ -113,8 +116,12 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
         flat = ya == yb
         t = dr.clip((yc - ya) / dr.select(flat, 1.0, yb - ya), 0.0, 1.0)
         xe = dr.fma(t, xb - xa, xa)
-        e_lo = dr.select(flat, dr.minimum(xa, xb), xe)
-        e_hi = dr.select(flat, dr.maximum(xa, xb), xe)
+        # the crossing's rounding grows with the edge's coordinates (a vertex far off-screen): the
+        # span is widened by a bound on it (the edge test decides coverage; a wider span costs a
+        # candidate or two, never a pixel)
+        slack = (dr.abs(xb - xa) + dr.abs(xa)) * ROW_SLACK
+        e_lo = dr.select(flat, dr.minimum(xa, xb), xe - slack)
+        e_hi = dr.select(flat, dr.maximum(xa, xb), xe + slack)
         lo_x = dr.select(hit, dr.minimum(lo_x, e_lo), lo_x)
         hi_x = dr.select(hit, dr.maximum(hi_x, e_hi), hi_x)
     bx0 = T.Int32(xy & 0xFFFF)
