@@ -94,3 +94,16 @@ def test07_affine_differs_from_perspective_only_under_perspective():
     c = phongref.render(make_scene(objects=(obj,), lights=lights, camera=ortho, shading="phong"))
     d = phongref.render(make_scene(objects=(obj,), lights=lights, camera=ortho, shading="phong", interpolation="affine"))
     assert np.abs(c - d).max() < 1e-6
+
+
+def test08_background_is_clamped_like_the_samples():
+    """With ``clamp`` the background is clamped to [0, 1] as the samples are (a value inside, −0.0
+    included, is kept bit for bit); without it, kept as given."""
+    cam = Camera(eye=(0, 0, 3), target=(0, 0, 6), width=8, height=8)  # looking away: all background
+    img = phongref.render(make_scene(camera=cam, background=(2.0, -0.5, 0.25)))
+    assert (img == np.float32([1.0, 0.0, 0.25])).all()
+    img = phongref.render(make_scene(camera=cam, background=(2.0, -0.5, 0.25), clamp=False))
+    assert (img == np.float32([2.0, -0.5, 0.25])).all()
+    img = phongref.render(make_scene(camera=cam, background=(-0.0, -0.0, -0.0)))
+    assert np.signbit(img).all() and (img == 0).all()
+    assert not np.signbit(phongref.render(make_scene(camera=cam, background=(-1.0, 0.0, 0.0)))).any()

@@ -107,7 +107,7 @@ def uniforms(T: Types, values) -> list:
     import numpy as np
 
     flat = np.asarray(values, dtype=np.float64).ravel()
-    key = (T, flat.tobytes())
+    key = (T.Float, flat.tobytes())  # the variables' type is all of T they depend on (hashing T costs more)
     got = _UNIFORMS.get(key)
     if got is None:
         got = _UNIFORMS[key] = [dr.opaque(T.Float, float(v)) for v in flat]

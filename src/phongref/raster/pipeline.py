@@ -97,9 +97,9 @@ def resolve(T: Types, scene: Scene, pixel, colour):
     """
     cam, k, r = scene.camera, scene.render.ssaa, scene.render
     n = cam.width * k * cam.height * k
-    bg = np.asarray(r.background, dtype=np.float64)
-    if r.clamp:
-        bg = np.clip(bg, 0.0, 1.0)
+    bg = tuple(float(c) for c in r.background)
+    if r.clamp and not all(0.0 <= c <= 1.0 for c in bg):  # np.clip would return these as they are (5 µs)
+        bg = tuple(np.clip(np.asarray(bg, dtype=np.float64), 0.0, 1.0).tolist())
     if bg[0] == bg[1] == bg[2]:
         out = fill(T, T.Float32, float(bg[0]), 3 * n)
     else:  # the three values as opaque uniforms: a new background compiles nothing
@@ -113,7 +113,7 @@ def resolve(T: Types, scene: Scene, pixel, colour):
         dr.scatter(out, T.Array3f32(colour), pixel)
     out = box_filter(T, out, cam.width, cam.height, k)
     dr.eval(out)
-    return np.asarray(out).reshape(cam.height, cam.width, 3)
+    return out.numpy().reshape(cam.height, cam.width, 3)  # a view, as np.asarray gives (which takes 3× as long)
 
 
 #: Device geometries shared by all of the rasterizer's prepared renderers (least recently used
