@@ -84,6 +84,53 @@ def core_distributions(dist: str = "phongref") -> set[str]:
     return seen
 
 
+_WITHOUT = """
+import sys, importlib.abc, json
+BLOCKED = set(json.loads(sys.argv.pop(1)))
+class NotInstalled(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+sys.meta_path.insert(0, NotInstalled())
+from phongref.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit as exc:
+    code = exc.code
+loaded = sorted({m.split(".")[0] for m in sys.modules} & BLOCKED)
+print(json.dumps({"exit": code, "loaded": loaded}))
+"""
+
+
+def light_blocked() -> list[str]:
+    """The top-level modules a core install (``pip install phongref``, no extra) does not have: those of
+    every installed distribution outside the core requirements' closure (Dr.Jit, Mitsuba, pyrender,
+    PyOpenGL, trimesh, SciPy, scikit-image, VTK, Dask, pytest, ...)."""
+    from importlib import metadata
+
+    from phongref.environment import canonical_name as canon
+
+    core = core_distributions()
+    owners = metadata.packages_distributions()
+    return sorted(m for m, dists in owners.items() if not any(canon(d) in core for d in dists))
+
+
+def cli_without(blocked, *args):
+    """``phongref ARGS`` in a child process where the top-level modules ``blocked`` cannot be imported
+    (as when they are not installed): ``exit`` (its exit status), ``loaded`` (blocked modules that
+    got imported anyway: none), ``stdout``, ``stderr``."""
+    import json
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    done = subprocess.run([sys.executable, "-c", _WITHOUT, json.dumps(sorted(blocked)), *map(str, args)],
+                          capture_output=True, text=True, env=env)
+    last = json.loads(done.stdout.strip().splitlines()[-1])
+    return SimpleNamespace(exit=last["exit"], loaded=last["loaded"], stdout=done.stdout, stderr=done.stderr)
+
+
 def backend_missing(name: str) -> str | None:
     """What this machine lacks to render with backend ``name`` (None: it renders here): OSMesa for
     pyrender, Mitsuba for the ray casters, each peer's runtime."""

@@ -4,11 +4,8 @@ ignored silently, one rule for untagged data, the pack driving the check on a li
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
-import subprocess
-import sys
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -16,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import core_distributions
+from conftest import cli_without, light_blocked
 
 from phongref.cli import main
 from phongref.errors import SceneError, SceneWarning
@@ -210,37 +207,6 @@ def test07_the_pack_drives_the_check_and_junit_says_each_case(pack, tmp_path):
         {c["id"]: c["status"] for c in data["cases"]}
 
 
-LIGHT = """
-import sys, importlib.abc, json
-BLOCKED = set(json.loads(sys.argv.pop(1)))
-class NotInstalled(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in BLOCKED:
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-sys.meta_path.insert(0, NotInstalled())
-from phongref.cli import main
-try:
-    main(sys.argv[1:])
-except SystemExit as exc:
-    code = exc.code
-loaded = sorted({m.split(".")[0] for m in sys.modules} & BLOCKED)
-print(json.dumps({"exit": code, "loaded": loaded}))
-"""
-
-
-def light_blocked() -> list[str]:
-    """The top-level modules a core install (``pip install phongref``, no extra) does not have: those of
-    every installed distribution outside the core requirements' closure (Dr.Jit, Mitsuba, pyrender,
-    PyOpenGL, trimesh, SciPy, scikit-image, VTK, Dask, pytest, ...)."""
-    from importlib import metadata
-
-    from phongref.environment import canonical_name as canon
-
-    core = core_distributions()
-    owners = metadata.packages_distributions()
-    return sorted(m for m, dists in owners.items() if not any(canon(d) in core for d in dists))
-
-
 def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
     """In a process where nothing outside the core install can be imported (Dr.Jit, Mitsuba, pyrender,
     PyOpenGL, trimesh, SciPy, scikit-image, ...: as with only ``pip install phongref``), --pack gives
@@ -251,12 +217,8 @@ def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
     img = load_image(cands / "cube" / "gouraud.png")
     save_png(img[::-1], cands / "cube" / "gouraud.png")
     args = ["validate", "--candidates", str(cands), "--pack", str(pack), "--out", str(tmp_path / "r")]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    light = subprocess.run([sys.executable, "-c", LIGHT, json.dumps(blocked), *args, "--json", str(tmp_path / "light.json")],
-                           capture_output=True, text=True, env=env)
-    assert light.returncode == 0, light.stderr
-    last = json.loads(light.stdout.strip().splitlines()[-1])
-    assert last == {"exit": 1, "loaded": []}, light.stdout
+    light = cli_without(blocked, *args, "--json", str(tmp_path / "light.json"))
+    assert (light.exit, light.loaded) == (1, []), light.stdout + light.stderr
     assert "diagnosis: only the image's own conventions were tried (row and channel order, encoding: they render " \
            "nothing); naming a rendering mistake renders alternatives with phongref's rasterizer, which needs the " \
            "full install (Dr.Jit: pip install 'phongref[render]')" in light.stdout
@@ -277,11 +239,9 @@ def test08b_the_light_install_refuses_an_exr_candidate_in_one_line(pack, tmp_pat
     cands = _copy_references(pack, tmp_path / "c")
     (cands / "cube" / "phong.png").unlink()
     shutil.copy(pack / "cube" / "phong" / "reference.exr", cands / "cube" / "phong.exr")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    light = subprocess.run([sys.executable, "-c", LIGHT, json.dumps(light_blocked()), "validate", "--candidates",
-                            str(cands), "--pack", str(pack), "--out", str(tmp_path / "r")],
-                           capture_output=True, text=True, env=env)
-    assert json.loads(light.stdout.strip().splitlines()[-1]) == {"exit": 2, "loaded": []}, light.stdout + light.stderr
+    light = cli_without(light_blocked(), "validate", "--candidates", str(cands), "--pack", str(pack), "--out",
+                        str(tmp_path / "r"))
+    assert (light.exit, light.loaded) == (2, []), light.stdout + light.stderr
     assert "cube/phong: ERROR: image = " in light.stdout and "reading EXR needs Mitsuba" in light.stdout
     assert "2 pass, 0 fail, 1 error" in light.stdout, light.stdout
 

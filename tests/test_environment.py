@@ -16,6 +16,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from conftest import cli_without
 
 from phongref.environment import describe, gl_strings, pin_mismatches, pins, text, versions
 
@@ -159,18 +160,6 @@ def test09_each_extras_module_is_its_distributions():
             assert canonical_name(dist) in {canonical_name(d) for d in owners.get(module, ())}, (module, dist, owners.get(module))
 
 
-BLOCK = """
-import sys, importlib.abc
-class NotInstalled(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in ("drjit", "mitsuba"):
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-sys.meta_path.insert(0, NotInstalled())
-from phongref.cli import main
-main(sys.argv[1:])
-"""
-
-
 def test10_a_missing_extra_is_one_line(tmp_path, monkeypatch):
     """Without the render extra, a render is one line naming the extra (exit 2), not a traceback; the
     Python API raises one PlatformError; any other import error is left alone."""
@@ -191,10 +180,8 @@ def test10_a_missing_extra_is_one_line(tmp_path, monkeypatch):
     assert missing_extra(ModuleNotFoundError("No module named 'trimesh.nope'", name="trimesh.nope")) is None
     monkeypatch.undo()
     scene = ROOT / "validation" / "scenes" / "cube.toml"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    done = subprocess.run([sys.executable, "-c", BLOCK, "render", str(scene), "-o", str(tmp_path / "x.png")],
-                          capture_output=True, text=True, env=env)
-    assert done.returncode == 2, done.stderr
+    done = cli_without(("drjit", "mitsuba"), "render", scene, "-o", tmp_path / "x.png")
+    assert done.exit == 2, done.stderr
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("phongref: error: rendering"), done.stderr
     assert "pip install 'phongref[render]'" in done.stderr and "validate --candidates DIR --pack PACK" in done.stderr
     assert not (tmp_path / "x.png").exists()

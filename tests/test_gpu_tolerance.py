@@ -191,7 +191,7 @@ def test07_the_cli_tolerates_the_snapping_it_is_told(dense, tmp_path):
     assert runs[4].exit_code == 0, runs[4].output
     assert runs[0].exit_code == 1 and "FAIL" in runs[0].output and "within_1lsb_interior" in runs[0].output, runs[0].output
     bad = CliRunner().invoke(main, ["compare", str(scene_file), str(image), "--snap-bits", "17"])
-    assert bad.exit_code == 2 and "snap_bits = 17: expected a whole number of sub-pixel bits, 0 … 16" in bad.output
+    assert bad.exit_code == 2 and "snap_bits = 17: must be <= 16" in bad.output
     # the command that checks everything else keeps the allowance it was judged with
     strict = compare_image(dense, image, snap_bits=0, scene_file=scene_file)
     assert strict.command[-2:] == ("--snap-bits", "0") and "--snap-bits" not in compare_image(

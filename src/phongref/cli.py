@@ -758,9 +758,9 @@ def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export
 
-    progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     import json
 
+    progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
     entries = json.loads(index.read_text(encoding="utf-8"))["cases"]
     size = sum(p.stat().st_size for p in index.parent.rglob("*") if p.is_file())

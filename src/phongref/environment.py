@@ -25,7 +25,7 @@ from importlib import metadata
 from .errors import PlatformError
 from .version import __version__
 
-__all__ = ["EXTRAS", "missing_extra", "canonical_name", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
+__all__ = ["EXTRAS", "importable", "missing_extra", "canonical_name", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
            "pin_mismatches"]
 
 #: The optional parts of the install (pyproject.toml's extras) → the top-level modules they bring, by
@@ -40,21 +40,24 @@ EXTRAS = {
 }
 
 
+def importable(module: str) -> bool:
+    """Whether top-level ``module`` can be imported here (found on the path; nothing is imported)."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # not importable as it stands (blocked, or a broken parent)
+        return False
+
+
 def missing_extra(exc: ImportError) -> PlatformError | None:
     """The :class:`PlatformError` for ``exc`` where it is the import of a module an extra of
     :data:`EXTRAS` brings and this install lacks (None for any other import error): one line naming
     the module, what needs it and the install command. A library that is there but fails to import
     (a broken or mismatched install) is not "missing": None, so that its own error shows."""
-    import importlib.util
-
     name = (getattr(exc, "name", None) or "").split(".")[0]
-    if not isinstance(exc, ModuleNotFoundError) or not name:
+    if not isinstance(exc, ModuleNotFoundError) or not name or importable(name):
         return None
-    try:
-        if importlib.util.find_spec(name) is not None:
-            return None
-    except (ImportError, ValueError):
-        pass  # not importable as it stands: missing for what needs it
     for extra, part in EXTRAS.items():
         if name in part["modules"]:
             dist = part["modules"][name]
@@ -141,13 +144,7 @@ def gl_strings() -> dict[str, str]:
     """Mesa's ``GL_VENDOR``, ``GL_RENDERER``, ``GL_VERSION`` and ``GL_SHADING_LANGUAGE_VERSION`` as
     OSMesa reports them for the core-profile context pyrender uses (keys ``vendor``, ``renderer``,
     ``version``, ``shading_language_version``); ``{"error": …}`` where no context opens."""
-    import importlib.util
-
-    try:
-        gl = importlib.util.find_spec("OpenGL")
-    except (ImportError, ValueError):
-        gl = None
-    if gl is None:  # the light install: nothing here draws with GL
+    if not importable("OpenGL"):  # the light install: nothing here draws with GL
         return {"error": "not asked: PyOpenGL is not installed (it comes with the 'render' extra)"}
     env = dict(os.environ, PYOPENGL_PLATFORM="osmesa")
     try:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .environment import describe
+from .environment import describe, importable
 from .errors import BackendError, SceneError, SceneWarning
 from .imageio import IMAGE_SUFFIXES
 from .scene import Scene, toml_text
@@ -535,12 +535,7 @@ def candidate_file(candidates: Path, case) -> Path | None:
 def can_diagnose() -> bool:
     """Whether this install can diagnose (the diagnosis renders alternatives with phongref's rasterizer:
     Dr.Jit). The verdict itself needs only numpy and the image readers."""
-    import importlib.util
-
-    try:
-        return importlib.util.find_spec("drjit") is not None
-    except (ImportError, ValueError):  # not installed (or blocked)
-        return False
+    return importable("drjit")
 
 
 #: What a failing comparison says where the install cannot diagnose it.

@@ -228,8 +228,9 @@ def _cache_text(r) -> str:
 
 def _cache_counts(results) -> dict | None:
     """How many references, images under test and whole cases came from the reference cache, of the
-    cases whose reference is rendered (a pack's stored references never are: None when all are)."""
-    drawn = [r for r in results if r.reference != "pack"]
+    cases whose reference is rendered (a pack's stored references never are: None when all are; a
+    case that errored before its reference, a missing candidate say, does not count)."""
+    drawn = [r for r in results if r.reference != "pack" and not (r.error and not r.from_cache)]
     if not drawn:
         return None
     return {"total": len(drawn), **{k: sum(k in r.from_cache for r in drawn) for k in ("reference", "test", "result")}}

@@ -17,13 +17,11 @@ import shlex
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
-
 from ..backends import BACKENDS
 from ..errors import SceneError
 from ..imageio import LoadedImage, from_array, read_image
 from ..metrics import RECORDED
-from ..scene import MAX_SNAP_BITS, Scene
+from ..scene import MAX_SNAP_BITS, Scene, check_number
 from ..verdict import judge, recheck_command, verdict_line
 from .measuring import EdgeTolerance, edge_tolerance, measure
 from .results import Diagnosis, Tried, json_metrics
@@ -190,8 +188,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     if reference not in REFERENCES:
         raise SceneError("reference", reference, "expected one of " + ", ".join(repr(r) for r in REFERENCES))
     thresholds = check_thresholds(thresholds)
-    if isinstance(snap_bits, bool) or not isinstance(snap_bits, (int, np.integer)) or not 0 <= snap_bits <= MAX_SNAP_BITS:
-        raise SceneError("snap_bits", snap_bits, f"expected a whole number of sub-pixel bits, 0 … {MAX_SNAP_BITS}")
+    snap_bits = check_number("snap_bits", snap_bits, lo=0, hi=MAX_SNAP_BITS, integer=True)  # as render.snap_bits
     cand = _candidate(image, encoding)
     cam = scene.camera
     h, w = cand.pixels.shape[:2]

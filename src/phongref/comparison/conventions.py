@@ -164,34 +164,28 @@ def _with_objects(scene: Scene, fn) -> Scene:
     return replace(scene, objects=tuple(fn(i, o) for i, o in enumerate(scene.objects)))
 
 
-def _inverted(scene: Scene, which: frozenset) -> Scene:
-    """``scene`` with the winding of objects ``which`` reversed (their computed normals point inwards), no culling."""
+def _inverted(scene: Scene, which: frozenset | None = None, *, carried: bool = False) -> Scene:
+    """``scene`` with the winding of objects ``which`` (None: every object) reversed, so the normals
+    computed from it (flat shading's too) point inwards, drawn without culling so the same triangles
+    show; with ``carried`` the normals the mesh carries (a file's, a generator's exact ones) negated
+    too. The mesh is kept as it is otherwise (materials, polygons; no repair)."""
     from ..geometry import object_mesh
 
     def flip(i, o):
-        if i not in which:
+        if which is not None and i not in which:
             return o
         m = object_mesh(o, scene.base_dir, f"objects[{i}]")
-        # the same mesh (materials, polygons) with the other winding, kept as it is (no repair)
-        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]]), orient="keep")
+        negated = {"name": "inverted", "normals": None if m.normals is None else -m.normals,
+                   "analytic": None if m.analytic is None else -m.analytic} if carried else {}
+        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]], **negated), orient="keep")
 
     return _with_objects(scene, flip).with_render(cull="none")
 
 
 def _inverted_normals(scene: Scene) -> Scene:
-    """The mistake made on purpose (the seed's cross product): every object's faces wound the other
-    way, so the normals computed from them (flat shading's too) point inwards, and the normals a
-    mesh carries (a file's) negated; drawn without culling, so the same triangles show."""
-    from ..geometry import object_mesh
-
-    def flip(i, o):
-        m = object_mesh(o, scene.base_dir, f"objects[{i}]")
-        # the other winding, with the normals the mesh carries (a file's, a generator's exact ones) negated
-        return replace(o, mesh=replace(m, faces=m.faces[:, [0, 2, 1]], name="inverted",
-                                       normals=None if m.normals is None else -m.normals,
-                                       analytic=None if m.analytic is None else -m.analytic), orient="keep")
-
-    return _with_objects(scene, flip).with_render(cull="none")
+    """The mistake made on purpose (the seed's cross product): every object's winding reversed and
+    the normals it carries negated."""
+    return _inverted(scene, carried=True)
 
 
 def _tries_inverted(f: Facts) -> tuple:

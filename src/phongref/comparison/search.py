@@ -210,14 +210,13 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     f = facts(scene, candidate, render)
     variants: dict = {}
     inapplicable, not_tried = [], []
-    def row_variants(row) -> tuple:
-        return tuple(v for v in row.tries(f) if v.scene is None) if image_only else row.tries(f)
-
+    offered = {row.id: row.tries(f) for row in CONVENTIONS}  # once per row (a row may estimate, rendering)
+    usable = {k: tuple(v for v in vs if v.scene is None) if image_only else vs for k, vs in offered.items()}
     for row in CONVENTIONS:
-        tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in row_variants(row)) if t is not None]
+        tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in usable[row.id]) if t is not None]
         if tries:
             variants[row.id] = sorted(tries, key=lambda t: t.mse)
-        elif image_only and row.tries(f):
+        elif offered[row.id] and not usable[row.id]:
             not_tried.append(row.id)  # it would render: nothing here to render with
         else:
             inapplicable.append(row.id)
@@ -257,7 +256,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     for row in CONVENTIONS:
         if row.id in best or not row.shows_with:
             continue
-        for v in row_variants(row):
+        for v in usable[row.id]:
             for partner in (p for p in row.shows_with if p in best):
                 partnered += 1
                 t = attempt(best[partner].fix + _Fix((row.id,), (v,), row.touches))

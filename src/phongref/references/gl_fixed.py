@@ -42,6 +42,7 @@ from ..camera import projection_matrix, view_matrix
 from ..errors import SceneError
 from ..geometry import assemble, frame_origin, object_materials, relative_to, requirements
 from ..normals import face_normals
+from ..environment import importable
 from ..scene import Scene
 from . import box_filter, split_materials
 from .peers import as_f32, call, missing_runtime, require
@@ -56,9 +57,7 @@ _DRAW = "phongref.references.gl_fixed_draw"
 
 def runtime() -> None:
     """What the peer runs on (PyOpenGL, Mesa's OSMesa); a :class:`SceneError` naming what is not installed."""
-    import importlib.util
-
-    if importlib.util.find_spec("OpenGL") is None:
+    if not importable("OpenGL"):
         raise missing_runtime(NAME, "PyOpenGL", "pip install pyopengl; Debian: apt-get install libosmesa6")
     import ctypes.util
 

@@ -44,6 +44,7 @@ import numpy as np
 from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import frame_origin, object_materials, relative_to, scene_materials
+from ..environment import importable
 from ..scene import Scene
 from . import box_filter
 from .peers import call, mesh_slots, missing_runtime, require, require_per_fragment
@@ -67,8 +68,6 @@ def three_dir() -> Path:
 def runtime() -> tuple[str, str]:
     """What the peer runs on: (three.js's folder, Chromium's path); a :class:`SceneError` naming what is
     not installed (three.js at its pin, Playwright, Chromium)."""
-    import importlib.util
-
     fix = "bash scripts/setup_peers.sh installs it"
     folder = three_dir()
     if not (folder / "build" / "three.module.js").is_file():
@@ -78,7 +77,7 @@ def runtime() -> tuple[str, str]:
         have = json.loads((folder / "package.json").read_text()).get("version")
         if have != pinned:
             raise SceneError("backend", NAME, f"three.js {have} is installed, peers/package.json pins {pinned} ({fix})")
-    if importlib.util.find_spec("playwright") is None:
+    if not importable("playwright"):
         raise missing_runtime(NAME, "Playwright (Python)", "pip install 'phongref[test]'")
     chromium = shutil.which("chromium")
     if chromium is None:

@@ -37,6 +37,7 @@ import numpy as np
 from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import frame_origin, relative_to, scene_materials
+from ..environment import importable
 from ..scene import Scene
 from . import box_filter
 from .peers import as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
@@ -49,9 +50,7 @@ _DRAW = "phongref.references.vtk_draw"
 
 def runtime() -> None:
     """What the peer runs on (the vtk wheel); a :class:`SceneError` naming what is not installed."""
-    import importlib.util
-
-    if importlib.util.find_spec("vtkmodules") is None:
+    if not importable("vtkmodules"):
         raise missing_runtime(NAME, "VTK", "pip install 'phongref[peers]' installs the vtk wheel")
 
 
