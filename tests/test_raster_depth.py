@@ -62,11 +62,12 @@ def test03_bit_identical_across_runs(device):
 
 
 def test04_chunked_equals_unchunked():
-    """The fragment chunking (memory bound) does not change the image."""
+    """The fragment chunking (memory bound) of double precision does not change the image (single
+    precision sweeps the spans: no candidate arrays to chunk, test10)."""
     from phongref.backends import BACKENDS
     from phongref.raster.pipeline import RasterRenderer
 
-    scene = make_scene(objects=_two_spheres())
+    scene = make_scene(objects=_two_spheres(), precision="double")
     whole = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"])
     chunked = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"], chunk=997)
     a, b = whole.render(), chunked.render()
@@ -195,3 +196,105 @@ def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
                 got = phongref.render(scene, device=device)
                 monkeypatch.setattr(dr, "empty", empty)
                 assert np.array_equal(got, want)
+
+
+def _spans_of(T, scene):
+    """The spans of ``scene``'s frame, as the rasterizer sets them up (single precision)."""
+    from phongref.camera import projection_matrix, view_matrix
+    from phongref.geometry import DeviceGeometry, assemble, frame_origin, relative_to, requirements
+    from phongref.raster.clip import primitives
+    from phongref.raster.coverage import spans
+    from phongref.raster.vertex import to_clip, to_window
+
+    origin = frame_origin(scene)
+    dg = DeviceGeometry.upload(T, assemble(scene, requirements(scene)), origin)
+    scene = relative_to(scene, origin)
+    cam = scene.camera
+    clip = to_clip(T, dg.vertices, projection_matrix(cam) @ view_matrix(cam))
+    win = to_window(T, clip, cam.width, cam.height)
+    return spans(T, primitives(T, clip, win, dg.faces, cull=scene.render.cull))
+
+
+def _numpy_nearest(depth, prim, pix, active, mode):
+    """The nearest candidate per sample from :func:`fragments`' per-candidate output, in numpy: the
+    same key as the rasterizer's (float32 bits of the mode's depth above the primitive id)."""
+    d = depth[active].astype(np.float32)
+    if mode == "standard":
+        d = np.maximum(d * np.float32(0.5) + np.float32(0.5), np.float32(0.0)) + np.float32(0.0)
+        hi = d.view(np.uint32).astype(np.uint64)
+    elif mode == "linear":
+        hi = d.view(np.uint32).astype(np.uint64)
+    else:
+        hi = (~d.view(np.uint32)).astype(np.uint64)
+    key = (hi << np.uint64(32)) | prim[active].astype(np.uint64)
+    p = pix[active]
+    best = np.full(p.max() + 1, np.iinfo(np.uint64).max, dtype=np.uint64)
+    np.minimum.at(best, p, key)
+    covered = np.flatnonzero(best != np.iinfo(np.uint64).max)
+    return covered, (best[covered] & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+
+
+@pytest.mark.parametrize("rounds", [0, 1, 4])
+@pytest.mark.parametrize("kind", ["rows", "boxes"])
+@pytest.mark.parametrize("depth", ["standard", "reversed", "linear"])
+def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, rounds, monkeypatch, device):
+    """Single precision's visibility (one loop per span, :func:`~phongref.raster.coverage.sweep`)
+    equals the nearest of the candidates :func:`~phongref.raster.coverage.fragments` lists one by
+    one, found by numpy — in row spans and in boxes, in every depth mode, on a frame where no
+    sample is written twice (one sphere, back faces culled), one where many are (two spheres, back
+    faces drawn) and a stack of 24 triangles over one another; with ``rounds`` plain rounds before
+    the atomic minimum (0: at once)."""
+    from phongref import Camera
+    from phongref.backend import types
+    from phongref.raster import coverage, depth as depth_stage
+    from phongref.raster.coverage import fragments
+
+    monkeypatch.setattr(coverage, "ROW_SPANS_MIN", 0 if kind == "rows" else 10**9)
+    monkeypatch.setattr(depth_stage, "PLAIN_ROUNDS", rounds)
+    T = types(device)
+    rng = np.random.default_rng(10)
+    P = np.zeros((24, 3, 3))
+    P[:, :, :2] = rng.uniform(-1, 1, (24, 3, 2)) * 1.5
+    P[:, :, 2] = rng.uniform(-0.5, 0.5, (24, 1))
+    stack = SceneObject(mesh=Mesh(P.reshape(-1, 3), np.arange(72).reshape(24, 3), None, None, "stack"), normals="face")
+    one = SceneObject(mesh={"generator": "icosphere", "subdivisions": 3}, normals="analytic")
+    cam = Camera(eye=(0.1, 0.2, 3.0), width=61, height=47)
+    frames = {"one sphere": make_scene(objects=(one,), camera=cam, depth=depth),
+              "two spheres": make_scene(objects=_two_spheres(), camera=cam, depth=depth, cull="none"),
+              "stack": make_scene(objects=(stack,), camera=cam, depth=depth, cull="none")}
+    twice = {}
+    for name, scene in frames.items():
+        sp = _spans_of(T, scene)
+        assert sp.rows == (kind == "rows") and sp.total > 0
+        pix, prim, d, active, _ = (np.asarray(a) for a in fragments(T, sp, 61, 0, sp.total, depth_mode=depth))
+        want_pixel, want_prim = _numpy_nearest(d, prim, pix, active.astype(bool), depth)
+        got_pixel, got_prim = (np.asarray(a) for a in depth_stage.visibility(T, sp, 61, 61 * 47, depth_mode=depth))
+        order = np.argsort(got_pixel)
+        np.testing.assert_array_equal(got_pixel[order], want_pixel)
+        np.testing.assert_array_equal(got_prim[order], want_prim)
+        twice[name] = int(active.sum()) - len(want_pixel)
+        assert len(want_pixel) > 300, name
+    assert twice["one sphere"] == 0 and twice["two spheres"] > 100 and twice["stack"] > 1000
+
+
+def test11_the_depth_pass_works_on_the_rows_the_frame_reaches(device):
+    """A small sphere near the bottom of a 1024² frame: the visibility buffer and its compaction cover
+    the rows its spans reach, so no kernel of the frame but the image's own (its background fill,
+    3 × 1024² values) works on anything near the whole image's samples."""
+    import drjit as dr
+
+    from phongref import Camera
+    from phongref.bench import kernel_history
+
+    small = SceneObject(mesh={"generator": "icosphere", "subdivisions": 3}, normals="analytic",
+                        transform=Transform(translate=(0.0, -1.0, 0.0), scale=0.12))
+    scene = make_scene(objects=(small,), camera=Camera(eye=(0, 0, 3), width=1024, height=1024))
+    renderer = phongref.prepare(scene, device=device)
+    image = renderer.render()
+    covered = int((image > 0).any(-1).sum())
+    assert 2000 < covered < 20000
+    rows = np.flatnonzero((image > 0).any(-1).any(-1))
+    assert rows.min() > 770  # near the bottom
+    sizes = [int(k["size"]) for k in kernel_history(renderer.render) if k["type"] == dr.KernelType.JIT]
+    assert max(sizes) == 3 * 1024 * 1024
+    assert max(s for s in sizes if s != 3 * 1024 * 1024) < 1024 * 1024 // 4, sorted(sizes)

@@ -31,7 +31,7 @@ from ..errors import SceneError
 from ..records import MAX_ENTRIES, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
-__all__ = ["Spans", "spans", "fragments", "edge_functions", "ROW_SPANS_MIN", "ROW_SLACK"]
+__all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "ROW_SLACK"]
 
 
 @dataclass
@@ -43,7 +43,8 @@ class Spans:
     — the primitive's window data, and in slots ``xy``, ``bw`` the span's top-left pixel and width;
     with ``rows`` slot ``tri`` holds the span's primitive instead (without, span i *is* primitive
     i and the records are the primitives' own). ``offset``: exclusive prefix sum of the span
-    sizes (UInt64); ``total``: the number of fragment candidates; ``count``: of spans.
+    sizes (UInt64); ``total``: the number of fragment candidates; ``count``: of spans;
+    ``first_row``, ``last_row``: the rows of pixels the spans reach (inclusive).
     """
 
     record: object
@@ -51,6 +52,8 @@ class Spans:
     total: int
     count: int
     rows: bool = False
+    first_row: int = 0
+    last_row: int = -1
 
 
 def spans(T: Types, prims: Prims) -> Spans:
@@ -63,12 +66,15 @@ def spans(T: Types, prims: Prims) -> Spans:
     # one kernel writes the primitives' records (which the fragment and interpolation stages
     # gather from) and the sizes of their boxes; the offsets of boxes and of their rows, then one
     # read of both totals
-    dr.eval(count, bh, prims.record, prims.surface_record)
+    y0, y1 = T.Int32(prims.y0), T.Int32(prims.y1)
+    dr.eval(count, bh, prims.record, prims.surface_record, y0, y1)
     offset, row_start = dr.prefix_sum(count), dr.prefix_sum(bh)
-    dr.eval(offset, row_start)
+    reach = dr.min(y0), dr.max(y1)
+    dr.eval(offset, row_start, *reach)
     n = prims.count
     box_total = int(offset[n - 1]) + int(count[n - 1])
     rows = int(row_start[n - 1]) + int(bh[n - 1])
+    reach = {"first_row": int(reach[0][0]), "last_row": int(reach[1][0])}
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
     # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
     if box_total > ROW_SPANS_MIN * rows:
@@ -76,8 +82,8 @@ def spans(T: Types, prims: Prims) -> Spans:
             raise SceneError("camera", f"{rows} rows of pixels under the frame's triangles",
                              f"more row spans than the rasterizer holds in one frame ({MAX_ENTRIES // 16}); "
                              "lower camera.width × camera.height or render.ssaa")
-        return _row_spans(T, prims, row_start, rows)
-    return Spans(record=prims.record, offset=offset, total=box_total, count=n)
+        return _row_spans(T, prims, row_start, rows, reach)
+    return Spans(record=prims.record, offset=offset, total=box_total, count=n, **reach)
 
 
 #: Row spans replace boxes when the boxes hold more than this many candidates per row.
@@ -87,7 +93,7 @@ ROW_SPANS_MIN = 4
 ROW_SLACK = 2.0 ** -20
 
 
-def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
+def _row_spans(T: Types, prims: Prims, row_start, rows: int, reach: dict) -> Spans:
     """One span per pixel row of each box, from the triangle's leftmost to its rightmost crossing
     of the row's pixel-centre line, widened by one pixel on each side and kept inside the box.
 
@@ -96,7 +102,7 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
     — only candidates the edge test would reject are left out. A row whose span would be empty
     (rounding, at a box's edge) keeps one candidate inside the box, so that every row is a span:
     one kernel writes the spans' records, with no compaction (and no read of how many are left).
-    ``row_start``: the exclusive prefix sum of the boxes' heights.
+    ``row_start``: the exclusive prefix sum of the boxes' heights; ``reach``: the rows they reach.
     """
     r = dr.arange(T.UInt32, rows)
     marks = dr.zeros(T.UInt32, rows)
@@ -139,7 +145,7 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int) -> Spans:
     offset = dr.prefix_sum(count)
     dr.eval(offset)
     return Spans(record=record, offset=offset, total=int(offset[rows - 1]) + int(count[rows - 1]), count=rows,
-                 rows=True)
+                 rows=True, **reach)
 
 
 def _no_spans(T: Types) -> Spans:
@@ -233,3 +239,83 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
         depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
     prim = from_bits(T, span[13], T.UInt32) if sp.rows else j
     return py * width + px, prim, depth, active, sign
+
+
+def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard"):
+    """Every fragment candidate of ``sp`` in one kernel: one lane per span, a loop over its pixels.
+
+    What :func:`fragments` computes per candidate — the same edge functions, coverage and depth,
+    bit for bit — but the span's record is read once and its edge set-up (canonical endpoint
+    order, orientation, ownership; for a row span the row's terms too) done once per span, not per
+    candidate, and no candidate array is made: no running sum to find each candidate's span, no
+    record gather per candidate (a frame of 1 280 triangles at 1024²: 2.3 against 1.0 ms, the
+    frame's largest stage). A box span walks its box row by row; a row span its row.
+
+    ``visit(pixel, prim, depth, active)`` is traced once, inside the loop, for a candidate per lane
+    (the arguments as :func:`fragments` returns them); it makes the loop's side effects (scatters)
+    and returns a UInt32 to count per candidate, or None.
+
+    Returns
+    -------
+    UInt32 [spans] or None
+        Per span, the sum of what ``visit`` returned over its candidates.
+    """
+    n = sp.count
+    s = dr.arange(T.UInt32, n)
+    span = unpack(T, sp.record, s, 16)  # one packet gather per span
+    f = [from_bits(T, b, T.Float) for b in span[:13]]
+    xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]
+    xy = from_bits(T, span[14], T.UInt32)
+    bw = from_bits(T, span[15], T.UInt32)
+    x0, y0 = xy & 0xFFFF, xy >> 16
+    x1 = x0 + bw - 1
+    if sp.rows:
+        prim, count = from_bits(T, span[13], T.UInt32), bw
+    else:  # a box: its candidates are its offsets' difference (the last box's end is the total)
+        last = s + 1 == dr.opaque(T.UInt32, n)  # (opaque: the count never enters the kernel's code)
+        nxt = dr.gather(T.UInt64, sp.offset, dr.select(last, s, s + 1))
+        count = T.UInt32(dr.select(last, dr.opaque(T.UInt64, sp.total), nxt) - dr.gather(T.UInt64, sp.offset, s))
+        prim = s
+    # each edge in canonical endpoint order, oriented (positive inside): e = k − m·(x − lx) with
+    # k = s'·(hx − lx)(y − ly), m = s'·(hy − ly), s' = ±1 — bit for bit fragments()' s'·((hx − lx)(y − ly)
+    # − (hy − ly)(x − lx)), since a product or difference negated is the negated result, exactly
+    edges = []
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        ax, ay, bx, by = xs[a], ys[a], xs[b], ys[b]
+        swap = (bx < ax) | ((bx == ax) & (by < ay))
+        lx, ly = dr.select(swap, bx, ax), dr.select(swap, by, ay)
+        hx, hy = dr.select(swap, ax, bx), dr.select(swap, ay, by)
+        turn = dr.select(swap, -sign, sign)
+        dx, dy = (bx - ax) * sign, (by - ay) * sign
+        owns = (dy > 0) | ((dy == 0) & (dx > 0))
+        edges.append((hx - lx, ly, (hy - ly) * turn, lx, turn, owns))
+    if sp.rows:  # the row's terms once
+        Y0 = T.Float(y0) + 0.5
+        ks = [(d * (Y0 - ly)) * turn for d, ly, _, _, turn, _ in edges]
+
+    def body(i, x, y, acc):
+        X, Y = T.Float(x) + 0.5, T.Float(y) + 0.5
+        es, inside = [], None
+        for k, (d, ly, m, lx, turn, owns) in enumerate(edges):
+            kk = ks[k] if sp.rows else (d * (Y - ly)) * turn
+            e = kk - m * (X - lx)
+            ok = (e > 0) | ((e == 0) & owns)
+            inside = ok if inside is None else inside & ok
+            es.append(e)
+        total = es[0] + es[1] + es[2]
+        safe = dr.select(total > 0, total, 1.0)
+        depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
+        active = inside & (total > 0) & (depth <= 1.0)
+        if depth_mode != "standard":
+            inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe
+            depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
+        got = visit(y * width + x, prim, depth, active)
+        if got is not None:
+            acc = acc + got
+        wrap = x >= x1  # the next candidate starts the box's next row
+        return i + 1, dr.select(wrap, x0, x + 1), dr.select(wrap, y + 1, y), acc
+
+    state = (T.UInt32(0), T.UInt32(x0), T.UInt32(y0), dr.zeros(T.UInt32, n))
+    _, _, _, acc = dr.while_loop(state, lambda i, x, y, acc: i < count, body)
+    return acc

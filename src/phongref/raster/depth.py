@@ -6,14 +6,14 @@ the float32 bit pattern of the window depth (monotone for depth ≥ 0) in the hi
 equal depth, the lower primitive id: the result does not depend on the order in
 which triangles or threads arrive.
 
-The minimum is taken without atomics (:func:`scatter_min`): a plain scatter of
-each fragment whose key is below the pixel's current one lands *some* such key
-at each pixel; the fragments whose key is below what landed scatter again, until
-none is. Every write is below the value its lane read, and each round settles at
-least one fragment per pixel it writes, so this ends (in one round where no two
-fragments cover a pixel: a closed mesh with back faces culled) with the minimum,
-whatever order the writes took. After :data:`PLAIN_ROUNDS` rounds the fragments
-still losing (pixels under many layers) take one atomic minimum instead.
+The minimum is taken without atomics (but for deep overlap), in sweeps over the spans
+(:func:`~.coverage.sweep`: one loop per span, no candidate arrays): a first sweep writes
+every covered candidate's key to its sample; where as many samples hold a key as
+candidates wrote one (a closed mesh with back faces culled), each holds its only key.
+Otherwise sweeps write each key below what its sample holds until one writes none: every
+write is below the value its lane read, so each such sweep lowers every sample it writes,
+and this ends with the minimum whatever order the writes took. After :data:`PLAIN_ROUNDS`
+sweeps one atomic minimum settles what is left (pixels under many layers).
 
 Depth modes (``render.depth``): ``standard`` window depth (z/w + 1)/2;
 ``linear`` the eye-space depth w; ``reversed`` near/w with greater winning (the
@@ -21,7 +21,9 @@ key stores −1/w with its bits flipped). Orthographic cameras have w = 1, so th
 always use ``standard`` (already linear there).
 
 Double precision keeps all 64 depth bits: a first pass takes the minimum depth
-per pixel, a second the lowest primitive id among the fragments at that depth.
+per pixel, a second the lowest primitive id among the fragments at that depth, each
+over the candidates :func:`~.coverage.fragments` lists in chunks (:func:`scatter_min`:
+the same rounds over a list, then the losers again).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from __future__ import annotations
 import drjit as dr
 
 from ..backend import Types, compact, fill
-from .coverage import Spans, fragments
+from .coverage import Spans, fragments, sweep
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS", "SPARE", "spare_entries",
            "spare_index"]
@@ -130,6 +132,66 @@ def spare_index(T: Types, spare: int, n: int):
     return dr.opaque(T.UInt32, spare) + ((dr.arange(T.UInt32, n) >> 14) & 63) * 16
 
 
+def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
+    """Single precision: the visibility buffer of packed keys, written by sweeps (:func:`~.coverage.sweep`),
+    and the covered samples (in sample order). ``spares``: idle lanes write to spare entries (the
+    CPU, where a masked scatter branches per lane; a GPU predicates a masked store for free).
+
+    The buffer holds the largest key over the rows the spans reach (nothing reads the others).
+    A first sweep writes every covered candidate's key to its sample and counts them: where as
+    many samples hold a key as candidates wrote one, no sample was written twice (a closed mesh
+    with back faces culled) and each holds its only key. Otherwise sweeps write each key below
+    what its sample holds until one writes none (each such sweep lowers every sample it writes:
+    it ends with the minimum, whatever the order of the writes), and after :data:`PLAIN_ROUNDS`
+    of them one atomic minimum settles what is left. Work follows the candidates and the rows
+    they reach, not the whole image.
+    """
+    top = _MAX[True]
+    # the buffer holds the rows the spans reach (entry = sample − base), then the spare entries
+    base, n = sp.first_row * width, (sp.last_row - sp.first_row + 1) * width
+    key = fill(T, T.UInt64, top, spare_entries(n))
+    origin = dr.opaque(T.UInt32, base)
+    spare = n if spares else None
+
+    def target(pix, write):
+        """The index a candidate writes to and its mask: its sample, or where it writes nothing (a
+        spare entry on the CPU, where a masked scatter branches per lane; masked on a GPU)."""
+        at = pix - origin
+        if spare is None:
+            return at, write
+        return dr.select(write, at, spare_index(T, spare, dr.width(pix))), True
+
+    def packed(depth, prim):
+        return (T.UInt64(_key_bits(T, depth, depth_mode)) << 32) | T.UInt64(prim)
+
+    def first(pix, prim, depth, active):
+        index, mask = target(pix, active)
+        dr.scatter(key, packed(depth, prim), index, active=mask)
+        return T.UInt32(active)
+
+    written = dr.sum(sweep(T, sp, width, first, depth_mode=depth_mode))
+    at = compact(T, dr.reshape(key, n, shrink=True) != top)
+    if int(written[0]) != dr.width(at):  # some sample was written twice
+        for _ in range(PLAIN_ROUNDS):
+            def lower(pix, prim, depth, active):
+                value = packed(depth, prim)
+                below = active & (value < dr.gather(T.UInt64, key, pix - origin, active))
+                index, mask = target(pix, below)
+                dr.scatter(key, value, index, active=mask)
+                return T.UInt32(below)
+
+            if int(dr.sum(sweep(T, sp, width, lower, depth_mode=depth_mode))[0]) == 0:
+                break
+        else:  # deep overlap: one atomic minimum (order-free too)
+            def settle(pix, prim, depth, active):
+                dr.scatter_reduce(dr.ReduceOp.Min, key, packed(depth, prim), pix - origin, active=active)
+
+            sweep(T, sp, width, settle, depth_mode=depth_mode)
+    if dr.width(at) == 0:  # slivers and needles may cover no sample
+        return T.UInt32(), T.UInt32()
+    return at + origin, _low_bits(T, key, at)
+
+
 def _low_bits(T: Types, keys, index):
     """The primitive ids (low 32 bits) of ``keys[index]``; none where no fragment covered a sample
     (slivers, needles and zero-area triangles reach this pass and may cover nothing)."""
@@ -140,7 +202,8 @@ def _low_bits(T: Types, keys, index):
 
 def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK,
                depth_mode: str = "standard"):
-    """The nearest primitive at every covered sample.
+    """The nearest primitive at every covered sample (``chunk``: candidates per pass of double
+    precision; single precision sweeps the spans, :func:`_nearest`).
 
     Returns
     -------
@@ -150,6 +213,8 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     """
     if sp.total == 0:
         return T.UInt32(), T.UInt32()
+    if not T.double:
+        return _nearest(T, sp, width, T.device == "llvm", depth_mode)
     # one chunk reads a sample's entry only where an active fragment wrote it (its fresh scatter,
     # its check and the losers' rounds): then the entries start as they are; several chunks read
     # every entry a later chunk's fragments land on, and take the covered samples from them all
@@ -159,18 +224,6 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     spare = n_pixels if T.device == "llvm" else None
     start = (lambda kind, top: dr.empty(kind, spare_entries(n_pixels))) if one else (  # noqa: E731
         lambda kind, top: fill(T, kind, top, spare_entries(n_pixels)))
-    if not T.double:
-        # the samples' keys, then the spare entries of scatter_min
-        key = start(T.UInt64, _MAX[True])
-        for f0, f1 in chunks(sp.total, chunk):
-            pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
-            bits = _key_bits(T, depth, depth_mode)
-            won, value = scatter_min(T, key, (T.UInt64(bits) << 32) | T.UInt64(prim), pix, active, fresh=f0 == 0,
-                                     spare=spare)
-        if one:  # one pass: its winning fragments are the covered samples (no compress of the frame)
-            return dr.gather(T.UInt32, pix, won), _low_bits(T, value, won)
-        pixel = compact(T, dr.reshape(key, n_pixels, shrink=True) != _MAX[True])
-        return pixel, _low_bits(T, key, pixel)
     nearest = start(T.UInt64, _MAX[True])
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
