@@ -107,3 +107,34 @@ def test08_background_is_clamped_like_the_samples():
     img = phongref.render(make_scene(camera=cam, background=(-0.0, -0.0, -0.0)))
     assert np.signbit(img).all() and (img == 0).all()
     assert not np.signbit(phongref.render(make_scene(camera=cam, background=(-1.0, 0.0, 0.0)))).any()
+
+
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test09_carried_corners_change_no_pixel(precision, monkeypatch):
+    """Phong shading reads its corners' positions and normals from the primitive's record where
+    the frame carries them (``pipeline.CARRY_MIN``) and from the vertices' records otherwise: bit
+    for bit the same image, for meshes in front of the camera and crossing its near plane (cut
+    pieces), two-sided, at SSAA 2, in both precisions; and it does carry them in the first case."""
+    from phongref.raster import clip, pipeline
+
+    seen = []
+    primitives = clip.primitives
+    monkeypatch.setattr(pipeline, "primitives", lambda *a, **k: seen.append(k.get("corner_records")) or primitives(*a, **k))
+    scenes = [make_scene(objects=_spheres(), precision=precision, ssaa=2),
+              make_scene(objects=_spheres(), precision=precision, two_sided=True, cull="none",
+                         camera=Camera(eye=(0.0, 0.1, 0.9), near=0.5, width=48, height=40))]
+    for scene in scenes:
+        images = []
+        for carry in (0, 10**12):
+            monkeypatch.setattr(pipeline, "CARRY_MIN", carry)
+            seen.clear()
+            images.append(phongref.render(scene, shading="phong"))
+            assert (seen[-1] is not None) == (carry == 0)
+        assert (images[0] > 0).any(-1).mean() > 0.2
+        assert np.array_equal(images[0], images[1])
+
+
+def _spheres():
+    return (SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="angle"),
+            SceneObject(mesh={"generator": "uv_sphere", "rows": 9, "cols": 13}, normals="analytic",
+                        transform=Transform(translate=(0.6, 0.2, -0.7), scale=0.7)))

@@ -344,13 +344,15 @@ def vertex_records(T: Types, dg: "DeviceGeometry"):
     return records
 
 
-def interpolate_records(T: Types, records, width: int, firsts, faces, surface) -> list:
+def interpolate_records(T: Types, records, width: int, firsts, faces, surface, *, corners=None) -> list:
     """:func:`interpolate` of Array3 attributes kept in per-vertex records of ``width`` slots
     (:func:`~phongref.backend.pack`), the attribute in slots ``first`` … ``first + 2`` for each of
-    ``firsts``: one packet gather per corner for all of them. The same arithmetic as
-    :func:`interpolate` (bit-identical results)."""
-    ids = surface.corners or [dr.gather(T.UInt32, f, surface.tri) for f in faces]
-    corners = [unpack(T, records, i, width) for i in ids]
+    ``firsts``: one packet gather per corner for all of them, or none where ``corners`` holds the
+    three corners' slots of those records already (read with the primitive's:
+    ``Surface.corner_slots``). The same arithmetic as :func:`interpolate` (bit-identical results)."""
+    if corners is None:
+        ids = surface.corners or [dr.gather(T.UInt32, f, surface.tri) for f in faces]
+        corners = [unpack(T, records, i, width) for i in ids]
     out = []
     for first in firsts:
         acc = None
@@ -457,8 +459,8 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
     # once per sample: position and normal interpolated, the normal renormalized (and −n on a two-sided back face)
     needs = ctx.needs
     p = n = None
-    if records is not None and needs.normals:  # one packet gather per corner (vertex_records)
-        p, n = interpolate_records(T, records, 8, (0, 3), dg.faces, surface)
+    if records is not None and needs.normals:  # one packet gather per corner (vertex_records), or none
+        p, n = interpolate_records(T, records, 8, (0, 3), dg.faces, surface, corners=surface.corner_slots)
         p = p if needs.positions else None
     elif needs.positions:
         p = interpolate(T, dg.vertices, dg.faces, surface)
@@ -504,7 +506,8 @@ def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mod
     """Colour of each visible sample of ``surface`` (``tri`` [K], ``bary`` 3 × [K]) in shading ``mode``.
 
     ``terms``: a dict to receive the model's intermediate arrays (:func:`evaluate`), or None.
-    ``records``: ``dg``'s :func:`vertex_records` (Phong reads its corners from them), or None.
+    ``records``: ``dg``'s :func:`vertex_records` (Phong reads its corners from them, or from the
+    surface's ``corner_slots`` where the rasterizer's primitives carry them), or None.
 
     Returns
     -------

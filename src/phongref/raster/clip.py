@@ -38,10 +38,14 @@ __all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFAC
 #: x, y, NDC z, clip w per vertex, the orientation, the original triangle, and its pixel box as
 #: ``xy`` (:func:`pixel_xy`: x0 | y0 << 16) and ``bw`` (its width).
 PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", "w2", "sign", "tri", "xy", "bw")
-#: The 16 slots of a primitive's record for interpolation (``Prims.surface_record``): what
+#: The slots of a primitive's record for interpolation (``Prims.surface_record``): what
 #: :func:`~.interpolate.barycentrics` and the shading read per sample — window x, y and clip w
-#: per vertex, the orientation, the original triangle and its three vertices (two unused).
+#: per vertex, the orientation, the original triangle and its three vertices (16 slots, two
+#: unused); with the corners' vertex records (Phong shading's positions and normals), each
+#: corner's six slots of them after these (32 slots).
 SURFACE_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "w0", "w1", "w2", "sign", "tri", "v0", "v1", "v2")
+#: Slots of a vertex record (:func:`~phongref.shade.vertex_records`) a surface record carries per corner.
+CORNER_SLOTS = 6
 
 
 @dataclass
@@ -60,7 +64,8 @@ class Prims:
     ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS`, and
     ``surface_record`` what interpolation reads as one of :data:`SURFACE_SLOTS` (pending packet
     scatters: :func:`~.coverage.spans` evaluates them with the boxes' sizes, in one kernel), what
-    later stages gather from; the other fields are the lazy expressions that compute them.
+    later stages gather from, ``surface_width`` slots each; the other fields are the lazy
+    expressions that compute them.
     """
 
     x: list
@@ -81,6 +86,7 @@ class Prims:
     pieces: int = 0
     record: object = None
     surface_record: object = None
+    surface_width: int = 16
 
     @property
     def count(self) -> int:
@@ -115,11 +121,15 @@ def pixel_box(T: Types, xs, ys, width: int, height: int, cull: str):
     return sign, keep & (x1 >= x0) & (y1 >= y0), x0, x1, y0, y1
 
 
-def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Prims:
+def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back", corner_records=None) -> Prims:
     """Classify, cut, cull and bound the triangles ``faces`` (see the module docstring).
 
     ``clip``: per-vertex clip coordinates (x, y, z, w); ``win``: the same vertices in window
-    space with their outcodes (:func:`~phongref.raster.vertex.to_window`).
+    space with their outcodes (:func:`~phongref.raster.vertex.to_window`); ``corner_records``:
+    per-vertex records of 8 slots (:func:`~phongref.shade.vertex_records`) whose first
+    :data:`CORNER_SLOTS` the surface records carry for each corner, or None. A sample then reads its
+    corners' positions and normals with its primitive's record, where they lie together, instead
+    of from three vertices' records spread over the mesh (tiny triangles: a cache miss each).
     """
     W, H = win.width, win.height
 
@@ -187,10 +197,15 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back") -> Pri
     tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
     record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], 16)
-    surface = pack(T, [*xs, *ys, *ws, sign, tri, *(dr.gather(T.UInt32, f, tri) for f in faces)], 16)
+    vids = [dr.gather(T.UInt32, f, tri) for f in faces]
+    slots = [*xs, *ys, *ws, sign, tri, *vids]
+    if corner_records is not None:
+        slots += [b for v in vids for b in unpack(T, corner_records, v, 8)[:CORNER_SLOTS]]
+    width = 16 if len(slots) <= 16 else 32
+    surface = pack(T, slots, width)
     return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
                  weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record,
-                 surface_record=surface)
+                 surface_record=surface, surface_width=width)
 
 
 def _pick(idx, values):

@@ -16,7 +16,7 @@ import drjit as dr
 
 from ..backend import Types
 from ..records import from_bits, unpack
-from .clip import Prims
+from .clip import CORNER_SLOTS, Prims
 
 __all__ = ["Surface", "barycentrics"]
 
@@ -30,7 +30,9 @@ class Surface:
     ``back``: Bool [K], whether the visible triangle faces away from the viewer (clockwise in
     the window), or None where the shading does not ask (two-sided lighting only);
     ``corners``: list of 3 UInt32 [K], the triangle's vertices (its index buffer's entries), or
-    None (then they are looked up from ``tri``).
+    None (then they are looked up from ``tri``); ``corner_slots``: per corner, the first
+    :data:`~.clip.CORNER_SLOTS` slots of its vertex record (what the primitive's record carries
+    for Phong shading), or None.
     """
 
     pixel: object
@@ -38,6 +40,7 @@ class Surface:
     bary: list
     back: object = None
     corners: list | None = None
+    corner_slots: list | None = None
 
 
 def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "perspective",
@@ -50,7 +53,7 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     W = prims.width
     py = pixel // W
     px = pixel - py * W
-    rec = unpack(T, prims.surface_record, prim, 16)  # one packet gather of the primitive's record
+    rec = unpack(T, prims.surface_record, prim, prims.surface_width)  # one packet gather of the primitive's record
     f = [from_bits(T, b, T.Float) for b in rec[:10]]
     xs, ys, ws = f[0:3], f[3:6], f[6:9]
     X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
@@ -74,5 +77,8 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
     back = f[9] > 0 if facing else None
+    carried = None
+    if prims.surface_width > 16:
+        carried = [rec[14 + CORNER_SLOTS * v:14 + CORNER_SLOTS * (v + 1)] for v in range(3)]
     return Surface(pixel=pixel, tri=from_bits(T, rec[10], T.UInt32), bary=b, back=back,
-                   corners=[from_bits(T, v, T.UInt32) for v in rec[11:14]])
+                   corners=[from_bits(T, v, T.UInt32) for v in rec[11:14]], corner_slots=carried)

@@ -32,13 +32,15 @@ def _no_mark(stage: str, *outputs) -> None:
 
 
 def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark,
-              view_proj: np.ndarray | None = None, facing: bool = False):
+              view_proj: np.ndarray | None = None, facing: bool = False, corner_records=None):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
 
     ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
     evaluates them there and books the kernels since the last mark to that stage).
     ``view_proj``: the camera's view-projection matrix, if the caller has it already.
     ``facing``: the surface says which samples see a back face (``Surface.back``; two-sided lighting).
+    ``corner_records``: vertex records the primitives carry for their corners (Phong shading's
+    :func:`~phongref.shade.vertex_records`: ``Surface.corner_slots``), or None.
 
     Returns
     -------
@@ -52,7 +54,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     clip = to_clip(T, dg.vertices, view_proj)
     win = to_window(T, clip, W, H, pixel_offset=scene.render.pixel_offset, snap_bits=scene.render.snap_bits)
     mark("vertex")
-    prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull)
+    prims = primitives(T, clip, win, dg.faces, cull=scene.render.cull, corner_records=corner_records)
     mark("clip", prims.tri)
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, prims)
@@ -115,6 +117,11 @@ def resolve(T: Types, scene: Scene, pixel, colour):
     dr.eval(out)
     return out.numpy().reshape(cam.height, cam.width, 3)  # a view, as np.asarray gives (which takes 3× as long)
 
+
+#: Samples per triangle from which the primitives carry their corners' vertex records for Phong
+#: shading (``clip.primitives``' ``corner_records``): 327 680 triangles at 1024² (3.2 a triangle),
+#: the shading kernel 7.3 → 5.8 ms and the set-up 1.2 → 2.4 ms; at 512² (0.8) 2.6 → 2.0 and 1.3 → 2.4 ms.
+CARRY_MIN = 2
 
 #: Device geometries shared by all of the rasterizer's prepared renderers (least recently used
 #: dropped): a second ``prepare`` of a scene, after ``render`` or beside another renderer, reuses
@@ -212,11 +219,15 @@ class RasterRenderer(Renderer):
         needs = requirements(scene)
         dg = self._device_geometry(scene, needs, origin)
         scene = rel
+        records = self._vertex_records(T, dg) if scene.render.shading == "phong" and needs.normals else None
+        # the primitives carry their corners' records where samples outnumber triangles enough to
+        # pay for writing them (a record is written once per primitive and read once per sample)
+        samples = scene.camera.width * scene.camera.height * scene.render.ssaa ** 2
+        carry = records is not None and samples >= CARRY_MIN * dr.width(dg.faces[0])
         surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj,
-                                   facing=needs.two_sided)
+                                   facing=needs.two_sided, corner_records=records if carry else None)
         colour = None
         if stats["covered"]:
-            records = self._vertex_records(T, dg) if scene.render.shading == "phong" else None
             colour = shade_surface(T, dg, Lighting(scene, needs), surface, mode=scene.render.shading,
                                    renormalize=scene.render.renormalize, records=records)
             mark("shade", colour)
