@@ -137,6 +137,7 @@ def test07_row_spans_cover_what_boxes_cover_with_fewer_candidates(monkeypatch, m
 
     scene = make_scene(mesh=mesh, camera=Camera(eye=(1.4, 1.1, 2.4), width=96, height=80))
     out = {}
+    monkeypatch.setattr(cov, "BOX_SWEEP_MAX", 10 ** 12)  # boxes however large
     for name, threshold in (("boxes", 10 ** 9), ("rows", 0)):
         monkeypatch.setattr(cov, "ROW_SPANS_MIN", threshold)
         r = phongref.prepare(scene)
@@ -166,9 +167,40 @@ def test08_row_spans_of_slivers_reaching_far_off_screen_lose_no_pixel(monkeypatc
     scene = make_scene(mesh=mesh, camera=Camera(projection="orthographic", ortho_height=2.6, width=128, height=128,
                                                 far=1e9), shading="flat", cull="none")
     out = {}
+    monkeypatch.setattr(coverage, "BOX_SWEEP_MAX", 10 ** 12)  # boxes however large
     for name, v in (("boxes", 10**9), ("rows", 0)):
         monkeypatch.setattr(coverage, "ROW_SPANS_MIN", v)
         out[name] = coverage_counts(scene)
     assert sum(int(a.sum()) for a in out["boxes"]) > 30000  # the slivers cover much of the frame
     for a, b in zip(out["boxes"], out["rows"]):
         np.testing.assert_array_equal(a, b)
+
+
+def test09_one_large_box_among_tiny_ones_makes_row_spans(monkeypatch):
+    """A dense sphere over a ground quad at a low resolution: its boxes hold few candidates per row
+    (boxes would do), but the quad's box holds thousands, which would keep the other lanes of its
+    sweep's vector idle: the frame uses row spans (coverage.BOX_SWEEP_MAX), and boxes — allowed
+    however large — give the same coverage and image, bit for bit."""
+    import phongref
+    import phongref.raster.coverage as cov
+    from phongref import SceneObject, Transform
+    from phongref.backend import types
+    from phongref.raster.pipeline import RasterRenderer
+
+    quad = Mesh(np.array([[-3, -1, -3], [3, -1, -3], [3, -1, 3], [-3, -1, 3]], float),
+                np.array([[0, 2, 1], [0, 3, 2]]), None, None, "ground")
+    objects = (SceneObject(mesh={"generator": "icosphere", "subdivisions": 7}, normals="analytic"),
+               SceneObject(mesh=quad, normals="face", transform=Transform(translate=(0, 0.2, 0))))
+    scene = make_scene(objects=objects, camera=Camera(eye=(0, 1.5, 3), width=160, height=120))
+    seen = []
+    spans = cov.spans
+    monkeypatch.setattr("phongref.raster.pipeline.spans", lambda *a: seen.append(spans(*a)) or seen[-1])
+    out = {}
+    for name, widest in (("default", cov.BOX_SWEEP_MAX), ("boxes", 10 ** 12)):
+        monkeypatch.setattr(cov, "BOX_SWEEP_MAX", widest)
+        seen.clear()
+        with RasterRenderer(scene, device="llvm", backend=phongref.BACKENDS["raster"]) as r:
+            out[name] = r.render(shading="phong")
+        out[name + " rows"] = seen[-1].rows
+    assert out["default rows"] and not out["boxes rows"]
+    assert np.array_equal(out["default"], out["boxes"]) and (out["default"] > 0).any(-1).mean() > 0.5

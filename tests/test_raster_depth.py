@@ -250,6 +250,7 @@ def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, ro
     from phongref.raster.coverage import fragments
 
     monkeypatch.setattr(coverage, "ROW_SPANS_MIN", 0 if kind == "rows" else 10**9)
+    monkeypatch.setattr(coverage, "BOX_SWEEP_MAX", 10**12)
     monkeypatch.setattr(depth_stage, "PLAIN_ROUNDS", rounds)
     T = types(device)
     rng = np.random.default_rng(10)

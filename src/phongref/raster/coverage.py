@@ -31,7 +31,7 @@ from ..errors import SceneError
 from ..records import MAX_ENTRIES, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
 
-__all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "ROW_SLACK"]
+__all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "BOX_SWEEP_MAX", "ROW_SLACK"]
 
 
 @dataclass
@@ -69,15 +69,17 @@ def spans(T: Types, prims: Prims) -> Spans:
     y0, y1 = T.Int32(prims.y0), T.Int32(prims.y1)
     dr.eval(count, bh, prims.record, prims.surface_record, y0, y1)
     offset, row_start = dr.prefix_sum(count), dr.prefix_sum(bh)
-    reach = dr.min(y0), dr.max(y1)
+    reach = dr.min(y0), dr.max(y1), dr.max(count)
     dr.eval(offset, row_start, *reach)
     n = prims.count
     box_total = int(offset[n - 1]) + int(count[n - 1])
     rows = int(row_start[n - 1]) + int(bh[n - 1])
+    widest = int(reach[2][0])
     reach = {"first_row": int(reach[0][0]), "last_row": int(reach[1][0])}
     # boxes of several rows waste the corners a triangle leaves empty: then one span per row,
-    # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box)
-    if box_total > ROW_SPANS_MIN * rows:
+    # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box);
+    # and a box far larger than the rest would hold up its sweep's vector of lanes (sweep)
+    if box_total > ROW_SPANS_MIN * rows or widest > BOX_SWEEP_MAX:
         if rows * 16 >= MAX_ENTRIES:
             raise SceneError("camera", f"{rows} rows of pixels under the frame's triangles",
                              f"more row spans than the rasterizer holds in one frame ({MAX_ENTRIES // 16}); "
@@ -88,6 +90,10 @@ def spans(T: Types, prims: Prims) -> Spans:
 
 #: Row spans replace boxes when the boxes hold more than this many candidates per row.
 ROW_SPANS_MIN = 4
+#: Row spans replace boxes when a box holds more candidates than this: a sweep's lanes run in
+#: vectors (8 on AVX2) until the longest is done, so one large box among tiny ones (a ground quad
+#: under a dense scan) would keep its vector's other lanes idle for all of its candidates.
+BOX_SWEEP_MAX = 64
 #: A row span's crossing x is widened by this × (|xb − xa| + |xa|): a bound on float rounding of the
 #: crossing (a few units of the last place in single precision; generous in double).
 ROW_SLACK = 2.0 ** -20
