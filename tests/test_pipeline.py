@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import phongref
 from phongref import Camera, Light, Material, SceneObject, Transform
@@ -138,3 +139,53 @@ def _spheres():
     return (SceneObject(mesh={"generator": "icosphere", "subdivisions": 2}, normals="angle"),
             SceneObject(mesh={"generator": "uv_sphere", "rows": 9, "cols": 13}, normals="analytic",
                         transform=Transform(translate=(0.6, 0.2, -0.7), scale=0.7)))
+
+
+@given(st.lists(st.tuples(*[st.integers(0, 40)] * 3), min_size=1, max_size=60))
+@settings(max_examples=150, deadline=None)
+def test10_first_use_order_keeps_every_face(faces):
+    """The rasterizer's vertices in the order its faces first use them (``geometry.first_use_order``):
+    each used vertex once, none unused, and every face the same three vertices."""
+    from phongref.geometry import first_use_order
+
+    F = np.array(faces, dtype=np.int64)
+    order, G = first_use_order(F)
+    assert sorted(order.tolist()) == sorted(set(F.ravel().tolist()))
+    assert np.array_equal(order[G], F)
+    seen = list(dict.fromkeys(F.ravel().tolist()))  # the order of first use
+    assert order.tolist() == seen
+
+
+def test11_vertex_order_changes_no_pixel(monkeypatch):
+    """The rasterizer uploads its vertices in first-use order; uploaded as they are, every shading
+    (and a mesh with vertices no face uses, several materials, a camera-relative origin re-based
+    by a move) gives the same image bit for bit."""
+    from phongref.geometry import DeviceGeometry
+    from phongref.meshes import Mesh
+    from phongref.raster import pipeline
+
+    V = np.random.default_rng(3).normal(size=(60, 3))
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    sphere = {"generator": "icosphere", "subdivisions": 2}
+    loose = Mesh(np.vstack([V, [[9, 9, 9]]]), np.array([[0, 1, 2], [3, 4, 5], [2, 1, 6], [7, 8, 9]]), None, None, "loose")
+    objects = (SceneObject(mesh=sphere, normals="angle", material=Material(diffuse=(0.8, 0.2, 0.1))),
+               SceneObject(mesh=loose, normals="face", transform=Transform(translate=(0.5, 0, 0.5))),
+               SceneObject(mesh=sphere, normals="analytic", transform=Transform(translate=(-0.7, 0.3, -0.5), scale=0.5),
+                           material=Material(diffuse=(0.1, 0.3, 0.9))))
+    scene = make_scene(objects=objects, origin="camera")
+    moved = Camera(eye=(0.3, 0.4, 2.8), width=64, height=64)
+    upload = DeviceGeometry.upload
+    images = {}
+    for locality in (True, False):
+        monkeypatch.setattr(DeviceGeometry, "upload", classmethod(
+            lambda cls, T, geo, origin=(0.0, 0.0, 0.0), locality=False, _keep=locality: upload.__func__(
+                cls, T, geo, origin, locality=_keep)))
+        pipeline.clear_shared()
+        r = phongref.prepare(scene)
+        images[locality] = [r.render(shading=s) for s in ("flat", "gouraud", "phong")] + [r.render(camera=moved)]
+        r.close()
+    monkeypatch.setattr(DeviceGeometry, "upload", upload)
+    pipeline.clear_shared()
+    for a, b in zip(images[True], images[False]):
+        assert (a > 0).any(-1).mean() > 0.2
+        assert np.array_equal(a, b)

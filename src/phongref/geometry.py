@@ -30,7 +30,8 @@ from .scene import Material, Scene
 from .sources import mesh_key, object_mesh  # re-exported: assembly's callers name them here
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "clear_assembled", "object_mesh",
-           "mesh_key", "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to"]
+           "mesh_key", "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to",
+           "first_use_order"]
 
 
 @dataclass(frozen=True)
@@ -299,6 +300,28 @@ def _joined(parts: list) -> np.ndarray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
+def first_use_order(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices ``faces`` [m, 3] use, in the order the faces first use them, and the faces
+    re-indexed to that order: (order [k] — new vertex i is old vertex ``order[i]``; faces [m, 3]).
+
+    Vertices then lie in memory near the faces that use them: a triangle's three vertex records
+    are read from a few cache lines, not from all over the mesh (an icosphere's subdivision
+    appends each level's midpoints after the last level: 327 680 triangles, their set-up 1.7 →
+    0.7 ms a frame). Unused vertices are left out. Linear: no sort (5 M triangles of random
+    vertices: 0.33 s)."""
+    flat = faces.ravel().astype(np.int64 if faces.size >= 2 ** 31 else np.int32, copy=False)
+    n, nv = len(flat), int(flat.max()) + 1 if len(flat) else 0
+    positions = np.arange(n, dtype=flat.dtype)
+    first = np.empty(nv, dtype=flat.dtype)
+    # one of each vertex's uses (numpy writes the reversed list in order: its first use; any other
+    # would do as well, each vertex is picked once either way), then the uses that were picked
+    first[flat[::-1]] = positions[::-1]
+    order = flat[first[flat] == positions]
+    new = np.empty(nv, dtype=flat.dtype)
+    new[order] = np.arange(len(order), dtype=flat.dtype)
+    return order, new[faces]
+
+
 @dataclass(frozen=True, eq=False)
 class DeviceGeometry:
     """:class:`Geometry` as Dr.Jit arrays of one :class:`~phongref.backend.Types` (only the needed attributes).
@@ -306,7 +329,9 @@ class DeviceGeometry:
     ``vertices`` Array3 [n]; ``faces`` 3 × UInt32 [m]; ``normals`` Array3 [n] or None;
     ``face_material`` UInt32 [m] and ``vertex_material`` UInt32 [n] (None with one material);
     ``materials`` the frame's materials (replaced per frame with :meth:`with_materials`);
-    ``flat_points``, ``flat_normals`` Array3 [m] or None (:attr:`Geometry.flat_points`).
+    ``flat_points``, ``flat_normals`` Array3 [m] or None (:attr:`Geometry.flat_points`);
+    ``vertex_order``: the geometry's vertices these hold (:func:`first_use_order`), or None (all,
+    in their order).
     """
 
     vertices: object
@@ -317,38 +342,44 @@ class DeviceGeometry:
     materials: tuple
     flat_points: object | None = None
     flat_normals: object | None = None
+    vertex_order: np.ndarray | None = None
 
     @classmethod
-    def upload(cls, T, geo: Geometry, origin=(0.0, 0.0, 0.0)) -> "DeviceGeometry":
-        """Upload ``geo`` with its vertices relative to ``origin`` (subtracted in float64, then cast)."""
+    def upload(cls, T, geo: Geometry, origin=(0.0, 0.0, 0.0), *, locality: bool = False) -> "DeviceGeometry":
+        """Upload ``geo`` with its vertices relative to ``origin`` (subtracted in float64, then cast);
+        ``locality``: the vertices the faces use, in the order they first use them
+        (:func:`first_use_order`; every per-vertex value is the same, so is every image)."""
         with step("upload", f"{len(geo.faces)} triangles"):
-            return cls._upload(T, geo, origin)
+            return cls._upload(T, geo, origin, locality)
 
     @classmethod
-    def _upload(cls, T, geo: Geometry, origin) -> "DeviceGeometry":
+    def _upload(cls, T, geo: Geometry, origin, locality: bool) -> "DeviceGeometry":
         dtype = np.float64 if T.double else np.float32
-        V = cls.positions(geo, origin, dtype)
+        order, faces = first_use_order(geo.faces) if locality and len(geo.faces) else (None, geo.faces)
+        pick = (lambda A: A) if order is None else (lambda A: None if A is None else A[order])  # noqa: E731
+        V = pick(cls.positions(geo, origin, dtype))
         several = len(geo.materials) > 1
         vertex_material = None
         if several:
-            vm = np.zeros(len(geo.vertices), dtype=np.uint32)
+            vm = np.zeros(len(V), dtype=np.uint32)
             for k in range(3):
-                vm[geo.faces[:, k]] = geo.face_material
+                vm[faces[:, k]] = geo.face_material
             vertex_material = device_array(T.UInt32, vm)
 
         def array3(A):
             return None if A is None else T.Array3(*(device_array(T.Float, A[:, k].astype(dtype)) for k in range(3)))
 
-        normals = array3(geo.normals)
+        normals = array3(pick(geo.normals))
         return cls(
             vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
-            faces=tuple(device_array(T.UInt32, geo.faces[:, k].astype(np.uint32)) for k in range(3)),
+            faces=tuple(device_array(T.UInt32, faces[:, k].astype(np.uint32)) for k in range(3)),
             normals=normals,
             face_material=device_array(T.UInt32, geo.face_material.astype(np.uint32)) if several else None,
             vertex_material=vertex_material,
             materials=geo.materials,
             flat_points=array3(cls.positions(geo, origin, dtype, "flat_points")),
             flat_normals=array3(geo.flat_normals),
+            vertex_order=order,
         )
 
     @staticmethod
@@ -365,6 +396,7 @@ class DeviceGeometry:
         """The same device arrays with the vertices (and flat points) re-uploaded relative to another ``origin``."""
         dtype = np.float64 if T.double else np.float32
         V = self.positions(geo, origin, dtype)
+        V = V if self.vertex_order is None else V[self.vertex_order]
         F = self.positions(geo, origin, dtype, "flat_points")
         return replace(self, vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
                        flat_points=None if F is None else T.Array3(*(device_array(T.Float, F[:, k]) for k in range(3))))

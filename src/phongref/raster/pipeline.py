@@ -169,7 +169,7 @@ class RasterRenderer(Renderer):
             got = _SHARED.get(shared)
             if got is None or (needs.vertex_normals and got[1].normals is None):
                 geo = assemble(scene, needs)
-                got = _SHARED[shared] = (geo, DeviceGeometry.upload(T, geo, origin), origin)
+                got = _SHARED[shared] = (geo, DeviceGeometry.upload(T, geo, origin, locality=True), origin)
                 while len(_SHARED) > SHARED:
                     _SHARED.popitem(last=False)
             _SHARED.move_to_end(shared)
