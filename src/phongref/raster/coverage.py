@@ -158,11 +158,21 @@ def _no_spans(T: Types) -> Spans:
     return Spans(record=None, offset=T.UInt64(), total=0, count=0)
 
 
+def _canonical(ax, ay, bx, by):
+    """Edge a→b's endpoints in canonical order (lexicographic in (x, y)): (swapped, lx, ly, hx, hy)."""
+    swap = (bx < ax) | ((bx == ax) & (by < ay))
+    return (swap, dr.select(swap, bx, ax), dr.select(swap, by, ay), dr.select(swap, ax, bx),
+            dr.select(swap, ay, by))
+
+
+def _owns(dx, dy):
+    """Whether an oriented edge of direction (dx, dy) owns its boundary (the tie-break rule)."""
+    return (dy > 0) | ((dy == 0) & (dx > 0))
+
+
 def _edge(ax, ay, bx, by, px, py):
     """Edge function of a→b at p, evaluated in canonical endpoint order; and b − a."""
-    swap = (bx < ax) | ((bx == ax) & (by < ay))
-    lx, ly = dr.select(swap, bx, ax), dr.select(swap, by, ay)
-    hx, hy = dr.select(swap, ax, bx), dr.select(swap, ay, by)
+    swap, lx, ly, hx, hy = _canonical(ax, ay, bx, by)
     e = (hx - lx) * (py - ly) - (hy - ly) * (px - lx)
     return dr.select(swap, -e, e), bx - ax, by - ay
 
@@ -182,11 +192,24 @@ def edge_functions(xs, ys, sign, px, py):
         a, b = (i + 1) % 3, (i + 2) % 3
         e, dx, dy = _edge(xs[a], ys[a], xs[b], ys[b], px, py)
         e, dx, dy = e * sign, dx * sign, dy * sign
-        owns = (dy > 0) | ((dy == 0) & (dx > 0))
-        ok = (e > 0) | ((e == 0) & owns)
+        ok = (e > 0) | ((e == 0) & _owns(dx, dy))
         inside = ok if inside is None else inside & ok
         es.append(e)
     return es, inside
+
+
+def _depth(es, inside, zs, ws, depth_mode: str):
+    """A candidate's depth (see :func:`fragments`) from its oriented edge functions ``es``, and
+    whether it is active: covered (``inside``), of a triangle of positive area, not beyond the far
+    plane. One expression for :func:`fragments` and :func:`sweep`: the same bits from both."""
+    total = es[0] + es[1] + es[2]
+    safe = dr.select(total > 0, total, 1.0)
+    depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
+    active = inside & (total > 0) & (depth <= 1.0)
+    if depth_mode != "standard":
+        inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe  # 1/w is linear in screen space
+        depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
+    return depth, active
 
 
 def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: str = "standard"):
@@ -236,13 +259,7 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     f = [from_bits(T, b, T.Float) for b in span[:13]]
     xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]
     es, inside = edge_functions(xs, ys, sign, T.Float(px) + 0.5, T.Float(py) + 0.5)
-    total = es[0] + es[1] + es[2]
-    safe = dr.select(total > 0, total, 1.0)
-    depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
-    active = inside & (total > 0) & (depth <= 1.0)
-    if depth_mode != "standard":
-        inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe  # 1/w is linear in screen space
-        depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
+    depth, active = _depth(es, inside, zs, ws, depth_mode)
     prim = from_bits(T, span[13], T.UInt32) if sp.rows else j
     return py * width + px, prim, depth, active, sign
 
@@ -254,8 +271,8 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     bit for bit — but the span's record is read once and its edge set-up (canonical endpoint
     order, orientation, ownership; for a row span the row's terms too) done once per span, not per
     candidate, and no candidate array is made: no running sum to find each candidate's span, no
-    record gather per candidate (a frame of 1 280 triangles at 1024²: 2.3 against 1.0 ms, the
-    frame's largest stage). A box span walks its box row by row; a row span its row.
+    record gather per candidate (1 280 triangles at 1024²: the candidates' kernels 2.3 ms, the
+    sweep 1.0 ms, one frame's kernel history). A box span walks its box row by row; a row span its row.
 
     ``visit(pixel, prim, depth, active)`` is traced once, inside the loop, for a candidate per lane
     (the arguments as :func:`fragments` returns them); it makes the loop's side effects (scatters)
@@ -263,8 +280,8 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
 
     Returns
     -------
-    UInt32 [spans] or None
-        Per span, the sum of what ``visit`` returned over its candidates.
+    UInt32 [spans]
+        Per span, the sum of what ``visit`` returned over its candidates (0 where it returns None).
     """
     n = sp.count
     s = dr.arange(T.UInt32, n)
@@ -289,13 +306,9 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     for i in range(3):
         a, b = (i + 1) % 3, (i + 2) % 3
         ax, ay, bx, by = xs[a], ys[a], xs[b], ys[b]
-        swap = (bx < ax) | ((bx == ax) & (by < ay))
-        lx, ly = dr.select(swap, bx, ax), dr.select(swap, by, ay)
-        hx, hy = dr.select(swap, ax, bx), dr.select(swap, ay, by)
+        swap, lx, ly, hx, hy = _canonical(ax, ay, bx, by)
         turn = dr.select(swap, -sign, sign)
-        dx, dy = (bx - ax) * sign, (by - ay) * sign
-        owns = (dy > 0) | ((dy == 0) & (dx > 0))
-        edges.append((hx - lx, ly, (hy - ly) * turn, lx, turn, owns))
+        edges.append((hx - lx, ly, (hy - ly) * turn, lx, turn, _owns((bx - ax) * sign, (by - ay) * sign)))
     if sp.rows:  # the row's terms once
         Y0 = T.Float(y0) + 0.5
         ks = [(d * (Y0 - ly)) * turn for d, ly, _, _, turn, _ in edges]
@@ -309,13 +322,7 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
             ok = (e > 0) | ((e == 0) & owns)
             inside = ok if inside is None else inside & ok
             es.append(e)
-        total = es[0] + es[1] + es[2]
-        safe = dr.select(total > 0, total, 1.0)
-        depth = (es[0] * zs[0] + es[1] * zs[1] + es[2] * zs[2]) / safe
-        active = inside & (total > 0) & (depth <= 1.0)
-        if depth_mode != "standard":
-            inv_w = (es[0] / ws[0] + es[1] / ws[1] + es[2] / ws[2]) / safe
-            depth = 1.0 / inv_w if depth_mode == "linear" else -inv_w
+        depth, active = _depth(es, inside, zs, ws, depth_mode)
         got = visit(y * width + x, prim, depth, active)
         if got is not None:
             acc = acc + got
