@@ -189,3 +189,20 @@ def test11_vertex_order_changes_no_pixel(monkeypatch):
     for a, b in zip(images[True], images[False]):
         assert (a > 0).any(-1).mean() > 0.2
         assert np.array_equal(a, b)
+
+
+def test12_a_constant_is_uploaded_once_per_value():
+    """``backend.constant``: the same type and value give the same Dr.Jit variable again (a repeated
+    frame uploads none of its counts and offsets), −0.0 is not 0.0, and the value is what was given."""
+    import drjit as dr
+
+    from phongref.backend import constant, types
+
+    T = types("llvm")
+    a, b = constant(T.UInt32, 12345), constant(T.UInt32, 12345)
+    assert a.index == b.index and int(a[0]) == 12345
+    assert constant(T.UInt32, 12346).index != a.index and constant(T.UInt64, 12345).index != a.index
+    neg, pos = constant(T.Float, -0.0), constant(T.Float, 0.0)
+    assert neg.index != pos.index
+    assert np.signbit(np.asarray(neg)[0]) and not np.signbit(np.asarray(pos)[0])
+    assert dr.width(a) == 1

@@ -14,7 +14,7 @@ from functools import lru_cache
 from ._platform import check_llvm
 from .errors import SceneError
 
-__all__ = ["Types", "types", "default_device", "uniforms", "uniform3", "device_array", "fill", "compact",
+__all__ = ["Types", "types", "default_device", "uniforms", "constant", "uniform3", "device_array", "fill", "compact",
            "COMPRESS_MAX",
            "is_transfer", "DEVICES"]
 
@@ -118,6 +118,23 @@ def uniforms(T: Types, values) -> list:
     return [type(v)(v) for v in got]  # new handles of the cached variables: a caller's += changes only its own
 
 
+def constant(cls, value):
+    """An opaque one-lane ``cls`` (a flat Dr.Jit type) holding ``value``: a kernel reads it, so
+    its code does not depend on the value (``dr.opaque``). Cached by type and value with
+    :func:`uniforms`' constants: a repeated frame uploads none of its counts and offsets again."""
+    import drjit as dr
+
+    key = (cls, repr(value))  # (repr: −0.0 is not 0.0)
+    got = _UNIFORMS.get(key)
+    if got is None:
+        got = _UNIFORMS[key] = dr.opaque(cls, value)
+        if len(_UNIFORMS) > UNIFORMS_KEPT:
+            _UNIFORMS.popitem(last=False)
+    else:
+        _UNIFORMS.move_to_end(key)
+    return cls(got)
+
+
 def uniform3(T: Types, v):
     """A 3-vector of :func:`uniforms` (a one-lane ``T.Array3``)."""
     return T.Array3(*uniforms(T, v))
@@ -150,7 +167,7 @@ def fill(T: Types, cls, value, n: int):
     """
     import drjit as dr
 
-    return dr.select(dr.arange(T.UInt32, n) < dr.opaque(T.UInt32, n), dr.opaque(cls, value), cls(0))
+    return dr.select(dr.arange(T.UInt32, n) < constant(T.UInt32, n), constant(cls, value), cls(0))
 
 
 #: Masks up to this many lanes are compacted by ``dr.compress`` (on the LLVM backend one pass on

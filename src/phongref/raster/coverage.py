@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import drjit as dr
 
-from ..backend import Types
+from ..backend import Types, constant
 from ..errors import SceneError
 from ..records import MAX_ENTRIES, from_bits, pack, unpack
 from .clip import Prims, pixel_xy
@@ -295,9 +295,9 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     if sp.rows:
         prim, count = from_bits(T, span[13], T.UInt32), bw
     else:  # a box: its candidates are its offsets' difference (the last box's end is the total)
-        last = s + 1 == dr.opaque(T.UInt32, n)  # (opaque: the count never enters the kernel's code)
+        last = s + 1 == constant(T.UInt32, n)  # (opaque: the count never enters the kernel's code)
         nxt = dr.gather(T.UInt64, sp.offset, dr.select(last, s, s + 1))
-        count = T.UInt32(dr.select(last, dr.opaque(T.UInt64, sp.total), nxt) - dr.gather(T.UInt64, sp.offset, s))
+        count = T.UInt32(dr.select(last, constant(T.UInt64, sp.total), nxt) - dr.gather(T.UInt64, sp.offset, s))
         prim = s
     # each edge in canonical endpoint order, oriented (positive inside): e = k − m·(x − lx) with
     # k = s'·(hx − lx)(y − ly), m = s'·(hy − ly), s' = ±1 — bit for bit fragments()' s'·((hx − lx)(y − ly)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import drjit as dr
 
-from ..backend import Types, compact, fill
+from ..backend import Types, compact, constant, fill
 from .coverage import Spans, fragments, sweep
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS", "SPARE", "spare_entries",
@@ -129,7 +129,7 @@ def spare_entries(n: int) -> int:
 
 def spare_index(T: Types, spare: int, n: int):
     """The spare entry lane i of ``n`` writes to: the line of its block of 2¹⁴ lanes."""
-    return dr.opaque(T.UInt32, spare) + ((dr.arange(T.UInt32, n) >> 14) & 63) * 16
+    return constant(T.UInt32, spare) + ((dr.arange(T.UInt32, n) >> 14) & 63) * 16
 
 
 def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
@@ -150,7 +150,7 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
     # the buffer holds the rows the spans reach (entry = sample − base), then the spare entries
     base, n = sp.first_row * width, (sp.last_row - sp.first_row + 1) * width
     key = fill(T, T.UInt64, top, spare_entries(n))
-    origin = dr.opaque(T.UInt32, base)
+    origin = constant(T.UInt32, base)
     spare = n if spares else None
 
     def target(pix, write):
