@@ -309,8 +309,9 @@ def first_use_order(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     appends each level's midpoints after the last level: 327 680 triangles, their set-up 1.7 →
     0.7 ms a frame). Unused vertices are left out. Linear: no sort (5 M triangles of random
     vertices: 0.33 s)."""
-    flat = faces.ravel().astype(np.int64 if faces.size >= 2 ** 31 else np.int32, copy=False)
-    n, nv = len(flat), int(flat.max()) + 1 if len(flat) else 0
+    nv = int(faces.max()) + 1 if faces.size else 0
+    flat = faces.ravel().astype(np.int64 if max(faces.size, nv) >= 2 ** 31 else np.int32, copy=False)
+    n = len(flat)
     positions = np.arange(n, dtype=flat.dtype)
     first = np.empty(nv, dtype=flat.dtype)
     # one of each vertex's uses (numpy writes the reversed list in order: its first use; any other

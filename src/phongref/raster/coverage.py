@@ -51,9 +51,9 @@ class Spans:
     offset: object
     total: int
     count: int
+    first_row: int
+    last_row: int
     rows: bool = False
-    first_row: int = 0
-    last_row: int = -1
 
 
 def spans(T: Types, prims: Prims) -> Spans:
@@ -155,7 +155,7 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int, reach: dict) -> Spa
 
 
 def _no_spans(T: Types) -> Spans:
-    return Spans(record=None, offset=T.UInt64(), total=0, count=0)
+    return Spans(record=None, offset=T.UInt64(), total=0, count=0, first_row=0, last_row=-1)
 
 
 def _canonical(ax, ay, bx, by):
@@ -267,8 +267,9 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
 def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard"):
     """Every fragment candidate of ``sp`` in one kernel: one lane per span, a loop over its pixels.
 
-    What :func:`fragments` computes per candidate — the same edge functions, coverage and depth,
-    bit for bit — but the span's record is read once and its edge set-up (canonical endpoint
+    What :func:`fragments` computes per candidate — the same coverage and depth, bit for bit on
+    the CPU (an edge function that is exactly 0 may carry the other sign of zero, which neither
+    reads) — but the span's record is read once and its edge set-up (canonical endpoint
     order, orientation, ownership; for a row span the row's terms too) done once per span, not per
     candidate, and no candidate array is made: no running sum to find each candidate's span, no
     record gather per candidate (1 280 triangles at 1024²: the candidates' kernels 2.3 ms, the
@@ -302,6 +303,8 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     # each edge in canonical endpoint order, oriented (positive inside): e = k − m·(x − lx) with
     # k = s'·(hx − lx)(y − ly), m = s'·(hy − ly), s' = ±1 — bit for bit fragments()' s'·((hx − lx)(y − ly)
     # − (hy − ly)(x − lx)), since a product or difference negated is the negated result, exactly
+    # (where the compiler fuses no product into a difference: the LLVM backend's IR has none; a
+    # GPU's assembler may fuse the two forms differently — tests/test_raster_depth.py test10 on CUDA)
     edges = []
     for i in range(3):
         a, b = (i + 1) % 3, (i + 2) % 3
