@@ -38,8 +38,9 @@ def main() -> None:
               f"{c.floor_ms:>6.2f} {c.floor_ratio:>8.2f} {c.public_ratio:>8.2f} {c.kernels_per_frame:>7} "
               f"{' '.join(ref)}")
     m = machine()
+    clock = f"{m['clock_ghz']:.2f} GHz" if m.get("clock_ghz") else "a clock /proc/cpuinfo does not report (no floor)"
     print(f"floor (ms): {FLOOR_NOTE}; here {m['cpus']} cores × {m['simd_width']} lanes ({m['simd_width_from']}) × "
-          f"{m['clock_ghz']:.2f} GHz. Load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}.")
+          f"{clock}. Load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}.")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": machine(), "grid": [c.as_json() for c in cells]}, f, indent=1)

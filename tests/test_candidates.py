@@ -253,3 +253,16 @@ def test09_a_pack_with_no_such_case_is_one_error(pack):
     assert [c.id for c in load_pack(pack / "index.json")] == [c.id for c in load_pack(pack)]
     with pytest.raises(SceneError, match="is a file; a reference pack is the folder that holds index.json"):
         load_pack(pack / "README.md")
+
+
+def test09b_a_pack_with_no_cases_says_so_not_only(pack, tmp_path):
+    """An index.json with an empty case list is the pack's error, not --only's (no globs were given)."""
+    import json
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    data = json.loads((pack / "index.json").read_text())
+    (empty / "index.json").write_text(json.dumps({**data, "cases": []}))
+    with pytest.raises(SceneError, match="holds no cases") as got:
+        load_pack(empty)
+    assert "--only" not in str(got.value)

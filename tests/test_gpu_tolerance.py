@@ -190,6 +190,11 @@ def test07_the_cli_tolerates_the_snapping_it_is_told(dense, tmp_path):
     assert runs[None].exit_code == 0 and runs[None].output.strip().endswith("PASS"), runs[None].output
     assert runs[4].exit_code == 0, runs[4].output
     assert runs[0].exit_code == 1 and "FAIL" in runs[0].output and "within_1lsb_interior" in runs[0].output, runs[0].output
+    # the help states the default compare_image owns
+    from phongref.comparison import SNAP_BITS
+
+    shown = " ".join(CliRunner().invoke(main, ["compare", "--help"]).output.split())
+    assert f"(default {SNAP_BITS}, comparison.SNAP_BITS:" in shown
     bad = CliRunner().invoke(main, ["compare", str(scene_file), str(image), "--snap-bits", "17"])
     assert bad.exit_code == 2 and "snap_bits = 17: must be <= 16" in bad.output
     # the command that checks everything else keeps the allowance it was judged with

@@ -173,8 +173,9 @@ def test08_primitives_that_cover_no_sample(precision, chunk, device):
 
 
 def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
-    """A frame of one chunk starts its key buffer as Dr.Jit's allocator hands it over
-    (depth.visibility), and records and compactions fill theirs: every ``dr.empty`` buffer of a
+    """A double-precision frame of one chunk starts its key buffer as Dr.Jit's allocator hands it
+    over (depth.visibility; single precision fills its own), and records and compactions fill
+    theirs: every ``dr.empty`` buffer of a
     frame handed over full of zeros — the smallest keys there are — or of ones changes no pixel,
     in either precision and with back faces drawn too (a first write that compared with what
     the buffer held would lose to the zeros)."""

@@ -144,4 +144,9 @@ def test05_every_mistake_makes_a_scene_the_renderer_takes(pack):
     changed, _ = mistaken("inverted_normals", scene)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        assert not np.array_equal(render(changed), render(scene))
+        wrong, right = render(changed), render(scene)
+    # the same silhouette, drawn (not blank, not culled away), and lit differently inside it
+    bg = np.asarray(scene.render.background, dtype=np.float32)
+    drawn = [(img != bg).any(-1) for img in (wrong, right)]
+    assert np.array_equal(drawn[0], drawn[1]) and drawn[1].mean() > 0.2
+    assert np.abs(wrong - right)[drawn[1]].max() > 0.1

@@ -107,15 +107,22 @@ def uniforms(T: Types, values) -> list:
     import numpy as np
 
     flat = np.asarray(values, dtype=np.float64).ravel()
-    key = (T.Float, flat.tobytes())  # the variables' type is all of T they depend on (hashing T costs more)
+    # the variables' type is all of T they depend on (hashing T costs more)
+    got = _kept((T.Float, flat.tobytes()), lambda: [dr.opaque(T.Float, float(v)) for v in flat])
+    return [type(v)(v) for v in got]  # new handles of the cached variables: a caller's += changes only its own
+
+
+def _kept(key, make):
+    """The cached value of ``key`` (:data:`UNIFORMS_KEPT` kept, least recently used dropped), made by
+    ``make()`` the first time."""
     got = _UNIFORMS.get(key)
     if got is None:
-        got = _UNIFORMS[key] = [dr.opaque(T.Float, float(v)) for v in flat]
+        got = _UNIFORMS[key] = make()
         if len(_UNIFORMS) > UNIFORMS_KEPT:
             _UNIFORMS.popitem(last=False)
     else:
         _UNIFORMS.move_to_end(key)
-    return [type(v)(v) for v in got]  # new handles of the cached variables: a caller's += changes only its own
+    return got
 
 
 def constant(cls, value):
@@ -124,15 +131,7 @@ def constant(cls, value):
     :func:`uniforms`' constants: a repeated frame uploads none of its counts and offsets again."""
     import drjit as dr
 
-    key = (cls, repr(value))  # (repr: −0.0 is not 0.0)
-    got = _UNIFORMS.get(key)
-    if got is None:
-        got = _UNIFORMS[key] = dr.opaque(cls, value)
-        if len(_UNIFORMS) > UNIFORMS_KEPT:
-            _UNIFORMS.popitem(last=False)
-    else:
-        _UNIFORMS.move_to_end(key)
-    return cls(got)
+    return cls(_kept((cls, repr(value)), lambda: dr.opaque(cls, value)))  # (repr: −0.0 is not 0.0)
 
 
 def uniform3(T: Types, v):
@@ -208,7 +207,7 @@ def compact(T: Types, mask):
         return i
     out = dr.empty(T.UInt32, n)
     # a false lane i goes behind the count true lanes, after the i − end[i] false lanes before it
-    dr.scatter(out, i, dr.select(ones != 0, end - 1, dr.opaque(T.UInt32, count) + i - end))
+    dr.scatter(out, i, dr.select(ones != 0, end - 1, constant(T.UInt32, count) + i - end))
     dr.eval(out)
     return dr.reshape(out, count, shrink=True)
 

@@ -656,7 +656,7 @@ class _VocabularyCommand(click.Command):
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
 @click.option("--snap-bits", type=int, default=None, metavar="BITS",
               help="The sub-pixel snapping of window coordinates tolerated at edges, as a GPU's bits "
-                   "(default 4: a conformant GPU's least; 0 tolerates nothing).")
+                   "(default 4, comparison.SNAP_BITS: a conformant GPU's least; 0 tolerates nothing).")
 @_set_option
 @_no_cache_option
 def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, snap_bits, sets, no_cache):
@@ -676,7 +676,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     import time
 
     from .cache import tally
-    from .comparison import SNAP_BITS, UNREPRODUCIBLE, compare_image, thresholds_with
+    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
     from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
@@ -688,7 +688,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     with without_flip(not (json_file or out_dir or "flip" in bounds)):
         c = compare_image(scene, image, reference=reference, thresholds=bounds, diagnose=bool(diagnose),
                           encoding=encoding, sets=sets, scene_file=scene_file,
-                          snap_bits=SNAP_BITS if snap_bits is None else snap_bits,
+                          **({} if snap_bits is None else {"snap_bits": snap_bits}),
                           profile=click.get_current_context().meta.get("phongref.profile"))
         if diagnose is None and not c.passed:
             c = c.with_diagnosis(scene)

@@ -440,6 +440,8 @@ def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[Pac
             raise SceneError(f"{field} {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
     chosen = select(cases, only)
     if not chosen:
+        if not cases:  # no globs to blame
+            raise SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)")
         raise unmatched(cases, only, f"case of the pack {pack}")
     return chosen
 

@@ -52,7 +52,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
            "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR",
-           "specular_energy", "specular_brdf", "SCHLICK_POWER", "vertex_records", "interpolate_records"]
+           "specular_energy", "specular_brdf", "SCHLICK_POWER", "vertex_records", "interpolate_records", "corner_ids"]
 
 #: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
 #: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
@@ -321,10 +321,17 @@ def interpolate(T: Types, attr, faces, surface):
     Array3, [K]
     """
     out = None
-    for f, b in zip(faces, surface.bary):
-        term = dr.gather(type(attr), attr, dr.gather(T.UInt32, f, surface.tri)) * b
+    for i, b in zip(corner_ids(T, faces, surface), surface.bary):
+        term = dr.gather(type(attr), attr, i) * b
         out = term if out is None else out + term
     return out
+
+
+def corner_ids(T: Types, faces, surface) -> list:
+    """The vertices (of ``faces``, the index buffer the surface was drawn from) of each sample's
+    triangle: ``surface.corners`` where the rasterizer read them with the primitive's record, else
+    gathered from ``surface.tri``."""
+    return surface.corners or [dr.gather(T.UInt32, f, surface.tri) for f in faces]
 
 
 def _array3(T: Types, slots):
@@ -351,8 +358,7 @@ def interpolate_records(T: Types, records, width: int, firsts, faces, surface, *
     three corners' slots of those records already (read with the primitive's:
     ``Surface.corner_slots``). The same arithmetic as :func:`interpolate` (bit-identical results)."""
     if corners is None:
-        ids = surface.corners or [dr.gather(T.UInt32, f, surface.tri) for f in faces]
-        corners = [unpack(T, records, i, width) for i in ids]
+        corners = [unpack(T, records, i, width) for i in corner_ids(T, faces, surface)]
     out = []
     for first in firsts:
         acc = None
@@ -397,7 +403,7 @@ def _back_terms(terms):
     return None if terms is None else terms.setdefault("back", {})
 
 
-def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
+def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None, records=None):
     # once per polygon: at the centroid (or the corner render.flat_at names), with the CCW face normal;
     # flat_at = "fragment": once per sample at its own position, with the same normal
     needs = ctx.needs
@@ -439,7 +445,7 @@ def _flat(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: b
     return dr.select(surface.back, back, colour)
 
 
-def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None):
+def _gouraud(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: bool, terms=None, records=None):
     # once per vertex, colours interpolated (two-sided: the vertex colours for −n too, as fixed-function GL)
     needs = ctx.needs
     p = dg.vertices if needs.positions else None
@@ -479,8 +485,9 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
 class ShadingMode(Mode):
     """A row of :data:`phongref.modes.MODES` with its shading function attached.
 
-    ``shade(T, dg, ctx, surface, renormalize, terms=None)``: the colour of each visible sample
-    (``terms``: see :func:`evaluate`; its arrays are per ``evaluated`` unit: face, vertex or sample).
+    ``shade(T, dg, ctx, surface, renormalize, terms=None, records=None)``: the colour of each visible
+    sample (``terms``: see :func:`evaluate`; its arrays are per ``evaluated`` unit: face, vertex or
+    sample; ``records``: :func:`vertex_records`, which Phong reads its corners from, the others ignore).
     """
 
     shade: Callable
@@ -513,6 +520,4 @@ def shade_surface(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, *, mod
     -------
     Array3, [K] working precision
     """
-    if mode == "phong" and records is not None:
-        return _phong(T, dg, ctx, surface, renormalize, terms, records)
-    return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize, terms)
+    return SHADING_MODES[mode].shade(T, dg, ctx, surface, renormalize, terms, records)

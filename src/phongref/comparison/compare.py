@@ -28,7 +28,7 @@ from .results import Diagnosis, Tried, json_metrics
 from .search import search
 from .thresholds import REFERENCES, SNAP_BITS, check_thresholds, threshold_flags
 
-__all__ = ["compare_image", "Comparison", "recheck_command", "encoding_flag"]
+__all__ = ["compare_image", "Comparison", "encoding_flag"]
 
 
 def encoding_flag(encoding: str) -> tuple[str, ...]:

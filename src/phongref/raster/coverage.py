@@ -239,7 +239,7 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     starts = (sp.offset > f0) & (sp.offset < f1) if f1 < sp.total else sp.offset > f0
     dr.scatter(marks, T.UInt32(1), T.UInt32(sp.offset - f0), active=starts)
     # the span holding candidate f0 (offsets strictly increase from 0: the first chunk starts at span 0)
-    base = 0 if f0 == 0 else dr.opaque(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
+    base = 0 if f0 == 0 else constant(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
     j = T.UInt32(base) + dr.cumsum(marks)
     span = unpack(T, sp.record, j, 16)  # one packet gather of the span's record
     local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))

@@ -31,6 +31,7 @@ from __future__ import annotations
 import drjit as dr
 
 from ..backend import Types, compact, constant, fill
+from ..records import as_bits
 from .coverage import Spans, fragments, sweep
 
 __all__ = ["visibility", "scatter_min", "chunks", "EMPTY", "DEFAULT_CHUNK", "PLAIN_ROUNDS", "SPARE", "spare_entries",
@@ -51,28 +52,29 @@ def chunks(total: int, chunk: int):
 def _key_bits(T: Types, depth, mode: str):
     """Unsigned bits whose order is the depth order (less wins)."""
     if mode == "reversed":  # depth = −1/w < 0: flip every bit so that the order of negatives is kept
-        bits = dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
-        return ~bits
+        return ~as_bits(T, depth)
     if mode == "standard":  # NDC [-1, 1] -> [0, 1]; +0.0 turns -0.0 into +0.0 (its bits would sort last)
         depth = dr.maximum(depth * 0.5 + 0.5, 0.0) + 0.0
-    return dr.reinterpret_array(T.UInt64 if T.double else T.UInt32, depth)
+    return as_bits(T, depth)
 
 
-def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, spare: int | None = None):
+def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, spare: int | None = None,
+                winners: bool = True):
     """``target[index] = min(target[index], value)`` for the active lanes, deterministically and
     without atomic operations but for deep overlap (see the module docstring); ``target`` and
     ``value`` are UInt64 or UInt32, ``index`` UInt32 within ``target``. ``fresh``: every entry of
     ``target`` is still the largest value (the first writes need not read it). ``spare``: where
     :data:`SPARE` entries of ``target`` begin that hold no data (:func:`spare_entries`): the lanes
     that write nothing write there instead, so no scatter is masked (a masked scatter branches per
-    lane on the CPU, and fragment masks are irregular); None: masked scatters.
+    lane on the CPU, and fragment masks are irregular); None: masked scatters. ``winners``: list
+    the winning lanes (a compaction; False: None in their place).
 
     Returns
     -------
     (lanes, value)
         The active lanes whose value is now their entry's (UInt32: one per entry written, when no
-        two active lanes carry the same value to one entry), and ``value`` evaluated (the largest
-        value on inactive lanes) to gather from.
+        two active lanes carry the same value to one entry), or None, and ``value`` evaluated (the
+        largest value on inactive lanes) to gather from.
     """
     kind = type(value)
     top = kind(_MAX[kind is T.UInt64])
@@ -92,7 +94,7 @@ def scatter_min(T: Types, target, value, index, active, *, fresh: bool = False, 
         code = T.UInt32((value == now) & (value != top)) | (T.UInt32(value < now) << 1)
         dr.eval(code)
         if dr.max(code)[0] < 2:  # no lane lost: the codes are the winners' flags
-            return compact(T, code), value
+            return (compact(T, code) if winners else None), value
         losers = compact(T, code >> 1)
         sub_value, sub_index = dr.gather(kind, value, losers), dr.gather(T.UInt32, index, losers)
         for _ in range(PLAIN_ROUNDS):  # the losers again, until none is left
@@ -169,35 +171,27 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
         dr.scatter(key, packed(depth, prim), index, active=mask)
         return T.UInt32(active)
 
+    def lower(pix, prim, depth, active):
+        value = packed(depth, prim)
+        below = active & (value < dr.gather(T.UInt64, key, pix - origin, active))
+        index, mask = target(pix, below)
+        dr.scatter(key, value, index, active=mask)
+        return T.UInt32(below)
+
+    def settle(pix, prim, depth, active):
+        dr.scatter_reduce(dr.ReduceOp.Min, key, packed(depth, prim), pix - origin, active=active)
+
     written = dr.sum(sweep(T, sp, width, first, depth_mode=depth_mode))
     at = compact(T, dr.reshape(key, n, shrink=True) != top)
     if int(written[0]) != dr.width(at):  # some sample was written twice
         for _ in range(PLAIN_ROUNDS):
-            def lower(pix, prim, depth, active):
-                value = packed(depth, prim)
-                below = active & (value < dr.gather(T.UInt64, key, pix - origin, active))
-                index, mask = target(pix, below)
-                dr.scatter(key, value, index, active=mask)
-                return T.UInt32(below)
-
             if int(dr.sum(sweep(T, sp, width, lower, depth_mode=depth_mode))[0]) == 0:
                 break
         else:  # deep overlap: one atomic minimum (order-free too)
-            def settle(pix, prim, depth, active):
-                dr.scatter_reduce(dr.ReduceOp.Min, key, packed(depth, prim), pix - origin, active=active)
-
             sweep(T, sp, width, settle, depth_mode=depth_mode)
     if dr.width(at) == 0:  # slivers and needles may cover no sample
         return T.UInt32(), T.UInt32()
-    return at + origin, _low_bits(T, key, at)
-
-
-def _low_bits(T: Types, keys, index):
-    """The primitive ids (low 32 bits) of ``keys[index]``; none where no fragment covered a sample
-    (slivers, needles and zero-area triangles reach this pass and may cover nothing)."""
-    if dr.width(index) == 0:
-        return T.UInt32()
-    return T.UInt32(dr.gather(T.UInt64, keys, index) & 0xFFFFFFFF)
+    return at + origin, T.UInt32(dr.gather(T.UInt64, key, at) & 0xFFFFFFFF)
 
 
 def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = DEFAULT_CHUNK,
@@ -227,12 +221,13 @@ def visibility(T: Types, sp: Spans, width: int, n_pixels: int, *, chunk: int = D
     nearest = start(T.UInt64, _MAX[True])
     for f0, f1 in chunks(sp.total, chunk):
         pix, _, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
-        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=spare)
+        scatter_min(T, nearest, _key_bits(T, depth, depth_mode), pix, active, fresh=f0 == 0, spare=spare,
+                    winners=False)
     vis = fill(T, T.UInt32, EMPTY, spare_entries(n_pixels))
     for f0, f1 in chunks(sp.total, chunk):
         pix, prim, depth, active, _ = fragments(T, sp, width, f0, f1, depth_mode=depth_mode)
         bits = _key_bits(T, depth, depth_mode)
         active &= bits == dr.gather(T.UInt64, nearest, pix, active=active)
-        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0, spare=spare)
+        scatter_min(T, vis, prim, pix, active, fresh=f0 == 0, spare=spare, winners=False)
     pixel = compact(T, dr.reshape(vis, n_pixels, shrink=True) != EMPTY)
     return pixel, dr.gather(T.UInt32, vis, pixel)
