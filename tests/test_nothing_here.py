@@ -1,7 +1,7 @@
 """An empty frame is an ordinary case (issue 21): frames with no covered sample, and what reads them.
 
 Every stage of the rasterizer handles an empty set — no primitive after culling, primitives that
-cover no sample centre — in one chunk or many, single and double precision, every depth mode,
+cover no sample centre — in single and double precision, every depth mode,
 SSAA 1–4, both frame origins: the image is the background, exactly. What consumes an image
 answers clearly too: ``inspect`` on a pixel with nothing (no triangle, the background's value),
 ``profile`` (all background, triangle −1), ``compare`` (a blank pair fails, saying so — it never
@@ -60,21 +60,19 @@ def _background(shape):
     return np.broadcast_to(np.float32(BG), shape)
 
 
-@pytest.mark.parametrize("chunk", [None, 1])
 @pytest.mark.parametrize("precision", ["single", "double"])
 @pytest.mark.parametrize("kind", sorted(EMPTY))
-def test01_an_empty_frame_is_the_background_exactly(kind, precision, chunk):
+def test01_an_empty_frame_is_the_background_exactly(kind, precision):
     """Every depth mode, SSAA 1–4, both origins, both projections, every shading mode: background."""
     backend = phongref.BACKENDS["raster"]
     device = backend.device(None)
-    kwargs = {} if chunk is None else {"chunk": chunk}
     combos = itertools.product(["orthographic", "perspective"], ["standard", "reversed", "linear"], [1, 2, 3, 4])
     for i, (projection, depth, ssaa) in enumerate(combos):
         origin = ("camera", "world")[i % 2]
         shading = ("flat", "gouraud", "phong")[i % 3]
         scene = _scene(EMPTY[kind], projection, precision=precision, depth=depth, ssaa=ssaa, origin=origin,
                        shading=shading)
-        with RasterRenderer(scene, device=device, backend=backend, **kwargs) as r:
+        with RasterRenderer(scene, device=device, backend=backend) as r:
             img = r.render()
             info = r.info
         assert img.shape == (64, 64, 3) and img.dtype == np.float32

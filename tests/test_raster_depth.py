@@ -61,57 +61,6 @@ def test03_bit_identical_across_runs(device):
     assert a.tobytes() == b.tobytes()
 
 
-def test04_chunked_equals_unchunked():
-    """The fragment chunking (memory bound) of double precision does not change the image (single
-    precision sweeps the spans: no candidate arrays to chunk, test10)."""
-    from phongref.backends import BACKENDS
-    from phongref.raster.pipeline import RasterRenderer
-
-    scene = make_scene(objects=_two_spheres(), precision="double")
-    whole = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"])
-    chunked = RasterRenderer(scene, device="llvm", backend=BACKENDS["raster"], chunk=997)
-    a, b = whole.render(), chunked.render()
-    assert whole.info["fragments"] > 997 * 3
-    assert np.array_equal(a, b)
-
-
-@pytest.mark.parametrize("spare", [False, True])
-@pytest.mark.parametrize("bits", [32, 64])
-def test05_scatter_min_is_the_minimum_whatever_the_conflicts(bits, spare, device):
-    """The atomic-free minimum (plain writes, then the losers again) equals numpy's, over several
-    calls into one target (a fresh first call; a later call never undoes an earlier smaller
-    value), with many lanes per target entry, masked lanes, and the largest value as data; the
-    winning lanes it returns are the active lanes that hold their entry's value. With ``spare``
-    the lanes that write nothing write to the target's spare entries (no masked scatter): the 64
-    data entries are the same, and calls of more than 2¹⁴ lanes use several spare lines."""
-    import drjit as dr
-
-    from phongref.backend import types
-    from phongref.raster.depth import SPARE, scatter_min, spare_entries
-
-    T = types(device)
-    kind, dtype = (T.UInt64, np.uint64) if bits == 64 else (T.UInt32, np.uint32)
-    top = np.iinfo(dtype).max
-    rng = np.random.default_rng(bits)
-    want = np.full(64, top, dtype=dtype)
-    target = dr.full(kind, int(top), spare_entries(64) if spare else 64)
-    assert spare_entries(64) == 64 + SPARE
-    for call, n in enumerate((1000, 17, 50_000, 3)):
-        value = rng.integers(0, 400, n).astype(dtype)
-        value[::7] = top
-        index = rng.integers(0, 64, n).astype(np.uint32)
-        active = rng.random(n) < 0.6
-        np.minimum.at(want, index[active], value[active])
-        won, _ = scatter_min(T, target, kind(value), T.UInt32(index), T.Bool(active), fresh=call == 0,
-                             spare=64 if spare else None)
-        assert np.array_equal(np.asarray(target)[:64], want)
-        # the lanes returned are the active ones whose value is now their entry's
-        wins = active & (value == want[index]) & (value != top)
-        assert np.array_equal(np.asarray(won), np.flatnonzero(wins))
-    assert (want < top).sum() > 50
-
-
-
 def test06_compact_equals_the_true_lanes(device):
     """backend.compact (dr.compress up to COMPRESS_MAX lanes, else a prefix sum and a partition)
     gives the true lanes in increasing order, as dr.compress would, for empty, all-false,
@@ -128,34 +77,10 @@ def test06_compact_equals_the_true_lanes(device):
         assert np.array_equal(np.asarray(compact(T, T.UInt32(mask.astype(np.uint32)))), want)
 
 
-@pytest.mark.parametrize("rounds", [0, 1, 1000])
-def test07_scatter_min_under_deep_overlap(rounds, monkeypatch, device):
-    """Hundreds of lanes on each entry: the plain rounds, the atomic pass that takes over after
-    PLAIN_ROUNDS (0: at once; 1000: never, here) give the same minimum and the same winners."""
-    import drjit as dr
-
-    import phongref.raster.depth as depth
-    from phongref.backend import types
-
-    monkeypatch.setattr(depth, "PLAIN_ROUNDS", rounds)
-    T = types(device)
-    rng = np.random.default_rng(7)
-    n = 4000
-    value = rng.permutation(n).astype(np.uint64) + 5
-    index = rng.integers(0, 8, n).astype(np.uint32)
-    target = dr.full(T.UInt64, 2**64 - 1, 8)
-    won, _ = depth.scatter_min(T, target, T.UInt64(value), T.UInt32(index), T.Bool(np.ones(n, bool)), fresh=True)
-    want = np.full(8, 2**64 - 1, dtype=np.uint64)
-    np.minimum.at(want, index, value)
-    assert np.array_equal(np.asarray(target), want)
-    assert np.array_equal(np.asarray(won), np.flatnonzero(value == want[index])) and len(np.asarray(won)) == 8
-
-
-@pytest.mark.parametrize("chunk", [None, 1])
 @pytest.mark.parametrize("precision", ["single", "double"])
-def test08_primitives_that_cover_no_sample(precision, chunk, device):
+def test08_primitives_that_cover_no_sample(precision, device):
     """A sliver that reaches the depth pass but covers no pixel centre is an image of background
-    (issue 21: the one-chunk path gathered from an empty set of winners and crashed)."""
+    (issue 21: a depth pass gathered from an empty set of winners and crashed)."""
     from phongref import Camera
     from phongref.raster.pipeline import RasterRenderer
     from conftest import triangle_mesh
@@ -165,18 +90,15 @@ def test08_primitives_that_cover_no_sample(precision, chunk, device):
     scene = make_scene(mesh=triangle_mesh(P), camera=cam, shading="flat", cull="none", precision=precision,
                        background=(0.25, 0.5, 0.75))
     backend = phongref.BACKENDS["raster"]
-    kwargs = {} if chunk is None else {"chunk": chunk}
-    with RasterRenderer(scene, device=device, backend=backend, **kwargs) as r:
+    with RasterRenderer(scene, device=device, backend=backend) as r:
         img = r.render()
         assert r.info["primitives"] == 1 and r.info["fragments"] > 0 and r.info["covered"] == 0
     assert np.array_equal(img, np.broadcast_to(np.float32([0.25, 0.5, 0.75]), (64, 64, 3)))
 
 
 def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
-    """A double-precision frame of one chunk starts its key buffer as Dr.Jit's allocator hands it
-    over (depth.visibility; single precision fills its own), and records and compactions fill
-    theirs: every ``dr.empty`` buffer of a
-    frame handed over full of zeros — the smallest keys there are — or of ones changes no pixel,
+    """Records and compactions fill the buffers Dr.Jit's allocator hands them (the depth pass fills
+    its own): every ``dr.empty`` buffer of a frame handed over full of zeros — the smallest keys there are — or of ones changes no pixel,
     in either precision and with back faces drawn too (a first write that compared with what
     the buffer held would lose to the zeros)."""
     import drjit as dr
@@ -200,7 +122,7 @@ def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
 
 
 def _spans_of(T, scene):
-    """The spans of ``scene``'s frame, as the rasterizer sets them up (single precision)."""
+    """The spans of ``scene``'s frame, as the rasterizer sets them up (``T``: its precision)."""
     from phongref.camera import projection_matrix, view_matrix
     from phongref.geometry import DeviceGeometry, assemble, frame_origin, relative_to, requirements
     from phongref.raster.clip import primitives
@@ -217,34 +139,35 @@ def _spans_of(T, scene):
 
 
 def _numpy_nearest(depth, prim, pix, active, mode):
-    """The nearest candidate per sample from :func:`fragments`' per-candidate output, in numpy: the
-    same key as the rasterizer's (float32 bits of the mode's depth above the primitive id)."""
-    d = depth[active].astype(np.float32)
+    """The nearest candidate per sample from :func:`fragments`' per-candidate output, in numpy, by
+    the rasterizer's order: the mode's depth as unsigned bits whose order is the depth order
+    (float32 or float64, as the candidates carry it), then the lower primitive id."""
+    d = depth[active]
+    uint = np.uint32 if d.dtype == np.float32 else np.uint64
     if mode == "standard":
-        d = np.maximum(d * np.float32(0.5) + np.float32(0.5), np.float32(0.0)) + np.float32(0.0)
-        hi = d.view(np.uint32).astype(np.uint64)
-    elif mode == "linear":
-        hi = d.view(np.uint32).astype(np.uint64)
-    else:
-        hi = (~d.view(np.uint32)).astype(np.uint64)
-    key = (hi << np.uint64(32)) | prim[active].astype(np.uint64)
-    p = pix[active]
-    best = np.full(p.max() + 1, np.iinfo(np.uint64).max, dtype=np.uint64)
-    np.minimum.at(best, p, key)
-    covered = np.flatnonzero(best != np.iinfo(np.uint64).max)
-    return covered, (best[covered] & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+        half = d.dtype.type(0.5)
+        d = np.maximum(d * half + half, d.dtype.type(0.0)) + d.dtype.type(0.0)
+    bits = d.view(uint).astype(np.uint64)
+    if mode == "reversed":
+        bits = (~d.view(uint)).astype(np.uint64)
+    p, q = pix[active], prim[active].astype(np.uint64)
+    order = np.lexsort((q, bits, p))  # by sample, then depth, then primitive
+    first = np.r_[True, p[order][1:] != p[order][:-1]]
+    return p[order][first], q[order][first].astype(np.uint32)
 
 
+@pytest.mark.parametrize("precision", ["single", "double"])
 @pytest.mark.parametrize("rounds", [0, 1, 4])
 @pytest.mark.parametrize("kind", ["rows", "boxes"])
 @pytest.mark.parametrize("depth", ["standard", "reversed", "linear"])
-def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, rounds, monkeypatch, device):
-    """Single precision's visibility (one loop per span, :func:`~phongref.raster.coverage.sweep`)
+def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, rounds, precision, monkeypatch, device):
+    """The visibility (one loop per span, :func:`~phongref.raster.coverage.sweep`)
     equals the nearest of the candidates :func:`~phongref.raster.coverage.fragments` lists one by
     one, found by numpy — in row spans and in boxes, in every depth mode, on a frame where no
     sample is written twice (one sphere, back faces culled), one where many are (two spheres, back
     faces drawn) and a stack of 24 triangles over one another; with ``rounds`` plain rounds before
-    the atomic minimum (0: at once)."""
+    the atomic minimum (0: at once); in single precision (one minimum of packed keys) and double
+    (the depth's 64 bits, then the primitive among the candidates at that depth)."""
     from phongref import Camera
     from phongref.backend import types
     from phongref.raster import coverage, depth as depth_stage
@@ -253,7 +176,7 @@ def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, ro
     monkeypatch.setattr(coverage, "ROW_SPANS_MIN", 0 if kind == "rows" else 10**9)
     monkeypatch.setattr(coverage, "BOX_SWEEP_MAX", 10**12)
     monkeypatch.setattr(depth_stage, "PLAIN_ROUNDS", rounds)
-    T = types(device)
+    T = types(device, precision)
     rng = np.random.default_rng(10)
     P = np.zeros((24, 3, 3))
     P[:, :, :2] = rng.uniform(-1, 1, (24, 3, 2)) * 1.5
@@ -261,16 +184,17 @@ def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, ro
     stack = SceneObject(mesh=Mesh(P.reshape(-1, 3), np.arange(72).reshape(24, 3), None, None, "stack"), normals="face")
     one = SceneObject(mesh={"generator": "icosphere", "subdivisions": 3}, normals="analytic")
     cam = Camera(eye=(0.1, 0.2, 3.0), width=61, height=47)
-    frames = {"one sphere": make_scene(objects=(one,), camera=cam, depth=depth),
-              "two spheres": make_scene(objects=_two_spheres(), camera=cam, depth=depth, cull="none"),
-              "stack": make_scene(objects=(stack,), camera=cam, depth=depth, cull="none")}
+    frames = {"one sphere": make_scene(objects=(one,), camera=cam, depth=depth, precision=precision),
+              "two spheres": make_scene(objects=_two_spheres(), camera=cam, depth=depth, cull="none",
+                                        precision=precision),
+              "stack": make_scene(objects=(stack,), camera=cam, depth=depth, cull="none", precision=precision)}
     twice = {}
     for name, scene in frames.items():
         sp = _spans_of(T, scene)
         assert sp.rows == (kind == "rows") and sp.total > 0
         pix, prim, d, active, _ = (np.asarray(a) for a in fragments(T, sp, 61, 0, sp.total, depth_mode=depth))
         want_pixel, want_prim = _numpy_nearest(d, prim, pix, active.astype(bool), depth)
-        got_pixel, got_prim = (np.asarray(a) for a in depth_stage.visibility(T, sp, 61, 61 * 47, depth_mode=depth))
+        got_pixel, got_prim = (np.asarray(a) for a in depth_stage.visibility(T, sp, 61, depth_mode=depth))
         order = np.argsort(got_pixel)
         np.testing.assert_array_equal(got_pixel[order], want_pixel)
         np.testing.assert_array_equal(got_prim[order], want_prim)

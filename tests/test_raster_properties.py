@@ -1,7 +1,7 @@
 """Property tests of the rasterizer on valid but awkward geometry (issue 21).
 
 Random thin, tiny, zero-area, needle and huge triangles, edge-on planes and objects smaller
-than a pixel, in every precision, depth mode, SSAA factor, chunk size, frame origin, pixel
+than a pixel, in every precision, depth mode, SSAA factor, frame origin, pixel
 offset and projection: the image has the camera's shape, is finite, and shows exactly the
 coverage that a direct edge-function test at the sample points predicts (:func:`reference_coverage`,
 numpy, written from :mod:`phongref.raster.coverage`'s docstring: canonical edge order, positive
@@ -168,10 +168,9 @@ def scene_of(P, cam: Camera, **render):
     return make_scene(objects=(obj,), lights=AMBIENT, camera=cam, shading="flat", cull="none", **render)
 
 
-def render_scene(scene, chunk):
+def render_scene(scene):
     backend = phongref.BACKENDS["raster"]
-    kwargs = {} if chunk is None else {"chunk": chunk}
-    with RasterRenderer(scene, device=backend.device(None), backend=backend, **kwargs) as r:
+    with RasterRenderer(scene, device=backend.device(None), backend=backend) as r:
         return r.render(), dict(r.info)
 
 
@@ -258,7 +257,6 @@ render_options = st.fixed_dictionaries({
     "origin": st.sampled_from(["camera", "world"]),
     "pixel_offset": st.sampled_from([0.5, 0.0]),
 })
-chunks = st.sampled_from([None, 61, 509])  # one chunk, or many
 sizes = st.tuples(st.integers(4, 24), st.integers(4, 24))
 #: Image sides of the exact regime: powers of two, so that the camera's matrix (1 / half the side)
 #: and the viewport are exact and window coordinates are the world's (10 × 14 would round).
@@ -278,16 +276,15 @@ def _ortho_case(data, coord):
     depths = data.draw(st.lists(st.tuples(*[st.sampled_from([Z0, -3.0, 2.5, -8.0])] * 3),
                                 min_size=len(tris), max_size=len(tris)), label="depths")
     opts = data.draw(render_options, label="render")
-    chunk = data.draw(chunks, label="chunk")
-    return W, H, tris, opts, chunk, depths
+    return W, H, tris, opts, depths
 
 
-def _check_ortho(W, H, tris, opts, chunk, depths=None, *, on_grid: bool):
+def _check_ortho(W, H, tris, opts, depths=None, *, on_grid: bool):
     cam = ortho_camera(W, H)
     k = opts["ssaa"]
     depths = depths or [(Z0, Z0, Z0)] * len(tris)
     P = [p for t, zs in zip(tris, depths) for p in _window_to_world_ortho(t, H, zs)]
-    img, info = render_scene(scene_of(P, cam, **opts), chunk)
+    img, info = render_scene(scene_of(P, cam, **opts))
     shift = 0.5 - opts["pixel_offset"]  # samples at pixel corners: the geometry moves by half a pixel
     win = [([(x + shift / k) * k for x, _ in t], [(y + shift / k) * k for _, y in t]) for t in tris]
     single = opts["precision"] == "single"
@@ -305,14 +302,13 @@ def _check_ortho(W, H, tris, opts, chunk, depths=None, *, on_grid: bool):
 
 # ---- the properties ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("chunk", [None, 1])
 @pytest.mark.parametrize("precision", ["single", "double"])
-def test00_the_issue_sliver_against_the_reference(precision, chunk):
+def test00_the_issue_sliver_against_the_reference(precision):
     """Issue 21's repro through the reference: a sliver that reaches the depth pass and covers no
     sample centre (the reference agrees: nothing) is an image of background."""
     tris = [[(15.6875, 15.0), (23.0625, 23.25), (48.125, 51.5625)]]
     opts = {"precision": precision, "depth": "standard", "ssaa": 1, "origin": "camera", "pixel_offset": 0.5}
-    info = _check_ortho(64, 64, tris, opts, chunk, on_grid=True)
+    info = _check_ortho(64, 64, tris, opts, on_grid=True)
     assert info["covered"] == 0 and info["fragments"] > 0
     assert not reference_coverage(*zip(*tris[0]), 64, 64)[0].any()
 
@@ -356,16 +352,16 @@ def perspective_case(draw):
             e = np.array([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), 0.0])
             tri = [tuple(draw(st.floats(0.5, 30.0)) * d + draw(st.floats(-5, 5)) * e) for _ in range(3)]
         tris.append(tri)
-    return cam, tris, draw(render_options), draw(chunks)
+    return cam, tris, draw(render_options)
 
 
 @examples()
 @given(case=perspective_case())
 def test03_perspective_coverage(case):
     """Perspective: slivers, needles, sub-pixel and edge-on triangles at random depths."""
-    cam, tris, opts, chunk = case
+    cam, tris, opts = case
     k = opts["ssaa"]
-    img, _ = render_scene(scene_of([p for t in tris for p in t], cam, **opts), chunk)
+    img, _ = render_scene(scene_of([p for t in tris for p in t], cam, **opts))
     shift = 0.5 - opts["pixel_offset"]  # in samples (as render.pixel_offset moves the window)
     win = [tuple(c + shift for c in persp_window(t, cam, k)) for t in tris]
     single = opts["precision"] == "single"
@@ -384,7 +380,7 @@ def anywhere_case(draw):
     coord = st.one_of(st.floats(-3, 3), st.floats(-1e6, 1e6), st.sampled_from([0.0, -0.1, 0.1, -1000.0, 1e-30]))
     n = draw(st.integers(1, 4))
     P = [(draw(coord), draw(coord), draw(coord)) for _ in range(3 * n)]
-    return cam, P, draw(render_options), draw(chunks), draw(st.sampled_from(["flat", "gouraud", "phong"]))
+    return cam, P, draw(render_options), draw(st.sampled_from(["flat", "gouraud", "phong"]))
 
 
 @examples()
@@ -392,9 +388,9 @@ def anywhere_case(draw):
 def test04_anywhere_the_image_is_finite_and_in_range(case):
     """Any triangle around the camera, in every shading mode: the right shape, finite, each pixel
     a whole number of covered samples of the constant colour (or, shaded, within [0, 1])."""
-    cam, P, opts, chunk, shading = case
+    cam, P, opts, shading = case
     scene = scene_of(P, cam, **opts).with_render(shading=shading)
-    img, info = render_scene(scene, chunk)
+    img, info = render_scene(scene)
     assert img.shape == (cam.height, cam.width, 3) and np.isfinite(img).all()
     assert img.min() >= 0.0 and img.max() <= 1.0
     k = opts["ssaa"]

@@ -473,8 +473,8 @@ def scaling(*, subdivisions=(3, 4, 5, 6, 7, 8), sizes=(256, 512, 1024, 2048), ru
 def memory_probe(*, size: int = 4096, ssaa: int = 2, subdivisions: int = 8) -> dict:
     """Render one large frame and report the process's peak resident memory (ru_maxrss).
 
-    The visibility buffer costs 8 bytes per sample; single precision sweeps the spans with no
-    candidate arrays, and double precision lists candidates in chunks of 2²³, so the peak is
+    The visibility buffer costs 8 bytes per sample (double precision: 12) over the rows the
+    triangles reach; the depth pass sweeps the spans with no candidate arrays, so the peak is
     bounded by the sample count and the spans, not by triangles × pixels.
     """
     from .backends import prepare

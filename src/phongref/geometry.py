@@ -73,7 +73,9 @@ class Needs:
 
 
 def _any_product(a, b) -> bool:
-    return bool(np.any(np.asarray(a) * np.asarray(b) > 0))
+    """Whether some channel of two validated RGB triples has a positive product (IEEE doubles, as
+    numpy's would be; plain Python: a frame asks this a dozen times, 4 µs each through numpy)."""
+    return any(x * y > 0 for x, y in zip(a, b))
 
 
 def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
@@ -84,7 +86,7 @@ def requirements(scene: Scene, *, shading: str | None = None) -> Needs:
     fresnel = scene.render.fresnel != "none"  # Schlick's F ≥ (1 − v·h)^5 lights a black Rs too
     per_light = tuple(
         (any(_any_product(m.diffuse, L.diffuse) for m in materials),
-         any(_any_product(m.specular, L.specular) for m in materials) or (fresnel and bool(np.any(np.asarray(L.specular) > 0))))
+         any(_any_product(m.specular, L.specular) for m in materials) or (fresnel and any(c > 0 for c in L.specular)))
         for L in scene.lights
     )
     normals = any(d or s for d, s in per_light)

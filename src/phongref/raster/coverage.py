@@ -1,10 +1,12 @@
 """Coverage: bounding-box spans and fragment candidates of the set-up primitives.
 
 Each primitive's screen bounding box (the pixel centres it may cover) becomes a
-span of candidate fragments; an exclusive prefix sum over the span sizes gives
-every candidate a global index, so the work is the sum of the boxes — never the
-pixels × triangles cross product. Candidates are produced in chunks of at most
-``chunk`` fragments, which bounds memory however large the frame.
+span of candidate fragments (or one span per row of the box, cut to the triangle),
+so the work is the sum of the spans — never the pixels × triangles cross product.
+A frame's depth pass visits them with :func:`sweep` (one loop per span, no candidate
+array: memory does not grow with the candidates); :func:`fragments` lists the same
+candidates one per lane (an exclusive prefix sum over the span sizes gives each a
+global index), the form the sweeps are tested against.
 
 Edge functions and the tie-break rule
 -------------------------------------
@@ -275,9 +277,9 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     record gather per candidate (1 280 triangles at 1024²: the candidates' kernels 2.3 ms, the
     sweep 1.0 ms, one frame's kernel history). A box span walks its box row by row; a row span its row.
 
-    ``visit(pixel, prim, depth, active)`` is traced once, inside the loop, for a candidate per lane
-    (the arguments as :func:`fragments` returns them); it makes the loop's side effects (scatters)
-    and returns a UInt32 to count per candidate, or None.
+    ``visit(pixel, prim, depth, active, sign)`` is traced once, inside the loop, for a candidate per
+    lane (the arguments as :func:`fragments` returns them); it makes the loop's side effects
+    (scatters) and returns a UInt32 to count per candidate, or None.
 
     Returns
     -------
@@ -326,7 +328,7 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
             inside = ok if inside is None else inside & ok
             es.append(e)
         depth, active = _depth(es, inside, zs, ws, depth_mode)
-        got = visit(y * width + x, prim, depth, active)
+        got = visit(y * width + x, prim, depth, active, sign)
         if got is not None:
             acc = acc + got
         wrap = x >= x1  # the next candidate starts the box's next row

@@ -19,8 +19,8 @@ from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, rel
 from ..scene import Scene
 from ..shade import Lighting, shade_surface, vertex_records
 from .clip import primitives
-from .coverage import fragments, spans
-from .depth import DEFAULT_CHUNK, chunks, visibility
+from .coverage import spans, sweep
+from .depth import visibility
 from .interpolate import barycentrics
 from .vertex import to_clip, to_window
 
@@ -31,8 +31,7 @@ def _no_mark(stage: str, *outputs) -> None:
     pass
 
 
-def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAULT_CHUNK, mark=_no_mark,
-              view_proj: np.ndarray | None = None, facing: bool = False, corner_records=None):
+def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, mark=_no_mark, view_proj: np.ndarray | None = None, facing: bool = False, corner_records=None):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
 
     ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
@@ -59,7 +58,7 @@ def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, chunk: int = DEFAUL
     depth_mode = scene.render.depth if cam.projection == "perspective" else "standard"
     sp = spans(T, prims)
     mark("coverage", sp.offset)
-    pixel, prim = visibility(T, sp, W, W * H, chunk=chunk, depth_mode=depth_mode)
+    pixel, prim = visibility(T, sp, W, depth_mode=depth_mode)
     mark("depth", pixel, prim)
     surface = barycentrics(T, prims, pixel, prim, interpolation=scene.render.interpolation, facing=facing)
     mark("interpolate", surface.pixel, surface.tri, surface.bary)
@@ -149,9 +148,8 @@ class RasterRenderer(Renderer):
     #: Device geometries a renderer keeps (the scene's, and a few per-frame variants).
     KEEP = 4
 
-    def __init__(self, scene: Scene, *, device: str, backend, chunk: int = DEFAULT_CHUNK):
+    def __init__(self, scene: Scene, *, device: str, backend):
         super().__init__(scene, device=device, backend=backend)
-        self.chunk = chunk
         self._geometry: dict = {}
         self._records: dict = {}
         self._last_plan = None
@@ -224,7 +222,7 @@ class RasterRenderer(Renderer):
         # pay for writing them (a record is written once per primitive and read once per sample)
         samples = scene.camera.width * scene.camera.height * scene.render.ssaa ** 2
         carry = records is not None and samples >= CARRY_MIN * dr.width(dg.faces[0])
-        surface, stats = rasterize(T, scene, dg, chunk=self.chunk, mark=mark, view_proj=view_proj,
+        surface, stats = rasterize(T, scene, dg, mark=mark, view_proj=view_proj,
                                    facing=needs.two_sided, corner_records=records if carry else None)
         colour = None
         if stats["covered"]:
@@ -281,7 +279,8 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     """How many front- and back-facing primitives cover each pixel centre (no depth test).
 
     For tests of watertightness: inside a closed convex mesh's silhouette every
-    pixel must be covered exactly once by each. Returns two [H, W] uint32 arrays.
+    pixel must be covered exactly once by each. The candidates are those a frame's depth pass
+    tests (the same spans and :func:`~.coverage.sweep`). Returns two [H, W] uint32 arrays.
     """
     T = types(device or default_device(), scene.render.precision)
     geo = assemble(scene, requirements(scene, shading="flat"))
@@ -294,9 +293,12 @@ def coverage_counts(scene: Scene, *, device: str | None = None):
     sp = spans(T, primitives(T, clip, to_window(T, clip, W, H, snap_bits=scene.render.snap_bits), dg.faces,
                               cull="none"))
     front, back = dr.zeros(T.UInt32, W * H), dr.zeros(T.UInt32, W * H)
-    for f0, f1 in chunks(sp.total, DEFAULT_CHUNK):
-        pix, _, _, active, sign = fragments(T, sp, W, f0, f1)
+
+    def count(pix, prim, depth, active, sign):
         dr.scatter_reduce(dr.ReduceOp.Add, front, T.UInt32(1), pix, active=active & (sign < 0))
         dr.scatter_reduce(dr.ReduceOp.Add, back, T.UInt32(1), pix, active=active & (sign > 0))
+
+    if sp.total:
+        sweep(T, sp, W, count)  # the loop the depth pass runs: the candidates a frame tests
         dr.eval(front, back)
     return (np.asarray(front).reshape(H, W), np.asarray(back).reshape(H, W))
