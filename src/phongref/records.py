@@ -18,10 +18,32 @@ import drjit as dr
 
 from .backend import Types
 
-__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type", "MAX_ENTRIES"]
+__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type", "Layout", "width_for", "MAX_ENTRIES"]
 
 #: Dr.Jit's largest array: ``n · width`` slots of one pack must stay below it.
 MAX_ENTRIES = 2 ** 32
+
+
+def width_for(slots: int) -> int:
+    """The slots of a record that holds ``slots`` values: the least power of two ≥ ``slots``."""
+    return 1 << max(slots - 1, 0).bit_length()
+
+
+class Layout:
+    """The named slots of a kind of record: ``layout.<name>`` is a slot's index, ``names`` the
+    names in slot order, ``width`` the record's slots (the least power of two that holds them: what
+    :func:`pack` and :func:`unpack` take). ``layout.floats(slots, T, first, end)`` reads slots
+    ``first`` … ``end − 1`` of an :func:`unpack` as floats."""
+
+    def __init__(self, names: tuple[str, ...]):
+        self.names = tuple(names)
+        self.width = width_for(len(self.names))
+        for i, name in enumerate(self.names):
+            setattr(self, name, i)
+
+    def floats(self, T: Types, slots: list, first: str, last: str) -> list:
+        """Slots ``first`` … ``last`` (names, inclusive) of a record read by :func:`unpack`, as ``T.Float``."""
+        return [from_bits(T, b, T.Float) for b in slots[getattr(self, first):getattr(self, last) + 1]]
 
 
 def slot_type(T: Types):

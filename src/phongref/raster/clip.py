@@ -29,10 +29,11 @@ from dataclasses import dataclass
 import drjit as dr
 
 from ..backend import Types, compact, concat
-from ..records import from_bits, pack, unpack
-from .vertex import INSIDE_NEAR, OUTSIDE, Window, project
+from ..records import Layout, from_bits, pack, unpack, width_for
+from .vertex import INSIDE_NEAR, OUTSIDE, WINDOW, Window, project
 
-__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "pixel_xy"]
+__all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "PRIM", "SURFACE",
+           "CORNER_SLOTS", "pixel_xy"]
 
 #: The 16 slots of a primitive's record (``Prims.record``, :func:`~phongref.backend.pack`): window
 #: x, y, NDC z, clip w per vertex, the orientation, the original triangle, and its pixel box as
@@ -46,33 +47,28 @@ PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", 
 SURFACE_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "w0", "w1", "w2", "sign", "tri", "v0", "v1", "v2")
 #: Slots of a vertex record (:func:`~phongref.shade.vertex_records`) a surface record carries per corner.
 CORNER_SLOTS = 6
+#: The two records' slots by name, and their widths (16; a surface record with its corners' 32).
+PRIM, SURFACE = Layout(PRIM_SLOTS), Layout(SURFACE_SLOTS)
 
 
 @dataclass
 class Prims:
-    """The primitives to rasterize, in window space, each list indexed by vertex (0, 1, 2).
+    """The primitives to rasterize, in window space.
 
-    ``x``, ``y``: window coordinates (pixels, row 0 at the top); ``z``: NDC depth in [−1, 1];
-    ``w``: clip w (for perspective-correct barycentrics); ``sign``: −1 or +1, the sign of the
-    screen-space area (−1 is counter-clockwise in NDC, i.e. front-facing); ``x0``, ``x1``,
-    ``y0``, ``y1`` (Int32): the inclusive box of pixel centres it may cover, inside the image.
+    ``record``: per primitive one record of :data:`PRIM_SLOTS` — per vertex (0, 1, 2) its window
+    x, y (pixels, row 0 at the top), NDC depth z in [−1, 1] and clip w (for perspective-correct
+    barycentrics); ``sign``, −1 or +1, the sign of the screen-space area (−1 is counter-clockwise
+    in NDC, i.e. front-facing); its original triangle and its pixel box — and ``surface_record``
+    what interpolation reads as one of :data:`SURFACE_SLOTS` (pending packet scatters:
+    :func:`~.coverage.spans` evaluates them with the boxes' sizes, in one kernel), what later
+    stages gather from, ``surface_width`` slots each. ``x0``, ``x1``, ``y0``, ``y1`` (Int32): the
+    inclusive box of pixel centres it may cover, inside the image (lazy: what spans sizes from).
     ``tri``: the original triangle of each primitive. Primitives ``[0, n_direct)`` are whole
     triangles, the rest pieces of cut ones, with ``weights[v][j]`` (each [count − n_direct]): the
     weight of original vertex j in piece vertex v (None when nothing was cut). ``triangles``:
     how many triangles were set up; ``pieces``: how many pieces the cut ones gave (before culling).
-
-    ``record``: all of it per primitive as one record of :data:`PRIM_SLOTS`, and
-    ``surface_record`` what interpolation reads as one of :data:`SURFACE_SLOTS` (pending packet
-    scatters: :func:`~.coverage.spans` evaluates them with the boxes' sizes, in one kernel), what
-    later stages gather from, ``surface_width`` slots each; the other fields are the lazy
-    expressions that compute them.
     """
 
-    x: list
-    y: list
-    z: list
-    w: list
-    sign: object
     x0: object
     x1: object
     y0: object
@@ -135,15 +131,14 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back", corner
 
     def corners(index, active=True):
         """(x, y, z, w, code) of vertices ``index`` from their window records (one packet gather)."""
-        slots = unpack(T, win.record, index, 8, active)
-        return [from_bits(T, b, T.Float) for b in slots[:4]] + [from_bits(T, slots[4], T.UInt32)]
+        slots = unpack(T, win.record, index, WINDOW.width, active)
+        return WINDOW.floats(T, slots, "x", "w") + [from_bits(T, slots[WINDOW.code], T.UInt32)]
 
     # (x, y, code) per corner: what classification reads of the window records
     tri_corners = []
     for f in faces:
-        slots = unpack(T, win.record, f, 8)
-        tri_corners.append((from_bits(T, slots[0], T.Float), from_bits(T, slots[1], T.Float),
-                            from_bits(T, slots[4], T.UInt32)))
+        slots = unpack(T, win.record, f, WINDOW.width)
+        tri_corners.append((*WINDOW.floats(T, slots, "x", "y"), from_bits(T, slots[WINDOW.code], T.UInt32)))
     codes = [c[2] for c in tri_corners]
     reject = (codes[0] & codes[1] & codes[2] & OUTSIDE) != 0
     n_in = sum(T.UInt32((c & INSIDE_NEAR) != 0) for c in codes)
@@ -188,22 +183,21 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back", corner
             weights = [[g(piece_w[v][j]) for j in range(3)] for v in range(3)]
             tris.append(dr.gather(T.UInt32, crossing, g(which)))
     if n_direct == 0 and len(parts) == 1:  # nothing may cover a pixel centre
-        e = [T.Float()] * 3
         empty_i = T.Int32()
-        return Prims(x=e, y=e, z=e, w=e, sign=T.Float(), x0=empty_i, x1=empty_i, y0=empty_i, y1=empty_i,
+        return Prims(x0=empty_i, x1=empty_i, y0=empty_i, y1=empty_i,
                      tri=T.UInt32(), n_direct=0, weights=None, width=W, height=H, triangles=dr.width(faces[0]),
                      pieces=pieces)
     xs, ys, zs, ws = ([concat([p[k][v] for p in parts]) for v in range(3)] for k in range(4))
     tri = concat(tris)
     sign, _, x0, x1, y0, y1 = pixel_box(T, xs, ys, W, H, cull)
-    record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], 16)
+    record = pack(T, [*xs, *ys, *zs, *ws, sign, tri, pixel_xy(T, x0, y0), T.UInt32(x1 - x0 + 1)], PRIM.width)
     vids = [dr.gather(T.UInt32, f, tri) for f in faces]
-    slots = [*xs, *ys, *ws, sign, tri, *vids]
+    slots = [*xs, *ys, *ws, sign, tri, *vids]  # SURFACE_SLOTS
     if corner_records is not None:
         slots += [b for v in vids for b in unpack(T, corner_records, v, 8)[:CORNER_SLOTS]]
-    width = 16 if len(slots) <= 16 else 32
+    width = width_for(len(slots))
     surface = pack(T, slots, width)
-    return Prims(x=xs, y=ys, z=zs, w=ws, sign=sign, x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
+    return Prims(x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,
                  weights=weights, width=W, height=H, triangles=dr.width(faces[0]), pieces=pieces, record=record,
                  surface_record=surface, surface_width=width)
 

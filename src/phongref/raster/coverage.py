@@ -31,7 +31,7 @@ import drjit as dr
 from ..backend import Types, constant
 from ..errors import SceneError
 from ..records import MAX_ENTRIES, from_bits, pack, unpack
-from .clip import Prims, pixel_xy
+from .clip import PRIM, Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "BOX_SWEEP_MAX", "ROW_SLACK"]
 
@@ -116,10 +116,9 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int, reach: dict) -> Spa
     marks = dr.zeros(T.UInt32, rows)
     dr.scatter(marks, T.UInt32(1), row_start, active=row_start > 0)
     j = dr.cumsum(marks)  # the box of each row (every box has at least one row)
-    box = unpack(T, prims.record, j, 16)
-    xs = [from_bits(T, b, T.Float) for b in box[0:3]]
-    ys = [from_bits(T, b, T.Float) for b in box[3:6]]
-    xy = from_bits(T, box[14], T.UInt32)
+    box = unpack(T, prims.record, j, PRIM.width)
+    xs, ys = PRIM.floats(T, box, "x0", "x2"), PRIM.floats(T, box, "y0", "y2")
+    xy = from_bits(T, box[PRIM.xy], T.UInt32)
     y = (xy >> 16) + (r - dr.gather(T.UInt32, row_start, j))
     yc = T.Float(y) + 0.5
     inf = float("inf")
@@ -139,7 +138,7 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int, reach: dict) -> Spa
         lo_x = dr.select(hit, dr.minimum(lo_x, e_lo), lo_x)
         hi_x = dr.select(hit, dr.maximum(hi_x, e_hi), hi_x)
     bx0 = T.Int32(xy & 0xFFFF)
-    bx1 = bx0 + T.Int32(from_bits(T, box[15], T.UInt32)) - 1
+    bx1 = bx0 + T.Int32(from_bits(T, box[PRIM.bw], T.UInt32)) - 1
     crossed = lo_x <= hi_x
     # clamp in float before the integer cast (as the boxes do)
     lo = dr.clip(dr.ceil(lo_x - 0.5) - 1.0, -1.0, T.Float(bx1) + 1.0)
@@ -148,7 +147,7 @@ def _row_spans(T: Types, prims: Prims, row_start, rows: int, reach: dict) -> Spa
     x1 = dr.select(crossed, dr.maximum(dr.minimum(T.Int32(hi), bx1), x0), bx1)
     count = T.UInt64(T.UInt32(x1 - x0 + 1))
     # the primitive's record with its row's span in the last slots
-    record = pack(T, box[:13] + [j, pixel_xy(T, x0, y), T.UInt32(x1 - x0 + 1)], 16)
+    record = pack(T, box[:PRIM.tri] + [j, pixel_xy(T, x0, y), T.UInt32(x1 - x0 + 1)], PRIM.width)
     dr.eval(record, count)
     offset = dr.prefix_sum(count)
     dr.eval(offset)
@@ -214,6 +213,12 @@ def _depth(es, inside, zs, ws, depth_mode: str):
     return depth, active
 
 
+def _window_data(T: Types, span: list):
+    """A span record's (:data:`~.clip.PRIM_SLOTS`) window data: x, y, z, w per vertex and the orientation."""
+    return (PRIM.floats(T, span, "x0", "x2"), PRIM.floats(T, span, "y0", "y2"), PRIM.floats(T, span, "z0", "z2"),
+            PRIM.floats(T, span, "w0", "w2"), from_bits(T, span[PRIM.sign], T.Float))
+
+
 def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: str = "standard"):
     """Fragment candidates ``[f0, f1)`` with their coverage and depth.
 
@@ -243,13 +248,13 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     # the span holding candidate f0 (offsets strictly increase from 0: the first chunk starts at span 0)
     base = 0 if f0 == 0 else constant(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
     j = T.UInt32(base) + dr.cumsum(marks)
-    span = unpack(T, sp.record, j, 16)  # one packet gather of the span's record
+    span = unpack(T, sp.record, j, PRIM.width)  # one packet gather of the span's record
     local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))
-    xy = from_bits(T, span[14], T.UInt32)
+    xy = from_bits(T, span[PRIM.xy], T.UInt32)
     if sp.rows:  # a span of one row
         px, py = (xy & 0xFFFF) + local, xy >> 16
     else:
-        bw = from_bits(T, span[15], T.UInt32)
+        bw = from_bits(T, span[PRIM.bw], T.UInt32)
         if T.device == "llvm":
             # the CPU has no vector integer division (LLVM emits eight scalar ones): divide in
             # float64, exact here — local < 2²⁶ and bw ≤ 2¹⁴ put local / bw at least 2⁻¹⁴ from
@@ -258,11 +263,10 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
         else:
             row = local // dr.maximum(bw, 1)  # guard the divisor (SIGFPE kills the process on LLVM)
         px, py = (xy & 0xFFFF) + (local - row * bw), (xy >> 16) + row
-    f = [from_bits(T, b, T.Float) for b in span[:13]]
-    xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]
+    xs, ys, zs, ws, sign = _window_data(T, span)
     es, inside = edge_functions(xs, ys, sign, T.Float(px) + 0.5, T.Float(py) + 0.5)
     depth, active = _depth(es, inside, zs, ws, depth_mode)
-    prim = from_bits(T, span[13], T.UInt32) if sp.rows else j
+    prim = from_bits(T, span[PRIM.tri], T.UInt32) if sp.rows else j
     return py * width + px, prim, depth, active, sign
 
 
@@ -288,15 +292,13 @@ def sweep(T: Types, sp: Spans, width: int, visit, *, depth_mode: str = "standard
     """
     n = sp.count
     s = dr.arange(T.UInt32, n)
-    span = unpack(T, sp.record, s, 16)  # one packet gather per span
-    f = [from_bits(T, b, T.Float) for b in span[:13]]
-    xs, ys, zs, ws, sign = f[0:3], f[3:6], f[6:9], f[9:12], f[12]
-    xy = from_bits(T, span[14], T.UInt32)
-    bw = from_bits(T, span[15], T.UInt32)
+    span = unpack(T, sp.record, s, PRIM.width)  # one packet gather per span
+    xs, ys, zs, ws, sign = _window_data(T, span)
+    xy, bw = from_bits(T, span[PRIM.xy], T.UInt32), from_bits(T, span[PRIM.bw], T.UInt32)
     x0, y0 = xy & 0xFFFF, xy >> 16
     x1 = x0 + bw - 1
     if sp.rows:
-        prim, count = from_bits(T, span[13], T.UInt32), bw
+        prim, count = from_bits(T, span[PRIM.tri], T.UInt32), bw
     else:  # a box: its candidates are its offsets' difference (the last box's end is the total)
         last = s + 1 == constant(T.UInt32, n)  # (opaque: the count never enters the kernel's code)
         nxt = dr.gather(T.UInt64, sp.offset, dr.select(last, s, s + 1))

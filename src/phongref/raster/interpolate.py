@@ -16,7 +16,7 @@ import drjit as dr
 
 from ..backend import Types
 from ..records import from_bits, unpack
-from .clip import CORNER_SLOTS, Prims
+from .clip import CORNER_SLOTS, SURFACE, Prims
 
 __all__ = ["Surface", "barycentrics"]
 
@@ -54,8 +54,7 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
     py = pixel // W
     px = pixel - py * W
     rec = unpack(T, prims.surface_record, prim, prims.surface_width)  # one packet gather of the primitive's record
-    f = [from_bits(T, b, T.Float) for b in rec[:10]]
-    xs, ys, ws = f[0:3], f[3:6], f[6:9]
+    xs, ys, ws = (SURFACE.floats(T, rec, f"{c}0", f"{c}2") for c in "xyw")
     X, Y = T.Float(px) + 0.5, T.Float(py) + 0.5
     # each edge function in the primitive's own vertex order: the coverage test's canonical
     # order (watertightness) and orientation (the sign cancels in the normalization) are not needed
@@ -76,9 +75,10 @@ def barycentrics(T: Types, prims: Prims, pixel, prim, *, interpolation: str = "p
             wv = [dr.gather(T.Float, prims.weights[v][j], k, active=clipped) for j in range(3)]
             mapped = [mapped[j] + b[v] * wv[j] for j in range(3)]
         b = [dr.select(clipped, mapped[j], b[j]) for j in range(3)]
-    back = f[9] > 0 if facing else None
+    back = from_bits(T, rec[SURFACE.sign], T.Float) > 0 if facing else None
     carried = None
-    if prims.surface_width > 16:
-        carried = [rec[14 + CORNER_SLOTS * v:14 + CORNER_SLOTS * (v + 1)] for v in range(3)]
-    return Surface(pixel=pixel, tri=from_bits(T, rec[10], T.UInt32), bary=b, back=back,
-                   corners=[from_bits(T, v, T.UInt32) for v in rec[11:14]], corner_slots=carried)
+    if prims.surface_width > SURFACE.width:  # the corners' vertex records follow SURFACE_SLOTS
+        first = len(SURFACE.names)
+        carried = [rec[first + CORNER_SLOTS * v:first + CORNER_SLOTS * (v + 1)] for v in range(3)]
+    return Surface(pixel=pixel, tri=from_bits(T, rec[SURFACE.tri], T.UInt32), bary=b, back=back,
+                   corners=[from_bits(T, v, T.UInt32) for v in rec[SURFACE.v0:SURFACE.v2 + 1]], corner_slots=carried)

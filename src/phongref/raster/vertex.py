@@ -8,9 +8,9 @@ import drjit as dr
 import numpy as np
 
 from ..backend import Types, uniforms
-from ..records import pack
+from ..records import Layout, pack
 
-__all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR", "WINDOW_SLOTS"]
+__all__ = ["to_clip", "to_window", "project", "Window", "OUTSIDE", "INSIDE_NEAR", "WINDOW_SLOTS", "WINDOW"]
 
 #: Outcode bits of a vertex beyond the right, left, top, bottom and far frustum planes.
 OUTSIDE = 0b11111
@@ -42,24 +42,20 @@ def to_clip(T: Types, vertices, view_proj: np.ndarray):
 
 #: The slots of a vertex's window record (``Window.record``, :func:`~phongref.backend.pack`).
 WINDOW_SLOTS = ("x", "y", "z", "w", "code")
+#: Its slots by name, and its width (8).
+WINDOW = Layout(WINDOW_SLOTS)
 
 
 @dataclass
 class Window:
-    """Vertices in window space: ``x``, ``y`` pixels (row 0 at the top), ``z`` NDC depth, ``w``
-    clip w, ``code`` the outcode (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Every vertex is
-    divided by its w, but the window coordinates are meaningful (and used) only for vertices
-    inside the near plane; behind the eye they may be Inf or NaN (see :mod:`.clip`).
+    """Vertices in window space, as one evaluated record of 8 slots per vertex (``record``,
+    :data:`WINDOW_SLOTS`, :func:`~phongref.records.pack`), what later stages gather from: ``x``,
+    ``y`` pixels (row 0 at the top), ``z`` NDC depth, ``w`` clip w, ``code`` the outcode
+    (:data:`OUTSIDE` bits, :data:`INSIDE_NEAR`). Every vertex is divided by its w, but the window
+    coordinates are meaningful (and used) only for vertices inside the near plane; behind the eye
+    they may be Inf or NaN (see :mod:`.clip`). ``width``, ``height``: the window in samples;
+    ``shift``, ``snap``: how :func:`project` placed the vertices (a cut point is projected alike)."""
 
-    ``record``: the same five values per vertex as one evaluated record of 8 slots
-    (:data:`WINDOW_SLOTS`, :func:`~phongref.backend.pack`), what later stages gather from; the
-    fields are the lazy expressions that computed it."""
-
-    x: object
-    y: object
-    z: object
-    w: object
-    code: object
     width: int
     height: int
     shift: float
@@ -99,6 +95,6 @@ def to_window(T: Types, clip, width: int, height: int, *, pixel_offset: float = 
     code = T.UInt32(0)
     for test, bit in bits:
         code |= dr.select(test, T.UInt32(bit), T.UInt32(0))
-    record = pack(T, [x, y, z, w, code], 8)
+    record = pack(T, [x, y, z, w, code], WINDOW.width)
     dr.eval(record)  # one kernel, one (packet) output
-    return Window(x, y, z, w, code, width, height, shift, snap_bits, record)
+    return Window(width, height, shift, snap_bits, record)
