@@ -94,6 +94,6 @@ def test05_more_row_spans_than_a_frame_holds_is_one_scene_error(monkeypatch):
     from phongref.raster import coverage
 
     scene = phongref.load_scene(phongref.validate.DEFAULT_SUITE.parent / "scenes" / "sphere.toml")
-    monkeypatch.setattr(coverage, "MAX_ENTRIES", 64)
+    monkeypatch.setattr(coverage, "capacity", lambda width: 64 // width)  # records.capacity, for the spans only
     with pytest.raises(SceneError, match="more row spans than the rasterizer holds in one frame"):
         phongref.prepare(scene).render()

@@ -18,10 +18,15 @@ import drjit as dr
 
 from .backend import Types
 
-__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type", "Layout", "width_for", "MAX_ENTRIES"]
+__all__ = ["pack", "unpack", "as_bits", "from_bits", "slot_type", "Layout", "width_for", "capacity", "MAX_ENTRIES"]
 
 #: Dr.Jit's largest array: ``n · width`` slots of one pack must stay below it.
 MAX_ENTRIES = 2 ** 32
+
+
+def capacity(width: int) -> int:
+    """How many records of ``width`` slots one pack holds (``n · width`` below :data:`MAX_ENTRIES`)."""
+    return (MAX_ENTRIES - 1) // width
 
 
 def width_for(slots: int) -> int:
@@ -82,7 +87,7 @@ def pack(T: Types, values, width: int):
     n = dr.width(values[0])
     if width & (width - 1) or len(values) > width:
         raise ValueError(f"{len(values)} values in records of {width} slots (a power of two ≥ the values)")
-    if n * width >= MAX_ENTRIES:
+    if n > capacity(width):
         raise OverflowError(f"{n} records of {width} slots exceed Dr.Jit's {MAX_ENTRIES} entries")
     bits = slot_type(T)
     slots = [as_bits(T, v) for v in values]

@@ -30,7 +30,7 @@ import drjit as dr
 
 from ..backend import Types, constant
 from ..errors import SceneError
-from ..records import MAX_ENTRIES, from_bits, pack, unpack
+from ..records import capacity, from_bits, pack, unpack
 from .clip import PRIM, Prims, pixel_xy
 
 __all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "BOX_SWEEP_MAX", "ROW_SLACK"]
@@ -82,9 +82,9 @@ def spans(T: Types, prims: Prims) -> Spans:
     # cut to the triangle's extent on that row (tighter spans; sub-pixel triangles keep their box);
     # and a box far larger than the rest would hold up its sweep's vector of lanes (sweep)
     if box_total > ROW_SPANS_MIN * rows or widest > BOX_SWEEP_MAX:
-        if rows * 16 >= MAX_ENTRIES:
+        if rows > capacity(PRIM.width):
             raise SceneError("camera", f"{rows} rows of pixels under the frame's triangles",
-                             f"more row spans than the rasterizer holds in one frame ({MAX_ENTRIES // 16}); "
+                             f"more row spans than the rasterizer holds in one frame ({capacity(PRIM.width)}); "
                              "lower camera.width × camera.height or render.ssaa")
         return _row_spans(T, prims, row_start, rows, reach)
     return Spans(record=prims.record, offset=offset, total=box_total, count=n, **reach)
