@@ -324,30 +324,18 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
         cases = load_pack(pack, only=only)
     else:
-        from .validate import DEFAULT_SUITE, load_suite, select
+        from .validate import DEFAULT_SUITE, choose, load_suite
 
         all_cases = load_suite(suites or (DEFAULT_SUITE,))
-        cases = select(all_cases, only)
-        if not cases:
-            if not only:
-                raise click.UsageError("the suite has no cases")
-            from .validate import unmatched
-
-            raise unmatched(all_cases, only)
+        suite = ", ".join(str(s) for s in suites) or "the default suite"
+        cases = choose(all_cases, only, "case", SceneError("suite", suite, "has no cases"))
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
     if candidates is not None:
         from .export import agreement_cases, candidate_plan
 
         if pack is None:
-            judged = agreement_cases(cases)
-            if not judged:
-                if not only:
-                    raise SceneError("suite", ", ".join(str(s) for s in suites) or "the default suite",
-                                     "has no agreement case (one that must match its references): nothing to check")
-                from .validate import unmatched
-
-                raise unmatched(agreement_cases(all_cases), only,
-                                "agreement case (one that must match its references): nothing to check")
+            nothing = "agreement case (one that must match its references): nothing to check"
+            judged = choose(agreement_cases(all_cases), only, nothing, SceneError("suite", suite, f"has no {nothing}"))
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
         else:
             click.echo(candidate_plan(cases, candidates, pack=pack))

@@ -340,15 +340,12 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
         A bad suite or scene, an unwritable folder, or no agreement case matching ``only``.
     """
     from .comparison import thresholds_with
-    from .validate import DEFAULT_SUITE, case_scene, load_suite, select, unmatched
+    from .validate import DEFAULT_SUITE, case_scene, choose, load_suite
 
     out_dir = Path(out_dir)
     every = load_suite(suites or (DEFAULT_SUITE,))
-    groups = _folders(select(every, only))
-    if not groups:
-        if only:
-            raise unmatched(agreement_cases(every), only, "agreement case to export")
-        raise SceneError("suite", "", "no agreement case to export")
+    groups = _folders(choose(agreement_cases(every), only, "agreement case to export",
+                             SceneError("suite", "", "no agreement case to export")))
     entries = []
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -409,9 +406,9 @@ PACK_FORMAT = "phongref reference pack 1"
 def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
-    :func:`phongref.validate.select`). SceneError when it is not a pack, naming ``field`` (the CLI's flag,
-    or the Python argument) and the folder as resolved."""
-    from .validate import select, unmatched
+    :func:`phongref.validate.choose`: an error where none does). SceneError when it is not a pack,
+    naming ``field`` (the CLI's flag, or the Python argument) and the folder as resolved."""
+    from .validate import choose
 
     pack = Path(pack)
     if pack.name == "index.json" and pack.is_file():
@@ -438,12 +435,8 @@ def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[Pac
                                   group=e.get("group", e["case"])))
         except (KeyError, TypeError):
             raise SceneError(f"{field} {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
-    chosen = select(cases, only)
-    if not chosen:
-        if not cases:  # no globs to blame
-            raise SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)")
-        raise unmatched(cases, only, f"case of the pack {pack}")
-    return chosen
+    return choose(cases, only, f"case of the pack {pack}",
+                  SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)"))
 
 
 def pack_reference(case: PackCase) -> np.ndarray:

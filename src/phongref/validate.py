@@ -21,7 +21,7 @@ from .errors import BackendError, SceneError
 from .metrics import RECORDED, compare, silhouette_band
 from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
+__all__ = ["Case", "CaseResult", "load_suite", "select", "choose", "unmatched", "case_scene", "run_case", "run_suite", "run_distributed",
            "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
            "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
@@ -193,6 +193,22 @@ def select(cases, only) -> list[Case]:
     if pats is None:
         return list(cases)
     return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
+
+
+def choose(cases, only, what: str, empty: SceneError) -> list:
+    """The cases of ``cases`` that ``--only`` keeps (:func:`select` with the globs ``only``), never
+    none: the one place a run, an export or a pack picks its cases.
+
+    Raises ``empty`` (the error of what gave the cases: a suite, a pack) where ``cases`` itself
+    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where ``only``
+    matches none of them (``what``: the kind of case wanted, as that error names it).
+    """
+    chosen = select(cases, only)
+    if not chosen:
+        if not cases:
+            raise empty
+        raise unmatched(cases, only, what)
+    return chosen
 
 
 def unmatched(cases, only, what: str = "case") -> SceneError:
