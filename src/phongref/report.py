@@ -27,8 +27,7 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
-from .scene import toml_text
-from .verdict import KINDS, MINIMA, STATUSES, judge, recheck_command
+from .verdict import KINDS, MINIMA, STATUSES, judge, recheck_command, set_flags
 from .verdict import status as status_word
 from .version import __version__
 
@@ -150,15 +149,14 @@ def _case_files(r, case, candidates) -> dict:
     if case is not None:
         out["scene"] = command_path(case.scene_file)
         if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
-            changes = {**getattr(case, "overrides", {}), "render.shading": r.shading}
-            out["sets"] = [t for k, v in changes.items() for t in ("--set", f"{k}={toml_text(v, bare=True)}")]
+            out["sets"] = list(set_flags(case.scene_overrides()))
     elif r.group == "compare":  # phongref compare's own record: its scene file as it was given
         out["where"] = "with the --set flags the comparison was made with, if any"
     elif r.reference == "pack":
         out["where"] = "in the pack's folder"
     else:
         out["where"] = "in the folder of the suite's scenes, with the case's overrides as --set PATH=VALUE"
-        out["sets"] = ["--set", f"render.shading={r.shading}"]
+        out["sets"] = list(set_flags({"render.shading": r.shading}))
     if candidates is not None and r.label and r.error is None:
         out["image"] = command_path(Path(candidates) / r.label)
     return out

@@ -58,6 +58,11 @@ class Case:
     def id(self) -> str:
         return f"{self.name}/{self.shading}/{self.reference}"
 
+    def scene_overrides(self, *, reference: bool = False) -> dict:
+        """The values (dotted path → value) that make this case's scene of its scene file: its
+        ``overrides`` (and ``reference_overrides`` when ``reference``), then its shading."""
+        return {**self.overrides, **(self.reference_overrides if reference else {}), "render.shading": self.shading}
+
 
 @dataclass
 class CaseResult:
@@ -341,13 +346,9 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)
 
 
-def _scene(case: Case, extra: dict):
-    return scene_with_overrides(case.scene_file, {**case.overrides, **extra, "render.shading": case.shading})
-
-
 def case_scene(case: Case, *, reference: bool = False):
     """The scene of ``case`` (with the case's ``reference_overrides`` when ``reference``)."""
-    return _scene(case, case.reference_overrides if reference else {})
+    return scene_with_overrides(case.scene_file, case.scene_overrides(reference=reference))
 
 
 # ---- running and judging ---------------------------------------------------------------
@@ -356,8 +357,8 @@ def _case_scenes(case: Case):
     """(test scene, reference scene)."""
     from .references.opengl import seed_equivalent
 
-    scene = _scene(case, {})
-    ref_scene = _scene(case, case.reference_overrides) if case.reference_overrides else scene
+    scene = case_scene(case)
+    ref_scene = case_scene(case, reference=True) if case.reference_overrides else scene
     test_scene = seed_equivalent(scene) if case.reference == "pyrender-seed" else scene
     return test_scene, ref_scene
 

@@ -11,12 +11,14 @@ suite case is for; :func:`verdict_line` says another renderer's verdict in one l
 conventions (the CLI, the report, JUnit and ``phongref.testing`` build it alike). Plain data
 and pure functions: the suite (:mod:`phongref.validate`),
 the report, ``phongref compare`` and the exports judge with the same rules, and none of
-them needs another for it.
+them needs another for it. :func:`set_flags` spells the ``--set PATH=VALUE`` tokens of such
+commands (a convention's reproduce flags, a suite case's overrides on the report's cards).
 """
 
 from __future__ import annotations
 
-__all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES", "recheck_command"]
+__all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES", "recheck_command",
+           "set_flags"]
 
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
@@ -87,6 +89,14 @@ def exit_status(statuses) -> int:
     input: ``phongref compare`` exits 2 on the same image), else 1 when any is a ``fail``, else 0."""
     statuses = set(statuses)
     return 2 if "error" in statuses else (1 if "fail" in statuses else 0)
+
+
+def set_flags(changes: dict) -> tuple[str, ...]:
+    """The ``phongref compare`` argv tokens ``--set PATH=VALUE`` that make ``changes`` (dotted path →
+    value), each value spelled as the CLI reads it (:func:`phongref.scene.toml_text`, a plain word bare)."""
+    from .scene import toml_text
+
+    return tuple(t for k, v in changes.items() for t in ("--set", f"{k}={toml_text(v, bare=True)}"))
 
 
 def recheck_command(command, reproduce) -> tuple[str, ...]:

@@ -27,7 +27,8 @@ from typing import Callable
 import numpy as np
 
 from ..imageio import LoadedImage
-from ..scene import Scene, toml_text
+from ..scene import Scene
+from ..verdict import set_flags
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
            "untagged_png", "estimate_attenuation", "COMMON_ATTENUATIONS"]
@@ -134,13 +135,9 @@ class Convention:
 
 # ---- building blocks of the rows --------------------------------------------------------------
 
-def _sets(path: str, **changes) -> tuple[str, ...]:
-    return tuple(t for k, v in changes.items() for t in ("--set", f"{path}{k}={toml_text(v, bare=True)}"))
-
-
 def _render(detail: str = "", **changes) -> Variant:
     """The reference rendered with other render options."""
-    return Variant(detail, scene=lambda s: s.with_render(**changes), reproduce=_sets("render.", **changes))
+    return Variant(detail, scene=lambda s: s.with_render(**changes), reproduce=set_flags({f"render.{k}": v for k, v in changes.items()}))
 
 
 def _decode(encoding: str) -> Variant:
@@ -205,7 +202,7 @@ def _tries_falloff(f: Facts) -> tuple:
         return replace(s, lights=tuple(replace(L, falloff="inverse_square") if i in lights else L
                                        for i, L in enumerate(s.lights)))
 
-    return (Variant(scene=change, reproduce=sum((_sets(f"lights.{i}.", falloff="inverse_square") for i in lights), ())),)
+    return (Variant(scene=change, reproduce=set_flags({f"lights.{i}.falloff": "inverse_square" for i in lights})),)
 
 
 def _tries_weighting(f: Facts) -> tuple:
@@ -217,7 +214,7 @@ def _tries_weighting(f: Facts) -> tuple:
         if objs:
             out.append(Variant(w, scene=lambda s, w=w, objs=objs: _with_objects(
                 s, lambda i, o: replace(o, normals=w) if i in objs else o),
-                reproduce=sum((_sets(f"objects.{i}.", normals=w) for i in sorted(objs)), ())))
+                reproduce=set_flags({f"objects.{i}.normals": w for i in sorted(objs)})))
     return tuple(out)
 
 
@@ -321,8 +318,7 @@ def _tries_attenuated_ambient(f: Facts) -> tuple:
         return replace(s, lights=tuple(replace(L, attenuate_ambient=True) if i in lights else L
                                        for i, L in enumerate(s.lights)))
 
-    return (Variant(scene=change, reproduce=tuple(t for i in lights
-                                                  for t in ("--set", f"lights.{i}.attenuate_ambient=true"))),)
+    return (Variant(scene=change, reproduce=set_flags({f"lights.{i}.attenuate_ambient": True for i in lights})),)
 
 
 def _tries_flat_vertex_normal(f: Facts) -> tuple:
