@@ -380,7 +380,7 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
     # to another renderer's images
     title = None if candidates is None else f"phongref check of the candidates in {candidates.name}"
     index = write_report(results, out_dir, seconds=seconds, stress=stress_data, title=title, cases=cases,
-                         candidates=candidates, **({"normal_rows": []} if candidates is not None or only else {}))
+                         **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     if junit_file:

@@ -548,13 +548,15 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     candidate replaces phongref's own render; the thresholds are those for a renderer that is not
     phongref. ``path``: the candidate file (default :func:`candidate_file`); none is the error
     ``missing: <path>``. A failing candidate is diagnosed when ``diagnose`` (None: where the
-    install can, :func:`can_diagnose`; else its verdict says :data:`NO_DIAGNOSIS`).
+    install can, :func:`can_diagnose`; else its verdict says :data:`NO_DIAGNOSIS`); each entry that
+    flags reproduce carries the ``phongref compare`` command of the case's scene file and ``path``
+    under them (:meth:`~phongref.comparison.Diagnosis.with_command`).
     """
     from .comparison import measure, thresholds_with
     from .imageio import read_image
     from .metrics import RECORDED
     from .validate import CaseResult
-    from .verdict import judge, verdict_line
+    from .verdict import judge, set_flags, verdict_line
 
     pack = isinstance(case, PackCase)
     threshold = dict(case.thresholds) if pack else thresholds_with(case.candidate_threshold)
@@ -611,13 +613,17 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
             from .comparison import diagnose_image, edge_tolerance
             from .loader import load_scene
+            from .report import command_path
 
             light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
             try:
                 scene = load_scene(case.scene_file) if scene is None else scene
                 # a pack case is judged with no edge allowance: its diagnosis explains by the same rule
                 edges = edge_tolerance(scene, bits=0) if pack else made.get("edges")
-                result.diagnosis = [d.as_json() for d in diagnose_image(
+                # this image's command (a suite case: its overrides and shading over the scene file)
+                command = ("phongref", "compare", command_path(case.scene_file), command_path(path),
+                           *(() if pack else set_flags(case.scene_overrides())))
+                result.diagnosis = [d.with_command(command).as_json() for d in diagnose_image(
                     scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
                     tolerance=edges, image_only=light)]
                 if light:

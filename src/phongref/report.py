@@ -27,7 +27,7 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
-from .verdict import KINDS, MINIMA, STATUSES, judge, recheck_command, set_flags
+from .verdict import KINDS, MINIMA, STATUSES, judge, set_flags
 from .verdict import status as status_word
 from .version import __version__
 
@@ -140,12 +140,12 @@ def command_path(path) -> str:
         return str(path.resolve())
 
 
-def _case_files(r, case, candidates) -> dict:
-    """What a card's commands name: ``scene`` (the scene file, as a shell word), ``sets`` (the
-    ``--set`` tokens that make the case's scene of it: a suite case's overrides and shading) and
-    ``image`` (the candidate file); without ``case`` the scene is the card's own name for it
-    (``r.scene``: relative to the pack's folder, or a suite scene's file name) and ``where`` says so."""
-    out = {"scene": r.scene, "sets": [], "image": None, "where": ""}
+def _case_files(r, case) -> dict:
+    """What a card's ``phongref inspect`` command names: ``scene`` (the scene file, as a shell word)
+    and ``sets`` (the ``--set`` tokens that make the case's scene of it: a suite case's overrides and
+    shading); without ``case`` the scene is the card's own name for it (``r.scene``: relative to the
+    pack's folder, or a suite scene's file name) and ``where`` says so."""
+    out = {"scene": r.scene, "sets": [], "where": ""}
     if case is not None:
         out["scene"] = command_path(case.scene_file)
         if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
@@ -157,8 +157,6 @@ def _case_files(r, case, candidates) -> dict:
     else:
         out["where"] = "in the folder of the suite's scenes, with the case's overrides as --set PATH=VALUE"
         out["sets"] = list(set_flags({"render.shading": r.shading}))
-    if candidates is not None and r.label and r.error is None:
-        out["image"] = command_path(Path(candidates) / r.label)
     return out
 
 
@@ -168,21 +166,13 @@ def _inspect_command(files: dict) -> tuple[str, str]:
     return "phongref inspect " + shlex.quote(files["scene"]), shlex.join(files["sets"])
 
 
-def _diagnosis_commands(r, files: dict) -> list[dict]:
+def _diagnosis_commands(r) -> list[dict]:
     """Per diagnosis entry, how to check the image under its conventions: ``{"command": str,
-    "whole": bool}`` — the entry's own command (``phongref compare`` named the files), else
-    ``phongref compare SCENE IMAGE`` with its flags where the card knows both files (``whole``), else
-    the flags alone, to add to ``phongref compare`` (not ``whole``; "" where none state it)."""
-    out = []
-    for d in r.diagnosis:
-        if d.get("command_line"):
-            out.append({"command": d["command_line"], "whole": True})
-        elif d.get("reproduce") and files["image"] is not None and not files["where"]:
-            out.append({"command": shlex.join(recheck_command(("phongref", "compare", files["scene"], files["image"],
-                                                               *files["sets"]), d["reproduce"])), "whole": True})
-        else:
-            out.append({"command": shlex.join(d.get("reproduce") or ()), "whole": False})
-    return out
+    "whole": bool}`` — the entry's own command where it has one (``whole``: ``phongref compare``
+    and the candidate's run fill it in where files name the scene and the image), else the flags
+    alone, to add to ``phongref compare`` (not ``whole``; "" where none state it)."""
+    return [{"command": d["command_line"], "whole": True} if d.get("command_line")
+            else {"command": shlex.join(d.get("reproduce") or ()), "whole": False} for d in r.diagnosis]
 
 
 def write_junit(results, path: Path, *, name: str = "phongref", report: Path | None = None) -> Path:
@@ -521,12 +511,13 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     (:func:`phongref.verdict.verdict_line`) beside its status.
 
     ``cases``: the suite's :class:`~phongref.validate.Case` or the pack's
-    :class:`~phongref.export.PackCase` objects the results came from (matched by id), and
-    ``candidates``: the folder of the candidate images (``validate --candidates DIR``; a result's
-    ``label`` is its file there). With them every card's commands (``phongref inspect`` at a clicked
-    pixel, ``phongref compare`` under a diagnosis's conventions) name the files themselves, relative to
-    the current folder where they lie in it; without them a command names the scene as the card does
-    and says where to run it.
+    :class:`~phongref.export.PackCase` objects the results came from (matched by id). With them a
+    card's ``phongref inspect`` command (at a clicked pixel) names the scene file itself, relative to
+    the current folder where it lies in it; without them it names the scene as the card does and says
+    where to run it. A diagnosis entry's ``phongref compare`` command is the one its result carries
+    (``phongref compare`` and :func:`phongref.export.run_candidate` name the files, alike), else its
+    flags alone. ``candidates`` (the folder of the candidate images) is accepted as before and no
+    longer needed: the results carry their commands.
 
     Clicked-pixel data (both images' values at every pixel, and the model's terms where
     ``CaseResult.images["inspect"]`` holds them: ``run_case`` keeps them for failing and
@@ -548,11 +539,11 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     for r in ordered:
         v = dict(vars(r))
         v.pop("images")
-        paths = _case_files(r, by_id.get(r.id), candidates)
+        paths = _case_files(r, by_id.get(r.id))
         head, tail = _inspect_command(paths)
         v.update(anchor=_anchor(r.id), files=_save_case_images(r, img_dir), threshold_text=_threshold_text(r.threshold),
                  status=status(r), metrics=_metric_rows(r), inspect_left_out=False, inspect_cmd=head,
-                 inspect_tail=tail, run_where=paths["where"], scene_shown=paths["scene"], commands=_diagnosis_commands(r, paths),
+                 inspect_tail=tail, run_where=paths["where"], scene_shown=paths["scene"], commands=_diagnosis_commands(r),
                  failures=[f for f in r.failures if f not in (r.verdict or "")], cache_text=_cache_text(r),
                  reference_label="the pack's reference" if r.reference == "pack" else r.reference)
         view.append(v)

@@ -21,7 +21,6 @@ the full install, with Dr.Jit, can give one), and writes the comparison's HTML r
 
 from __future__ import annotations
 
-import shlex
 import shutil
 from pathlib import Path
 
@@ -29,7 +28,6 @@ import numpy as np
 
 from .errors import SceneError
 from .export import NO_DIAGNOSIS, PackCase, can_diagnose, load_pack, run_candidate
-from .verdict import recheck_command
 
 __all__ = ["check_pack", "check_case", "pack_cases", "mistaken", "catches", "CaseFailed"]
 
@@ -74,17 +72,14 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
     return dst
 
 
-def _message(result, report: Path | None, scene_file: Path, image: Path, diagnosed: bool = True) -> str:
-    from .report import command_path
-
+def _message(result, report: Path | None, diagnosed: bool = True) -> str:
     lines = [f"{result.id}: {result.verdict}"]
     lines += [f"  {f}" for f in result.failures if f not in (result.verdict or "")]
     for d in result.diagnosis[:5]:
         detail = f" ({d['detail']})" if d.get("detail") else ""
         said = "explains" if d["explains"] else "does not explain"
-        again = ("; to check everything else under these conventions: " + shlex.join(recheck_command(
-            ("phongref", "compare", command_path(scene_file), command_path(image)), d["reproduce"]))
-            if d["explains"] and d.get("reproduce") else "")
+        again = ("; to check everything else under these conventions: " + d["command_line"]
+                 if d["explains"] and d.get("command_line") else "")
         lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
     if result.status != "fail" or not diagnosed:  # an error, or diagnose=False: nothing was tried
         pass
@@ -118,9 +113,8 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
     index = None
     if report:
         index = write_report([result], folder, seconds=result.seconds,
-                             normal_rows=[], title=f"phongref check of {case.id}", cases=[case],
-                             candidates=out / "candidates")
-    raise CaseFailed(_message(result, index, case.scene_file, path, diagnose is not False), result, index)
+                             normal_rows=[], title=f"phongref check of {case.id}", cases=[case])
+    raise CaseFailed(_message(result, index, diagnose is not False), result, index)
 
 
 def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None = None, encoding: str = "auto",

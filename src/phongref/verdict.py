@@ -8,7 +8,8 @@ conditions, one line each (empty: it passes); a comparison whose images cover le
 :data:`MINIMA` / :data:`MAXIMA`) or ``{min = x}`` / ``{max = y}``. :data:`KINDS` are what a
 suite case is for; :func:`verdict_line` says another renderer's verdict in one line, and
 :func:`recheck_command` the ``phongref compare`` command that checks it under a diagnosis's
-conventions (the CLI, the report, JUnit and ``phongref.testing`` build it alike). Plain data
+conventions (:meth:`phongref.comparison.Diagnosis.with_command` puts it in the entry where a
+comparison or a candidate is run; the CLI, the report and ``phongref.testing`` print it). Plain data
 and pure functions: the suite (:mod:`phongref.validate`),
 the report, ``phongref compare`` and the exports judge with the same rules, and none of
 them needs another for it. :func:`set_flags` spells the ``--set PATH=VALUE`` tokens of such

@@ -22,7 +22,7 @@ from ..errors import SceneError
 from ..imageio import LoadedImage, from_array, read_image
 from ..metrics import RECORDED
 from ..scene import MAX_SNAP_BITS, Scene, check_number
-from ..verdict import judge, recheck_command, verdict_line
+from ..verdict import judge, verdict_line
 from .measuring import EdgeTolerance, edge_tolerance, measure
 from .results import Diagnosis, Tried, json_metrics
 from .search import search
@@ -104,9 +104,7 @@ class Comparison:
                                 render=cached,
                                 reference_bits=BACKENDS[self.reference].framebuffer_bits, tolerance=tolerance,
                                 failures=self.failures)
-        if self.command:
-            entries = tuple(replace(d, command=recheck_command(self.command, d.reproduce)) if d.reproduce else d
-                            for d in entries)
+        entries = tuple(d.with_command(self.command) for d in entries)
         return replace(self, diagnosis=entries, diagnosed=True, tried=tried, tolerance=tolerance)
 
     def case_result(self, *, shading: str, seconds: float = 0.0):

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import math
 import shlex
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..metrics import METRICS
+from ..verdict import recheck_command
 
 __all__ = ["Diagnosis", "Tried", "json_metrics"]
 
@@ -53,6 +54,15 @@ class Diagnosis:
     def command_line(self) -> str:
         """:attr:`command` as one shell-quoted string ("" when there is none)."""
         return shlex.join(self.command) if self.command else ""
+
+    def with_command(self, command) -> "Diagnosis":
+        """This entry with :attr:`command` filled in: ``command`` (the ``phongref compare`` argv of
+        the comparison: scene, image, its flags) with :attr:`reproduce` put in
+        (:func:`phongref.verdict.recheck_command`); the entry as it is where ``command`` is empty or
+        nothing reproduces the causes. The one place a recheck command is made."""
+        if not (command and self.reproduce):
+            return self
+        return replace(self, command=recheck_command(command, self.reproduce))
 
     def as_json(self) -> dict:
         return {"causes": list(self.causes), "metrics": json_metrics(self.metrics), "explains": self.explains,
