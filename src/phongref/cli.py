@@ -745,16 +745,11 @@ def profile_show(name):
 def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export
-
-    import json
+    from .export import pack_summary
 
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
-    entries = json.loads(index.read_text(encoding="utf-8"))["cases"]
-    size = sum(p.stat().st_size for p in index.parent.rglob("*") if p.is_file())
-    n = len({e['case'] for e in entries})
-    click.echo(f"wrote {index}: {n} case{'' if n == 1 else 's'}, {len(entries)} folders "
-               f"(one per case and shading), {size / 1e6:.1f} MB")
+    click.echo(f"wrote {pack_summary(index)}")
 
 
 @main.command("env")

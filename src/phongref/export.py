@@ -38,7 +38,7 @@ from .imageio import IMAGE_SUFFIXES
 from .scene import Scene, toml_text
 
 __all__ = ["agreement_cases", "is_agreement", "export_suite", "export_case", "scene_toml", "candidate_file",
-           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_reference",
+           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_summary", "pack_reference",
            "can_diagnose", "PackCase", "PACK_FORMAT", "NO_DIAGNOSIS", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
 
 #: References a case must agree with to be part of the pack (truth holds accuracy floors, and
@@ -403,6 +403,12 @@ class PackCase:
 PACK_FORMAT = "phongref reference pack 1"
 
 
+def _pack_folder(pack: str | Path) -> Path:
+    """The folder of the pack ``pack`` names: the folder itself, or the folder of its index.json."""
+    pack = Path(pack)
+    return pack.parent if pack.name == "index.json" and pack.is_file() else pack
+
+
 def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
@@ -410,9 +416,7 @@ def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[Pac
     naming ``field`` (the CLI's flag, or the Python argument) and the folder as resolved."""
     from .validate import choose
 
-    pack = Path(pack)
-    if pack.name == "index.json" and pack.is_file():
-        pack = pack.parent
+    pack = _pack_folder(pack)
     index = pack / "index.json"
     if pack.is_file():
         raise SceneError(field, str(pack.resolve()), "is a file; a reference pack is the folder that holds index.json")
@@ -437,6 +441,16 @@ def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[Pac
             raise SceneError(f"{field} {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
     return choose(cases, only, f"case of the pack {pack}",
                   SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)"))
+
+
+def pack_summary(pack: str | Path) -> str:
+    """The pack ``pack`` (its folder or its index.json: what :func:`export_suite` returns) in one
+    line: its index.json, how many cases and folders it holds, its size on disk."""
+    cases, folder = load_pack(pack), _pack_folder(pack)
+    size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    n = len({c.name for c in cases})
+    return (f"{folder / 'index.json'}: {n} case{'' if n == 1 else 's'}, {len(cases)} folders "
+            f"(one per case and shading), {size / 1e6:.1f} MB")
 
 
 def pack_reference(case: PackCase) -> np.ndarray:
