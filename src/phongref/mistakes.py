@@ -23,7 +23,8 @@ import numpy as np
 from .comparison.conventions import untagged_png
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
-__all__ = ["Mistake", "MISTAKES", "mistakes", "demo_scene", "candidate", "untagged_png", "tagged_png"]
+__all__ = ["Mistake", "MISTAKES", "mistakes", "demo_scene", "candidate", "render_mistaken", "untagged_png",
+           "tagged_png"]
 
 
 def demo_scene(*, size: int = 64, normals: str = "angle", light=(1.5, 2.5, 1.0), mesh=None, camera=None,
@@ -88,15 +89,20 @@ def mistakes(size: int = 64) -> dict:
     return MISTAKES if size == 64 else _mistakes(size)
 
 
-def candidate(mistake: Mistake, path) -> Path:
-    """Render and store ``mistake``'s candidate image at ``path``; returns the path written."""
+def render_mistaken(scene: Scene) -> np.ndarray:
+    """phongref's render of a mistaken ``scene`` (linear [H, W, 3]), its :class:`~phongref.errors.SceneWarning`
+    silenced: the scene may warn about itself (an inverted winding), and that is the mistake."""
     import warnings
 
     from .backends import render
     from .errors import SceneWarning
 
-    scene = mistake.scene if mistake.change is None else mistake.change(mistake.scene)
-    with warnings.catch_warnings():  # the mistaken scene may warn about itself (an inverted winding): it is the mistake
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", SceneWarning)
-        image = render(scene)
-    return mistake.store(Path(path), image)
+        return render(scene)
+
+
+def candidate(mistake: Mistake, path) -> Path:
+    """Render and store ``mistake``'s candidate image at ``path``; returns the path written."""
+    scene = mistake.scene if mistake.change is None else mistake.change(mistake.scene)
+    return mistake.store(Path(path), render_mistaken(scene))

@@ -174,12 +174,9 @@ def catches(cases, mistakes=None, *, out: str | Path, progress=None) -> dict:
     """Which pack cases catch which mistakes: ``{id: [case ids whose default verdict fails it]}``
     (every applicable case tried; ``mistakes`` default: the whole vocabulary), and
     ``{id: number of cases tried}`` under the key ``"tried"``."""
-    import warnings
-
-    from .backends import render
     from .comparison import DIAGNOSES
-    from .errors import SceneWarning
     from .loader import load_scene
+    from .mistakes import render_mistaken
 
     out = Path(out)
     caught = {m: [] for m in (mistakes or DIAGNOSES)}
@@ -191,9 +188,7 @@ def catches(cases, mistakes=None, *, out: str | Path, progress=None) -> dict:
             if made is None:
                 continue
             changed, store = made
-            with warnings.catch_warnings():  # a mistaken scene may warn about itself (an inverted winding)
-                warnings.simplefilter("ignore", SceneWarning)
-                image = np.load(case.folder / "reference.npy") if changed is None else render(changed)
+            image = np.load(case.folder / "reference.npy") if changed is None else render_mistaken(changed)
             path = store(out / m / case.name / f"{case.shading}.png", image)
             result = run_candidate(case, out / m, path=path, diagnose=False, keep_images=False)
             tried[m] += 1
