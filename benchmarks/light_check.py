@@ -4,8 +4,9 @@
 
 Builds the light install for real: a new virtual environment with ``uv pip install`` of this source
 tree *without extras* (phongref's core: numpy, the image readers, the metrics, the report, the CLI),
-at the pinned versions (``scripts/pins.py show``). Exports the ``cube`` pack, writes its Gouraud
-reference as the candidate, then times (median of RUNS fresh processes, the commands alternated):
+at the pinned versions (:func:`phongref.environment.pins`: what ``scripts/pins.py show`` prints).
+Exports the ``cube`` pack, writes its Gouraud reference as the candidate, then times (median of RUNS
+fresh processes, the commands alternated):
 
 - light: ``phongref validate --candidates C --pack P --only cube/gouraud`` (with its report) in the
   light install;
@@ -53,15 +54,15 @@ def _du(path: Path) -> int:
 def light_install(where: Path, also: tuple[str, ...] = ()) -> Path:
     """A new environment at ``where`` with phongref's core install (no extras) at the pinned versions,
     and the distributions ``also`` (a renderer's CI: ``("pytest",)``); returns its ``bin`` folder."""
-    pins = where.parent / "pins.txt"
-    shown = subprocess.run([sys.executable, str(ROOT / "scripts" / "pins.py"), "show"], check=True,
-                           capture_output=True, text=True).stdout
-    pins.write_text(shown)
+    from phongref.environment import pins
+
+    constraints = where.parent / "pins.txt"
+    constraints.write_text("".join(f"{name}=={version}\n" for name, version in pins(ROOT / "pyproject.toml").items()))
     subprocess.run([*_uv(), "venv", "-q", str(where), "--python", _base_python()], check=True)
     # --compile-bytecode: as pip does on install (uv leaves it to the first import, which writes nothing
     # where PYTHONDONTWRITEBYTECODE is set); from uv's cache alone where it holds every file, else the index
     install = [*_uv(), "pip", "install", "-q", "--compile-bytecode", "--python", str(where / "bin" / "python"),
-               "-c", str(pins), str(ROOT), *also]
+               "-c", str(constraints), str(ROOT), *also]
     if subprocess.run([*install, "--offline"], capture_output=True).returncode != 0:
         subprocess.run(install, check=True)
     return where / "bin"
