@@ -134,15 +134,14 @@ def cli_without(blocked, *args):
 def backend_missing(name: str) -> str | None:
     """What this machine lacks to render with backend ``name`` (None: it renders here): OSMesa for
     pyrender, Mitsuba for the ray casters, each peer's runtime."""
-    import importlib.util
-
+    from phongref.environment import importable
     from phongref.errors import SceneError
     from phongref.references import gl_fixed, three_peer, vtk_peer
 
     if name.startswith("pyrender"):
-        return None if importlib.util.find_spec("pyrender") else "pyrender is not installed"
+        return None if importable("pyrender") else "pyrender is not installed"
     if name.startswith("mitsuba") or name == "truth":
-        return None if importlib.util.find_spec("mitsuba") else "Mitsuba is not installed"
+        return None if importable("mitsuba") else "Mitsuba is not installed"
     peer = {"gl-fixed": gl_fixed, "vtk": vtk_peer, "three": three_peer}.get(name)
     try:
         peer is None or peer.runtime()
