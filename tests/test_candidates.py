@@ -211,8 +211,10 @@ def test08_a_light_install_judges_the_pack_without_any_renderer(pack, tmp_path):
     """In a process where nothing outside the core install can be imported (Dr.Jit, Mitsuba, pyrender,
     PyOpenGL, trimesh, SciPy, scikit-image, ...: as with only ``pip install phongref``), --pack gives
     the same verdicts and metrics, and says where the diagnosis needs the full install."""
+    from phongref.environment import EXTRAS
+
     blocked = light_blocked()
-    assert {"drjit", "mitsuba", "pyrender", "OpenGL", "trimesh", "scipy", "skimage"} <= set(blocked)
+    assert set(EXTRAS["render"]["modules"]) <= set(blocked)  # the render extra's import names
     cands = _copy_references(pack, tmp_path / "c")
     img = load_image(cands / "cube" / "gouraud.png")
     save_png(img[::-1], cands / "cube" / "gouraud.png")

@@ -212,9 +212,12 @@ def test11_the_light_install_checks_a_pack_and_refuses_a_render(light_bin, cube_
     pack's own references (exit 0), and ``compare`` (which renders) is refused in one line (exit 2)."""
     import shutil
 
+    from phongref.environment import EXTRAS
+
     pack = cube_pack
+    render_modules = tuple(EXTRAS["render"]["modules"])  # the render extra's import names
     listed = subprocess.run([str(light_bin / "python"), "-c", "import importlib.util as u; print([m for m in "
-                             "('drjit', 'mitsuba', 'pyrender', 'OpenGL', 'trimesh', 'scipy', 'skimage') if u.find_spec(m)])"],
+                             f"{render_modules!r} if u.find_spec(m)])"],
                             capture_output=True, text=True, check=True)
     assert listed.stdout.strip() == "[]"
     (tmp_path / "c" / "cube").mkdir(parents=True)
