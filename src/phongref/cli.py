@@ -324,30 +324,18 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
         cases = load_pack(pack, only=only)
     else:
-        from .validate import DEFAULT_SUITE, load_suite, select
+        from .validate import DEFAULT_SUITE, choose, load_suite
 
         all_cases = load_suite(suites or (DEFAULT_SUITE,))
-        cases = select(all_cases, only)
-        if not cases:
-            if not only:
-                raise click.UsageError("the suite has no cases")
-            from .validate import unmatched
-
-            raise unmatched(all_cases, only)
+        suite = ", ".join(str(s) for s in suites) or "the default suite"
+        cases = choose(all_cases, only, "case", SceneError("suite", suite, "has no cases"))
     with_stress = candidates is None and bool(stress or (stress is None and only is None))
     if candidates is not None:
         from .export import agreement_cases, candidate_plan
 
         if pack is None:
-            judged = agreement_cases(cases)
-            if not judged:
-                if not only:
-                    raise SceneError("suite", ", ".join(str(s) for s in suites) or "the default suite",
-                                     "has no agreement case (one that must match its references): nothing to check")
-                from .validate import unmatched
-
-                raise unmatched(agreement_cases(all_cases), only,
-                                "agreement case (one that must match its references): nothing to check")
+            nothing = "agreement case (one that must match its references): nothing to check"
+            judged = choose(agreement_cases(all_cases), only, nothing, SceneError("suite", suite, f"has no {nothing}"))
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
         else:
             click.echo(candidate_plan(cases, candidates, pack=pack))
@@ -392,7 +380,7 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
     # to another renderer's images
     title = None if candidates is None else f"phongref check of the candidates in {candidates.name}"
     index = write_report(results, out_dir, seconds=seconds, stress=stress_data, title=title, cases=cases,
-                         candidates=candidates, **({"normal_rows": []} if candidates is not None or only else {}))
+                         **({"normal_rows": []} if candidates is not None or only else {}))
     if json_file:
         write_json(results, json_file, seconds=seconds, stress=stress_data)
     if junit_file:
@@ -757,16 +745,11 @@ def profile_show(name):
 def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export
-
-    import json
+    from .export import pack_summary
 
     progress = (lambda i, n, what: click.echo(f"[{i + 1}/{n}] {what}", err=True)) if sys.stderr.isatty() else None
     index = export(out_dir, suites or None, only=only or None, progress=progress)
-    entries = json.loads(index.read_text(encoding="utf-8"))["cases"]
-    size = sum(p.stat().st_size for p in index.parent.rglob("*") if p.is_file())
-    n = len({e['case'] for e in entries})
-    click.echo(f"wrote {index}: {n} case{'' if n == 1 else 's'}, {len(entries)} folders "
-               f"(one per case and shading), {size / 1e6:.1f} MB")
+    click.echo(f"wrote {pack_summary(index)}")
 
 
 @main.command("env")

@@ -38,7 +38,7 @@ from .imageio import IMAGE_SUFFIXES
 from .scene import Scene, toml_text
 
 __all__ = ["agreement_cases", "is_agreement", "export_suite", "export_case", "scene_toml", "candidate_file",
-           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_reference",
+           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_summary", "pack_reference",
            "can_diagnose", "PackCase", "PACK_FORMAT", "NO_DIAGNOSIS", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
 
 #: References a case must agree with to be part of the pack (truth holds accuracy floors, and
@@ -340,15 +340,12 @@ def export_suite(out_dir: str | Path, suites=None, *, only: str | None = None, p
         A bad suite or scene, an unwritable folder, or no agreement case matching ``only``.
     """
     from .comparison import thresholds_with
-    from .validate import DEFAULT_SUITE, case_scene, load_suite, select, unmatched
+    from .validate import DEFAULT_SUITE, case_scene, choose, load_suite
 
     out_dir = Path(out_dir)
     every = load_suite(suites or (DEFAULT_SUITE,))
-    groups = _folders(select(every, only))
-    if not groups:
-        if only:
-            raise unmatched(agreement_cases(every), only, "agreement case to export")
-        raise SceneError("suite", "", "no agreement case to export")
+    groups = _folders(choose(agreement_cases(every), only, "agreement case to export",
+                             SceneError("suite", "", "no agreement case to export")))
     entries = []
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -406,16 +403,20 @@ class PackCase:
 PACK_FORMAT = "phongref reference pack 1"
 
 
+def _pack_folder(pack: str | Path) -> Path:
+    """The folder of the pack ``pack`` names: the folder itself, or the folder of its index.json."""
+    pack = Path(pack)
+    return pack.parent if pack.name == "index.json" and pack.is_file() else pack
+
+
 def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
-    :func:`phongref.validate.select`). SceneError when it is not a pack, naming ``field`` (the CLI's flag,
-    or the Python argument) and the folder as resolved."""
-    from .validate import select, unmatched
+    :func:`phongref.validate.choose`: an error where none does). SceneError when it is not a pack,
+    naming ``field`` (the CLI's flag, or the Python argument) and the folder as resolved."""
+    from .validate import choose
 
-    pack = Path(pack)
-    if pack.name == "index.json" and pack.is_file():
-        pack = pack.parent
+    pack = _pack_folder(pack)
     index = pack / "index.json"
     if pack.is_file():
         raise SceneError(field, str(pack.resolve()), "is a file; a reference pack is the folder that holds index.json")
@@ -438,12 +439,18 @@ def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[Pac
                                   group=e.get("group", e["case"])))
         except (KeyError, TypeError):
             raise SceneError(f"{field} {index.name}: cases[{i}]", e, "needs case, shading, folder and thresholds") from None
-    chosen = select(cases, only)
-    if not chosen:
-        if not cases:  # no globs to blame
-            raise SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)")
-        raise unmatched(cases, only, f"case of the pack {pack}")
-    return chosen
+    return choose(cases, only, f"case of the pack {pack}",
+                  SceneError(field, str(index), "holds no cases (export the pack again: phongref export-suite)"))
+
+
+def pack_summary(pack: str | Path) -> str:
+    """The pack ``pack`` (its folder or its index.json: what :func:`export_suite` returns) in one
+    line: its index.json, how many cases and folders it holds, its size on disk."""
+    cases, folder = load_pack(pack), _pack_folder(pack)
+    size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    n = len({c.name for c in cases})
+    return (f"{folder / 'index.json'}: {n} case{'' if n == 1 else 's'}, {len(cases)} folders "
+            f"(one per case and shading), {size / 1e6:.1f} MB")
 
 
 def pack_reference(case: PackCase) -> np.ndarray:
@@ -555,13 +562,15 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     candidate replaces phongref's own render; the thresholds are those for a renderer that is not
     phongref. ``path``: the candidate file (default :func:`candidate_file`); none is the error
     ``missing: <path>``. A failing candidate is diagnosed when ``diagnose`` (None: where the
-    install can, :func:`can_diagnose`; else its verdict says :data:`NO_DIAGNOSIS`).
+    install can, :func:`can_diagnose`; else its verdict says :data:`NO_DIAGNOSIS`); each entry that
+    flags reproduce carries the ``phongref compare`` command of the case's scene file and ``path``
+    under them (:meth:`~phongref.comparison.Diagnosis.with_command`).
     """
     from .comparison import measure, thresholds_with
     from .imageio import read_image
     from .metrics import RECORDED
     from .validate import CaseResult
-    from .verdict import judge, verdict_line
+    from .verdict import judge, set_flags, verdict_line
 
     pack = isinstance(case, PackCase)
     threshold = dict(case.thresholds) if pack else thresholds_with(case.candidate_threshold)
@@ -618,13 +627,17 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
             from .comparison import diagnose_image, edge_tolerance
             from .loader import load_scene
+            from .report import command_path
 
             light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
             try:
                 scene = load_scene(case.scene_file) if scene is None else scene
                 # a pack case is judged with no edge allowance: its diagnosis explains by the same rule
                 edges = edge_tolerance(scene, bits=0) if pack else made.get("edges")
-                result.diagnosis = [d.as_json() for d in diagnose_image(
+                # this image's command (a suite case: its overrides and shading over the scene file)
+                command = ("phongref", "compare", command_path(case.scene_file), command_path(path),
+                           *(() if pack else set_flags(case.scene_overrides())))
+                result.diagnosis = [d.with_command(command).as_json() for d in diagnose_image(
                     scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
                     tolerance=edges, image_only=light)]
                 if light:

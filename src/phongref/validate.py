@@ -21,7 +21,7 @@ from .errors import BackendError, SceneError
 from .metrics import RECORDED, compare, silhouette_band
 from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "case_scene", "run_case", "run_suite", "run_distributed",
+__all__ = ["Case", "CaseResult", "load_suite", "select", "choose", "unmatched", "case_scene", "run_case", "run_suite", "run_distributed",
            "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
            "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
@@ -57,6 +57,11 @@ class Case:
     @property
     def id(self) -> str:
         return f"{self.name}/{self.shading}/{self.reference}"
+
+    def scene_overrides(self, *, reference: bool = False) -> dict:
+        """The values (dotted path → value) that make this case's scene of its scene file: its
+        ``overrides`` (and ``reference_overrides`` when ``reference``), then its shading."""
+        return {**self.overrides, **(self.reference_overrides if reference else {}), "render.shading": self.shading}
 
 
 @dataclass
@@ -195,6 +200,22 @@ def select(cases, only) -> list[Case]:
     return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
 
 
+def choose(cases, only, what: str, empty: SceneError) -> list:
+    """The cases of ``cases`` that ``--only`` keeps (:func:`select` with the globs ``only``), never
+    none: the one place a run, an export or a pack picks its cases.
+
+    Raises ``empty`` (the error of what gave the cases: a suite, a pack) where ``cases`` itself
+    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where ``only``
+    matches none of them (``what``: the kind of case wanted, as that error names it).
+    """
+    chosen = select(cases, only)
+    if not chosen:
+        if not cases:
+            raise empty
+        raise unmatched(cases, only, what)
+    return chosen
+
+
 def unmatched(cases, only, what: str = "case") -> SceneError:
     """The error for globs ``only`` that match none of ``cases`` (or, with ``what``, none of the kind
     wanted): it says how ``--only`` reads and names the cases there are."""
@@ -325,13 +346,9 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)
 
 
-def _scene(case: Case, extra: dict):
-    return scene_with_overrides(case.scene_file, {**case.overrides, **extra, "render.shading": case.shading})
-
-
 def case_scene(case: Case, *, reference: bool = False):
     """The scene of ``case`` (with the case's ``reference_overrides`` when ``reference``)."""
-    return _scene(case, case.reference_overrides if reference else {})
+    return scene_with_overrides(case.scene_file, case.scene_overrides(reference=reference))
 
 
 # ---- running and judging ---------------------------------------------------------------
@@ -340,8 +357,8 @@ def _case_scenes(case: Case):
     """(test scene, reference scene)."""
     from .references.opengl import seed_equivalent
 
-    scene = _scene(case, {})
-    ref_scene = _scene(case, case.reference_overrides) if case.reference_overrides else scene
+    scene = case_scene(case)
+    ref_scene = case_scene(case, reference=True) if case.reference_overrides else scene
     test_scene = seed_equivalent(scene) if case.reference == "pyrender-seed" else scene
     return test_scene, ref_scene
 
