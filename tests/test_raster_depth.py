@@ -98,8 +98,8 @@ def test08_primitives_that_cover_no_sample(precision, device):
 
 def test09_frames_do_not_depend_on_recycled_buffers(monkeypatch, device):
     """Records and compactions fill the buffers Dr.Jit's allocator hands them (the depth pass fills
-    its own): every ``dr.empty`` buffer of a frame handed over full of zeros — the smallest keys there are — or of ones changes no pixel,
-    in either precision and with back faces drawn too (a first write that compared with what
+    its own): every ``dr.empty`` buffer of a frame handed over full of zeros — the smallest keys
+    there are — or of ones changes no pixel, in either precision and with back faces drawn too (a first write that compared with what
     the buffer held would lose to the zeros)."""
     import drjit as dr
 
@@ -156,19 +156,25 @@ def _numpy_nearest(depth, prim, pix, active, mode):
     return p[order][first], q[order][first].astype(np.uint32)
 
 
+@pytest.mark.parametrize("spares", [True, False])
 @pytest.mark.parametrize("precision", ["single", "double"])
 @pytest.mark.parametrize("rounds", [0, 1, 4])
 @pytest.mark.parametrize("kind", ["rows", "boxes"])
 @pytest.mark.parametrize("depth", ["standard", "reversed", "linear"])
-def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, rounds, precision, monkeypatch, device):
+def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, rounds, precision, spares, monkeypatch,
+                                                                device):
     """The visibility (one loop per span, :func:`~phongref.raster.coverage.sweep`)
     equals the nearest of the candidates :func:`~phongref.raster.coverage.fragments` lists one by
     one, found by numpy — in row spans and in boxes, in every depth mode, on a frame where no
     sample is written twice (one sphere, back faces culled), one where many are (two spheres, back
-    faces drawn) and a stack of 24 triangles over one another; with ``rounds`` plain rounds before
-    the atomic minimum (0: at once); in single precision (one minimum of packed keys) and double
-    (the depth's 64 bits, then the primitive among the candidates at that depth)."""
-    from phongref import Camera
+    faces drawn), a stack of 24 triangles over one another, and that stack with its first 12
+    triangles twice (samples at exactly one depth from two primitives: the lower id wins); with
+    ``rounds`` plain rounds before the atomic minimum (0: at once); in single precision (one
+    minimum of packed keys) and double (the depth's 64 bits, then the primitive among the
+    candidates at that depth); idle lanes writing to spare entries (the CPU's way) or masked (a GPU's)."""
+    import warnings
+
+    from phongref import Camera, SceneWarning
     from phongref.backend import types
     from phongref.raster import coverage, depth as depth_stage
     from phongref.raster.coverage import fragments
@@ -182,25 +188,36 @@ def test10_the_sweeps_find_the_nearest_candidate_of_every_sample(depth, kind, ro
     P[:, :, :2] = rng.uniform(-1, 1, (24, 3, 2)) * 1.5
     P[:, :, 2] = rng.uniform(-0.5, 0.5, (24, 1))
     stack = SceneObject(mesh=Mesh(P.reshape(-1, 3), np.arange(72).reshape(24, 3), None, None, "stack"), normals="face")
+    Q = np.concatenate([P, P[:12]])  # the first 12 again, after the rest: ties the lower id must win
+    dupes = SceneObject(mesh=Mesh(Q.reshape(-1, 3), np.arange(108).reshape(36, 3), None, None, "dupes"), normals="face")
     one = SceneObject(mesh={"generator": "icosphere", "subdivisions": 3}, normals="analytic")
     cam = Camera(eye=(0.1, 0.2, 3.0), width=61, height=47)
     frames = {"one sphere": make_scene(objects=(one,), camera=cam, depth=depth, precision=precision),
               "two spheres": make_scene(objects=_two_spheres(), camera=cam, depth=depth, cull="none",
                                         precision=precision),
-              "stack": make_scene(objects=(stack,), camera=cam, depth=depth, cull="none", precision=precision)}
-    twice = {}
+              "stack": make_scene(objects=(stack,), camera=cam, depth=depth, cull="none", precision=precision),
+              "dupes": make_scene(objects=(dupes,), camera=cam, depth=depth, cull="none", precision=precision)}
+    twice, ties = {}, {}
     for name, scene in frames.items():
-        sp = _spans_of(T, scene)
+        with warnings.catch_warnings():  # the repeated faces disagree with the others' winding: the point here
+            warnings.simplefilter("ignore", SceneWarning)
+            sp = _spans_of(T, scene)
         assert sp.rows == (kind == "rows") and sp.total > 0
-        pix, prim, d, active, _ = (np.asarray(a) for a in fragments(T, sp, 61, 0, sp.total, depth_mode=depth))
+        pix, prim, d, active, _ = (np.asarray(a) for a in fragments(T, sp, 61, depth_mode=depth))
         want_pixel, want_prim = _numpy_nearest(d, prim, pix, active.astype(bool), depth)
-        got_pixel, got_prim = (np.asarray(a) for a in depth_stage.visibility(T, sp, 61, depth_mode=depth))
+        got_pixel, got_prim = (np.asarray(a) for a in depth_stage.visibility(T, sp, 61, depth_mode=depth,
+                                                                              spares=spares))
         order = np.argsort(got_pixel)
         np.testing.assert_array_equal(got_pixel[order], want_pixel)
         np.testing.assert_array_equal(got_prim[order], want_prim)
         twice[name] = int(active.sum()) - len(want_pixel)
+        on = active.astype(bool)
+        _, per_depth = np.unique(np.stack([pix[on], d[on].view(np.uint64 if T.double else np.uint32)]), axis=1,
+                                 return_counts=True)
+        ties[name] = int((per_depth > 1).sum())  # samples where two candidates share the nearest's depth (or any)
         assert len(want_pixel) > 300, name
     assert twice["one sphere"] == 0 and twice["two spheres"] > 100 and twice["stack"] > 1000
+    assert ties["dupes"] > 300 and ties["one sphere"] == 0
 
 
 def test11_the_depth_pass_works_on_the_rows_the_frame_reaches(device):

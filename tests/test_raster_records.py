@@ -97,3 +97,32 @@ def test05_more_row_spans_than_a_frame_holds_is_one_scene_error(monkeypatch):
     monkeypatch.setattr(coverage, "capacity", lambda width: 64 // width)  # records.capacity, for the spans only
     with pytest.raises(SceneError, match="more row spans than the rasterizer holds in one frame"):
         phongref.prepare(scene).render()
+
+
+def test06_layouts_name_the_slots_the_stages_read(monkeypatch):
+    """A layout's slot indices are its names' places and its width the least power of two holding
+    them (the window record 8, a primitive's 16, a surface record 16, 32 with its corners); one pack
+    holds ``capacity(width)`` records (``n · width`` below Dr.Jit's 2³² entries) and refuses one more."""
+    import drjit as dr
+
+    from phongref import records
+    from phongref.backend import types
+    from phongref.raster.clip import CORNER_SLOTS, PRIM, PRIM_SLOTS, SURFACE, SURFACE_SLOTS
+    from phongref.raster.vertex import WINDOW
+
+    assert [records.width_for(n) for n in (1, 2, 3, 5, 8, 9, 14, 16, 17, 32, 33)] == [1, 2, 4, 8, 8, 16, 16, 16, 32,
+                                                                                       32, 64]
+    assert (WINDOW.width, PRIM.width, SURFACE.width) == (8, 16, 16)
+    assert records.width_for(len(SURFACE_SLOTS) + 3 * CORNER_SLOTS) == 32
+    assert all(getattr(PRIM, name) == i for i, name in enumerate(PRIM_SLOTS))
+    assert (PRIM.sign, PRIM.tri, PRIM.xy, PRIM.bw, SURFACE.sign, SURFACE.tri, SURFACE.v2, WINDOW.code) == (
+        12, 13, 14, 15, 9, 10, 13, 4)
+    T = types("llvm", "single")
+    slots = PRIM.floats(T, [records.as_bits(T, T.Float([float(i)])) for i in range(16)], "y0", "y2")
+    assert [s[0] for s in slots] == [3.0, 4.0, 5.0]
+    assert records.capacity(16) == 2**28 - 1 and records.capacity(1) == 2**32 - 1
+    monkeypatch.setattr(records, "MAX_ENTRIES", 64)  # reach the limit cheaply: 64 entries
+    four = [T.UInt32(dr.arange(T.UInt32, 3))] * 4
+    assert records.capacity(16) == 3 and dr.width(records.pack(T, four, 16)) == 48
+    with pytest.raises(OverflowError, match="4 records of 16 slots"):
+        records.pack(T, [T.UInt32(dr.arange(T.UInt32, 4))] * 4, 16)

@@ -37,8 +37,8 @@ def width_for(slots: int) -> int:
 class Layout:
     """The named slots of a kind of record: ``layout.<name>`` is a slot's index, ``names`` the
     names in slot order, ``width`` the record's slots (the least power of two that holds them: what
-    :func:`pack` and :func:`unpack` take). ``layout.floats(slots, T, first, end)`` reads slots
-    ``first`` … ``end − 1`` of an :func:`unpack` as floats."""
+    :func:`pack` and :func:`unpack` take). ``layout.floats(T, slots, first, last)`` reads the slots
+    named ``first`` … ``last`` (inclusive) of an :func:`unpack` as floats."""
 
     def __init__(self, names: tuple[str, ...]):
         self.names = tuple(names)

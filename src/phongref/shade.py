@@ -42,7 +42,7 @@ import drjit as dr
 import numpy as np
 
 from .backend import Types, uniform3, uniforms
-from .records import from_bits, pack, unpack
+from .records import Layout, from_bits, pack, unpack
 from .camera import view_direction
 from .modes import MODES, Mode
 
@@ -52,7 +52,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Lighting", "ShadingMode", "SHADING_MODES", "MaterialFields", "evaluate", "shade_surface",
            "interpolate", "material_fields", "normalize_safe", "vec3", "evaluated_at", "ENERGY_DIVISOR",
-           "specular_energy", "specular_brdf", "SCHLICK_POWER", "vertex_records", "interpolate_records", "corner_ids"]
+           "specular_energy", "specular_brdf", "SCHLICK_POWER", "vertex_records", "interpolate_records", "corner_ids",
+           "VERTEX_SLOTS", "VERTEX"]
 
 #: Energy-normalized specular (``render.specular_normalization = "energy"``): spec · (α + k)/(k·π),
 #: k per specular form (the normalization of the cosine lobe max(0, v·r)^α and of max(0, n·h)^α).
@@ -338,15 +339,21 @@ def _array3(T: Types, slots):
     return T.Array3(*(from_bits(T, b, T.Float) for b in slots))
 
 
+#: The slots of a vertex record (:func:`vertex_records`): the position, then the normal.
+VERTEX_SLOTS = ("x", "y", "z", "nx", "ny", "nz")
+#: Its slots by name, and its width (8).
+VERTEX = Layout(VERTEX_SLOTS)
+
+
 def vertex_records(T: Types, dg: "DeviceGeometry"):
-    """The positions and normals of ``dg``'s vertices interleaved, one record of 8 slots per vertex
-    (:func:`~phongref.backend.pack`; x y z, then the normal's, then two unused), evaluated; None
+    """The positions and normals of ``dg``'s vertices interleaved, one record of :data:`VERTEX_SLOTS`
+    per vertex (:func:`~phongref.records.pack`; 8 slots, two unused), evaluated; None
     without normals. What :func:`shade_surface` takes as ``records``: Phong shading then reads a
     corner's position and normal with one packet gather instead of six gathers."""
     if dg.normals is None:
         return None
     v, n = dg.vertices, dg.normals
-    records = pack(T, [v.x, v.y, v.z, n.x, n.y, n.z], 8)
+    records = pack(T, [v.x, v.y, v.z, n.x, n.y, n.z], VERTEX.width)
     dr.eval(records)
     return records
 
@@ -466,7 +473,8 @@ def _phong(T: Types, dg: "DeviceGeometry", ctx: Lighting, surface, renormalize: 
     needs = ctx.needs
     p = n = None
     if records is not None and needs.normals:  # one packet gather per corner (vertex_records), or none
-        p, n = interpolate_records(T, records, 8, (0, 3), dg.faces, surface, corners=surface.corner_slots)
+        p, n = interpolate_records(T, records, VERTEX.width, (VERTEX.x, VERTEX.nx), dg.faces, surface,
+                                   corners=surface.corner_slots)
         p = p if needs.positions else None
     elif needs.positions:
         p = interpolate(T, dg.vertices, dg.faces, surface)

@@ -21,9 +21,9 @@ from .errors import BackendError, SceneError
 from .metrics import RECORDED, compare, silhouette_band
 from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
-__all__ = ["Case", "CaseResult", "load_suite", "select", "choose", "unmatched", "case_scene", "run_case", "run_suite", "run_distributed",
-           "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan", "DEFAULT_SUITE",
-           "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
+__all__ = ["Case", "CaseResult", "load_suite", "select", "choose", "unmatched", "case_scene", "run_case", "run_suite",
+           "run_distributed", "error_result", "judge", "set_path", "parse_value", "scene_with_overrides", "plan",
+           "DEFAULT_SUITE", "MIN_COVERAGE", "KINDS", "CASE_KEYS"]
 
 #: The default suite, shipped as package data (works from an installed wheel too).
 DEFAULT_SUITE = Path(str(resources.files("phongref") / "validation" / "suite.toml"))

@@ -30,6 +30,7 @@ import drjit as dr
 
 from ..backend import Types, compact, concat
 from ..records import Layout, from_bits, pack, unpack, width_for
+from ..shade import VERTEX, VERTEX_SLOTS
 from .vertex import INSIDE_NEAR, OUTSIDE, WINDOW, Window, project
 
 __all__ = ["Prims", "primitives", "cut_near", "pixel_box", "PRIM_SLOTS", "SURFACE_SLOTS", "PRIM", "SURFACE",
@@ -45,8 +46,8 @@ PRIM_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "z0", "z1", "z2", "w0", "w1", 
 #: unused); with the corners' vertex records (Phong shading's positions and normals), each
 #: corner's six slots of them after these (32 slots).
 SURFACE_SLOTS = ("x0", "x1", "x2", "y0", "y1", "y2", "w0", "w1", "w2", "sign", "tri", "v0", "v1", "v2")
-#: Slots of a vertex record (:func:`~phongref.shade.vertex_records`) a surface record carries per corner.
-CORNER_SLOTS = 6
+#: Slots of a vertex record (:data:`~phongref.shade.VERTEX_SLOTS`) a surface record carries per corner.
+CORNER_SLOTS = len(VERTEX_SLOTS)
 #: The two records' slots by name, and their widths (16; a surface record with its corners' 32).
 PRIM, SURFACE = Layout(PRIM_SLOTS), Layout(SURFACE_SLOTS)
 
@@ -122,7 +123,7 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back", corner
 
     ``clip``: per-vertex clip coordinates (x, y, z, w); ``win``: the same vertices in window
     space with their outcodes (:func:`~phongref.raster.vertex.to_window`); ``corner_records``:
-    per-vertex records of 8 slots (:func:`~phongref.shade.vertex_records`) whose first
+    per-vertex records (:func:`~phongref.shade.vertex_records`) whose first
     :data:`CORNER_SLOTS` the surface records carry for each corner, or None. A sample then reads its
     corners' positions and normals with its primitive's record, where they lie together, instead
     of from three vertices' records spread over the mesh (tiny triangles: a cache miss each).
@@ -194,7 +195,7 @@ def primitives(T: Types, clip, win: Window, faces, *, cull: str = "back", corner
     vids = [dr.gather(T.UInt32, f, tri) for f in faces]
     slots = [*xs, *ys, *ws, sign, tri, *vids]  # SURFACE_SLOTS
     if corner_records is not None:
-        slots += [b for v in vids for b in unpack(T, corner_records, v, 8)[:CORNER_SLOTS]]
+        slots += [b for v in vids for b in unpack(T, corner_records, v, VERTEX.width)[:CORNER_SLOTS]]
     width = width_for(len(slots))
     surface = pack(T, slots, width)
     return Prims(x0=x0, x1=x1, y0=y0, y1=y1, tri=tri, n_direct=n_direct,

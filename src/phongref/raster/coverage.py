@@ -219,12 +219,13 @@ def _window_data(T: Types, span: list):
             PRIM.floats(T, span, "w0", "w2"), from_bits(T, span[PRIM.sign], T.Float))
 
 
-def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: str = "standard"):
-    """Fragment candidates ``[f0, f1)`` with their coverage and depth.
+def fragments(T: Types, sp: Spans, width: int, *, depth_mode: str = "standard"):
+    """Every fragment candidate of ``sp``, one per lane, with its coverage and depth: what
+    :func:`sweep` visits, listed (the form the sweeps are tested against; a frame never lists them).
 
     Returns
     -------
-    pixel : UInt32, [f1 − f0]
+    pixel : UInt32, [sp.total]
         Linear pixel index y · width + x.
     prim : UInt32
         Index into :class:`~phongref.raster.clip.Prims`.
@@ -237,19 +238,14 @@ def fragments(T: Types, sp: Spans, width: int, f0: int, f1: int, *, depth_mode: 
     sign : Float
         The primitive's orientation (−1 front-facing).
     """
-    n = f1 - f0
-    i = dr.arange(T.UInt32, n)
-    # j: which span each candidate belongs to (marks at span starts, then a running sum)
-    marks = dr.zeros(T.UInt32, n)
-    # (every offset is below the total: the last chunk needs no upper test, so the frame's
-    # fragment count never enters the kernel's code)
-    starts = (sp.offset > f0) & (sp.offset < f1) if f1 < sp.total else sp.offset > f0
-    dr.scatter(marks, T.UInt32(1), T.UInt32(sp.offset - f0), active=starts)
-    # the span holding candidate f0 (offsets strictly increase from 0: the first chunk starts at span 0)
-    base = 0 if f0 == 0 else constant(T.UInt32, int(dr.count(sp.offset <= f0)[0]) - 1)
-    j = T.UInt32(base) + dr.cumsum(marks)
+    i = dr.arange(T.UInt32, sp.total)
+    # j: which span each candidate belongs to (marks at span starts but the first, then a running sum;
+    # offsets strictly increase from 0)
+    marks = dr.zeros(T.UInt32, sp.total)
+    dr.scatter(marks, T.UInt32(1), T.UInt32(sp.offset), active=sp.offset > 0)
+    j = dr.cumsum(marks)
     span = unpack(T, sp.record, j, PRIM.width)  # one packet gather of the span's record
-    local = T.UInt32(T.UInt64(i) + f0 - dr.gather(T.UInt64, sp.offset, j))
+    local = T.UInt32(T.UInt64(i) - dr.gather(T.UInt64, sp.offset, j))
     xy = from_bits(T, span[PRIM.xy], T.UInt32)
     if sp.rows:  # a span of one row
         px, py = (xy & 0xFFFF) + local, xy >> 16

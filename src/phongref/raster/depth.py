@@ -31,6 +31,7 @@ from __future__ import annotations
 import drjit as dr
 
 from ..backend import Types, compact, constant, fill
+from ..errors import BackendError
 from ..records import as_bits
 from .coverage import Spans, sweep
 
@@ -77,7 +78,7 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
 
     Single precision takes one minimum of packed keys (depth bits above the primitive id); double
     precision two: of the depth's 64 bits, then of the primitive id among the candidates at that
-    depth (:func:`minimum` each). The buffers hold the rows the spans reach (nothing reads the
+    depth (``minimum`` below, each). The buffers hold the rows the spans reach (nothing reads the
     others): work follows the candidates and those rows, not the whole image.
     """
     # the buffers hold the rows the spans reach (entry = sample − base), then the spare entries
@@ -93,10 +94,15 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
             return at, write
         return dr.select(write, at, spare_index(T, spare, dr.width(pix))), True
 
+    def count(visit):
+        """Run a sweep; how many candidates its ``visit`` counted (summed in 64 bits: no wrap)."""
+        return int(dr.sum(T.UInt64(sweep(T, sp, width, visit, depth_mode=depth_mode)))[0])
+
     def minimum(kind, value, covered=None):
         """A buffer of ``kind`` (UInt64 or UInt32) holding per sample the least ``value(pixel, prim,
         depth, active) → (v, active)`` of its candidates (the largest ``kind`` where none is
-        active), and the samples that hold one (``covered``, if known already). A first sweep
+        active), and the samples that hold one. ``covered``: those samples, if known already —
+        then every one of them must have an active candidate and no other sample may. A first sweep
         writes every active candidate's value to its sample and counts them: where as many samples
         hold a value as candidates wrote one, no sample was written twice and each holds its only
         value. Otherwise sweeps write each value below what its sample holds until one writes none
@@ -122,12 +128,16 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
             v, active = value(pix, prim, depth, active)
             dr.scatter_reduce(dr.ReduceOp.Min, buf, v, pix - origin, active=active)
 
-        written = dr.sum(sweep(T, sp, width, first, depth_mode=depth_mode))
+        written = count(first)
         if covered is None:
             covered = compact(T, dr.reshape(buf, n, shrink=True) != top)
-        if int(written[0]) != dr.width(covered):  # some sample was written twice
+        elif written < dr.width(covered):  # a covered sample without its value: never silently
+            raise BackendError(f"the rasterizer's depth pass: {dr.width(covered) - written} covered samples found "
+                               "no candidate at their nearest depth (two kernels computed a depth differently); "
+                               "please report this")
+        if written != dr.width(covered):  # some sample was written twice
             for _ in range(PLAIN_ROUNDS):
-                if int(dr.sum(sweep(T, sp, width, lower, depth_mode=depth_mode))[0]) == 0:
+                if count(lower) == 0:
                     break
             else:  # deep overlap: one atomic minimum (order-free too)
                 sweep(T, sp, width, settle, depth_mode=depth_mode)
@@ -151,8 +161,9 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
     return at + origin, dr.gather(T.UInt32, vis, at)
 
 
-def visibility(T: Types, sp: Spans, width: int, *, depth_mode: str = "standard"):
+def visibility(T: Types, sp: Spans, width: int, *, depth_mode: str = "standard", spares: bool | None = None):
     """The nearest primitive at every covered sample (:func:`_nearest`; see the module docstring).
+    ``spares``: idle lanes write to spare entries instead of masked scatters (None: on the CPU only).
 
     Returns
     -------
@@ -162,4 +173,4 @@ def visibility(T: Types, sp: Spans, width: int, *, depth_mode: str = "standard")
     """
     if sp.total == 0:
         return T.UInt32(), T.UInt32()
-    return _nearest(T, sp, width, T.device == "llvm", depth_mode)
+    return _nearest(T, sp, width, T.device == "llvm" if spares is None else spares, depth_mode)

@@ -31,7 +31,8 @@ def _no_mark(stage: str, *outputs) -> None:
     pass
 
 
-def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, mark=_no_mark, view_proj: np.ndarray | None = None, facing: bool = False, corner_records=None):
+def rasterize(T: Types, scene: Scene, dg: DeviceGeometry, *, mark=_no_mark, view_proj: np.ndarray | None = None,
+              facing: bool = False, corner_records=None):
     """Run vertex → clip → coverage → depth → interpolate at the sample resolution.
 
     ``mark(stage, *outputs)`` is called after each stage with what it produced (the profiler
