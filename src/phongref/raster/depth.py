@@ -21,7 +21,10 @@ key stores −1/w with its bits flipped). Orthographic cameras have w = 1, so th
 always use ``standard`` (already linear there).
 
 Double precision keeps all 64 depth bits: the same sweeps take the minimum depth per
-sample, then the lowest primitive id among its candidates at that depth. Either way no
+sample, then the lowest primitive id among its candidates at that depth; the first sweep
+writes each candidate's primitive beside its depth, so where it wrote every covered sample
+once (a closed mesh with back faces culled) that is the answer and the second minimum is
+not needed. Either way no
 candidate array is made, so a frame's memory is its buffers over the rows it reaches,
 however many candidates it has.
 """
@@ -98,7 +101,7 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
         """Run a sweep; how many candidates its ``visit`` counted (summed in 64 bits: no wrap)."""
         return int(dr.sum(T.UInt64(sweep(T, sp, width, visit, depth_mode=depth_mode)))[0])
 
-    def minimum(kind, value, covered=None):
+    def minimum(kind, value, covered=None, beside=None):
         """A buffer of ``kind`` (UInt64 or UInt32) holding per sample the least ``value(pixel, prim,
         depth, active) → (v, active)`` of its candidates (the largest ``kind`` where none is
         active), and the samples that hold one. ``covered``: those samples, if known already —
@@ -107,7 +110,9 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
         hold a value as candidates wrote one, no sample was written twice and each holds its only
         value. Otherwise sweeps write each value below what its sample holds until one writes none
         (each such sweep lowers every sample it writes: it ends with the minimum, whatever the order
-        of the writes), and after :data:`PLAIN_ROUNDS` of them one atomic minimum settles the rest."""
+        of the writes), and after :data:`PLAIN_ROUNDS` of them one atomic minimum settles the rest.
+        ``beside(index, prim, mask)``: more the first sweep writes where it writes a value. Returns
+        (buffer, covered, whether the first sweep wrote each covered sample once)."""
         top = _MAX[kind is T.UInt64]
         buf = fill(T, kind, top, spare_entries(n))
 
@@ -115,6 +120,8 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
             v, active = value(pix, prim, depth, active)
             index, mask = target(pix, active)
             dr.scatter(buf, v, index, active=mask)
+            if beside is not None:
+                beside(index, prim, mask)
             return T.UInt32(active)
 
         def lower(pix, prim, depth, active, sign):
@@ -135,28 +142,35 @@ def _nearest(T: Types, sp: Spans, width: int, spares: bool, depth_mode: str):
             raise BackendError(f"the rasterizer's depth pass: {dr.width(covered) - written} covered samples found "
                                "no candidate at their nearest depth (two kernels computed a depth differently); "
                                "please report this")
-        if written != dr.width(covered):  # some sample was written twice
+        once = written == dr.width(covered)
+        if not once:  # some sample was written twice
             for _ in range(PLAIN_ROUNDS):
                 if count(lower) == 0:
                     break
             else:  # deep overlap: one atomic minimum (order-free too)
                 sweep(T, sp, width, settle, depth_mode=depth_mode)
-        return buf, covered
+        return buf, covered, once
 
     def bits(depth):
         return _key_bits(T, depth, depth_mode)
 
     if not T.double:  # one key: the depth's 32 bits above the primitive id
-        key, at = minimum(T.UInt64, lambda pix, prim, depth, active: (
+        key, at, _ = minimum(T.UInt64, lambda pix, prim, depth, active: (
             (T.UInt64(bits(depth)) << 32) | T.UInt64(prim), active))
         if dr.width(at) == 0:  # slivers and needles may cover no sample
             return T.UInt32(), T.UInt32()
         return at + origin, T.UInt32(dr.gather(T.UInt64, key, at) & 0xFFFFFFFF)
-    near, at = minimum(T.UInt64, lambda pix, prim, depth, active: (bits(depth), active))
+    # the first sweep writes each candidate's primitive too: where it wrote each covered sample once,
+    # that is the answer (a closed mesh with back faces culled), with no second minimum
+    seen = fill(T, T.UInt32, _MAX[False], spare_entries(n))
+    near, at, once = minimum(T.UInt64, lambda pix, prim, depth, active: (bits(depth), active),
+                             beside=lambda index, prim, mask: dr.scatter(seen, prim, index, active=mask))
     if dr.width(at) == 0:
         return T.UInt32(), T.UInt32()
+    if once:
+        return at + origin, dr.gather(T.UInt32, seen, at)
     # the lowest primitive id among the candidates at the nearest depth (every covered sample has one)
-    vis, _ = minimum(T.UInt32, lambda pix, prim, depth, active: (
+    vis, _, _ = minimum(T.UInt32, lambda pix, prim, depth, active: (
         prim, active & (bits(depth) == dr.gather(T.UInt64, near, pix - origin, active))), covered=at)
     return at + origin, dr.gather(T.UInt32, vis, at)
 
