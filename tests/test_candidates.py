@@ -268,3 +268,12 @@ def test09b_a_pack_with_no_cases_says_so_not_only(pack, tmp_path):
     with pytest.raises(SceneError, match="holds no cases") as got:
         load_pack(empty)
     assert "--only" not in str(got.value)
+    # the Python API given cases none of which is an agreement case: the cases' error, not --only's
+    from phongref.export import is_agreement, run_candidates
+    from phongref.validate import load_suite
+
+    others = [c for c in load_suite() if not is_agreement(c)]
+    assert others
+    with pytest.raises(SceneError, match="hold no agreement case") as got:
+        run_candidates(others, tmp_path)
+    assert got.value.field == "cases" and "--only" not in str(got.value)

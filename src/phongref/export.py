@@ -684,9 +684,11 @@ def run_candidates(cases, candidates: str | Path, *, encoding: str = "auto", kee
     candidates = Path(candidates)
     if not candidates.is_dir():
         raise SceneError("--candidates", str(candidates), "no such folder")
-    cases = [c for c in cases if isinstance(c, PackCase) or is_agreement(c)]
+    given = list(cases)
+    cases = [c for c in given if isinstance(c, PackCase) or is_agreement(c)]
     if not cases:
-        raise SceneError("--only", "", "no agreement case (one that must match its references) to check")
+        raise SceneError("cases", f"{len(given)} cases", "hold no agreement case (one that must match its "
+                         "references) to check")
     files = scan_candidates(candidates, cases, known=known)
     results = []
     for i, case in enumerate(cases):
