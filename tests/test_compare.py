@@ -728,3 +728,23 @@ def test35_an_explaining_cause_ranks_before_its_pairs(tmp_path):
     light = diagnose_image(scene, read_image(path), ref, image_only=True)
     assert light[0].causes == ("flipped_vertically",) and light[0].explains, light
     assert all(set(d.causes) <= {"flipped_vertically", "bgr_order", "srgb_vs_linear", "gamma_2_2"} for d in light), light
+
+
+def test36_a_16_bit_png_is_judged_to_the_8_bit_code(tmp_path):
+    """A 16-bit PNG is judged to one 8-bit code (257 of its own codes), as 8-bit files and float data
+    are (to 1/255): an 8-bit rendering widened to 16 bits (v · 257) passes as its 8-bit file does, and
+    the same image two 8-bit codes too bright in the interior fails as the 8-bit one does."""
+    scene = make()
+    img = render(scene)
+    codes8 = np.round(encode(np.clip(img, 0, 1), "srgb") * 255).astype(np.uint16)
+    covered = img.max(-1) > 0
+    brighter = codes8.copy()
+    brighter[covered] = np.minimum(brighter[covered] + 2, 255)
+    for codes, passes in ((codes8, True), (brighter, False)):
+        eight = compare_image(scene, from_array(codes.astype(np.uint8), encoding="srgb"))
+        sixteen = compare_image(scene, from_array(codes * 257, encoding="srgb"))
+        assert from_array(codes * 257, encoding="srgb").bits == 16
+        assert eight.passed == sixteen.passed == passes, (eight.metrics, sixteen.metrics)
+        assert sixteen.metrics["within_1lsb_interior"] == pytest.approx(eight.metrics["within_1lsb_interior"], abs=0.01)
+        assert sixteen.metrics["iou"] == pytest.approx(eight.metrics["iou"], abs=1e-9)
+    assert covered.mean() > 0.2

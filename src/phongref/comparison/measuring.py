@@ -4,7 +4,8 @@ Contract
 --------
 :func:`measure` returns the metrics of :data:`phongref.metrics.METRICS` for a
 :class:`~phongref.imageio.LoadedImage` against a linear reference, in the candidate's own
-encoding and bit depth. Coverage is what each image shows: the pixels whose value differs from the
+encoding and bit depth; one code is an 8-bit code (:func:`code_step`: 257 codes of a 16-bit
+file). Coverage is what each image shows: the pixels whose value differs from the
 scene's background by more than one code (a background one code off, or dithered, is background);
 a covered pixel within one code of the background counts as uncovered in both.
 
@@ -30,7 +31,7 @@ from ..imageio import LoadedImage, encode, quantize
 from ..metrics import LSB, compare, interior, share, silhouette_band
 from .thresholds import SNAP_BITS, snap_tolerance
 
-__all__ = ["measure", "EdgeTolerance", "edge_tolerance", "edge_hits", "judged", "squared_error", "shown"]
+__all__ = ["measure", "EdgeTolerance", "edge_tolerance", "edge_hits", "judged", "squared_error", "shown", "code_step"]
 
 #: The 8 neighbours of a pixel, (dy, dx).
 _NEIGHBOURS = tuple((dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx)
@@ -40,12 +41,21 @@ def _codes(linear: np.ndarray, encoding: str, bits: int) -> np.ndarray:
     return quantize(encode(linear, encoding), bits)
 
 
+def code_step(bits: int) -> int:
+    """One code of the verdict in a ``bits``-bit file's own codes: an 8-bit code (1 for 8 bits, 257
+    for 16). The suite's standard is agreement to 8-bit rounding, and float data is judged to
+    1/255: a 16-bit file, more precise than either, is not held 256 times as tight."""
+    return max(1, ((1 << bits) - 1) // 255)
+
+
 def shown(candidate: LoadedImage, image: np.ndarray, background) -> np.ndarray:
     """[H, W] bool: pixels of ``image`` (linear) that differ from the background by more than one
     code as the candidate would store them (a background one code off, or dithered, is background)."""
     bg = np.asarray(background, dtype=np.float64).reshape(1, 1, 3)
     if candidate.bits:
-        return (np.abs(_codes(image, candidate.encoding, candidate.bits) - _codes(bg, candidate.encoding, candidate.bits)) > 1).any(-1)
+        step = code_step(candidate.bits)
+        return (np.abs(_codes(image, candidate.encoding, candidate.bits)
+                       - _codes(bg, candidate.encoding, candidate.bits)) > step).any(-1)
     return (np.abs(np.clip(image, 0.0, 1.0) - np.clip(bg, 0.0, 1.0)) > LSB + 1e-9).any(-1)
 
 
@@ -177,7 +187,8 @@ def _close(candidate: LoadedImage, reference: np.ndarray, half: float) -> np.nda
         codes = quantize(candidate.stored, candidate.bits)
         lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, candidate.bits)
         hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1)
+        step = code_step(candidate.bits)
+        return ((codes >= lo - step) & (codes <= hi + step)).all(-1)
     err = np.abs(np.clip(candidate.pixels, 0.0, 1.0) - np.clip(reference, 0.0, 1.0)).max(-1)
     return err <= LSB + half + 1e-9
 
@@ -190,7 +201,8 @@ def _close_to(candidate: LoadedImage, reference: np.ndarray, half: float, pixel,
         codes = quantize(candidate.stored.reshape(-1, 3)[pixel], candidate.bits).reshape(-1, 1, 3)
         lo = _codes(np.clip(ref - half, 0.0, 1.0), candidate.encoding, candidate.bits)
         hi = _codes(np.clip(ref + half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1).ravel()
+        step = code_step(candidate.bits)
+        return ((codes >= lo - step) & (codes <= hi + step)).all(-1).ravel()
     cand = np.clip(candidate.pixels.reshape(-1, 3)[pixel], 0.0, 1.0)
     return (np.abs(cand - np.clip(ref.reshape(-1, 3), 0.0, 1.0)).max(-1) <= LSB + half + 1e-9)
 
@@ -200,8 +212,8 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     """Every metric of ``candidate`` against the linear ``reference`` [H, W, 3].
 
     ``within_1lsb``: for an integer file, the fraction of pixels whose every channel is within
-    one code of the reference encoded and quantized the same way; for float data, within 1/255
-    in linear values. ``within_1lsb_interior``: the same over the pixels covered in both images
+    one code (:func:`code_step`: an 8-bit code, 257 codes of a 16-bit file) of the reference
+    encoded and quantized the same way; for float data, within 1/255 in linear values. ``within_1lsb_interior``: the same over the pixels covered in both images
     and not next to a silhouette in either (:func:`phongref.metrics.interior`), the default
     verdict's strict test; ``within_1lsb_silhouette``: the same over the silhouette pixels
     (:func:`phongref.metrics.silhouette_band` of either image's coverage; 1 where there are none).
