@@ -127,6 +127,17 @@ def test04_the_pack_beside_the_test_file_short_failures_current_reports(pack, tm
         check_case(case, lambda folder: None, out=tmp_path / "none")
     with pytest.raises(SceneError, match=r"check_pack\(pack\) = .*no-such-pack': no such folder"):
         check_pack("no-such-pack", lambda folder: None)
+    # under pytest, a render that returns nothing and a pack that is not there show their line, no
+    # frame of phongref's (a new user's trial found both as tracebacks through testing.py and export.py)
+    (ci / "myrenderer.py").write_text("def draw(scene, folder):\n    return None\n")
+    (ci / "test_nopack.py").write_text("from phongref.testing import check_pack\n\n"
+                                       "test_x = check_pack('no-such-pack', lambda folder: None)\n")
+    for name, said in (("test_conformance.py", "render(cube/phong) = None: returned no image"),
+                       ("test_nopack.py", "no-such-pack': no such folder")):
+        done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"ci/{name}"],
+                              cwd=tmp_path, capture_output=True, text=True, env=env)
+        assert done.returncode != 0 and said in done.stdout, done.stdout + done.stderr
+        assert "testing.py:" not in done.stdout and "export.py:" not in done.stdout, done.stdout
 
 
 def test05_every_mistake_makes_a_scene_the_renderer_takes(pack):

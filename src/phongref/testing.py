@@ -103,7 +103,11 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
 
     __tracebackhide__ = True  # pytest: the failure is the message, not phongref's frames
     out = Path(out)
-    path = _candidate(case, render(case.folder), out)
+    image = render(case.folder)  # (an error inside render is the renderer's, with its own traceback)
+    try:
+        path = _candidate(case, image, out)
+    except SceneError as e:  # render returned no image: that line, raised here (a hidden frame), not deeper
+        raise e.with_traceback(None) from None
     result = run_candidate(case, out / "candidates", encoding=encoding, path=path, diagnose=diagnose)
     folder = out / "report" / case.name / case.shading
     if result.status == "pass":
@@ -134,7 +138,11 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
     if not pack.is_absolute():  # relative to the test file that calls check_pack, where it is there
         beside = Path(inspect.currentframe().f_back.f_code.co_filename).resolve().parent / pack
         pack = beside if beside.exists() or not pack.exists() else pack
-    cases = load_pack(pack, only=only, field="check_pack(pack)")
+    __tracebackhide__ = True
+    try:
+        cases = load_pack(pack, only=only, field="check_pack(pack)")
+    except SceneError as e:  # at collection: the test file's line and this error, no frame of phongref's
+        raise e.with_traceback(None) from None
 
     @pytest.mark.parametrize("pack_case", cases, ids=[c.id for c in cases])
     def test_pack_case(pack_case, tmp_path):
