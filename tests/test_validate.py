@@ -104,3 +104,17 @@ def test06_report_opens_in_headless_chromium(tmp_path):
     assert total >= 4 * len(results) and loaded == total
     rows = re.findall(r'<div class="card" id="[^"]*" data-case="([^"]+)"', dom)
     assert sorted(rows) == sorted(r.id for r in results)
+
+
+def test07_only_matches_a_suite_entry_s_name():
+    """``--only sphere`` keeps the cases of the suite entry called ``sphere`` (a sweep: sphere-1,
+    sphere-2, ...), as ``sphere-3`` keeps that one's and ``sphere*`` every name starting so (a new
+    user's trial found ``sphere`` matching nothing); a glob matching nothing is still an error."""
+    from phongref.validate import select
+
+    cases = load_suite()
+    entry = select(cases, "sphere")
+    assert entry and {c.group for c in entry} == {"sphere"} and len({c.name for c in entry}) > 1
+    assert {c.name for c in select(cases, "sphere-3")} == {"sphere-3"}
+    assert {c.id for c in select(cases, "sphere*")} >= {c.id for c in entry}
+    assert select(cases, "no-such-entry") == []

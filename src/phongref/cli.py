@@ -273,7 +273,7 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
 @click.option("--only", metavar="PATTERN", multiple=True,
-              help="Run only cases whose id or name matches this glob (repeatable, or a comma list: the union).")
+              help="Run only cases whose id, name or suite entry matches this glob (repeatable, or a comma list: the union).")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 @click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
@@ -741,7 +741,7 @@ def profile_show(name):
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
 @click.option("--only", metavar="PATTERN", multiple=True,
-              help="Export only cases whose id or name matches this glob (repeatable, or a comma list: the union).")
+              help="Export only cases whose id, name or suite entry matches this glob (repeatable, or a comma list: the union).")
 def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export

@@ -128,7 +128,7 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
     Assign it to a ``test_`` name in a test module. ``pack``: the pack's folder; a relative one is
     found beside the calling test file first, else in the working folder. ``report``: the folder for
     failing cases' reports (default: each test's ``tmp_path``; a case that passes again has its old
-    report removed); ``only``: globs of case ids or names.
+    report removed); ``only``: globs of case ids, names or suite entries.
     """
     import inspect
 

@@ -193,11 +193,14 @@ def _patterns(only) -> list[str] | None:
 
 
 def select(cases, only) -> list[Case]:
-    """The cases whose id or name matches any of the globs in ``only`` (the union; ``None`` keeps all)."""
+    """The cases whose id, name or group (the suite entry a sweep's cases come from: ``sphere`` for
+    ``sphere-3``) matches any of the globs in ``only`` (the union; ``None`` keeps all)."""
     pats = _patterns(only)
     if pats is None:
         return list(cases)
-    return [c for c in cases if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) for p in pats)]
+    return [c for c in cases
+            if any(fnmatch.fnmatch(c.id, p) or fnmatch.fnmatch(c.name, p) or (c.group and fnmatch.fnmatch(c.group, p))
+                   for p in pats)]
 
 
 def choose(cases, only, what: str, empty: SceneError) -> list:
@@ -222,7 +225,7 @@ def unmatched(cases, only, what: str = "case") -> SceneError:
     names = sorted({c.name for c in cases})
     shown = ", ".join(names[:12]) + (f", … ({len(names)} in all)" if len(names) > 12 else "")
     return SceneError("--only", ",".join(_patterns(only) or ()), f"matches no {what} (--only takes globs of case "
-                      f"ids or names, several comma-separated or repeated: 'cube,sphere*'; the cases here: {shown})")
+                      f"ids, names or suite entries, several comma-separated or repeated: 'cube,sphere*'; the cases here: {shown})")
 
 
 def _check_case(c: dict, where: str) -> None:
@@ -271,7 +274,7 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
     """Expand suite files into cases (sweeps × shadings × references).
 
     The parser is strict: unknown keys are a :class:`SceneError` naming the allowed ones.
-    ``only`` keeps the cases whose id or name matches any of its globs (a string, a list, or
+    ``only`` keeps the cases whose id, name or suite entry matches any of its globs (a string, a list, or
     comma-separated lists: the union).
     """
     cases = []
