@@ -623,6 +623,13 @@ def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
     assert f"tried the profiles {', '.join(tried['profiles'])}, {len(tried['singles'])} single ids (" in line
     assert tried["profiles"] and f"all {tried['pairs']} pairs of independent ids" in line
     assert " + ".join(tried["triples"][0]) in line
+    # the line names a few triples and counts the rest (the JSON lists them all): it stays readable
+    from phongref.cli import TRIPLES_SHOWN
+
+    if len(tried["triples"]) > TRIPLES_SHOWN:
+        assert f"{len(tried['triples']) - TRIPLES_SHOWN} more, listed in the JSON" in line
+        assert " + ".join(tried["triples"][-1]) not in line
+    assert len(line) < 1500, len(line)
 
 
 def test31_the_diagnosis_judges_the_pixels_the_verdict_judges(tmp_path):

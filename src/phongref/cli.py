@@ -44,6 +44,8 @@ def _shading_names():
 SHADINGS = _LiveChoice(_shading_names)
 PRECISIONS = click.Choice(["single", "double"])
 BACKEND_CHOICE = _LiveChoice(_backend_names)
+#: Triples of conventions the "no known convention explains it" line names (the rest are counted).
+TRIPLES_SHOWN = 3
 
 
 class _Group(click.Group):
@@ -697,7 +699,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
         for cause in (x for x in d.causes if x in UNREPRODUCIBLE) if d.explains else ():
             click.echo(f"    {cause}: no scene option reproduces it (correct it in the image or the mesh)")
     if c.diagnosed and not any(d.explains for d in c.diagnosis) and not c.passed:
-        click.echo(f"  no known convention explains it: {c.tried.sentence()}")
+        click.echo(f"  no known convention explains it: {c.tried.sentence(triples_shown=TRIPLES_SHOWN)}")
     elif c.diagnosed and not c.diagnosis:
         click.echo("  diagnosis: nothing to explain (the image passes)")
     if json_file:

@@ -91,10 +91,14 @@ class Tried:
     #: Ids not tried because they need a render and the search had none (``image_only``: the light install).
     not_tried: tuple[str, ...] = ()
 
-    def sentence(self) -> str:
-        """One sentence for the CLI and the report: what was tried."""
+    def sentence(self, *, triples_shown: int | None = None) -> str:
+        """One sentence for the CLI and the report: what was tried. ``triples_shown``: name at most this
+        many triples (the CLI's line; the JSON and the report list every one), None: all."""
         n = len(self.singles)
-        triples = "; ".join(" + ".join(t) for t in self.triples)
+        named = self.triples if triples_shown is None else self.triples[:triples_shown]
+        triples = "; ".join(" + ".join(t) for t in named)
+        if len(named) < len(self.triples):
+            triples += f"; {len(self.triples) - len(named)} more, listed in the JSON (--json) and the report"
         scope = (f"the {self.pairs} independent pairs with {' or '.join(self.explaining)} (which explains alone)"
                  if self.explaining else f"all {self.pairs} pairs of independent ids")
         more = f", {self.partnered} pairs of an id after the one it needs to show" if self.partnered else ""
