@@ -315,6 +315,8 @@ def test11_the_command_line_says_what_came_from_the_cache(tmp_path, reference_ca
     assert r.exit_code == 0 and str(reference_cache) in r.output and "image" in r.output and "case" in r.output
     r = runner.invoke(main, ["cache", "clear"])
     assert r.exit_code == 0 and "removed" in r.output and cache.info()["entries"] == {}
+    r = runner.invoke(main, ["cache"])  # alone: its help, not a usage error
+    assert r.exit_code == 0 and "info" in r.output and "clear" in r.output, r.output
 
 
 def test12_a_file_made_from_unchanged_inputs_is_written_from_the_cache(tmp_path, reference_cache):

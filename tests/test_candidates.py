@@ -168,6 +168,7 @@ def test06_the_plan_counts_what_it_judges_and_refuses_what_it_cannot_honour(pack
     res = CliRunner().invoke(main, ["validate", "--only", "cube/flat", "--candidates", str(cands), "--pack", str(pack),
                                     "--out", str(tmp_path / "r")])
     assert res.exit_code == 0 and "warning" not in res.output and "1 pass, 0 fail, 0 error" in res.output, res.output
+    assert res.output.startswith("checking 1 candidate image in c against") and "(1 comparison;" in res.output
 
 
 def test07_the_pack_drives_the_check_and_junit_says_each_case(pack, tmp_path):

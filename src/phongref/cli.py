@@ -775,9 +775,12 @@ def env(as_json, no_gl):
                            else f"{len(drift)} differ from their pins: " + "; ".join(drift)))
 
 
-@main.group()
-def cache():
+@main.group(invoke_without_command=True)
+@click.pass_context
+def cache(ctx):
     """The reference cache: rendered references and measured cases, reused while nothing they depend on changes."""
+    if ctx.invoked_subcommand is None:  # `phongref cache` alone: what it offers, not a usage error
+        click.echo(ctx.get_help())
 
 
 @cache.command("info")
@@ -786,8 +789,9 @@ def cache_info():
     from .cache import info
 
     i = info()
-    entries = ", ".join(f"{n} {kind}" for kind, n in i["entries"].items()) or "nothing"
-    click.echo(f"{i['directory']}: {entries}; {i['bytes'] / 2**20:.1f} MiB of {i['bound'] / 2**20:.0f} MiB")
+    entries = ", ".join(f"{kind} {n}" for kind, n in i["entries"].items()) or "nothing"
+    click.echo(f"{i['directory']}: entries by kind: {entries}; {i['bytes'] / 2**20:.1f} MiB of "
+               f"{i['bound'] / 2**20:.0f} MiB")
 
 
 @cache.command("clear")

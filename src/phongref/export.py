@@ -664,14 +664,15 @@ def candidate_plan(cases, candidates, *, suite_cases=None, pack=None) -> str:
     from collections import Counter
 
     images = len({(c.name, c.shading) for c in cases})
+    n_images = f"{images} candidate image{'s' if images != 1 else ''}"
     if pack is not None:
-        return (f"checking {images} candidate images in {Path(candidates).name} against the stored references of "
-                f"the pack {Path(pack).name} ({images} comparisons; no renderer needed)")
+        return (f"checking {n_images} in {Path(candidates).name} against the stored references of "
+                f"the pack {Path(pack).name} ({images} comparison{'s' if images != 1 else ''}; no renderer needed)")
     refs = Counter(c.reference for c in cases)
     left = "" if suite_cases is None else (
         f"; {len(suite_cases) - len(cases)} cases of the suite are not agreement cases and are not judged"
         if len(suite_cases) > len(cases) else "")
-    return (f"checking {images} candidate images in {Path(candidates).name}: {len(cases)} comparisons "
+    return (f"checking {n_images} in {Path(candidates).name}: {len(cases)} comparison{'s' if len(cases) != 1 else ''} "
             f"(references: {', '.join(f'{r} {n}' for r, n in refs.items())}){left}")
 
 
