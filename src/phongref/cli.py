@@ -324,6 +324,9 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         if suites:
             raise SceneError("--pack", str(pack), "takes its cases from the pack's index.json; leave out the suite files")
         all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
+        if Path(candidates).resolve() == Path(pack).resolve():
+            raise SceneError("--candidates", str(candidates), "is the pack itself: give the folder your renderer "
+                             "wrote its images to (the pack's reference images are what they are checked against)")
         cases = load_pack(pack, only=only)
     else:
         from .validate import DEFAULT_SUITE, choose, load_suite
