@@ -126,8 +126,10 @@ def test04_exr_and_npy_are_linear(tmp_path):
 
 
 def test05_bad_images_name_the_problem(tmp_path):
-    with pytest.raises(SceneError, match="cannot be read"):
+    with pytest.raises(SceneError, match="cannot be read: no such file$"):  # as a missing scene file says it
         load_image(tmp_path / "none.png")
+    with pytest.raises(SceneError, match="cannot be read: no such file$"):
+        load_image(tmp_path / "none.npy")
     (tmp_path / "x.jpg").write_bytes(b"x")
     with pytest.raises(SceneError, match="unknown image format"):
         load_image(tmp_path / "x.jpg")

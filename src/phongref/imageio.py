@@ -346,6 +346,8 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
             raise SceneError("image", str(path), "unknown image format; expected .png, .exr or .npy")
     except SceneError:
         raise
+    except FileNotFoundError:  # as the scene file says it
+        raise SceneError("image", str(path), "cannot be read: no such file") from None
     except (OSError, ValueError, RuntimeError, EOFError, SyntaxError) as exc:
         raise SceneError("image", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
     return from_array(arr, encoding=encoding, source=path.name)  # auto: integer codes sRGB, floats linear
