@@ -483,7 +483,7 @@ def test24_a_correction_of_the_image_pairs_with_every_convention(tmp_path):
     assert set(c.diagnosis[0].causes) == {"flipped_vertically", "two_sided_lighting"} and c.diagnosis[0].explains
     scene_file = _file(tmp_path, scene)
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path)])
-    assert "flipped_vertically: no scene option reproduces it" in out.output
+    assert "flipped_vertically: no scene option reproduces it (correct it where your renderer writes the image)" in out.output
     assert (f"to check everything else under these conventions: phongref compare {scene_file} {path} "
             "--set render.two_sided=true") in out.output
 

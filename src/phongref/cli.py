@@ -669,7 +669,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     import time
 
     from .cache import tally
-    from .comparison import UNREPRODUCIBLE, compare_image, thresholds_with
+    from .comparison import BY_ID, UNREPRODUCIBLE, compare_image, thresholds_with
     from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
@@ -700,7 +700,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
         if d.explains and d.reproduce:
             click.echo(f"    to check everything else under these conventions: {d.command_line or _join(d.reproduce)}")
         for cause in (x for x in d.causes if x in UNREPRODUCIBLE) if d.explains else ():
-            click.echo(f"    {cause}: no scene option reproduces it (correct it in the image or the mesh)")
+            click.echo(f"    {cause}: no scene option reproduces it (correct it {BY_ID[cause].correct_where})")
     if c.diagnosed and not any(d.explains for d in c.diagnosis) and not c.passed:
         click.echo(f"  no known convention explains it: {c.tried.sentence(triples_shown=TRIPLES_SHOWN)}")
     elif c.diagnosed and not c.diagnosis:

@@ -119,6 +119,12 @@ class Convention:
     reproducible: bool = True
     shows_with: tuple[str, ...] = ()
 
+    @property
+    def correct_where(self) -> str:
+        """Where a mistake no scene option reproduces is corrected: where the image is written (the
+        mistake is in how it is stored: :attr:`stores`), else in the renderer or the mesh."""
+        return "where your renderer writes the image" if self.stores is not None else "in the renderer or the mesh"
+
     def mistake(self, scene: Scene) -> Scene | None:
         """The scene a renderer making this mistake draws when asked for ``scene``: ``scene`` itself
         where the mistake is in how it stores the image (:attr:`stores`), the row's :attr:`makes`, else
@@ -494,5 +500,5 @@ CONVENTIONS: tuple[Convention, ...] = (
 BY_ID = {c.id: c for c in CONVENTIONS}
 #: The diagnosis vocabulary: id → what the candidate did (``a_vs_b`` / ``a_for_b``: *a* where the scene asked for *b*).
 DIAGNOSES = {c.id: c.meaning for c in CONVENTIONS}
-#: The ids no scene option or encoding reproduces (fix them in the image or the mesh).
+#: The ids no scene option or encoding reproduces (fix them where each row says: :attr:`Convention.correct_where`).
 UNREPRODUCIBLE = tuple(c.id for c in CONVENTIONS if not c.reproducible)
