@@ -478,3 +478,18 @@ def test14_default_report_is_under_30_mb(tmp_path):
     assert _folder_bytes(index.parent) < 30e6
     assert all((index.parent / "img" / f"{r.id.replace('/', '-')}-inspect.js").is_file()
                for r in results if r.kind == "demonstration")
+
+
+def test19_junit_classnames_hold_no_package_separator(tmp_path):
+    """A case name with a dot (a sweep's value: real-crease-30.0) is one JUnit class, not a package and a
+    class: the classname has the dot as an underscore; the test's name keeps the case id."""
+    import xml.etree.ElementTree as ET
+
+    from phongref.report import write_junit
+    from phongref.validate import CaseResult
+
+    r = CaseResult(id="real-crease-30.0/phong/pyrender", name="real-crease-30.0", group="real-crease",
+                   scene="x.toml", shading="phong", reference="pyrender", threshold={}, reason="")
+    r.passed, r.seconds = True, 0.1
+    case = ET.parse(write_junit([r], tmp_path / "j.xml")).getroot().find("testcase")
+    assert case.get("classname") == "real-crease-30_0" and case.get("name") == "real-crease-30.0/phong/pyrender"

@@ -176,7 +176,8 @@ def _diagnosis_commands(r) -> list[dict]:
 
 
 def write_junit(results, path: Path, *, name: str = "phongref", report: Path | None = None) -> Path:
-    """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, ``name``
+    """JUnit XML of the results: one ``testcase`` per comparison (``classname`` its case, dots as
+    underscores, ``name``
     its shading and reference), a ``failure`` (its verdict line, the failed bounds, the diagnosis,
     what was compared — and, without a renderer, what the diagnosis could try — and the HTML
     ``report``'s card) or an ``error`` (why nothing was judged) where it did not pass — what CI
@@ -188,7 +189,8 @@ def write_junit(results, path: Path, *, name: str = "phongref", report: Path | N
                        errors=str(words.count("error")), skipped="0",
                        time=f"{sum(r.seconds for r in results):.3f}")
     for r, word in zip(results, words):
-        case = ET.SubElement(suite, "testcase", classname=r.name, name=r.id, time=f"{r.seconds:.3f}")
+        # (a dot in a classname is a package separator to CI viewers: real-crease-30.0 is one case)
+        case = ET.SubElement(suite, "testcase", classname=r.name.replace(".", "_"), name=r.id, time=f"{r.seconds:.3f}")
         if word == "pass":
             continue
         lines = list(r.failures) + [
