@@ -154,7 +154,7 @@ def test06_the_plan_counts_what_it_judges_and_refuses_what_it_cannot_honour(pack
     line = candidate_plan(agree, tmp_path, suite_cases=suite)
     images = len({(c.name, c.shading) for c in agree})
     assert f"checking {images} candidate images" in line and f": {len(agree)} comparisons" in line
-    assert f"{len(suite) - len(agree)} cases of the suite are not agreement cases and are not judged" in line
+    assert f"{len(suite) - len(agree)} cases of the suite are not agreement cases and not judged" in line
     cands = _copy_references(pack, tmp_path / "c")
     for flag in (["--jobs", "2"], ["--stress"], ["--scheduler", "local:2"]):
         line = _one_line_error(["validate", "--only", ONLY, "--candidates", str(cands), *flag])
@@ -162,6 +162,7 @@ def test06_the_plan_counts_what_it_judges_and_refuses_what_it_cannot_honour(pack
     assert "give them with --candidates" in _one_line_error(["validate", "--pack", str(pack)])
     assert "not a reference pack" in _one_line_error(["validate", "--candidates", str(cands), "--pack", str(cands)])
     assert "is the pack itself" in _one_line_error(["validate", "--candidates", str(pack), "--pack", str(pack)])
+    assert "is a reference pack: give it with --pack" in _one_line_error(["validate", "--candidates", str(pack)])
     res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0 and res.output.startswith("checking 3 candidate images in c: 6 comparisons"), res.output
     assert "6 pass, 0 fail, 0 error in" in res.output

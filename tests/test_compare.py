@@ -128,8 +128,9 @@ def test04_exr_and_npy_are_linear(tmp_path):
 def test05_bad_images_name_the_problem(tmp_path):
     with pytest.raises(SceneError, match="cannot be read: no such file$"):  # as a missing scene file says it
         load_image(tmp_path / "none.png")
-    with pytest.raises(SceneError, match="cannot be read: no such file$"):
-        load_image(tmp_path / "none.npy")
+    for missing in ("none.npy", "none.exr"):
+        with pytest.raises(SceneError, match="cannot be read: no such file$"):
+            load_image(tmp_path / missing)
     (tmp_path / "x.jpg").write_bytes(b"x")
     with pytest.raises(SceneError, match="unknown image format"):
         load_image(tmp_path / "x.jpg")
@@ -484,6 +485,11 @@ def test24_a_correction_of_the_image_pairs_with_every_convention(tmp_path):
     scene_file = _file(tmp_path, scene)
     out = CliRunner().invoke(main, ["compare", str(scene_file), str(path)])
     assert "flipped_vertically: no scene option reproduces it (correct it where your renderer writes the image)" in out.output
+    from phongref.comparison import BY_ID, UNREPRODUCIBLE
+
+    assert {i: BY_ID[i].correct_where for i in UNREPRODUCIBLE} == {
+        "flipped_vertically": "where your renderer writes the image", "bgr_order": "where your renderer writes the image",
+        "inverted_normals": "in the renderer or the mesh"}
     assert (f"to check everything else under these conventions: phongref compare {scene_file} {path} "
             "--set render.two_sided=true") in out.output
 
@@ -629,7 +635,7 @@ def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
     from phongref.cli import TRIPLES_SHOWN
 
     if len(tried["triples"]) > TRIPLES_SHOWN:
-        assert f"{len(tried['triples']) - TRIPLES_SHOWN} more, listed in the JSON" in line
+        assert f"; {len(tried['triples']) - TRIPLES_SHOWN} more) (--json lists every triple)" in line
         assert " + ".join(tried["triples"][-1]) not in line
     assert len(line) < 1500, len(line)
 
@@ -739,21 +745,31 @@ def test35_an_explaining_cause_ranks_before_its_pairs(tmp_path):
     assert all(set(d.causes) <= {"flipped_vertically", "bgr_order", "srgb_vs_linear", "gamma_2_2"} for d in light), light
 
 
-def test36_a_16_bit_png_is_judged_to_the_8_bit_code(tmp_path):
-    """A 16-bit PNG is judged to one 8-bit code (257 of its own codes), as 8-bit files and float data
-    are (to 1/255): an 8-bit rendering widened to 16 bits (v · 257) passes as its 8-bit file does, and
-    the same image two 8-bit codes too bright in the interior fails as the 8-bit one does."""
+def test36_a_16_bit_png_is_judged_as_the_8_bit_file_it_rounds_to(tmp_path):
+    """A 16-bit PNG is judged as the 8-bit file it rounds to (float data is judged to 1/255, 8-bit
+    files to one code): an 8-bit rendering widened to 16 bits (v · 257), as it is, one code off
+    either way and two codes off, scores exactly what its 8-bit file scores (pass, pass, fail), and
+    so does a dim strip two codes above the background (coverage); a true 16-bit image one 8-bit
+    code off either way passes, three codes off fails."""
     scene = make()
     img = render(scene)
-    codes8 = np.round(encode(np.clip(img, 0, 1), "srgb") * 255).astype(np.uint16)
+    codes8 = np.round(encode(np.clip(img, 0, 1), "srgb") * 255).astype(np.int64)
     covered = img.max(-1) > 0
-    brighter = codes8.copy()
-    brighter[covered] = np.minimum(brighter[covered] + 2, 255)
-    for codes, passes in ((codes8, True), (brighter, False)):
-        eight = compare_image(scene, from_array(codes.astype(np.uint8), encoding="srgb"))
-        sixteen = compare_image(scene, from_array(codes * 257, encoding="srgb"))
-        assert from_array(codes * 257, encoding="srgb").bits == 16
-        assert eight.passed == sixteen.passed == passes, (eight.metrics, sixteen.metrics)
-        assert sixteen.metrics["within_1lsb_interior"] == pytest.approx(eight.metrics["within_1lsb_interior"], abs=0.01)
-        assert sixteen.metrics["iou"] == pytest.approx(eight.metrics["iou"], abs=1e-9)
+    dim = codes8.copy()
+    dim[:4, :20] = 2  # a dim strip the reference does not have
     assert covered.mean() > 0.2
+    for delta, codes, passes in ((0, codes8, True), (1, codes8, True), (-1, codes8, True), (2, codes8, False),
+                                 (0, dim, False)):
+        shifted = codes.copy()
+        shifted[covered] = np.clip(shifted[covered] + delta, 0, 255)
+        eight = compare_image(scene, from_array(shifted.astype(np.uint8), encoding="srgb"))
+        wide = from_array((shifted * 257).astype(np.uint16), encoding="srgb")
+        sixteen = compare_image(scene, wide)
+        assert wide.bits == 16 and eight.passed == sixteen.passed == passes, (delta, eight.metrics, sixteen.metrics)
+        for k in ("within_1lsb", "within_1lsb_interior", "within_1lsb_silhouette", "iou", "coverage_test"):
+            assert sixteen.metrics[k] == eight.metrics[k], (delta, k)
+    exact16 = np.round(encode(np.clip(img, 0, 1), "srgb") * 65535).astype(np.int64)
+    for off, passes in ((0, True), (257, True), (-257, True), (3 * 257, False)):  # 0, ±1 and 3 8-bit codes
+        true16 = exact16.copy()
+        true16[covered] = np.clip(true16[covered] + off, 0, 65535)
+        assert compare_image(scene, from_array(true16.astype(np.uint16), encoding="srgb")).passed == passes, off

@@ -275,7 +275,8 @@ def profile(scene_file, row, shadings, reference, no_reference, output, csv_file
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run the cases on a Dask cluster: tcp://host:port of a running dask scheduler, or local:N.")
 @click.option("--only", metavar="PATTERN", multiple=True,
-              help="Run only cases whose id, name or suite entry matches this glob (repeatable, or a comma list: the union).")
+              help="Run only cases whose id, name or suite entry matches this glob (repeatable, or a comma "
+                   "list: the union).")
 @click.option("--stress/--no-stress", default=None,
               help="Include the numerical-stability study (default: with the whole suite, not with --only).")
 @click.option("--candidates", type=click.Path(file_okay=False, path_type=Path), metavar="DIR",
@@ -312,6 +313,12 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         raise SceneError("--candidates", str(candidates), "no such folder")
     if pack is not None and candidates is None:
         raise SceneError("--pack", str(pack), "judges another renderer's images: give them with --candidates DIR")
+    if pack is None and candidates is not None:
+        from .export import is_pack
+
+        if is_pack(candidates):
+            raise SceneError("--candidates", str(candidates), "is a reference pack: give it with --pack PACK, and "
+                             "the folder your renderer wrote its images to with --candidates DIR")
     if candidates is not None:  # another renderer's images: checked here, one after another
         for flag, value, given in (("--jobs", jobs, jobs != 1), ("--scheduler", scheduler, scheduler),
                                    ("--stress", stress, stress)):
@@ -702,7 +709,8 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
         for cause in (x for x in d.causes if x in UNREPRODUCIBLE) if d.explains else ():
             click.echo(f"    {cause}: no scene option reproduces it (correct it {BY_ID[cause].correct_where})")
     if c.diagnosed and not any(d.explains for d in c.diagnosis) and not c.passed:
-        click.echo(f"  no known convention explains it: {c.tried.sentence(triples_shown=TRIPLES_SHOWN)}")
+        click.echo(f"  no known convention explains it: {c.tried.sentence(triples_shown=TRIPLES_SHOWN)}"
+                   + (" (--json lists every triple)" if len(c.tried.triples) > TRIPLES_SHOWN else ""))
     elif c.diagnosed and not c.diagnosis:
         click.echo("  diagnosis: nothing to explain (the image passes)")
     if json_file:
@@ -746,7 +754,8 @@ def profile_show(name):
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("suites", nargs=-1, type=click.Path(path_type=Path))
 @click.option("--only", metavar="PATTERN", multiple=True,
-              help="Export only cases whose id, name or suite entry matches this glob (repeatable, or a comma list: the union).")
+              help="Export only cases whose id, name or suite entry matches this glob (repeatable, or a comma "
+                   "list: the union).")
 def export_suite(out_dir, suites, only):
     """Write the reference pack of the suite's agreement cases into OUT_DIR (see its README.md)."""
     from .export import export_suite as export

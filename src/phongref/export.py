@@ -38,8 +38,8 @@ from .imageio import IMAGE_SUFFIXES
 from .scene import Scene, toml_text
 
 __all__ = ["agreement_cases", "is_agreement", "export_suite", "export_case", "scene_toml", "candidate_file",
-           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "pack_summary", "pack_reference",
-           "can_diagnose", "PackCase", "PACK_FORMAT", "NO_DIAGNOSIS", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
+           "run_candidates", "run_candidate", "scan_candidates", "candidate_plan", "load_pack", "is_pack", "pack_summary",
+           "pack_reference", "can_diagnose", "PackCase", "PACK_FORMAT", "NO_DIAGNOSIS", "AGREEMENT_REFERENCES", "CANDIDATE_SUFFIXES"]
 
 #: References a case must agree with to be part of the pack (truth holds accuracy floors, and
 #: pyrender-seed compares the seed's shaders with phongref's equivalent setting, not the scene).
@@ -409,6 +409,15 @@ def _pack_folder(pack: str | Path) -> Path:
     return pack.parent if pack.name == "index.json" and pack.is_file() else pack
 
 
+def is_pack(folder: str | Path) -> bool:
+    """Whether ``folder`` is a reference pack (its ``index.json`` is a pack's index)."""
+    try:
+        data = json.loads((Path(folder) / "index.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get("format") == PACK_FORMAT and isinstance(data.get("cases"), list)
+
+
 def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
@@ -663,16 +672,19 @@ def candidate_plan(cases, candidates, *, suite_cases=None, pack=None) -> str:
     """What ``validate --candidates`` will judge, said before it starts (it counts what it judges)."""
     from collections import Counter
 
+    def counted(n: int, one: str, many: str) -> str:
+        return f"{n} {one if n == 1 else many}"
+
     images = len({(c.name, c.shading) for c in cases})
-    n_images = f"{images} candidate image{'s' if images != 1 else ''}"
+    n_images = counted(images, "candidate image", "candidate images")
     if pack is not None:
         return (f"checking {n_images} in {Path(candidates).name} against the stored references of "
-                f"the pack {Path(pack).name} ({images} comparison{'s' if images != 1 else ''}; no renderer needed)")
+                f"the pack {Path(pack).name} ({counted(images, 'comparison', 'comparisons')}; no renderer needed)")
     refs = Counter(c.reference for c in cases)
-    left = "" if suite_cases is None else (
-        f"; {len(suite_cases) - len(cases)} cases of the suite are not agreement cases and are not judged"
-        if len(suite_cases) > len(cases) else "")
-    return (f"checking {n_images} in {Path(candidates).name}: {len(cases)} comparison{'s' if len(cases) != 1 else ''} "
+    rest = 0 if suite_cases is None else len(suite_cases) - len(cases)
+    left = ("; " + counted(rest, "case of the suite is not an agreement case",
+                           "cases of the suite are not agreement cases") + " and not judged") if rest > 0 else ""
+    return (f"checking {n_images} in {Path(candidates).name}: {counted(len(cases), 'comparison', 'comparisons')} "
             f"(references: {', '.join(f'{r} {n}' for r, n in refs.items())}){left}")
 
 

@@ -327,6 +327,8 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
         check_encoding(encoding)
     if path.is_dir():
         raise SceneError("image", str(path), "is a folder; expected a .png, .exr or .npy file")
+    if not path.exists():  # before any reader (Mitsuba's EXR reader says it its own way)
+        raise SceneError("image", str(path), "cannot be read: no such file")
     suffix = path.suffix.lower()
     try:
         if suffix == ".png":
@@ -346,8 +348,6 @@ def read_image(path: str | Path, *, encoding: str = "auto") -> LoadedImage:
             raise SceneError("image", str(path), "unknown image format; expected .png, .exr or .npy")
     except SceneError:
         raise
-    except FileNotFoundError:  # as the scene file says it
-        raise SceneError("image", str(path), "cannot be read: no such file") from None
     except (OSError, ValueError, RuntimeError, EOFError, SyntaxError) as exc:
         raise SceneError("image", str(path), f"cannot be read ({exc.__class__.__name__}: {exc})") from None
     return from_array(arr, encoding=encoding, source=path.name)  # auto: integer codes sRGB, floats linear

@@ -4,8 +4,8 @@ Contract
 --------
 :func:`measure` returns the metrics of :data:`phongref.metrics.METRICS` for a
 :class:`~phongref.imageio.LoadedImage` against a linear reference, in the candidate's own
-encoding and bit depth; one code is an 8-bit code (:func:`code_step`: 257 codes of a 16-bit
-file). Coverage is what each image shows: the pixels whose value differs from the
+encoding and bit depth (a 16-bit file as the 8-bit file it rounds to: :func:`judged_bits`).
+Coverage is what each image shows: the pixels whose value differs from the
 scene's background by more than one code (a background one code off, or dithered, is background);
 a covered pixel within one code of the background counts as uncovered in both.
 
@@ -31,7 +31,8 @@ from ..imageio import LoadedImage, encode, quantize
 from ..metrics import LSB, compare, interior, share, silhouette_band
 from .thresholds import SNAP_BITS, snap_tolerance
 
-__all__ = ["measure", "EdgeTolerance", "edge_tolerance", "edge_hits", "judged", "squared_error", "shown", "code_step"]
+__all__ = ["measure", "EdgeTolerance", "edge_tolerance", "edge_hits", "judged", "squared_error", "shown",
+           "judged_bits"]
 
 #: The 8 neighbours of a pixel, (dy, dx).
 _NEIGHBOURS = tuple((dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx)
@@ -41,11 +42,13 @@ def _codes(linear: np.ndarray, encoding: str, bits: int) -> np.ndarray:
     return quantize(encode(linear, encoding), bits)
 
 
-def code_step(bits: int) -> int:
-    """One code of the verdict in a ``bits``-bit file's own codes: an 8-bit code (1 for 8 bits, 257
-    for 16). The suite's standard is agreement to 8-bit rounding, and float data is judged to
-    1/255: a 16-bit file, more precise than either, is not held 256 times as tight."""
-    return max(1, ((1 << bits) - 1) // 255)
+def judged_bits(bits: int) -> int:
+    """The bit depth a ``bits``-bit file's codes are judged at: its own, up to 8. A 16-bit file is
+    judged as the 8-bit file it rounds to (its values rounded to 8-bit codes, then within one code):
+    the suite's standard is agreement to 8-bit rounding and float data is judged to 1/255, so a file
+    more precise than either is not held 256 times as tight, and an 8-bit image widened to 16 bits
+    (v · 257) scores exactly what its 8-bit file does."""
+    return min(bits, 8)
 
 
 def shown(candidate: LoadedImage, image: np.ndarray, background) -> np.ndarray:
@@ -53,9 +56,8 @@ def shown(candidate: LoadedImage, image: np.ndarray, background) -> np.ndarray:
     code as the candidate would store them (a background one code off, or dithered, is background)."""
     bg = np.asarray(background, dtype=np.float64).reshape(1, 1, 3)
     if candidate.bits:
-        step = code_step(candidate.bits)
-        return (np.abs(_codes(image, candidate.encoding, candidate.bits)
-                       - _codes(bg, candidate.encoding, candidate.bits)) > step).any(-1)
+        bits = judged_bits(candidate.bits)
+        return (np.abs(_codes(image, candidate.encoding, bits) - _codes(bg, candidate.encoding, bits)) > 1).any(-1)
     return (np.abs(np.clip(image, 0.0, 1.0) - np.clip(bg, 0.0, 1.0)) > LSB + 1e-9).any(-1)
 
 
@@ -184,11 +186,11 @@ def _close(candidate: LoadedImage, reference: np.ndarray, half: float) -> np.nda
     allowing for the reference's own step ``half``; None for float data without a step (the
     metrics' own test applies)."""
     if candidate.bits:
-        codes = quantize(candidate.stored, candidate.bits)
-        lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        step = code_step(candidate.bits)
-        return ((codes >= lo - step) & (codes <= hi + step)).all(-1)
+        bits = judged_bits(candidate.bits)
+        codes = quantize(candidate.stored, bits)
+        lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, bits)
+        hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, bits)
+        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1)
     err = np.abs(np.clip(candidate.pixels, 0.0, 1.0) - np.clip(reference, 0.0, 1.0)).max(-1)
     return err <= LSB + half + 1e-9
 
@@ -198,11 +200,11 @@ def _close_to(candidate: LoadedImage, reference: np.ndarray, half: float, pixel,
     H, W = reference.shape[:2]
     ref = reference.reshape(-1, 3)[other].reshape(-1, 1, 3)
     if candidate.bits:
-        codes = quantize(candidate.stored.reshape(-1, 3)[pixel], candidate.bits).reshape(-1, 1, 3)
-        lo = _codes(np.clip(ref - half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        hi = _codes(np.clip(ref + half, 0.0, 1.0), candidate.encoding, candidate.bits)
-        step = code_step(candidate.bits)
-        return ((codes >= lo - step) & (codes <= hi + step)).all(-1).ravel()
+        bits = judged_bits(candidate.bits)
+        codes = quantize(candidate.stored.reshape(-1, 3)[pixel], bits).reshape(-1, 1, 3)
+        lo = _codes(np.clip(ref - half, 0.0, 1.0), candidate.encoding, bits)
+        hi = _codes(np.clip(ref + half, 0.0, 1.0), candidate.encoding, bits)
+        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1).ravel()
     cand = np.clip(candidate.pixels.reshape(-1, 3)[pixel], 0.0, 1.0)
     return (np.abs(cand - np.clip(ref.reshape(-1, 3), 0.0, 1.0)).max(-1) <= LSB + half + 1e-9)
 
@@ -212,14 +214,15 @@ def measure(candidate: LoadedImage, reference: np.ndarray, background=(0.0, 0.0,
     """Every metric of ``candidate`` against the linear ``reference`` [H, W, 3].
 
     ``within_1lsb``: for an integer file, the fraction of pixels whose every channel is within
-    one code (:func:`code_step`: an 8-bit code, 257 codes of a 16-bit file) of the reference
-    encoded and quantized the same way; for float data, within 1/255 in linear values. ``within_1lsb_interior``: the same over the pixels covered in both images
+    one code of the reference encoded and quantized the same way (a 16-bit file as the 8-bit file it
+    rounds to: :func:`judged_bits`); for float data, within 1/255 in linear values.
+    ``within_1lsb_interior``: the same over the pixels covered in both images
     and not next to a silhouette in either (:func:`phongref.metrics.interior`), the default
     verdict's strict test; ``within_1lsb_silhouette``: the same over the silhouette pixels
     (:func:`phongref.metrics.silhouette_band` of either image's coverage; 1 where there are none).
     With ``tolerance`` (:func:`edge_tolerance`, or a function making it, called only where some pixel
-    is not close) a pixel near an edge is close when it is within one code of any value it may take. ``iou`` and ``coverage`` / ``coverage_test`` use what each image
-    shows (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``, and the
+    is not close) a pixel near an edge is close when it is within one code of any value it may take.
+    ``iou`` and ``coverage`` / ``coverage_test`` use what each image shows (module docstring). With ``maps``: ``error_map``, ``ssim_map``, ``flip_map``, and the
     ``close_map`` [H, W] bool behind the shares.
 
     ``reference_bits``: the reference was itself quantized in linear values to this many bits

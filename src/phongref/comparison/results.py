@@ -93,12 +93,12 @@ class Tried:
 
     def sentence(self, *, triples_shown: int | None = None) -> str:
         """One sentence for the CLI and the report: what was tried. ``triples_shown``: name at most this
-        many triples (the CLI's line; the JSON and the report list every one), None: all."""
+        many triples and count the rest (the CLI's line), None: all."""
         n = len(self.singles)
         named = self.triples if triples_shown is None else self.triples[:triples_shown]
         triples = "; ".join(" + ".join(t) for t in named)
         if len(named) < len(self.triples):
-            triples += f"; {len(self.triples) - len(named)} more, listed in the JSON (--json) and the report"
+            triples += f"{'; ' if named else ''}{len(self.triples) - len(named)} more"
         scope = (f"the {self.pairs} independent pairs with {' or '.join(self.explaining)} (which explains alone)"
                  if self.explaining else f"all {self.pairs} pairs of independent ids")
         more = f", {self.partnered} pairs of an id after the one it needs to show" if self.partnered else ""
