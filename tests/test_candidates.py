@@ -162,7 +162,7 @@ def test06_the_plan_counts_what_it_judges_and_refuses_what_it_cannot_honour(pack
     assert "give them with --candidates" in _one_line_error(["validate", "--pack", str(pack)])
     assert "not a reference pack" in _one_line_error(["validate", "--candidates", str(cands), "--pack", str(cands)])
     assert "is the pack itself" in _one_line_error(["validate", "--candidates", str(pack), "--pack", str(pack)])
-    assert "is a reference pack: give it with --pack" in _one_line_error(["validate", "--candidates", str(pack)])
+    assert "is a reference pack: give the pack with --pack" in _one_line_error(["validate", "--candidates", str(pack)])
     res = CliRunner().invoke(main, ["validate", "--only", ONLY, "--candidates", str(cands), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0 and res.output.startswith("checking 3 candidate images in c: 6 comparisons"), res.output
     assert "6 pass, 0 fail, 0 error in" in res.output

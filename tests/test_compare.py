@@ -634,9 +634,9 @@ def test30_nothing_known_explains_it_says_what_was_tried(tmp_path):
     # the line names a few triples and counts the rest (the JSON lists them all): it stays readable
     from phongref.cli import TRIPLES_SHOWN
 
-    if len(tried["triples"]) > TRIPLES_SHOWN:
-        assert f"; {len(tried['triples']) - TRIPLES_SHOWN} more) (--json lists every triple)" in line
-        assert " + ".join(tried["triples"][-1]) not in line
+    assert len(tried["triples"]) > TRIPLES_SHOWN
+    assert f"; {len(tried['triples']) - TRIPLES_SHOWN} more) (--json lists every triple)" in line
+    assert " + ".join(tried["triples"][-1]) not in line
     assert len(line) < 1500, len(line)
 
 

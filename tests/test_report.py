@@ -382,8 +382,7 @@ def candidate_report(tmp_path_factory):
     cases = load_pack(pack)
     results = run_candidates(cases, cands, diagnose=True)
     assert [r.status for r in results] == ["pass", "pass", "fail"], [(r.id, r.verdict) for r in results]
-    index = write_report(results, tmp / "out", seconds=1.0, normal_rows=[], title="a check", cases=cases,
-                         candidates=cands)
+    index = write_report(results, tmp / "out", seconds=1.0, normal_rows=[], title="a check", cases=cases)
     return index, pack, cands
 
 

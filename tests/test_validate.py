@@ -110,7 +110,8 @@ def test07_only_matches_a_suite_entry_s_name():
     """``--only sphere`` keeps the cases of the suite entry called ``sphere`` (a sweep: sphere-1,
     sphere-2, ...), as ``sphere-3`` keeps that one's and ``sphere*`` every name starting so (a new
     user's trial found ``sphere`` matching nothing); a glob matching nothing is still an error."""
-    from phongref.validate import select
+    from phongref import SceneError
+    from phongref.validate import choose, select
 
     cases = load_suite()
     entry = select(cases, "sphere")
@@ -118,3 +119,5 @@ def test07_only_matches_a_suite_entry_s_name():
     assert {c.name for c in select(cases, "sphere-3")} == {"sphere-3"}
     assert {c.id for c in select(cases, "sphere*")} >= {c.id for c in entry}
     assert select(cases, "no-such-entry") == []
+    with pytest.raises(SceneError, match="matches no case"):
+        choose(cases, "no-such-entry", "case", SceneError("suite", "", "has no cases"))

@@ -313,11 +313,14 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
         raise SceneError("--candidates", str(candidates), "no such folder")
     if pack is not None and candidates is None:
         raise SceneError("--pack", str(pack), "judges another renderer's images: give them with --candidates DIR")
-    if pack is None and candidates is not None:
+    if candidates is not None:
         from .export import is_pack
 
-        if is_pack(candidates):
-            raise SceneError("--candidates", str(candidates), "is a reference pack: give it with --pack PACK, and "
+        if is_pack(candidates):  # the pack itself, or another: never a renderer's images
+            here = candidates.resolve()
+            which = ("the pack itself" if pack is not None and Path(pack).resolve() in (here, here / "index.json")
+                     else "a reference pack")
+            raise SceneError("--candidates", str(candidates), f"is {which}: give the pack with --pack PACK, and "
                              "the folder your renderer wrote its images to with --candidates DIR")
     if candidates is not None:  # another renderer's images: checked here, one after another
         for flag, value, given in (("--jobs", jobs, jobs != 1), ("--scheduler", scheduler, scheduler),
@@ -330,11 +333,10 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
 
         if suites:
             raise SceneError("--pack", str(pack), "takes its cases from the pack's index.json; leave out the suite files")
+        from .validate import choose
+
         all_cases = load_pack(pack)  # every case a candidate file may be meant for (--only or not)
-        if Path(candidates).resolve() == Path(pack).resolve():
-            raise SceneError("--candidates", str(candidates), "is the pack itself: give the folder your renderer "
-                             "wrote its images to (the pack's reference images are what they are checked against)")
-        cases = load_pack(pack, only=only)
+        cases = choose(all_cases, only, f"case of the pack {pack}", SceneError("--pack", str(pack), "holds no cases"))
     else:
         from .validate import DEFAULT_SUITE, choose, load_suite
 
@@ -349,6 +351,7 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
             nothing = "agreement case (one that must match its references): nothing to check"
             judged = choose(agreement_cases(all_cases), only, nothing, SceneError("suite", suite, f"has no {nothing}"))
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
+            cases = judged  # what is run (and counted by the bar)
         else:
             click.echo(candidate_plan(cases, candidates, pack=pack))
     else:

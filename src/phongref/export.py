@@ -149,9 +149,9 @@ def agreement_cases(cases) -> list:
 
 
 def _folders(cases) -> dict:
-    """(case name, shading) → the agreement cases of that scene (one per reference)."""
+    """(case name, shading) → the cases (agreement cases) of that scene (one per reference)."""
     out: dict = {}
-    for c in agreement_cases(cases):
+    for c in cases:
         out.setdefault((c.name, c.shading), []).append(c)
     return out
 

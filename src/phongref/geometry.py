@@ -325,6 +325,11 @@ def first_use_order(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, new[faces]
 
 
+def _in_order(A: np.ndarray | None, order: np.ndarray | None):
+    """Per-vertex rows ``A`` in the upload's vertex order (:attr:`DeviceGeometry.vertex_order`; None: as they are)."""
+    return A if A is None or order is None else A[order]
+
+
 @dataclass(frozen=True, eq=False)
 class DeviceGeometry:
     """:class:`Geometry` as Dr.Jit arrays of one :class:`~phongref.backend.Types` (only the needed attributes).
@@ -359,8 +364,7 @@ class DeviceGeometry:
     def _upload(cls, T, geo: Geometry, origin, locality: bool) -> "DeviceGeometry":
         dtype = np.float64 if T.double else np.float32
         order, faces = first_use_order(geo.faces) if locality and len(geo.faces) else (None, geo.faces)
-        pick = (lambda A: A) if order is None else (lambda A: None if A is None else A[order])  # noqa: E731
-        V = pick(cls.positions(geo, origin, dtype))
+        V = _in_order(cls.positions(geo, origin, dtype), order)
         several = len(geo.materials) > 1
         vertex_material = None
         if several:
@@ -372,7 +376,7 @@ class DeviceGeometry:
         def array3(A):
             return None if A is None else T.Array3(*(device_array(T.Float, A[:, k].astype(dtype)) for k in range(3)))
 
-        normals = array3(pick(geo.normals))
+        normals = array3(_in_order(geo.normals, order))
         return cls(
             vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
             faces=tuple(device_array(T.UInt32, faces[:, k].astype(np.uint32)) for k in range(3)),
@@ -398,8 +402,7 @@ class DeviceGeometry:
     def rebased(self, T, geo: Geometry, origin) -> "DeviceGeometry":
         """The same device arrays with the vertices (and flat points) re-uploaded relative to another ``origin``."""
         dtype = np.float64 if T.double else np.float32
-        V = self.positions(geo, origin, dtype)
-        V = V if self.vertex_order is None else V[self.vertex_order]
+        V = _in_order(self.positions(geo, origin, dtype), self.vertex_order)
         F = self.positions(geo, origin, dtype, "flat_points")
         return replace(self, vertices=T.Array3(*(device_array(T.Float, V[:, k]) for k in range(3))),
                        flat_points=None if F is None else T.Array3(*(device_array(T.Float, F[:, k]) for k in range(3))))

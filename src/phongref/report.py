@@ -504,8 +504,7 @@ def _embed_inspections(ordered, view, img_dir: Path, budget: int) -> int:
 
 
 def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, stress: dict | None = None,
-                 budget: int = INSPECT_BUDGET_BYTES, title: str | None = None, cases=None,
-                 candidates: str | Path | None = None) -> Path:
+                 budget: int = INSPECT_BUDGET_BYTES, title: str | None = None, cases=None) -> Path:
     """Write ``index.html``, ``results.json`` and images into ``out_dir``; return the HTML path.
 
     ``title``: what the page is (default: a phongref validation run); a comparison of another
@@ -518,8 +517,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     the current folder where it lies in it; without them it names the scene as the card does and says
     where to run it. A diagnosis entry's ``phongref compare`` command is the one its result carries
     (``phongref compare`` and :func:`phongref.export.run_candidate` name the files, alike), else its
-    flags alone. ``candidates`` (the folder of the candidate images) is accepted as before and no
-    longer needed: the results carry their commands.
+    flags alone.
 
     Clicked-pixel data (both images' values at every pixel, and the model's terms where
     ``CaseResult.images["inspect"]`` holds them: ``run_case`` keeps them for failing and

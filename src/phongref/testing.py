@@ -49,6 +49,16 @@ def pack_cases(pack: str | Path, *, only=None) -> list[PackCase]:
     return load_pack(pack, only=only)
 
 
+def _without_frames(call, *args, **kwargs):
+    """``call(*args, **kwargs)``, its SceneError raised again from here with no traceback of
+    phongref's: pytest (which hides this frame and its callers') shows the test's line and the error."""
+    __tracebackhide__ = True
+    try:
+        return call(*args, **kwargs)
+    except SceneError as e:
+        raise e.with_traceback(None) from None
+
+
 def _candidate(case: PackCase, image, out: Path) -> Path:
     """The rendered image as a candidate file ``out/candidates/<case>/<shading>.<suffix>``."""
     folder = out / "candidates" / case.name
@@ -104,10 +114,7 @@ def check_case(case: PackCase, render, *, out: str | Path, encoding: str = "auto
     __tracebackhide__ = True  # pytest: the failure is the message, not phongref's frames
     out = Path(out)
     image = render(case.folder)  # (an error inside render is the renderer's, with its own traceback)
-    try:
-        path = _candidate(case, image, out)
-    except SceneError as e:  # render returned no image: that line, raised here (a hidden frame), not deeper
-        raise e.with_traceback(None) from None
+    path = _without_frames(_candidate, case, image, out)  # render returned no image: that line
     result = run_candidate(case, out / "candidates", encoding=encoding, path=path, diagnose=diagnose)
     folder = out / "report" / case.name / case.shading
     if result.status == "pass":
@@ -139,10 +146,7 @@ def check_pack(pack: str | Path, render, *, only=None, report: str | Path | None
         beside = Path(inspect.currentframe().f_back.f_code.co_filename).resolve().parent / pack
         pack = beside if beside.exists() or not pack.exists() else pack
     __tracebackhide__ = True
-    try:
-        cases = load_pack(pack, only=only, field="check_pack(pack)")
-    except SceneError as e:  # at collection: the test file's line and this error, no frame of phongref's
-        raise e.with_traceback(None) from None
+    cases = _without_frames(load_pack, pack, only=only, field="check_pack(pack)")  # at collection too
 
     @pytest.mark.parametrize("pack_case", cases, ids=[c.id for c in cases])
     def test_pack_case(pack_case, tmp_path):

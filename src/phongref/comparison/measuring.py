@@ -181,16 +181,22 @@ def edge_tolerance(scene, *, bits: int = SNAP_BITS, ids: np.ndarray | None = Non
 
 # ---- the metrics ----------------------------------------------------------------------------------
 
+def _within_one_code(candidate: LoadedImage, stored: np.ndarray, reference: np.ndarray, half: float) -> np.ndarray:
+    """Whether the candidate's stored values ``stored`` lie within one code (every channel, at
+    :func:`judged_bits`) of ``reference`` encoded and quantized alike, allowing for its step ``half``."""
+    bits = judged_bits(candidate.bits)
+    codes = quantize(stored, bits)
+    lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, bits)
+    hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, bits)
+    return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1)
+
+
 def _close(candidate: LoadedImage, reference: np.ndarray, half: float) -> np.ndarray | None:
     """[H, W] bool: within one code (every channel) of the reference, in the candidate's encoding,
     allowing for the reference's own step ``half``; None for float data without a step (the
     metrics' own test applies)."""
     if candidate.bits:
-        bits = judged_bits(candidate.bits)
-        codes = quantize(candidate.stored, bits)
-        lo = _codes(np.clip(reference - half, 0.0, 1.0), candidate.encoding, bits)
-        hi = _codes(np.clip(reference + half, 0.0, 1.0), candidate.encoding, bits)
-        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1)
+        return _within_one_code(candidate, candidate.stored, reference, half)
     err = np.abs(np.clip(candidate.pixels, 0.0, 1.0) - np.clip(reference, 0.0, 1.0)).max(-1)
     return err <= LSB + half + 1e-9
 
@@ -200,11 +206,7 @@ def _close_to(candidate: LoadedImage, reference: np.ndarray, half: float, pixel,
     H, W = reference.shape[:2]
     ref = reference.reshape(-1, 3)[other].reshape(-1, 1, 3)
     if candidate.bits:
-        bits = judged_bits(candidate.bits)
-        codes = quantize(candidate.stored.reshape(-1, 3)[pixel], bits).reshape(-1, 1, 3)
-        lo = _codes(np.clip(ref - half, 0.0, 1.0), candidate.encoding, bits)
-        hi = _codes(np.clip(ref + half, 0.0, 1.0), candidate.encoding, bits)
-        return ((codes >= lo - 1) & (codes <= hi + 1)).all(-1).ravel()
+        return _within_one_code(candidate, candidate.stored.reshape(-1, 3)[pixel].reshape(-1, 1, 3), ref, half).ravel()
     cand = np.clip(candidate.pixels.reshape(-1, 3)[pixel], 0.0, 1.0)
     return (np.abs(cand - np.clip(ref.reshape(-1, 3), 0.0, 1.0)).max(-1) <= LSB + half + 1e-9)
 
