@@ -310,3 +310,28 @@ def test15_an_image_stays_what_it_was_when_later_frames_are_drawn():
         r.render(camera=cam, shading=("flat", "gouraud", "phong")[i % 3])
     phongref.render(scene)
     assert np.array_equal(first, kept) and kept.max() > 0.1
+
+
+def test16_phong_records_follow_their_geometry_under_a_moving_origin():
+    """Phong shading reads its corners from vertex records kept with the device geometry they were
+    made from (``pipeline.Prepared``): under ``origin = "camera"`` each camera re-bases the positions,
+    and each frame must use the records of its own positions (stale ones would shade from the old eye),
+    while a renderer holds no more geometries than it keeps."""
+    from phongref.raster.pipeline import RasterRenderer, clear_shared
+
+    scene = scene_for("raster", origin="camera", shading="phong")
+    with phongref.prepare(scene) as r:
+        for camera in (*orbit(scene.camera), scene.camera, *orbit(scene.camera)):
+            frame = r.render(camera=camera)
+            clear_shared()  # the fresh frame uploads its own geometry (none shared with r's)
+            fresh = phongref.render(replace(scene, camera=camera))
+            assert_same(frame, fresh, "raster")
+        kept = list(r._geometry.values())
+        assert 0 < len(kept) <= RasterRenderer.KEEP
+        assert all(p.records is None or dr_width(p.records) == 8 * dr_width(p.device.vertices.x) for p in kept)
+
+
+def dr_width(a) -> int:
+    import drjit as dr
+
+    return dr.width(a)

@@ -400,7 +400,7 @@ def test17_a_candidate_card_names_the_user_s_files_and_drops_empty_rows(candidat
     # the diagnosis's command names the pack's scene and the user's image, and passes as it reads
     commands = [shlex.split(c.replace("&#39;", "'")) for c in re.findall(r'<code class="reproduce">(.*?)</code>', card)]
     assert commands[0] == ["phongref", "compare", str(pack / "sphere-3" / "phong" / "scene.toml"),
-                           str(cands / "sphere-3" / "phong.png"), "--set", "render.shading=gouraud"]
+                           str(cands / "sphere-3" / "phong.png"), "--snap-bits", "0", "--set", "render.shading=gouraud"]
     out = CliRunner().invoke(main, commands[0][1:])
     assert out.exit_code == 0 and out.output.splitlines()[-1] == "PASS under --set render.shading=gouraud", out.output
     # no failure line repeats the verdict; no metric row without a value; no literal placeholder

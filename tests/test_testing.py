@@ -51,7 +51,7 @@ def test02_a_failing_image_fails_with_the_verdict_the_diagnosis_and_a_report(pac
     argv = shlex.split(line.split("to check everything else under these conventions: ", 1)[1])
     assert argv[:2] == ["phongref", "compare"] and Path(argv[2]).resolve() == case.scene_file.resolve()
     assert Path(argv[3]).resolve() == (tmp_path / "candidates" / "cube" / "gouraud.npy").resolve()
-    assert argv[4:] == ["--set", "render.shading=phong"]
+    assert argv[4:] == ["--snap-bits", "0", "--set", "render.shading=phong"]  # as the pack judges: no edge allowance
     # a file path works as well as an array; the wrong size is an error, said as one
     png = tmp_path / "small.png"
     from phongref.imageio import save_png

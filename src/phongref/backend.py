@@ -16,7 +16,7 @@ from .errors import SceneError
 
 __all__ = ["Types", "types", "default_device", "uniforms", "constant", "uniform3", "device_array", "fill", "compact",
            "COMPRESS_MAX",
-           "is_transfer", "DEVICES"]
+           "is_transfer", "kernel_counts", "DEVICES"]
 
 DEVICES = ("llvm", "cuda")
 
@@ -219,3 +219,15 @@ def is_transfer(kernel: dict) -> bool:
     import drjit as dr
 
     return kernel["type"] in (dr.KernelType.Memset, dr.KernelType.Memcpy)
+
+
+def kernel_counts(history) -> dict:
+    """What entries of Dr.Jit's kernel history did: ``kernels`` (compute launches), ``transfers``
+    (:func:`is_transfer`), ``ms`` (their execution time) and ``compiled`` (JIT kernels not found in
+    the kernel cache)."""
+    import drjit as dr
+
+    moved = sum(1 for k in history if is_transfer(k))
+    return {"kernels": len(history) - moved, "transfers": moved,
+            "ms": float(sum(float(k.get("execution_time", 0.0)) for k in history)),
+            "compiled": sum(1 for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))}

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
+from .raster.pipeline import STAGES  # re-exported: the keys of ``CellResult.stage_ms``
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
@@ -47,8 +48,6 @@ def sphere_scene(subdivisions: int = 3, size: int = 512, *, shading: str = "phon
     )
 
 
-#: The stages of a raster frame, in order (the keys of ``CellResult.stage_ms``).
-STAGES = ("vertex", "clip", "coverage", "depth", "interpolate", "shade", "resolve")
 #: Reference backends of phongref timed beside the lean anchors (their own columns).
 REFERENCE_COLUMNS = ("pyrender", "mitsuba")
 #: An anchor that draws another image is no anchor: SSIM against the raster frame it must reach.
@@ -235,9 +234,7 @@ def kernel_history(fn) -> list[dict]:
 def grid_cell(spec: tuple) -> CellResult:
     """Measure one grid cell; ``spec`` = (subdivisions, size, runs, with_references). A pure function
     of its spec apart from the timings (it may run on a Dask worker)."""
-    import drjit as dr
-
-    from .backend import is_transfer
+    from .backend import kernel_counts
     from .backends import prepare, render
     from .metrics import ssim
 
@@ -275,10 +272,9 @@ def grid_cell(spec: tuple) -> CellResult:
     if m.get("clock_ghz") and renderer.device == "llvm":  # the CPU's estimate: not for a GPU's frame
         cell.lane_ops, cell.floor_ms = frame_floor(history, cores=m["cpus"], width=m["simd_width"],
                                                    ghz=m["clock_ghz"])
-    cell.kernels_per_frame = sum(1 for k in history if not is_transfer(k))
-    cell.transfers_per_frame = len(history) - cell.kernels_per_frame
-    cell.kernel_ms = float(sum(k.get("execution_time", 0.0) for k in history))
-    cell.compiled_in_warm_frame = sum(1 for k in history if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
+    counts = kernel_counts(history)
+    cell.kernels_per_frame, cell.transfers_per_frame = counts["kernels"], counts["transfers"]
+    cell.kernel_ms, cell.compiled_in_warm_frame = counts["ms"], counts["compiled"]
     stages = renderer.profile()
     cell.stage_ms = {k: v["ms"] for k, v in stages.items()}
     cell.stage_kernels = {k: v["kernels"] for k, v in stages.items()}

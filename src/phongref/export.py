@@ -398,6 +398,11 @@ class PackCase:
     def scene_file(self) -> Path:
         return self.folder / "scene.toml"
 
+    def scene_overrides(self, *, reference: bool = False) -> dict:
+        """None: the folder's scene file is this case's scene, as drawn (what a suite case's
+        :meth:`~phongref.validate.Case.scene_overrides` adds to its scene file)."""
+        return {}
+
 
 #: The ``format`` of a pack's index.json this version reads.
 PACK_FORMAT = "phongref reference pack 1"
@@ -579,7 +584,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
     from .imageio import read_image
     from .metrics import RECORDED
     from .validate import CaseResult
-    from .verdict import judge, set_flags, verdict_line
+    from .verdict import case_words, command_path, judge, verdict_line
 
     pack = isinstance(case, PackCase)
     threshold = dict(case.thresholds) if pack else thresholds_with(case.candidate_threshold)
@@ -634,18 +639,20 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         result.failures = judge(m, threshold)
         result.passed = not result.failures
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
-            from .comparison import diagnose_image, edge_tolerance
+            from .comparison import compare_command, diagnose_image, edge_tolerance
             from .loader import load_scene
-            from .report import command_path
 
             light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
             try:
                 scene = load_scene(case.scene_file) if scene is None else scene
                 # a pack case is judged with no edge allowance: its diagnosis explains by the same rule
                 edges = edge_tolerance(scene, bits=0) if pack else made.get("edges")
-                # this image's command (a suite case: its overrides and shading over the scene file)
-                command = ("phongref", "compare", command_path(case.scene_file), command_path(path),
-                           *(() if pack else set_flags(case.scene_overrides())))
+                # this image's command, judging it as here: the case's reference (a pack's: phongref's
+                # rasterizer, no edge allowance), encoding and thresholds, its overrides and shading
+                scene_word, sets = case_words(case)
+                command = compare_command(scene_word, command_path(path), reference="raster" if pack else case.reference,
+                                          encoding=encoding, thresholds=threshold, flags=sets,
+                                          **({"snap_bits": 0} if pack else {}))
                 result.diagnosis = [d.with_command(command).as_json() for d in diagnose_image(
                     scene, cand, ref, thresholds=threshold, reference_bits=bits, failures=result.failures,
                     tolerance=edges, image_only=light)]

@@ -27,11 +27,11 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .profiles import PROFILES
-from .verdict import KINDS, MINIMA, STATUSES, judge, set_flags
+from .verdict import KINDS, MINIMA, STATUSES, case_words, judge, set_flags
 from .verdict import status as status_word
 from .version import __version__
 
-__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "command_path",
+__all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status",
            "FIGURES", "INSPECT_BUDGET_BYTES"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
@@ -131,25 +131,15 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     return data
 
 
-def command_path(path) -> str:
-    """``path`` as a command names it: relative to the current folder where it lies inside it."""
-    path = Path(path)
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path.resolve())
-
-
 def _case_files(r, case) -> dict:
     """What a card's ``phongref inspect`` command names: ``scene`` (the scene file, as a shell word)
     and ``sets`` (the ``--set`` tokens that make the case's scene of it: a suite case's overrides and
     shading); without ``case`` the scene is the card's own name for it (``r.scene``: relative to the
     pack's folder, or a suite scene's file name) and ``where`` says so."""
     out = {"scene": r.scene, "sets": [], "where": ""}
-    if case is not None:
-        out["scene"] = command_path(case.scene_file)
-        if r.reference != "pack":  # a suite case: its overrides and shading over the scene file
-            out["sets"] = list(set_flags(case.scene_overrides()))
+    if case is not None:  # a suite case: its overrides and shading over the scene file (a pack's: none)
+        out["scene"], sets = case_words(case)
+        out["sets"] = list(sets)
     elif r.group == "compare":  # phongref compare's own record: its scene file as it was given
         out["where"] = "with the --set flags the comparison was made with, if any"
     elif r.reference == "pack":

@@ -13,13 +13,16 @@ comparison or a candidate is run; the CLI, the report and ``phongref.testing`` p
 and pure functions: the suite (:mod:`phongref.validate`),
 the report, ``phongref compare`` and the exports judge with the same rules, and none of
 them needs another for it. :func:`set_flags` spells the ``--set PATH=VALUE`` tokens of such
-commands (a convention's reproduce flags, a suite case's overrides on the report's cards).
+commands (a convention's reproduce flags, a suite case's overrides on the report's cards), and
+:func:`case_words` how a command names a case's scene (:func:`command_path`, then those tokens).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 __all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES", "recheck_command",
-           "set_flags"]
+           "set_flags", "command_path", "case_words"]
 
 #: Both images of a comparison must cover at least this fraction of pixels (blank never passes).
 MIN_COVERAGE = 0.005
@@ -98,6 +101,22 @@ def set_flags(changes: dict) -> tuple[str, ...]:
     from .scene import toml_text
 
     return tuple(t for k, v in changes.items() for t in ("--set", f"{k}={toml_text(v, bare=True)}"))
+
+
+def command_path(path) -> str:
+    """``path`` as a command names it: relative to the current folder where it lies inside it."""
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path.resolve())
+
+
+def case_words(case) -> tuple[str, tuple[str, ...]]:
+    """How a command names ``case``'s scene (a suite case or a pack's; anything with ``scene_file`` and
+    ``scene_overrides()``): its scene file (:func:`command_path`) and the ``--set`` tokens of its
+    overrides and shading (:func:`set_flags`; none for a pack's case, whose scene file is its scene)."""
+    return command_path(case.scene_file), set_flags(case.scene_overrides())
 
 
 def recheck_command(command, reproduce) -> tuple[str, ...]:

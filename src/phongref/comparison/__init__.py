@@ -18,7 +18,7 @@ The names below are the public ones, imported from those modules.
 from __future__ import annotations
 
 from ..metrics import METRICS, RECORDED
-from .compare import Comparison, compare_image, encoding_flag
+from .compare import Comparison, compare_command, compare_image, encoding_flag
 from .conventions import BY_ID, CONVENTIONS, DIAGNOSES, UNREPRODUCIBLE, Convention, Variant
 from .measuring import EdgeTolerance, edge_tolerance, measure
 from .results import Diagnosis, Tried
@@ -28,5 +28,5 @@ from .thresholds import DEFAULT_THRESHOLDS, REFERENCES, SNAP_BITS, parse_thresho
 __all__ = ["compare_image", "diagnose_image", "search", "measure", "Comparison", "Diagnosis", "Tried",
            "DEFAULT_THRESHOLDS", "DIAGNOSES", "CONVENTIONS", "BY_ID", "Convention", "Variant", "REFERENCES",
            "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "UNREPRODUCIBLE",
-           "TRIPLE_POOL", "encoding_flag", "SNAP_BITS", "snap_tolerance", "EdgeTolerance",
+           "TRIPLE_POOL", "encoding_flag", "compare_command", "SNAP_BITS", "snap_tolerance", "EdgeTolerance",
            "edge_tolerance"]

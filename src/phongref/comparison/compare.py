@@ -28,12 +28,23 @@ from .results import Diagnosis, Tried, json_metrics
 from .search import search
 from .thresholds import REFERENCES, SNAP_BITS, check_thresholds, threshold_flags
 
-__all__ = ["compare_image", "Comparison", "encoding_flag"]
+__all__ = ["compare_image", "Comparison", "encoding_flag", "compare_command"]
 
 
 def encoding_flag(encoding: str) -> tuple[str, ...]:
     """The ``phongref compare`` argv tokens that read a file with ``encoding``."""
     return ("--encoding", encoding)
+
+
+def compare_command(scene: str, image: str, *, reference: str = "raster", encoding: str = "auto",
+                    thresholds: dict | None = None, snap_bits: int = SNAP_BITS, flags=()) -> tuple[str, ...]:
+    """The ``phongref compare`` argv that judges ``image`` against ``scene`` (both as a shell names them)
+    as a comparison with these settings does: its reference, encoding, thresholds and snapping where they
+    are not the defaults, then ``flags`` (``--profile`` and ``--set`` tokens)."""
+    return (("phongref", "compare", scene, image)
+            + (("--reference", reference) if reference != "raster" else ())
+            + (encoding_flag(encoding) if encoding != "auto" else ()) + threshold_flags(thresholds or {})
+            + (("--snap-bits", str(snap_bits)) if snap_bits != SNAP_BITS else ()) + tuple(flags))
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,10 +219,8 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     conventions = set_tokens + (encoding_flag(encoding) if encoding != "auto" else ())
     command = ()
     if scene_file is not None and isinstance(image, (str, Path)):
-        command = (("phongref", "compare", str(scene_file), str(image))
-                   + (("--reference", reference) if reference != "raster" else ())
-                   + (encoding_flag(encoding) if encoding != "auto" else ()) + threshold_flags(thresholds)
-                   + (("--snap-bits", str(snap_bits)) if snap_bits != SNAP_BITS else ()) + set_tokens)
+        command = compare_command(str(scene_file), str(image), reference=reference, encoding=encoding,
+                                  thresholds=thresholds, snap_bits=snap_bits, flags=set_tokens)
     maps = {"candidate": cand.pixels, "reference": ref, "error": m["error_map"], "ssim": m["ssim_map"],
             "close": m["close_map"]}
     c = Comparison(scene=name or str(scene_file or scene.name), image=cand.source, reference=reference,

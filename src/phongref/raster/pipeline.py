@@ -8,11 +8,12 @@ buffer) → interpolate (barycentrics) → shade → resolve (background, clamp,
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import drjit as dr
 import numpy as np
 
-from ..backend import Types, default_device, fill, is_transfer, types, uniforms
+from ..backend import Types, default_device, fill, kernel_counts, types, uniforms
 from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
@@ -24,7 +25,11 @@ from .depth import visibility
 from .interpolate import barycentrics
 from .vertex import to_clip, to_window
 
-__all__ = ["RasterRenderer", "rasterize", "coverage_counts", "box_filter", "resolve"]
+__all__ = ["RasterRenderer", "Prepared", "rasterize", "coverage_counts", "box_filter", "resolve", "STAGES"]
+
+#: The stages of a frame, in order: what :func:`rasterize` and :meth:`RasterRenderer.profile` book
+#: kernels to (``mark(stage, ...)``).
+STAGES = ("vertex", "clip", "coverage", "depth", "interpolate", "shade", "resolve")
 
 
 def _no_mark(stage: str, *outputs) -> None:
@@ -123,6 +128,26 @@ def resolve(T: Types, scene: Scene, pixel, colour):
 #: the shading kernel 7.3 → 5.8 ms and the set-up 1.2 → 2.4 ms; at 512² (0.8) 2.6 → 2.0 and 1.3 → 2.4 ms.
 CARRY_MIN = 2
 
+
+@dataclass
+class Prepared:
+    """One uploaded geometry: the assembled mesh, its device arrays, the origin they are relative to,
+    and (made the first time Phong shading asks: :meth:`vertex_records`) its vertex records. Kept
+    together, so the records go when their geometry does."""
+
+    geometry: object
+    device: DeviceGeometry
+    origin: tuple
+    records: object = None
+
+    def vertex_records(self, T: Types):
+        """The device geometry's positions and normals as per-vertex records
+        (:func:`~phongref.shade.vertex_records`), made once."""
+        if self.records is None:
+            self.records = vertex_records(T, self.device)
+        return self.records
+
+
 #: Device geometries shared by all of the rasterizer's prepared renderers (least recently used
 #: dropped): a second ``prepare`` of a scene, after ``render`` or beside another renderer, reuses
 #: the assembled and uploaded geometry. Bounded: each entry of a scan-sized mesh holds hundreds of MB.
@@ -138,12 +163,13 @@ def clear_shared() -> None:
 class RasterRenderer(Renderer):
     """The rasterizer prepared for one scene (:func:`phongref.prepare` with ``backend="raster"``).
 
-    Device geometry is kept per geometry key and precision (at most :data:`KEEP` of them), and
-    shared between renderers on one device (:data:`SHARED` of them): a camera, light or
-    material change reuses it, and so does a second renderer of the same geometry; a change
-    that needs vertex normals it was prepared without (flat → Phong, say) uploads it again with
-    them. With ``render.origin = "camera"`` a camera change re-uploads the positions relative
-    to the new eye (float64 subtraction, then cast) and nothing else.
+    Device geometry (a :class:`Prepared`, with its vertex records) is kept per geometry key and
+    precision (at most :data:`KEEP` of them), and shared between renderers on one device
+    (:data:`SHARED` of them): a camera, light or material change reuses it, and so does a second
+    renderer of the same geometry; a change that needs vertex normals it was prepared without
+    (flat → Phong, say) uploads it again with them. With ``render.origin = "camera"`` a camera
+    change re-uploads the positions relative to the new eye (float64 subtraction, then cast) and
+    nothing else.
     """
 
     #: Device geometries a renderer keeps (the scene's, and a few per-frame variants).
@@ -152,42 +178,29 @@ class RasterRenderer(Renderer):
     def __init__(self, scene: Scene, *, device: str, backend):
         super().__init__(scene, device=device, backend=backend)
         self._geometry: dict = {}
-        self._records: dict = {}
         self._last_plan = None
         self._checked = None
-        self._device_geometry(scene, requirements(scene), frame_origin(scene))
+        self._prepared(scene, requirements(scene), frame_origin(scene))
 
-    def _device_geometry(self, scene: Scene, needs, origin) -> DeviceGeometry:
+    def _prepared(self, scene: Scene, needs, origin) -> Prepared:
         key = (geometry_key(scene), scene.render.precision)
         T = types(self.device, scene.render.precision)
         got = self._geometry.get(key)
-        if got is None or (needs.vertex_normals and got[1].normals is None):
+        if got is None or (needs.vertex_normals and got.device.normals is None):
             if len(self._geometry) >= self.KEEP:
                 self._geometry.pop(next(iter(self._geometry)))
             shared = (key, self.device)
             got = _SHARED.get(shared)
-            if got is None or (needs.vertex_normals and got[1].normals is None):
+            if got is None or (needs.vertex_normals and got.device.normals is None):
                 geo = assemble(scene, needs)
-                got = _SHARED[shared] = (geo, DeviceGeometry.upload(T, geo, origin, locality=True), origin)
+                got = _SHARED[shared] = Prepared(geo, DeviceGeometry.upload(T, geo, origin, locality=True), origin)
                 while len(_SHARED) > SHARED:
                     _SHARED.popitem(last=False)
             _SHARED.move_to_end(shared)
-        if got[2] != origin:  # a new eye under origin = "camera": re-base the positions only
-            got = (got[0], got[1].rebased(T, got[0], origin), origin)
+        if got.origin != origin:  # a new eye under origin = "camera": re-base the positions only
+            got = Prepared(got.geometry, got.device.rebased(T, got.geometry, origin), origin)
         self._geometry[key] = got
-        return got[1].with_materials(scene_materials(scene))
-
-    def _vertex_records(self, T: Types, dg: DeviceGeometry):
-        """``dg``'s positions and normals as per-vertex records (:func:`~phongref.shade.vertex_records`),
-        made once per uploaded geometry (at most :data:`KEEP` kept; each holds its arrays, so an
-        entry is never mistaken for a later upload's)."""
-        key = (id(dg.vertices), id(dg.normals))
-        got = self._records.get(key)
-        if got is None or got[0] is not dg.vertices or got[1] is not dg.normals:
-            if len(self._records) >= self.KEEP:
-                self._records.pop(next(iter(self._records)))
-            got = self._records[key] = (dg.vertices, dg.normals, vertex_records(T, dg))
-        return got[2]
+        return got
 
     def _plan(self, scene: Scene):
         """What a frame of ``scene`` takes from the scene alone: (origin, the scene relative to that
@@ -216,9 +229,10 @@ class RasterRenderer(Renderer):
         T = types(self.device, scene.render.precision)
         origin, rel, view_proj = self._plan(scene)
         needs = requirements(scene)
-        dg = self._device_geometry(scene, needs, origin)
+        prepared = self._prepared(scene, needs, origin)
+        dg = prepared.device.with_materials(scene_materials(scene))
         scene = rel
-        records = self._vertex_records(T, dg) if scene.render.shading == "phong" and needs.normals else None
+        records = prepared.vertex_records(T) if scene.render.shading == "phong" and needs.normals else None
         # the primitives carry their corners' records where samples outnumber triangles enough to
         # pay for writing them (a record is written once per primitive and read once per sample)
         samples = scene.camera.width * scene.camera.height * scene.render.ssaa ** 2
@@ -257,13 +271,9 @@ class RasterRenderer(Renderer):
             if outputs:
                 dr.eval(*outputs)
             dr.sync_thread()
-            done = dr.kernel_history()
-            st = stages.setdefault(stage, {"kernels": 0, "transfers": 0, "ms": 0.0, "compiled": 0})
-            moved = sum(1 for k in done if is_transfer(k))
-            st["kernels"] += len(done) - moved
-            st["transfers"] += moved
-            st["ms"] += sum(float(k.get("execution_time", 0.0)) for k in done)
-            st["compiled"] += sum(1 for k in done if k["type"] == dr.KernelType.JIT and not k.get("cache_hit"))
+            st = stages.setdefault(stage, kernel_counts([]))
+            for name, value in kernel_counts(dr.kernel_history()).items():
+                st[name] += value
 
         with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
             dr.kernel_history()  # drop what came before
@@ -272,7 +282,6 @@ class RasterRenderer(Renderer):
 
     def close(self) -> None:
         self._geometry.clear()
-        self._records.clear()
         self._last_plan = self._checked = None
 
 
