@@ -315,6 +315,17 @@ def test11_the_command_line_says_what_came_from_the_cache(tmp_path, reference_ca
     assert r.exit_code == 0 and str(reference_cache) in r.output and "image" in r.output and "case" in r.output
     r = runner.invoke(main, ["cache", "clear"])
     assert r.exit_code == 0 and "removed" in r.output and cache.info()["entries"] == {}
+    # a failing image's diagnosis looks the reference up again: the first run's reference is still a render
+    from phongref.imageio import read_image, save_png
+
+    flipped = tmp_path / "flipped.png"
+    save_png(read_image(image).pixels[::-1], flipped)
+    runs = [runner.invoke(main, ["compare", str(scene), str(flipped), "--json", str(tmp_path / f"f{i}.json")])
+            for i in range(2)]
+    assert [r.exit_code for r in runs] == [1, 1] and all("explains" in r.output for r in runs), [r.output for r in runs]
+    shown = ["against raster (from the cache)" in r.output for r in runs]
+    recorded = [json.loads((tmp_path / f"f{i}.json").read_text())["reference_from_cache"] for i in range(2)]
+    assert shown == recorded == [False, True]
     r = runner.invoke(main, ["cache"])  # alone: its help, not a usage error
     assert r.exit_code == 0 and "info" in r.output and "clear" in r.output, r.output
 

@@ -356,6 +356,11 @@ def test19_integer_arrays_are_read_as_codes_not_clipped():
     sixteen = from_array(np.full((2, 2, 3), 32768, np.uint16))
     assert eight.bits == 8 and abs(float(eight.pixels[0, 0, 0]) - 128 / 255) < 1e-6
     assert sixteen.bits == 16 and abs(float(sixteen.pixels[0, 0, 0]) - 32768 / 65535) < 1e-6
+    # other integer types say nothing of their scale (int32 codes 0-255 read as 16-bit codes were a
+    # near-black image judged blank): refused, naming the dtype, as a bool array is
+    for dtype in (np.int8, np.int16, np.int32, np.int64, np.uint32, np.uint64, np.bool_):
+        with pytest.raises(SceneError, match=rf"dtype {np.dtype(dtype).name}.*uint8 / uint16 codes"):
+            from_array(np.full((2, 2, 3), 1, dtype))
 
 
 def _seed_scene(shading):

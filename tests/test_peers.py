@@ -418,6 +418,44 @@ def test17_cli_renders_a_peer_under_its_profile(tmp_path, gl_fixed):
     sets = CliRunner().invoke(main, ["render", str(path), "--backend", "gl-fixed", "--profile", "gl-fixed",
                                      "--set", "render.specular=phong", "-o", str(tmp_path / "c.png")])
     assert sets.exit_code == 2 and "render.specular" in sets.output  # --set wins over the profile
+    assert "`--profile gl-fixed` states all of its conventions" in refused.output  # the registry's refusal says so
+    # a reference that cannot draw a value the profile set says the profile set it (the user did not)
+    other = CliRunner().invoke(main, ["compare", str(path), str(tmp_path / "b.png"), "--profile", "gl-fixed",
+                                      "--reference", "mitsuba"])
+    assert other.exit_code == 2 and "(--profile gl-fixed sets it" in other.output and "Traceback" not in other.output, other.output
+
+
+@pytest.mark.parametrize("profile", ["gl-fixed", "vtk", "three"])
+def test17b_profile_wins_over_a_file_that_spells_out_every_value(tmp_path, profile):
+    """``--profile`` puts all of the profile's values over a scene file's, also those a file spells
+    out (an exported pack's scene.toml writes every field): the conditional ones too (``two_sided``
+    under ``cull = "none"``, ``flat_normal`` under ``flat_at = "last"``, an attenuated point light's
+    ``attenuate_ambient``): the scene is the file's scene with ``apply_profile``; ``--set`` wins over both."""
+
+    from phongref import load_scene
+    from phongref.cli import _load
+    from phongref.profiles import PROFILES, apply_profile
+    import click
+
+    path = tmp_path / "s.toml"
+    p = PROFILES[profile]
+    opposite = {"two_sided": not p.render["two_sided"], "flat_normal": "face" if p.render["flat_normal"] == "vertex" else "vertex"}
+    path.write_text('[camera]\nwidth = 16\nheight = 16\n'
+                    f'[render]\nshading = "flat"\ncull = "none"\nflat_at = "last"\n'
+                    f'two_sided = {str(opposite["two_sided"]).lower()}\nflat_normal = "{opposite["flat_normal"]}"\n'
+                    '[[lights]]\nposition = [2, 2, 3]\nattenuation = [1.0, 0.1, 0.0]\n'
+                    f'attenuate_ambient = {str(not p.point_lights["attenuate_ambient"]).lower()}\n'
+                    '[[objects]]\nmesh = { generator = "icosphere" }\n')
+    with click.Context(click.Command("x")) as ctx:
+        ctx.meta["phongref.profile"] = profile
+        got = _load(path, ())
+        later = _load(path, ("render.two_sided=" + str(opposite["two_sided"]).lower(),))
+    want = apply_profile(load_scene(path), profile)
+    assert got.render.two_sided == p.render["two_sided"] and got.lights[0].attenuate_ambient == p.point_lights["attenuate_ambient"]
+    assert got.render == want.render and got.lights == want.lights
+    assert later.render.two_sided == opposite["two_sided"]  # --set wins over the profile
+    if profile == "gl-fixed":  # flat_normal = "vertex" acts under flat_at = "last"
+        assert got.render.flat_normal == "vertex"
 
 
 @pytest.mark.parametrize("peer", list(PROFILE_CASES))

@@ -35,6 +35,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .errors import SceneError
+from .profiles import PROFILES
 from .loader import load_scene
 from .scene import OPTIONS, Scene, option_values, toml_text
 
@@ -150,7 +151,8 @@ class Backend:
             if value not in allowed:
                 shown = " | ".join(_shown(v) for v in allowed)
                 only = " only" if len(allowed) == 1 else ""
-                raise SceneError(where, value, f"backend {self.name!r} honours {path} = {shown}{only}")
+                hint = f"; `--profile {self.name}` states all of its conventions" if self.name in PROFILES else ""
+                raise SceneError(where, value, f"backend {self.name!r} honours {path} = {shown}{only}{hint}")
         if self.limits:
             _resolve(self.limits)(scene)
 

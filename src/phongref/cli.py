@@ -129,22 +129,15 @@ def _load(scene_file: Path, sets):
     profile = ctx.meta.get("phongref.profile") if ctx is not None else None
     if not sets and not profile:
         return load_scene(scene_file)
-    from .profiles import get_profile
     from .validate import parse_value, scene_with_overrides
 
     overrides = {}
-    if profile:  # every value of the profile over the file's (those of profiles.CONDITIONAL fill in where they act)
-        from .profiles import CONDITIONAL
-
-        overrides["render.profile"] = profile
-        overrides.update({f"render.{k}": v for k, v in get_profile(profile, "--profile").render.items()
-                          if k not in CONDITIONAL})
     for item in sets:
         path, eq, value = item.partition("=")
         if not eq or not path.strip():
             raise SceneError("--set", item, "expected PATH=VALUE, e.g. render.renormalize=false")
         overrides[path.strip()] = parse_value(value.strip())
-    return scene_with_overrides(scene_file, overrides, what="--set")
+    return scene_with_overrides(scene_file, overrides, what="--set", profile=profile)
 
 
 def _no_cache_option(f):
@@ -678,7 +671,6 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     import json
     import time
 
-    from .cache import tally
     from .comparison import BY_ID, UNREPRODUCIBLE, compare_image, thresholds_with
     from .metrics import percent, without_flip
 
@@ -686,7 +678,6 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     scene = _load(scene_file, sets)
     encoding = encoding.strip().lower()
     bounds = thresholds_with(thresholds)
-    before = tally()["hit"]
     # FLIP only where it is judged, recorded or reported (it costs as much as the rest)
     with without_flip(not (json_file or out_dir or "flip" in bounds)):
         c = compare_image(scene, image, reference=reference, thresholds=bounds, diagnose=bool(diagnose),
@@ -695,7 +686,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
                           profile=click.get_current_context().meta.get("phongref.profile"))
         if diagnose is None and not c.passed:
             c = c.with_diagnosis(scene)
-    cached = tally()["hit"] > before  # the reference came from the cache
+    cached = c.reference_from_cache
     m = c.metrics
     click.echo(f"{c.image} ({c.encoding}{f', {c.bits}-bit' if c.bits else ''}) against {reference}"
                f"{' (from the cache)' if cached else ''}: "

@@ -233,8 +233,11 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
     """An in-memory image: ``image`` holds stored values under ``encoding`` (default: linear;
     ``"auto"``: :func:`auto_encoding`, sRGB for integer codes, linear for floats)."""
     a = np.asarray(image)
+    # integer codes are those of an 8- or 16-bit file: another integer type (int32 codes 0–255, say)
+    # says nothing of its scale, and read as 16-bit codes it would be a near-black image judged
     if a.ndim != 3 or a.shape[2] not in (3, 4) or not np.issubdtype(a.dtype, np.number) \
-            or np.issubdtype(a.dtype, np.complexfloating) or a.dtype == np.bool_:
+            or np.issubdtype(a.dtype, np.complexfloating) or a.dtype == np.bool_ \
+            or (np.issubdtype(a.dtype, np.integer) and a.dtype not in (np.uint8, np.uint16)):
         raise SceneError("image", f"{source}: shape {a.shape}, dtype {a.dtype}", "expected an [H, W, 3] (or RGBA) "
                          "array of float values or uint8 / uint16 codes")
     integer = np.issubdtype(a.dtype, np.integer)

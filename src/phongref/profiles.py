@@ -25,7 +25,7 @@ from .errors import SceneError
 from .scene import Scene, toml_text
 
 __all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows", "profile_changes", "fill_render",
-           "fill_light", "CONDITIONAL"]
+           "fill_light", "put_profile", "CONDITIONAL"]
 
 #: Profile values that act only under another setting, filled in only there (elsewhere they
 #: would have no effect, and the scene checks warn so, or be invalid): ``render.two_sided`` with
@@ -116,12 +116,30 @@ def fill_render(profile: Profile, table: dict) -> dict:
     return {k: v for k, v in merged.items() if k in table or _acts(k, v, merged)}
 
 
+def _attenuated_point(table: dict) -> bool:
+    """Whether a light's table is a point light with an attenuation (where :attr:`Profile.point_lights` act)."""
+    attenuated = table.get("attenuation") is not None or table.get("falloff", "none") != "none"
+    return table.get("kind", "point") == "point" and attenuated
+
+
 def fill_light(profile: Profile, table: dict) -> dict:
     """A light's table with the profile's values under its own keys (a point light with an attenuation only)."""
-    attenuated = table.get("attenuation") is not None or table.get("falloff", "none") != "none"
-    if table.get("kind", "point") != "point" or not attenuated:
-        return dict(table)
-    return {**profile.point_lights, **table}
+    return {**profile.point_lights, **table} if _attenuated_point(table) else dict(table)
+
+
+def put_profile(data: dict, name: str, *, later: dict | None = None) -> dict:
+    """Scene data (a scene file's tables) with every value of profile ``name`` over the file's own, as
+    ``--profile`` puts it: ``render.profile``, the profile's render values (a :data:`CONDITIONAL` one
+    where it acts under the values that result, and ``later``'s — dotted path → value, set after
+    it), and its point-light values on each point light with an attenuation. A new dict."""
+    p = get_profile(name, "--profile")
+    render = dict(data.get("render", {}))
+    after = {k.partition(".")[2]: v for k, v in (later or {}).items() if k.startswith("render.")}
+    merged = {**render, **p.render, **after}
+    render.update({k: v for k, v in p.render.items() if _acts(k, v, merged)}, profile=name)
+    lights = [{**t, **p.point_lights} if isinstance(t, dict) and _attenuated_point(t) else t
+              for t in data.get("lights", [])]
+    return {**data, "render": render, **({"lights": lights} if "lights" in data else {})}
 
 
 def apply_profile(scene: Scene, name: str) -> Scene:

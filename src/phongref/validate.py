@@ -208,15 +208,16 @@ def choose(cases, only, what: str, empty: SceneError) -> list:
     none: the one place a run, an export or a pack picks its cases.
 
     Raises ``empty`` (the error of what gave the cases: a suite, a pack) where ``cases`` itself
-    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where ``only``
-    matches none of them (``what``: the kind of case wanted, as that error names it).
+    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where a glob of
+    ``only`` matches none of them (a typo in a comma list is not dropped silently; ``what``: the
+    kind of case wanted, as that error names it).
     """
-    chosen = select(cases, only)
-    if not chosen:
-        if not cases:
-            raise empty
-        raise unmatched(cases, only, what)
-    return chosen
+    if not cases:
+        raise empty
+    for pattern in _patterns(only) or ():
+        if not select(cases, pattern):
+            raise unmatched(cases, pattern, what)
+    return select(cases, only)
 
 
 def unmatched(cases, only, what: str = "case") -> SceneError:
@@ -330,17 +331,23 @@ def _label(v) -> str:
     return str(v)
 
 
-def scene_with_overrides(path, overrides: dict, *, what: str = "override"):
+def scene_with_overrides(path, overrides: dict, *, what: str = "override", profile: str | None = None):
     """Load the scene file ``path`` with values set at dotted paths (``{"render.renormalize": False}``).
 
     The suite's ``overrides`` and the CLI's ``--set PATH=VALUE`` both come here. A path that does
     not fit the scene's data is a :class:`SceneError` naming ``what`` and the path; the scene
     parser then checks the result as strictly as any scene file (an unknown key names the allowed ones).
+    ``profile``: an established renderer's conventions (:func:`~phongref.profiles.put_profile`) over
+    the file's values first, under the overrides (``--profile`` with ``--set``: ``--set`` wins).
     """
     from .loader import read_scene_data, scene_from_dict
 
     path = Path(path)
     data = read_scene_data(path)
+    if profile is not None:
+        from .profiles import put_profile
+
+        data = put_profile(data, profile, later=overrides)
     for key, value in overrides.items():
         try:
             set_path(data, key, copy.deepcopy(value))

@@ -21,6 +21,7 @@ from ..backends import BACKENDS
 from ..errors import SceneError
 from ..imageio import LoadedImage, from_array, read_image
 from ..metrics import RECORDED
+from ..profiles import PROFILES
 from ..scene import MAX_SNAP_BITS, Scene, check_number
 from ..verdict import judge, verdict_line
 from .measuring import EdgeTolerance, edge_tolerance, measure
@@ -72,6 +73,8 @@ class Comparison:
         say): the verdict says so. Empty: the scene as written, the file as tagged.
     command : tuple of str
         This comparison as a ``phongref compare`` argv (empty when the scene or the image is no file).
+    reference_from_cache : bool
+        Whether the reference image came from the reference cache (:mod:`phongref.cache`), not a render.
     """
 
     scene: str
@@ -92,6 +95,7 @@ class Comparison:
     tolerance: EdgeTolerance | None = field(default=None, repr=False)
     #: The sub-pixel snapping tolerated (``tolerance`` is made from it where needed).
     snap_bits: int = SNAP_BITS
+    reference_from_cache: bool = False
 
     @property
     def passed(self) -> bool:
@@ -188,7 +192,7 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     SceneError
         A bad scene, image, reference or threshold; an image whose size is not the scene's.
     """
-    from ..cache import render
+    from ..cache import lookup
     from ..loader import load_scene
     name = None
     if not isinstance(scene, Scene):
@@ -204,7 +208,14 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
     if (w, h) != (cam.width, cam.height):
         raise SceneError("image", f"{cand.source}: {w}×{h}",
                          f"the scene renders {cam.width}×{cam.height} (camera.width × camera.height)")
-    ref = render(scene, backend=reference)
+    try:
+        ref, hit = lookup(scene, backend=reference)
+    except SceneError as err:  # a reference refusing a value the profile set (not the user): say so
+        key = err.field.partition(".")[2] if err.field.startswith("render.") else None
+        if profile is None or key not in PROFILES[profile].render:
+            raise
+        raise SceneError(err.field, err.value, f"{err.reason} (--profile {profile} sets it: a profile's "
+                         "conventions are drawn by phongref's rasterizer, --reference raster)") from None
     bits = BACKENDS[reference].framebuffer_bits
     made: dict = {}
 
@@ -227,5 +238,5 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
                    encoding=cand.encoding, bits=cand.bits,
                    metrics={k: v for k, v in m.items() if not k.endswith("_map")}, thresholds=thresholds,
                    failures=failures, maps=maps, candidate=cand, conventions=conventions, command=command,
-                   tolerance=made.get("edges"), snap_bits=snap_bits)
+                   tolerance=made.get("edges"), snap_bits=snap_bits, reference_from_cache=hit)
     return c.with_diagnosis(scene) if diagnose else c
