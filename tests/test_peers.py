@@ -454,6 +454,11 @@ def test17b_profile_wins_over_a_file_that_spells_out_every_value(tmp_path, profi
     assert got.render.two_sided == p.render["two_sided"] and got.lights[0].attenuate_ambient == p.point_lights["attenuate_ambient"]
     assert got.render == want.render and got.lights == want.lights
     assert later.render.two_sided == opposite["two_sided"]  # --set wins over the profile
+    bad = tmp_path / "bad.toml"  # a malformed table is the parser's error, as without --profile
+    bad.write_text('render = 5\n[camera]\nwidth = 8\nheight = 8\n[[objects]]\nmesh = { generator = "icosphere" }\n')
+    with click.Context(click.Command("x")) as ctx, pytest.raises(SceneError, match="render = 5: expected a table"):
+        ctx.meta["phongref.profile"] = profile
+        _load(bad, ())
     if profile == "gl-fixed":  # flat_normal = "vertex" acts under flat_at = "last"
         assert got.render.flat_normal == "vertex"
 

@@ -241,7 +241,9 @@ def test11_cli_only_is_a_union_and_validate_says_what_it_runs(tmp_path):
     out = CliRunner().invoke(main, ["validate", str(suite), "--out", str(tmp_path / "rep"), "--json", str(js),
                                     "--only", "cube-ok*", "--only", "renorm/*,nothing*"])
     assert out.exit_code == 0, out.output
-    first = out.output.splitlines()[0]
+    # the glob that matches nothing is said once (a typo beside good names is not dropped in silence)
+    warned, first = out.output.splitlines()[:2]
+    assert warned == "phongref: warning: --only 'nothing*' matches no case; the others chose 2 cases"
     assert first.startswith("running 2 cases") and "1 agreement" in first and "1 demonstration" in first
     assert "no stress study" in first
     assert sorted(c["id"] for c in json.loads(js.read_text())["cases"]) == ["cube-ok/flat/mitsuba", "renorm/phong/raster"]

@@ -125,6 +125,10 @@ def test04_the_pack_beside_the_test_file_short_failures_current_reports(pack, tm
     assert check_case(case, lambda folder: Image.open(folder / "reference.png"), out=tmp_path / "pil").status == "pass"
     with pytest.raises(SceneError, match=r"render\(cube/phong\) = None: returned no image"):
         check_case(case, lambda folder: None, out=tmp_path / "none")
+    # integer codes of no stated depth (nested lists of ints are int64) are refused where render returned them
+    with pytest.raises(SceneError, match=r"render\(cube/phong\) = 'dtype int64': expected float values or uint8"):
+        check_case(case, lambda folder: np.asarray(Image.open(folder / "reference.png")).astype(np.int64).tolist(),
+                   out=tmp_path / "ints")
     with pytest.raises(SceneError, match=r"check_pack\(pack\) = .*no-such-pack': no such folder"):
         check_pack("no-such-pack", lambda folder: None)
     # under pytest, a render that returns nothing and a pack that is not there show their line, no

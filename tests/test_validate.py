@@ -121,7 +121,10 @@ def test07_only_matches_a_suite_entry_s_name():
     assert select(cases, "no-such-entry") == []
     with pytest.raises(SceneError, match="matches no case"):
         choose(cases, "no-such-entry", "case", SceneError("suite", "", "has no cases"))
-    # each glob of a comma list must match: a typo beside a good name is named, not dropped
-    with pytest.raises(SceneError, match=r"--only = 'cueb': matches no case"):
-        choose(cases, "cube,cueb", "case", SceneError("suite", "", "has no cases"))
+    # --only is a union: a glob matching nothing beside one that matches is one warning naming it
+    from phongref import SceneWarning
+
+    with pytest.warns(SceneWarning, match=r"--only 'cueb' matches no case; the others chose") as seen:
+        assert {c.name for c in choose(cases, "cube,cueb", "case", SceneError("suite", "", "none"))} == {"cube"}
+    assert len(seen) == 1
     assert {c.name for c in choose(cases, ["cube", "sphere-3"], "case", SceneError("suite", "", "none"))} == {"cube", "sphere-3"}

@@ -342,7 +342,8 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
 
         if pack is None:
             nothing = "agreement case (one that must match its references): nothing to check"
-            judged = choose(agreement_cases(all_cases), only, nothing, SceneError("suite", suite, f"has no {nothing}"))
+            judged = choose(agreement_cases(all_cases), only, nothing, SceneError("suite", suite, f"has no {nothing}"),
+                            warn=False)  # the globs warned above where they match no case
             click.echo(candidate_plan(judged, candidates, suite_cases=cases))
             cases = judged  # what is run (and counted by the bar)
         else:

@@ -639,7 +639,7 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
         result.failures = judge(m, threshold)
         result.passed = not result.failures
         if not result.passed and diagnose is not False:  # a failing comparison is diagnosed where it can be
-            from .comparison import compare_command, diagnose_image, edge_tolerance
+            from .comparison import REFERENCES, compare_command, diagnose_image, edge_tolerance
             from .loader import load_scene
 
             light = diagnose is None and not can_diagnose()  # no renderer: the image's own conventions only
@@ -648,9 +648,11 @@ def run_candidate(case, candidates: Path, *, encoding: str = "auto", keep_images
                 # a pack case is judged with no edge allowance: its diagnosis explains by the same rule
                 edges = edge_tolerance(scene, bits=0) if pack else made.get("edges")
                 # this image's command, judging it as here: the case's reference (a pack's: phongref's
-                # rasterizer, no edge allowance), encoding and thresholds, its overrides and shading
+                # rasterizer, no edge allowance; one compare does not offer, mitsuba-bsdf: the rasterizer,
+                # which the suite holds to it), encoding and thresholds, its overrides and shading
                 scene_word, sets = case_words(case)
-                command = compare_command(scene_word, command_path(path), reference="raster" if pack else case.reference,
+                against = case.reference if not pack and case.reference in REFERENCES else "raster"
+                command = compare_command(scene_word, command_path(path), reference=against,
                                           encoding=encoding, thresholds=threshold, flags=sets,
                                           **({"snap_bits": 0} if pack else {}))
                 result.diagnosis = [d.with_command(command).as_json() for d in diagnose_image(

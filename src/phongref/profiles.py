@@ -133,13 +133,21 @@ def put_profile(data: dict, name: str, *, later: dict | None = None) -> dict:
     where it acts under the values that result, and ``later``'s — dotted path → value, set after
     it), and its point-light values on each point light with an attenuation. A new dict."""
     p = get_profile(name, "--profile")
-    render = dict(data.get("render", {}))
-    after = {k.partition(".")[2]: v for k, v in (later or {}).items() if k.startswith("render.")}
-    merged = {**render, **p.render, **after}
-    render.update({k: v for k, v in p.render.items() if _acts(k, v, merged)}, profile=name)
-    lights = [{**t, **p.point_lights} if isinstance(t, dict) and _attenuated_point(t) else t
-              for t in data.get("lights", [])]
-    return {**data, "render": render, **({"lights": lights} if "lights" in data else {})}
+    later = later or {}
+    out = dict(data)
+    render = data.get("render", {})
+    if isinstance(render, dict):  # anything else: the scene parser's error, as without --profile
+        after = {k.partition(".")[2]: v for k, v in later.items() if k.startswith("render.")}
+        merged = {**render, **p.render, **after}
+        out["render"] = {**render, **{k: v for k, v in p.render.items() if _acts(k, v, merged)}, "profile": name}
+    lights = data.get("lights")
+    if isinstance(lights, list):
+        def point(i, t):  # the light as it will be (later's values set on it): where the profile's values act
+            after = {k.partition(".")[2].partition(".")[2]: v for k, v in later.items() if k.startswith(f"lights.{i}.")}
+            return isinstance(t, dict) and _attenuated_point({**t, **after})
+
+        out["lights"] = [{**t, **p.point_lights} if point(i, t) else t for i, t in enumerate(lights)]
+    return out
 
 
 def apply_profile(scene: Scene, name: str) -> Scene:

@@ -77,6 +77,9 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
                          "of a file it wrote")
     if a.ndim != 3 or a.shape[2] not in (3, 4):
         raise SceneError(f"render({case.id})", f"shape {a.shape}", "expected an [H, W, 3] image or the path of a file")
+    if a.dtype.kind in "iu" and a.dtype not in (np.uint8, np.uint16):  # codes of no stated depth (nested ints: int64)
+        raise SceneError(f"render({case.id})", f"dtype {a.dtype}", "expected float values or uint8 / uint16 codes "
+                         "(np.asarray(image, np.uint8) for 8-bit codes)")
     dst = folder / f"{case.shading}.npy"
     np.save(dst, a)
     return dst

@@ -11,13 +11,14 @@ import fnmatch
 import math
 import time
 import tomllib
+import warnings
 from importlib import resources
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
-from .errors import BackendError, SceneError
+from .errors import BackendError, SceneError, SceneWarning
 from .metrics import RECORDED, compare, silhouette_band
 from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
@@ -34,7 +35,7 @@ SUITE_KEYS = ("defaults", "cases")
 SWEEP_KEYS = ("path", "values", "labels")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Case:
     """One comparison: a scene in one shading mode against one reference."""
 
@@ -203,21 +204,26 @@ def select(cases, only) -> list[Case]:
                    for p in pats)]
 
 
-def choose(cases, only, what: str, empty: SceneError) -> list:
-    """The cases of ``cases`` that ``--only`` keeps (:func:`select` with the globs ``only``), never
-    none: the one place a run, an export or a pack picks its cases.
+def choose(cases, only, what: str, empty: SceneError, *, warn: bool = True) -> list:
+    """The cases of ``cases`` that ``--only`` keeps (:func:`select` with the globs ``only``: their
+    union), never none: the one place a run, an export or a pack picks its cases.
 
     Raises ``empty`` (the error of what gave the cases: a suite, a pack) where ``cases`` itself
-    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where a glob of
-    ``only`` matches none of them (a typo in a comma list is not dropped silently; ``what``: the
-    kind of case wanted, as that error names it).
+    is empty, whatever the globs (none of them is to blame), and :func:`unmatched` where ``only``
+    matches none of them (``what``: the kind of case wanted, as that error names it). A glob that
+    matches none while others do (a typo in a comma list, say) is one :class:`SceneWarning` each
+    (``warn``; off where the same globs were chosen by already).
     """
     if not cases:
         raise empty
-    for pattern in _patterns(only) or ():
+    chosen = select(cases, only)
+    if not chosen:
+        raise unmatched(cases, only, what)
+    for pattern in (_patterns(only) or ()) if warn else ():
         if not select(cases, pattern):
-            raise unmatched(cases, pattern, what)
-    return select(cases, only)
+            warnings.warn(SceneWarning(f"--only {pattern!r} matches no {what}; the others chose "
+                                       f"{len(chosen)} case{'s' if len(chosen) != 1 else ''}"), stacklevel=2)
+    return chosen
 
 
 def unmatched(cases, only, what: str = "case") -> SceneError:

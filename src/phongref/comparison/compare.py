@@ -210,9 +210,11 @@ def compare_image(scene, image, *, reference: str = "raster", thresholds: dict |
                          f"the scene renders {cam.width}×{cam.height} (camera.width × camera.height)")
     try:
         ref, hit = lookup(scene, backend=reference)
-    except SceneError as err:  # a reference refusing a value the profile set (not the user): say so
+    except SceneError as err:  # a reference refusing a value the profile set (not the user's --set): say so
         key = err.field.partition(".")[2] if err.field.startswith("render.") else None
-        if profile is None or key not in PROFILES[profile].render:
+        given = {s.partition("=")[0].strip() for s in sets}
+        put = PROFILES[profile].render if profile in PROFILES else {}
+        if key not in put or put[key] != err.value or err.field in given:
             raise
         raise SceneError(err.field, err.value, f"{err.reason} (--profile {profile} sets it: a profile's "
                          "conventions are drawn by phongref's rasterizer, --reference raster)") from None

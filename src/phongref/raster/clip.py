@@ -52,7 +52,7 @@ CORNER_SLOTS = len(VERTEX_SLOTS)
 PRIM, SURFACE = Layout(PRIM_SLOTS), Layout(SURFACE_SLOTS)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Prims:
     """The primitives to rasterize, in window space.
 

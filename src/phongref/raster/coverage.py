@@ -36,7 +36,7 @@ from .clip import PRIM, Prims, pixel_xy
 __all__ = ["Spans", "spans", "fragments", "sweep", "edge_functions", "ROW_SPANS_MIN", "BOX_SWEEP_MAX", "ROW_SLACK"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Spans:
     """The spans of fragment candidates, in fragment order: one per primitive (its pixel box), or
     one per pixel row of each primitive's box (``rows``).

@@ -21,7 +21,7 @@ from .clip import CORNER_SLOTS, SURFACE, Prims
 __all__ = ["Surface", "barycentrics"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Surface:
     """The visible surface at each covered pixel.
 

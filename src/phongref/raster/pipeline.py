@@ -133,7 +133,8 @@ CARRY_MIN = 2
 class Prepared:
     """One uploaded geometry: the assembled mesh, its device arrays, the origin they are relative to,
     and (made the first time Phong shading asks: :meth:`vertex_records`) its vertex records. Kept
-    together, so the records go when their geometry does."""
+    together, so the records go when their geometry does (a :data:`SHARED` entry keeps them after
+    its renderers close: 32 bytes a vertex in single precision, beside the geometry's own arrays)."""
 
     geometry: object
     device: DeviceGeometry

@@ -46,7 +46,7 @@ WINDOW_SLOTS = ("x", "y", "z", "w", "code")
 WINDOW = Layout(WINDOW_SLOTS)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Window:
     """Vertices in window space, as one evaluated record of 8 slots per vertex (``record``,
     :data:`WINDOW_SLOTS`, :func:`~phongref.records.pack`), what later stages gather from: ``x``,
