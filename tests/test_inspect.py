@@ -215,3 +215,22 @@ def test05_cli_inspect_and_set(tmp_path):
     assert proc.stderr.strip().splitlines() == [
         "phongref: warning: render.renormalize = false has no effect in gouraud shading: only a mode that "
         "interpolates normals (phong) renormalizes them"]
+
+
+def test06_inspect_takes_render_fields_and_says_what_it_samples(tmp_path):
+    """``phongref.inspect(scene, x, y, shading=...)`` takes ``[render]`` values as ``render`` does (a teacher's
+    trial tried it); the CLI's text names the viewer and, under SSAA, that the pixel value is one
+    sample; ``profile`` of a scene the exact surface cannot draw names the way out."""
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+    from phongref.validate import DEFAULT_SUITE
+
+    scenes = DEFAULT_SUITE.parent / "scenes"
+    sphere = phongref.load_scene(scenes / "sphere.toml")
+    got = phongref.inspect(sphere, 80, 70, shading="gouraud")
+    assert got == phongref.inspect(sphere.with_render(shading="gouraud"), 80, 70) and got["evaluated_at"] == "vertex"
+    text = CliRunner().invoke(main, ["inspect", str(scenes / "sphere.toml"), "80", "70", "--set", "render.ssaa=2"]).output
+    assert "viewer: local" in text and "(one sample at the pixel's centre; the image averages render.ssaa = 2²)" in text
+    out = CliRunner().invoke(main, ["profile", str(scenes / "cube.toml"), "-o", str(tmp_path / "p.png")])
+    assert out.exit_code == 2 and "--reference raster, --no-reference" in out.output and "Traceback" not in out.output

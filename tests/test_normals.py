@@ -258,3 +258,29 @@ def test16_auto_normals_with_and_without_file_normals():
     assert np.array_equal(object_normals(bare, "auto")[2], vertex_normals(s.vertices, s.faces, weighting="angle"))
     # a crease angle asks for averages even where the file has normals
     assert object_normals(with_file, "auto", crease_deg=30.0)[0] is not None
+
+
+def test17_auto_normals_on_a_generator_with_edges_warn_once():
+    """A cube's exact normals differ at its corners (each face its own vertices): ``normals = "auto"``
+    averages them over the shared position, a rounded cube, so it says so once (a teacher's trial found
+    the blob unexplained); the smooth generators, ``analytic``, ``face`` and a crease angle say nothing."""
+    import warnings
+
+    import phongref
+    from phongref import SceneWarning
+    from phongref.meshes import sharp_edges
+
+    assert sharp_edges(generate({"generator": "cube"}))
+    assert not any(sharp_edges(generate({"generator": g})) for g in ("icosphere", "uv_sphere", "torus", "plane", "cylinder"))
+    assert not sharp_edges(Mesh(np.eye(3), np.array([[0, 1, 2]])))  # no exact normals: nothing to compare
+
+    def said(**obj):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            phongref.render(phongref.scene_from_dict({"camera": {"width": 8, "height": 8}, "lights": [{"position": [2, 2, 3]}],
+                                                      "objects": [{"mesh": {"generator": "cube"}, **obj}]}))
+        return [str(x.message) for x in w if issubclass(x.category, SceneWarning)]
+
+    got = said()
+    assert len(got) == 1 and "objects[0].normals = 'auto' averages the normals of the mesh 'cube'" in got[0]
+    assert said(normals="analytic") == said(normals="face") == said(crease_deg=30.0) == said(weld=False) == []

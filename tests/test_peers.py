@@ -317,8 +317,17 @@ def test11_three_refuses_other_conventions(three_peer):
 
 
 def test12_three_missing_runtime_is_a_scene_error(three_peer, monkeypatch, tmp_path):
+    from phongref.environment import three_dir, versions
+
+    installed = versions()["three"]
     monkeypatch.setenv("PHONGREF_THREE_DIR", str(tmp_path / "nowhere"))
     assert_refused_scene(THREE_CASES["phong-point-perspective"][0], "three", "backend", match="not installed")
+    # the version on record (phongref env, reports, a pack's made_by) is that of the three.js the peer runs
+    assert versions()["three"] == "not installed" and installed != "not installed"
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "package.json").write_text('{"version": "0.0.1"}')
+    monkeypatch.setenv("PHONGREF_THREE_DIR", str(tmp_path / "other"))
+    assert three_dir() == tmp_path / "other" and versions()["three"] == "0.0.1"
 
 
 def test13_three_agrees_with_phongref_under_its_conventions(three_peer):

@@ -206,9 +206,7 @@ def inspect(scene_file, x, y, shading, as_json, sets):
     from .inspection import inspect as inspect_pixel
 
     scene = _load(scene_file, sets)
-    if shading:
-        scene = scene.with_render(shading=shading)
-    data = inspect_pixel(scene, x, y)
+    data = inspect_pixel(scene, x, y, **({"shading": shading} if shading else {}))
     if as_json:
         click.echo(json.dumps(data, indent=1))
         return
@@ -223,7 +221,8 @@ def inspect(scene_file, x, y, shading, as_json, sets):
             return ("(" + ", ".join(inner) + ")") if all(not isinstance(c, (list, tuple)) for c in v) else " | ".join(inner)
         return str(v)
 
-    for key in ("pixel", "shading", "evaluated_at", "renormalize", "triangle", "barycentrics", "position", "normal", "view"):
+    for key in ("pixel", "shading", "evaluated_at", "renormalize", "viewer", "triangle", "barycentrics", "position", "normal",
+                "view"):
         click.echo(f"{key:>13}: {fmt(data[key])}")
     for i, rec in enumerate(data["lights"]):
         click.echo(f"light {i} ({rec['kind']})")
@@ -231,7 +230,9 @@ def inspect(scene_file, x, y, shading, as_json, sets):
             if key != "kind":
                 click.echo(f"{key:>13}: {fmt(value)}")
     click.echo(f"{'colour':>13}: {fmt(data['colour'])}")
-    click.echo(f"{'pixel value':>13}: {fmt(data['pixel_value'])}")
+    click.echo(f"{'pixel value':>13}: {fmt(data['pixel_value'])}"
+               + (f" (one sample at the pixel's centre; the image averages render.ssaa = {scene.render.ssaa}²)"
+                  if scene.render.ssaa > 1 else ""))
 
 
 @main.command()

@@ -26,7 +26,7 @@ from .errors import PlatformError
 from .version import __version__
 
 __all__ = ["EXTRAS", "importable", "missing_extra", "canonical_name", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
-           "pin_mismatches"]
+           "pin_mismatches", "three_dir"]
 
 #: The optional parts of the install (pyproject.toml's extras) → the top-level modules they bring, by
 #: import name, and what needs them. The core install (``pip install phongref``) has none of them.
@@ -114,14 +114,22 @@ def versions() -> dict[str, str]:
     return out
 
 
-def _three_version() -> str:
-    """three.js as installed for the peer (peers/node_modules, scripts/setup_peers.sh)."""
-    import json
+def three_dir():
+    """The three.js package the ``three`` peer runs: ``$PHONGREF_THREE_DIR``, else
+    ``peers/node_modules/three`` (what ``scripts/setup_peers.sh`` installs)."""
+    import os
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[2] / "peers" / "node_modules" / "three" / "package.json"
+    env = os.environ.get("PHONGREF_THREE_DIR")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "peers" / "node_modules" / "three"
+
+
+def _three_version() -> str:
+    """The version of :func:`three_dir`'s three.js."""
+    import json
+
     try:
-        return json.loads(path.read_text(encoding="utf-8"))["version"]
+        return json.loads((three_dir() / "package.json").read_text(encoding="utf-8"))["version"]
     except (OSError, ValueError, KeyError):
         return "not installed"
 

@@ -191,7 +191,7 @@ def inspect_image(scene, *, device: str | None = None) -> dict:
             "columns": _columns(evaluated, ctx, colour, terms)}
 
 
-def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | None = None) -> dict:
+def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | None = None, **render_fields) -> dict:
     """The model's terms at pixel (``x``, ``y``) (column, row; row 0 at the top).
 
     Parameters
@@ -201,6 +201,8 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         The pixel; it is inspected at its centre, one sample (``render.ssaa`` is taken as 1).
     backend : str
         ``"raster"``: phongref's own shading stage (the references shade in their own code).
+    **render_fields
+        ``[render]`` values for this call (``shading="gouraud"``, ...), as :func:`phongref.render` takes them.
 
     Returns
     -------
@@ -222,6 +224,8 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
     if backend != "raster":
         raise SceneError("backend", backend, "inspection reads phongref's own shading stage: only 'raster'")
     scene = _load(scene)
+    if render_fields:
+        scene = scene.with_render(**render_fields)
     cam = scene.camera
     for name, v, n in (("x", x, cam.width), ("y", y, cam.height)):
         if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < n:

@@ -49,7 +49,11 @@ def row_profile(scene: Scene, row: int, *, shadings=SHADINGS, reference: str | N
     modes = {s: render(scene, shading=s, device=device)[row].mean(axis=-1).astype(np.float64) for s in shadings}
     ref = None
     if reference is not None:
-        ref = render(scene, backend=reference, device=device)[row].mean(axis=-1).astype(np.float64)
+        try:
+            ref = render(scene, backend=reference, device=device)[row].mean(axis=-1).astype(np.float64)
+        except SceneError as err:  # a scene this reference cannot draw (the exact surface of a cube): say the way out
+            raise SceneError(err.field, err.value, f"{err.reason} (the profile's reference, {reference!r}: another "
+                             "backend, or none, plots it: --reference raster, --no-reference)") from None
     tri = triangle_ids(scene, device=device)[row]
     return {"row": int(row), "x": np.arange(scene.camera.width), "triangle": tri, "modes": modes, "reference": ref,
             "reference_name": reference}

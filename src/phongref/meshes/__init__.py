@@ -12,8 +12,8 @@ from .generators import GENERATORS, generate, generator_defaults
 from .mesh import Mesh, validate_mesh
 from .mtl import read_mtl, resolve_materials
 from .polygons import triangulate
-from .orientation import Topology, Winding, orient_outward, topology, winding
+from .orientation import Topology, Winding, orient_outward, sharp_edges, topology, winding
 
 __all__ = ["Mesh", "validate_mesh", "load_mesh_file", "read_mtl", "triangulate", "Winding", "winding",
            "orient_outward", "resolve_materials", "generate", "generator_defaults", "GENERATORS", "Topology",
-           "topology"]
+           "topology", "sharp_edges"]

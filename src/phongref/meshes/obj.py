@@ -246,7 +246,9 @@ def read_obj(path: Path, where: str) -> Mesh:
     faces, polygon = triangulate(corner_vertex, np.array(counts))
     counts = np.array(counts)
     if (counts < 3).any():
-        notes.append(("mesh", f"{path.name}: {int((counts < 3).sum())} faces with fewer than 3 corners were skipped"))
+        short = int((counts < 3).sum())
+        notes.append(("mesh", f"{path.name}: {short} face{'s' if short != 1 else ''} with fewer than 3 corners "
+                              f"{'were' if short != 1 else 'was'} skipped"))
     materials, face_material = (), None
     if libs:
         found, mtl_notes, lost = {}, [], False

@@ -87,6 +87,30 @@ def _edge_keys(welded: np.ndarray, positions: int, faces: np.ndarray):
     return key, a < b, lo == hi
 
 
+#: Exact normals at one position further apart than this (degrees) make an edge of the surface.
+SHARP_DEG = 1.0
+_SHARP: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def sharp_edges(mesh: Mesh) -> bool:
+    """Whether ``mesh``'s exact normals (``Mesh.analytic``: a generator's) differ by more than
+    :data:`SHARP_DEG` between vertices at one position — a cube's edges, a cone's apex: there an
+    average over the position rounds off what the surface has (cached per mesh; False without them)."""
+    got = _SHARP.get(mesh)
+    if got is None:
+        got = False
+        if mesh.analytic is not None and len(mesh.vertices):
+            welded = topology(mesh).welded
+            n = np.asarray(mesh.analytic, dtype=np.float64)
+            first = np.full(int(welded.max()) + 1, -1, dtype=np.int64)
+            first[welded[::-1]] = np.arange(len(welded) - 1, -1, -1)  # each position's first vertex
+            cos = np.einsum("ij,ij->i", n, n[first[welded]])
+            got = bool((cos < np.cos(np.radians(SHARP_DEG)) * np.linalg.norm(n, axis=1)
+                        * np.linalg.norm(n[first[welded]], axis=1)).any())
+        _SHARP[mesh] = got
+    return got
+
+
 def topology(mesh: Mesh) -> Topology:
     """``mesh``'s :class:`Topology` (cached per mesh)."""
     got = _TOPOLOGY.get(mesh)

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 from pathlib import Path
 
@@ -44,7 +43,7 @@ import numpy as np
 from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import frame_origin, object_materials, relative_to, scene_materials
-from ..environment import importable
+from ..environment import importable, three_dir  # three_dir re-exported: the package the peer runs
 from ..scene import Scene
 from . import box_filter
 from .peers import call, mesh_slots, missing_runtime, require, require_per_fragment
@@ -57,12 +56,6 @@ _DRAW = "phongref.references.three_draw"
 PACKAGE_JSON = Path(__file__).resolve().parents[3] / "peers" / "package.json"
 #: three.js's point-light decay per phongref attenuation (kc, kl, kq): 1/d^decay.
 _DECAY = {None: 0.0, (0.0, 0.0, 1.0): 2.0, (0.0, 1.0, 0.0): 1.0}
-
-
-def three_dir() -> Path:
-    """The installed three.js package: ``$PHONGREF_THREE_DIR``, else ``peers/node_modules/three``."""
-    env = os.environ.get("PHONGREF_THREE_DIR")
-    return Path(env) if env else PACKAGE_JSON.parent / "node_modules" / "three"
 
 
 def runtime() -> tuple[str, str]:
