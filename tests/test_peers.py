@@ -347,6 +347,25 @@ PROFILE_CASES = {
 }
 
 
+def test13b_a_fixed_function_image_of_a_phong_scene_is_the_profile_with_gouraud(gl_fixed, tmp_path):
+    """OpenGL's fixed function has no per-pixel shading: its image of a scene asking for Phong is
+    Gouraud under its conventions. The diagnosis tries each profile on the shading rows' variants
+    where it does not explain alone: ``("profile gl-fixed", "gouraud_for_phong")`` first, its flags the
+    profile and the shading, and ``phongref compare`` under them passes (a new user's trial found it unnamed)."""
+    from phongref.comparison import compare_image
+    from phongref.profiles import PROFILES, apply_profile
+
+    asked = PROFILE_CASES["gl-fixed"].with_render(shading="phong")
+    image = phongref.render(apply_profile(asked.with_render(shading="gouraud"), "gl-fixed"), backend="gl-fixed")
+    failed = compare_image(asked, image, diagnose=True)
+    first = failed.diagnosis[0]
+    assert failed.failures and first.explains and first.causes == ("profile gl-fixed", "gouraud_for_phong")
+    assert first.reproduce == ("--profile", "gl-fixed", "--set", "render.shading=gouraud") and first.profile == "gl-fixed"
+    assert failed.verdict.startswith(f"FAIL: differs by the conventions of {PROFILES['gl-fixed'].renderer} + "
+                                     "gouraud_for_phong (--profile gl-fixed --set render.shading=gouraud)"), failed.verdict
+    assert not compare_image(apply_profile(asked.with_render(shading="gouraud"), "gl-fixed"), image).failures
+
+
 def test14_profile_show_lists_every_value():
     from click.testing import CliRunner
 

@@ -64,7 +64,7 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
     (:class:`~phongref.comparison.Diagnosis` entries or their JSON, best first): ``PASS``;
     ``FAIL: differs by known conventions: a + b (the failed conditions)`` when an entry explains
     the difference (``FAIL: differs by the conventions of RENDERER (--profile NAME) (…)`` when that
-    entry is a named profile's); else ``FAIL: `` and the failed conditions. ``under``: the compare flags
+    entry is a named profile's, ``RENDERER + ID (--profile NAME --set …)`` with a shading row); else ``FAIL: `` and the failed conditions. ``under``: the compare flags
     that changed the scene or the file's reading, said after ``PASS`` / ``FAIL`` (a pass
     under the candidate's own conventions is not a pass of the scene as written)."""
     said = f" under {' '.join(under)}" if under else ""
@@ -74,12 +74,14 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
     if first is None:
         return f"FAIL{said}: " + "; ".join(failures)
     profile = first.get("profile", "") if isinstance(first, dict) else first.profile
+    causes = first["causes"] if isinstance(first, dict) else first.causes
     if profile:
         from .profiles import PROFILES
 
-        return (f"FAIL{said}: differs by the conventions of {PROFILES[profile].renderer} (--profile {profile}) "
+        also = "".join(f" + {c}" for c in causes[1:])  # a shading mode beside the profile's conventions
+        flags = " ".join(first["reproduce"] if isinstance(first, dict) else first.reproduce)
+        return (f"FAIL{said}: differs by the conventions of {PROFILES[profile].renderer}{also} ({flags}) "
                 f"({'; '.join(failures)})")
-    causes = first["causes"] if isinstance(first, dict) else first.causes
     return f"FAIL{said}: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"
 
 

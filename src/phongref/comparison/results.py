@@ -47,7 +47,8 @@ class Diagnosis:
     #: the scene and the image, or nothing reproduces the causes.
     command: tuple[str, ...] = ()
     #: The named profile (:data:`phongref.profiles.PROFILES`) this entry stands for: the image passes
-    #: under that renderer's conventions (``causes`` is then ``("profile NAME",)``); "" for ids.
+    #: under that renderer's conventions (``causes`` is then ``("profile NAME",)``, or ``("profile NAME",
+    #: ID)`` with a row changing only the shading, e.g. ``gouraud_for_phong``); "" for ids.
     profile: str = ""
 
     @property

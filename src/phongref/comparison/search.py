@@ -29,7 +29,9 @@ renders nothing, any other one image at the candidate's size (cached by its scen
 Before the single ids, each named profile (:data:`phongref.profiles.PROFILES`: an established
 renderer's measured conventions, all at once) that changes the scene is tried: an entry when the
 image passes under it (``Diagnosis.profile``; its ``detail`` lists the options the profile changes,
-its ``reproduce`` is ``--profile NAME``). Where no single id explains the difference alone, such
+its ``reproduce`` is ``--profile NAME``); where one does not, it is tried on each variant of the rows
+that change only the shading (:data:`SHADING_ONLY`: OpenGL's fixed function draws a Phong scene
+Gouraud), an entry ``("profile NAME", ID)`` where the image passes. Where no single id explains the difference alone, such
 entries come first (fewest changes first), then the individual conventions as below, so that the ids
 that matter for this scene are named too; where one id explains alone, that id is named first and
 the profiles follow the explaining entries (one convention is not blamed on a whole renderer).
@@ -57,6 +59,10 @@ from .results import Diagnosis, Tried
 from .thresholds import check_thresholds
 
 __all__ = ["search", "diagnose_image", "MIN_EXPLAINED", "TRIPLE_POOL"]
+
+#: The rows a profile is combined with where it does not explain an image alone: those that change
+#: only the shading (a renderer drawing another mode than the scene asks).
+SHADING_ONLY = frozenset({"shading"})
 
 #: An entry is listed when its correction removes at least this fraction of the squared difference.
 MIN_EXPLAINED = 0.25
@@ -184,30 +190,54 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         mse = error(cand.pixels, ref)
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
 
+    f = facts(scene, candidate, render)
+
     # ---- the profiles: an established renderer's conventions at once ----
     profiled, profiles_tried = [], []
-    for name in PROFILES if failures and not image_only else ():  # nothing to explain: no renderer to name
-        changes = profile_changes(scene, name)
-        if not changes:
-            continue
+
+    def profile_entry(name: str, key, make, changes, shading=None) -> bool | None:
+        """Whether the image passes under profile ``name`` (``make``: its scene; ``shading``: the
+        shading row and variant it is combined with, or None), None where the profile cannot state
+        the scene (the rasterizer refuses it); an entry is kept where it passes."""
         try:
-            alt = model(("profile", name), lambda: apply_profile(scene, name))
+            alt = model(key, make)
         except SceneError:
-            continue  # the profile cannot state this scene (the rasterizer refuses it)
-        profiles_tried.append(name)
+            return None
         ref = reference + (alt - model((), lambda: scene))
         with without_flip("flip" not in thresholds):  # judged first; FLIP only for a profile that passes
             m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
         if judge(m, thresholds):
-            continue  # only a profile under which the image passes is named
+            return False  # only a profile under which the image passes is named
         m = measure(candidate, ref, bg, reference_bits=reference_bits, tolerance=tolerance)
         mse = error(candidate.pixels, ref)
         detail = "; ".join(f"{path} = {json.dumps(new)}" for path, _, new in changes)  # as a scene file spells it
-        profiled.append((len(changes), Diagnosis((f"profile {name}",), _public(m), True,
-                                                 (1.0 - mse / base) if base > 0 else 1.0, detail,
-                                                 ("--profile", name), profile=name)))
+        causes, reproduce = (f"profile {name}",), ("--profile", name)
+        if shading is not None:
+            row, v = shading
+            causes, reproduce = causes + (row.id,), reproduce + v.reproduce
+            detail = f"{detail}; {row.states}" + (f" ({v.detail})" if v.detail else "")
+        profiled.append((len(changes) + (shading is not None), Diagnosis(
+            causes, _public(m), True, (1.0 - mse / base) if base > 0 else 1.0, detail, reproduce, profile=name)))
+        return True
+
+    for name in PROFILES if failures and not image_only else ():  # nothing to explain: no renderer to name
+        changes = profile_changes(scene, name)
+        if not changes:
+            continue
+        alone = profile_entry(name, ("profile", name), lambda: apply_profile(scene, name), changes)
+        if alone is None:
+            continue
+        profiles_tried.append(name)
+        if alone:
+            continue
+        # a renderer drawing another shading mode than the scene asks (OpenGL's fixed function has
+        # no per-pixel shading: its image of a Phong scene is Gouraud): the profile on each shading row's variant
+        for row in (r for r in CONVENTIONS if r.touches == SHADING_ONLY):
+            for v in (v for v in row.tries(f) if v.scene is not None and v.candidate is None and v.reproduce):
+                shaded = v.scene(scene)
+                profile_entry(name, ("profile", name, row.id, v.detail), lambda: apply_profile(shaded, name),
+                              profile_changes(shaded, name), (row, v))
     # ---- single ids: every variant; the best stands for the id ----
-    f = facts(scene, candidate, render)
     variants: dict = {}
     inapplicable, not_tried = [], []
     offered = {row.id: row.tries(f) for row in CONVENTIONS}  # once per row (a row may estimate, rendering)
