@@ -177,7 +177,7 @@ def test07_inside_out_and_half_flipped_warn_and_orient_outward_fixes(tmp_path):
 
 def test08_no_lights_and_file_normals_missing_warn(tmp_path):
     with pytest.warns(SceneWarning, match="no lights"):
-        scene_from_dict({"objects": [{"mesh": {"generator": "cube"}}]})
+        scene_from_dict({"objects": [{"mesh": {"generator": "cube"}, "normals": "face"}]})
     _obj(tmp_path / "c.obj", CUBE_Q)
     with pytest.warns(SceneWarning, match="stores no vertex normals; angle-weighted"):
         scene_from_dict({"lights": [{"position": [2, 2, 2]}], "objects": [{"mesh": "c.obj", "normals": "file"}]},
@@ -214,7 +214,7 @@ def test11_scalar_colours_and_new_object_keys(tmp_path):
                                  "objects": [{"mesh": {"generator": "cube"}, "material": {"diffuse": 0.4},
                                               "crease_deg": 30, "weld": False, "orient": "outward",
                                               "flat_per": "polygon"},
-                                             {"mesh": {"generator": "cube"}, "material": "file"}]})
+                                             {"mesh": {"generator": "cube"}, "material": "file", "normals": "face"}]})
     a, b = scene.objects
     assert scene.lights[0].ambient == (0.25,) * 3 and a.material.diffuse == (0.4,) * 3
     assert (a.normals, a.crease_deg, a.weld, a.orient, a.flat_per) == ("auto", 30.0, False, "outward", "polygon")
