@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
+from .modes import SHADINGS
 from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
@@ -447,7 +448,7 @@ def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("singl
     for surface in surfaces:
         levels = [Level.of(sphere_scene(s, size, surface=surface)) for s in order]
         scene = sphere_scene(order[0], size, surface=surface)
-        measured, _, _, _ = sweep(scene, levels, reference="truth", shadings=("flat", "gouraud", "phong"), ssaa=ssaa,
+        measured, _, _, _ = sweep(scene, levels, reference="truth", shadings=SHADINGS, ssaa=ssaa,
                                   precisions=precisions, backends=backends, runs=runs,
                                   progress=(lambda msg: progress(f"{surface}: {msg}")) if progress else None)
         rows += [{"surface": surface, "subdivisions": order[r["level"]], **r} for r in measured]
@@ -533,7 +534,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
 
     import jinja2
 
-    from .report import figure, save_plot
+    from .report import COLOURS, figure, save_plot
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -545,7 +546,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
         fronts[surface] = pareto(rows)
         plt, fig, ax = figure((7, 4.5))
         for backend, marker in (("raster", "o"), ("pyrender", "s"), ("mitsuba", "^")):
-            for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
+            for shading, colour in COLOURS.items():
                 pts = [(r["ms"], r["flip"]) for r in rows if r["backend"] == backend and r["shading"] == shading]
                 if pts:
                     x, y = zip(*pts)

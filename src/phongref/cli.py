@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from . import modes
 from .errors import PlatformError, SceneError, SceneWarning
 from .version import __version__
 
@@ -35,13 +36,7 @@ def _backend_names():
     return list(BACKENDS)
 
 
-def _shading_names():
-    from .modes import MODES
-
-    return list(MODES)
-
-
-SHADINGS = _LiveChoice(_shading_names)
+SHADINGS = click.Choice(modes.SHADINGS)
 PRECISIONS = click.Choice(["single", "double"])
 BACKEND_CHOICE = _LiveChoice(_backend_names)
 #: Triples of conventions the "no known convention explains it" line names (the rest are counted).
@@ -244,7 +239,7 @@ def inspect(scene_file, x, y, shading, as_json, sets):
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--row", type=int, help="Image row (0 at the top; default the middle).")
-@click.option("--shadings", default="flat,gouraud,phong", show_default=True, help="Comma list of modes.")
+@click.option("--shadings", default=",".join(modes.SHADINGS), show_default=True, help="Comma list of modes.")
 @click.option("--reference", type=BACKEND_CHOICE, default="truth", show_default=True,
               help="The reference curve's backend.")
 @click.option("--no-reference", is_flag=True, help="Plot the modes only (a scene with no exact surface).")
@@ -571,7 +566,7 @@ def _list(kind=str):
 @click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99, FLIP=0.05 or MAX_ABS=0.1.")
 @click.option("--reference", type=click.Choice(["auto", "truth", "best"]), default="auto", show_default=True,
               help="truth: the exact surface (spheres, one torus); best: phongref's most accurate setting (a self-reference).")
-@click.option("--shadings", callback=_list(), default="flat,gouraud,phong", show_default=True)
+@click.option("--shadings", callback=_list(), default=",".join(modes.SHADINGS), show_default=True)
 @click.option("--ssaa", callback=_list(int), default="1,2", show_default=True)
 @click.option("--precisions", callback=_list(), default="single,double", show_default=True)
 @click.option("--levels", type=click.IntRange(1, 12), default=3, show_default=True,

@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError
+from .modes import SHADINGS
 from .scene import Scene
 
 __all__ = ["row_profile", "write_profile", "SHADINGS"]
-
-SHADINGS = ("flat", "gouraud", "phong")
 
 
 def row_profile(scene: Scene, row: int, *, shadings=SHADINGS, reference: str | None = "truth",

@@ -26,6 +26,7 @@ import numpy as np
 
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
+from .modes import SHADINGS
 from .profiles import PROFILES
 from .verdict import KINDS, MINIMA, STATUSES, judge, set_flags
 from .verdict import status as status_word
@@ -233,7 +234,7 @@ def _summary(results, seconds: float) -> dict:
 
 def _grid(results) -> dict:
     """Counts per reference × shading: ``{"shadings": [...], "rows": [{reference, cells: [{passed, total}]}]}``."""
-    shadings = [s for s in ("flat", "gouraud", "phong") if any(r.shading == s for r in results)]
+    shadings = [s for s in SHADINGS if any(r.shading == s for r in results)]
     refs = sorted({r.reference for r in results}, key=natural_key)
     rows = []
     for ref in refs:
@@ -415,13 +416,13 @@ def _comparison_grid(rows, out: Path):
         if r.images:
             by_name.setdefault(r.name, {})[r.shading] = r
     # the coarsest complete variant: where the three modes differ most
-    complete = sorted((n for n in by_name if len(by_name[n]) == 3), key=lambda n: (by_name[n]["phong"].triangles or 0,
+    complete = sorted((n for n in by_name if len(by_name[n]) == len(SHADINGS)), key=lambda n: (by_name[n]["phong"].triangles or 0,
                                                                                      natural_key(n)))
     if not complete:
         return None
     shots = by_name[complete[0]]
     plt, fig, axes = figure((12, 3.3), ncols=4)
-    panels = [(s, shots[s].images["test"]) for s in ("flat", "gouraud", "phong")]
+    panels = [(s, shots[s].images["test"]) for s in SHADINGS]
     panels.append((shots["phong"].reference, shots["phong"].images["reference"]))
     for ax, (title, img) in zip(axes, panels):
         ax.imshow(np.clip(img, 0, 1), interpolation="nearest")

@@ -501,18 +501,17 @@ def trade(scene: Scene, *, budget=None, reference: str = "auto", shadings=SHADIN
 
 # ---- the page -------------------------------------------------------------------------------------
 
-_COLOURS = {"flat": "tab:blue", "gouraud": "tab:orange", "phong": "tab:green"}
 _MARKERS = {"single": "o", "double": "s"}
 
 
 def _plot(result: TradeResult, out: Path) -> Path:
-    from .report import figure, save_plot
+    from .report import COLOURS, figure, save_plot
 
     rows = result.rows
     positive = [r["flip"] for r in rows if r["flip"] > 0]
     floor = min(positive) / 3 if positive else 1e-6
     plt, fig, ax = figure((7, 4.5))
-    for shading, colour in _COLOURS.items():
+    for shading, colour in COLOURS.items():
         for precision, marker in _MARKERS.items():
             pts = [(r["ms"], max(r["flip"], floor)) for r in rows if r["shading"] == shading
                    and r["precision"] == precision]

@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import BackendError, SceneError
 from .metrics import RECORDED, compare, silhouette_band
+from .modes import SHADINGS
 from .verdict import KINDS, MAXIMA, MIN_COVERAGE, MINIMA, judge  # re-exported: the suite's verdicts
 
 __all__ = ["Case", "CaseResult", "load_suite", "select", "choose", "unmatched", "case_scene", "run_case", "run_suite",
@@ -297,7 +298,7 @@ def load_suite(paths=(DEFAULT_SUITE,), *, only=None) -> list[Case]:
                 labels = sweep.get("labels") or [_label(v) for v in sweep["values"]]
                 variants = [(f"{c['name']}-{lab}", {sweep["path"]: v}, lab) for v, lab in zip(sweep["values"], labels)]
             for name, extra, variant in variants:
-                for shading in c.get("shadings", ["flat", "gouraud", "phong"]):
+                for shading in c.get("shadings", list(SHADINGS)):
                     threshold = dict(c.get("threshold", {}))
                     threshold.update(c.get("thresholds", {}).get(shading, {}))
                     for ref in c.get("references", []):

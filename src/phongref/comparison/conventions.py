@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from ..imageio import LoadedImage
+from ..modes import MODES
 from ..scene import Scene
 from ..verdict import set_flags
 
@@ -212,7 +213,7 @@ def _tries_falloff(f: Facts) -> tuple:
 
 
 def _tries_weighting(f: Facts) -> tuple:
-    if not (f.normals and f.r.shading in ("gouraud", "phong")):
+    if not (f.normals and MODES[f.r.shading].vertex_normals):
         return ()
     out = []
     for w in ("uniform", "area", "angle"):
@@ -458,7 +459,7 @@ CONVENTIONS: tuple[Convention, ...] = (
          _when(lambda f: _lit(f) and f.r.specular_normalization == "none", _render(specular_normalization="energy"))),
     _row("flat_for_smooth", "one colour per face (flat) where the scene asks for smooth shading (Gouraud or Phong)",
          'render.shading = "flat"', {"shading"},
-         _when(lambda f: f.r.shading in ("gouraud", "phong"), _render(shading="flat"))),
+         _when(lambda f: MODES[f.r.shading].vertex_normals, _render(shading="flat"))),
     _row("smooth_for_flat", "smooth shading (Gouraud or Phong) where the scene asks for flat",
          'render.shading = "gouraud" | "phong"', {"shading"},
          _when(lambda f: f.r.shading == "flat", _render("gouraud", shading="gouraud"), _render("phong", shading="phong")),
