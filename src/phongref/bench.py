@@ -20,7 +20,7 @@ import numpy as np
 
 from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
 from .modes import SHADINGS
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+from .scene import PRECISIONS, Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "frame_floor", "FLOOR_NOTE", "llvm_vector_width", "cpu_clock_ghz", "machine", "startup",
@@ -431,7 +431,7 @@ def rebase_cost(*, subdivisions: int = 7, size: int = 512, runs: int = 5, offset
     return out
 
 
-def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),
+def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=PRECISIONS,
                 backends=("raster", "pyrender", "mitsuba"), size: int = 256, runs: int = 3,
                 surfaces=("sphere", "torus"), progress=None):
     """Every setting's warm frame time and error against the exact surface (``truth``), per surface.

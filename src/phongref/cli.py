@@ -10,12 +10,14 @@ from pathlib import Path
 
 import click
 
-from . import modes
 from .errors import PlatformError, SceneError, SceneWarning
+from .modes import SHADINGS as SHADING_NAMES
+from .scene import PRECISIONS as PRECISION_NAMES  # the nouns: loaded with the profiles' choice anyway
 from .version import __version__
 
 class _LiveChoice(click.Choice):
-    """A choice read from a registry when used (a backend registered later is offered too)."""
+    """A choice read when used: from a registry (a backend registered later is offered too), or from
+    a module the command line does not load before then."""
 
     def __init__(self, names):
         self._names = names
@@ -36,8 +38,47 @@ def _backend_names():
     return list(BACKENDS)
 
 
-SHADINGS = click.Choice(modes.SHADINGS)
-PRECISIONS = click.Choice(["single", "double"])
+def _compare_references():
+    from .comparison import REFERENCES
+
+    return REFERENCES
+
+
+def _trade_references():
+    from .trade import REFERENCES
+
+    return REFERENCES
+
+
+class _LiveHelp(click.Option):
+    """An option whose help is written when shown, from the constants it states (``help_from``: a
+    function returning the text; what it imports is loaded then, not with the command line)."""
+
+    def __init__(self, *args, help_from, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._help_from = help_from
+
+    def get_help_record(self, ctx):
+        self.help = self._help_from()
+        return super().get_help_record(ctx)
+
+
+def _threshold_help():
+    from .comparison import DEFAULT_THRESHOLDS
+
+    defaults = ", ".join(f"{metric}={bound}" for metric, bound in DEFAULT_THRESHOLDS.items())
+    return f"Override a threshold (default {defaults}); repeatable."
+
+
+def _snap_bits_help():
+    from .comparison import SNAP_BITS
+
+    return (f"The sub-pixel snapping of window coordinates tolerated at edges, as a GPU's bits "
+            f"(default {SNAP_BITS}, comparison.SNAP_BITS: a conformant GPU's least; 0 tolerates nothing).")
+
+
+SHADINGS = click.Choice(SHADING_NAMES)
+PRECISIONS = click.Choice(PRECISION_NAMES)
 BACKEND_CHOICE = _LiveChoice(_backend_names)
 #: Triples of conventions the "no known convention explains it" line names (the rest are counted).
 TRIPLES_SHOWN = 3
@@ -239,7 +280,7 @@ def inspect(scene_file, x, y, shading, as_json, sets):
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--row", type=int, help="Image row (0 at the top; default the middle).")
-@click.option("--shadings", default=",".join(modes.SHADINGS), show_default=True, help="Comma list of modes.")
+@click.option("--shadings", default=",".join(SHADING_NAMES), show_default=True, help="Comma list of modes.")
 @click.option("--reference", type=BACKEND_CHOICE, default="truth", show_default=True,
               help="The reference curve's backend.")
 @click.option("--no-reference", is_flag=True, help="Plot the modes only (a scene with no exact surface).")
@@ -564,11 +605,11 @@ def _list(kind=str):
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99, FLIP=0.05 or MAX_ABS=0.1.")
-@click.option("--reference", type=click.Choice(["auto", "truth", "best"]), default="auto", show_default=True,
+@click.option("--reference", type=_LiveChoice(_trade_references), default="auto", show_default=True,
               help="truth: the exact surface (spheres, one torus); best: phongref's most accurate setting (a self-reference).")
-@click.option("--shadings", callback=_list(), default=",".join(modes.SHADINGS), show_default=True)
+@click.option("--shadings", callback=_list(), default=",".join(SHADING_NAMES), show_default=True)
 @click.option("--ssaa", callback=_list(int), default="1,2", show_default=True)
-@click.option("--precisions", callback=_list(), default="single,double", show_default=True)
+@click.option("--precisions", callback=_list(), default=",".join(PRECISION_NAMES), show_default=True)
 @click.option("--levels", type=click.IntRange(1, 12), default=3, show_default=True,
               help="Tessellation levels: the scene's own meshes, then coarser (generator parameters or decimation to ½, ¼, …).")
 @click.option("--runs", type=click.IntRange(1, 100), default=3, show_default=True, help="Warm frames per timing.")
@@ -640,21 +681,18 @@ class _VocabularyCommand(click.Command):
 @main.command(cls=_VocabularyCommand)
 @click.argument("scene_file", type=click.Path(path_type=Path))  # a folder, JSON, an image: the loader says so
 @click.argument("image", type=click.Path(path_type=Path))
-@click.option("--reference", type=click.Choice(["raster", "pyrender", "mitsuba", "truth"]), default="raster",
+@click.option("--reference", type=_LiveChoice(_compare_references), default="raster",
               show_default=True, help="The backend that renders the reference.")
 @click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",
               help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
-@click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE",
-              help="Override a threshold (default ssim=0.99, iou=0.99, within_1lsb_interior=0.99, "
-                   "within_1lsb_silhouette=0.8); repeatable.")
+@click.option("--threshold", "thresholds", multiple=True, metavar="METRIC=VALUE", cls=_LiveHelp,
+              help_from=_threshold_help)
 @click.option("--diagnose/--no-diagnose", default=None,
               help="Try the known conventions (below) and rank them (default: when IMAGE fails).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Write the HTML report here (a failing comparison is diagnosed in it).")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the comparison JSON here.")
-@click.option("--snap-bits", type=int, default=None, metavar="BITS",
-              help="The sub-pixel snapping of window coordinates tolerated at edges, as a GPU's bits "
-                   "(default 4, comparison.SNAP_BITS: a conformant GPU's least; 0 tolerates nothing).")
+@click.option("--snap-bits", type=int, default=None, metavar="BITS", cls=_LiveHelp, help_from=_snap_bits_help)
 @_set_option
 @_no_cache_option
 def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, snap_bits, sets, no_cache):

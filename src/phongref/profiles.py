@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 
 from .errors import SceneError
-from .scene import Scene, toml_text
+from .scene import PROVOKING, Scene, toml_text
 
 __all__ = ["Profile", "PROFILES", "get_profile", "apply_profile", "profile_rows", "profile_changes", "fill_render",
            "fill_light", "CONDITIONAL"]
@@ -39,7 +39,7 @@ def _acts(key: str, value, render: dict) -> bool:
     if key == "two_sided":
         return render.get("cull") == "none"
     if key == "flat_normal" and value == "vertex":
-        return render.get("flat_at") in ("first", "last")
+        return render.get("flat_at") in PROVOKING
     return True
 
 

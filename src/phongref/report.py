@@ -27,6 +27,7 @@ import numpy as np
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
 from .modes import SHADINGS
+from .normals import WEIGHTINGS
 from .profiles import PROFILES
 from .verdict import KINDS, MINIMA, STATUSES, judge, set_flags
 from .verdict import status as status_word
@@ -449,7 +450,7 @@ def _plot_normals(rows, out: Path):
         return None
     plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
-        for w in ("uniform", "area", "angle"):
+        for w in WEIGHTINGS:
             pts = [(r["triangles"], r["mean"]) for r in rows
                    if r["surface"] == surface and r["weighting"] == w and r["mean"] > 1e-9]
             if pts:
@@ -583,7 +584,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals",
                       "cases": []})
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
-                  for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+                  for s in ("sphere", "torus") for w in WEIGHTINGS]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
     made_by = _made_by(results)
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),

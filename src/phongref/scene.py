@@ -52,7 +52,9 @@ ORIENTS = ("keep", "outward")
 FLAT_PER = ("triangle", "polygon")
 CULLS = ("back", "none")
 DEPTHS = ("standard", "reversed", "linear")
-FLAT_AT = ("centroid", "first", "last", "fragment")
+#: The values of ``render.flat_at`` that name a provoking vertex (a triangle's first or last corner).
+PROVOKING = ("first", "last")
+FLAT_AT = ("centroid", *PROVOKING, "fragment")
 VIEWERS = ("auto", "local", "infinite")
 SPECULAR_NORMALIZATIONS = ("none", "energy", "brdf")
 PIXEL_OFFSETS = (0.5, 0.0)
@@ -300,7 +302,7 @@ class RenderSettings:
                                                      SPECULAR_NORMALIZATIONS))
         set_(self, "gouraud_clamp", _choice(f"{p}.gouraud_clamp", self.gouraud_clamp, GOURAUD_CLAMPS))
         set_(self, "flat_normal", _choice(f"{p}.flat_normal", self.flat_normal, FLAT_NORMALS))
-        if self.flat_normal == "vertex" and self.flat_at not in ("first", "last"):
+        if self.flat_normal == "vertex" and self.flat_at not in PROVOKING:
             raise SceneError(f"{p}.flat_normal", self.flat_normal, "lights flat shading with the provoking "
                              f"vertex's own normal: it needs render.flat_at = 'first' or 'last' (not {self.flat_at!r})")
         set_(self, "specular_nl", _bool(f"{p}.specular_nl", self.specular_nl))

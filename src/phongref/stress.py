@@ -26,11 +26,11 @@ import numpy as np
 
 from .meshes import Mesh, generate
 from .metrics import LSB, coverage_iou
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+from .normals import WEIGHTINGS
+from .scene import DEPTHS, PRECISIONS, Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["StressRow", "offset_scene", "run_stress", "first_degraded", "STUDIES", "OFFSET_SETTINGS"]
 
-PRECISIONS = ("single", "double")
 SPHERE = {"generator": "icosphere", "subdivisions": 3}
 #: (precision, render.origin) of the offset study: the problem, the remedy, and the exact baseline.
 OFFSET_SETTINGS = (("single", "world"), ("single", "camera"), ("double", "world"))
@@ -140,7 +140,7 @@ def _quad(z: float, half: float) -> Mesh:
     return Mesh(V, np.array([[0, 1, 2], [0, 2, 3]]), None, None, "quad")
 
 
-def study_depth(values=(1e2, 1e3, 1e4, 1e5, 1e6, 1e7), gap: float = 1e-4, modes=("standard", "reversed", "linear")):
+def study_depth(values=(1e2, 1e3, 1e4, 1e5, 1e6, 1e7), gap: float = 1e-4, modes=DEPTHS):
     """Z-fighting of two parallel quads at the geometric middle of [near, far], a relative gap apart."""
     rows = []
     near = 0.01
@@ -209,7 +209,7 @@ def study_geometry() -> list[dict]:
     zero = np.stack([np.arange(50), np.arange(50), np.arange(1, 51)], -1)
     mesh = Mesh(extra_v, np.vstack([F, needles, zero]), None, None, "degenerate")
     rows = []
-    for normals in ("uniform", "area", "angle", "face"):
+    for normals in (*WEIGHTINGS, "face"):
         scene = replace(offset_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
         ref = _render(scene, "double")
         for p in PRECISIONS:
@@ -267,7 +267,7 @@ def run_stress(*, quick: bool = False) -> dict:
                "first_degraded": first_degraded(rows, "offset", p, origin=o)} for p, o in OFFSET_SETTINGS]
     breaks += [{"study": "scale", "precision": p, "origin": None, "depth": None,
                 "first_degraded": first_degraded(rows, "scale", p)} for p in PRECISIONS]
-    for mode in ("standard", "reversed", "linear"):
+    for mode in DEPTHS:
         for p in PRECISIONS:
             breaks.append({"study": "depth", "precision": p, "origin": None, "depth": mode,
                            "first_degraded": first_degraded(rows, "depth", p, depth=mode)})

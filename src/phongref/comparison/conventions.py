@@ -28,7 +28,8 @@ import numpy as np
 
 from ..imageio import LoadedImage
 from ..modes import MODES
-from ..scene import Scene
+from ..normals import WEIGHTINGS
+from ..scene import PROVOKING, Scene
 from ..verdict import set_flags
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
@@ -196,7 +197,7 @@ def _tries_inverted(f: Facts) -> tuple:
     if not f.normals:
         return ()
     which = frozenset(i for i, o in enumerate(f.scene.objects)
-                      if f.r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle"))
+                      if f.r.shading == "flat" or o.normals in ("face", *WEIGHTINGS))
     return (Variant(scene=lambda s: _inverted(s, which)),) if which else ()
 
 
@@ -216,7 +217,7 @@ def _tries_weighting(f: Facts) -> tuple:
     if not (f.normals and MODES[f.r.shading].vertex_normals):
         return ()
     out = []
-    for w in ("uniform", "area", "angle"):
+    for w in WEIGHTINGS:
         objs = frozenset(i for i, o in enumerate(f.scene.objects) if o.normals not in ("face", w))
         if objs:
             out.append(Variant(w, scene=lambda s, w=w, objs=objs: _with_objects(
@@ -331,7 +332,7 @@ def _tries_attenuated_ambient(f: Facts) -> tuple:
 def _tries_flat_vertex_normal(f: Facts) -> tuple:
     if not (f.normals and f.r.shading == "flat" and f.r.flat_normal == "face"):
         return ()
-    if f.r.flat_at in ("first", "last"):
+    if f.r.flat_at in PROVOKING:
         return (_render(flat_normal="vertex"),)
     if f.r.flat_at == "centroid":  # GL_FLAT: the last vertex, lit with its own normal
         return (_render("last", flat_at="last", flat_normal="vertex"), _render("first", flat_at="first", flat_normal="vertex"))

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
+from ..scene import MAX_MAGNITUDE
 
 __all__ = ["Mesh", "validate_mesh"]
 
@@ -97,8 +98,9 @@ def validate_mesh(mesh: Mesh, where: str = "mesh") -> Mesh:
         i = int(np.argmax((F >= len(V)).any(axis=1)))
         raise SceneError(f"{where}.faces[{i}]", F[i].tolist(), f"index out of range for {len(V)} vertices")
     _finite_rows(where, V, "vertices")
-    if np.abs(V).max() > 1e18:
+    if np.abs(V).max() > MAX_MAGNITUDE:
         i = int(np.argmax(np.abs(V).max(axis=1)))
+        # MAX_MAGNITUDE, spelled as this message always has (check_number's says ±1e+18)
         raise SceneError(f"{where}.vertices[{i}]", V[i].tolist(), "must be within ±1e18")
     normals = {}
     for what in ("normals", "analytic"):

@@ -45,7 +45,7 @@ from ..normals import face_normals
 from ..environment import importable
 from ..scene import Scene
 from . import box_filter, split_materials
-from .peers import as_f32, call, missing_runtime, require
+from .peers import TIMEOUT, as_f32, call, missing_runtime, require
 
 __all__ = ["GLFixedRenderer", "check_limits", "runtime", "payload", "versions", "MAX_LIGHTS", "MAX_SHININESS", "NAME"]
 
@@ -140,7 +140,7 @@ def payload(scene: Scene) -> dict:
 class GLFixedRenderer(Renderer):
     """OpenGL's fixed function drawing the scene (each frame sends the whole scene: small scenes)."""
 
-    timeout = 120.0
+    timeout = TIMEOUT
 
     def _frame(self, scene: Scene) -> np.ndarray:
         image, seconds = call(_DRAW, "gl-fixed (OSMesa)", payload(scene), self.timeout)

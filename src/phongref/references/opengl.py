@@ -26,10 +26,10 @@ from ..errors import BackendError, SceneError
 from ..geometry import (DeviceGeometry, assemble, frame_origin, geometry_key, object_materials, relative_to,
                         requirements, scene_materials)
 from ..normals import face_normals
-from ..scene import Light, Material, Scene
+from ..scene import PROVOKING, Light, Material, Scene
 from ..shade import SHADING_MODES
 from . import box_filter, split_materials
-from .peers import ChildProcess
+from .peers import TIMEOUT, ChildProcess
 
 __all__ = ["OpenGLRenderer", "SeedRenderer", "seed_equivalent", "check_limits", "check_seed", "MAX_LIGHTS", "close"]
 
@@ -111,7 +111,7 @@ def _mesh_objects(geo, flat: bool, flat_at: str = "centroid", flat_normal: str =
             else:  # flat_per = "polygon": the polygon's Newell normal and area centroid
                 mask = geo.face_material == slot
                 fn, centroid = geo.flat_normals[mask], geo.flat_points[mask]
-            if flat_at in ("first", "last"):  # the corner render.flat_at names (the diagnosis of a common mistake)
+            if flat_at in PROVOKING:  # the corner render.flat_at names (the diagnosis of a common mistake)
                 corner = F[:, 0] if flat_at == "first" else F[:, 2]
                 centroid = V[corner]
                 if flat_normal == "vertex":  # GL_FLAT: the provoking vertex's own normal
@@ -195,7 +195,7 @@ class OpenGLRenderer(Renderer):
     #: Mesh layouts a renderer keeps (flat shading needs its own per-corner layout).
     KEEP = 4
 
-    def __init__(self, scene: Scene, *, device: str, backend, timeout: float = 120.0):
+    def __init__(self, scene: Scene, *, device: str, backend, timeout: float = TIMEOUT):
         super().__init__(scene, device=device, backend=backend)
         self.timeout = timeout
         self.last_seconds = None

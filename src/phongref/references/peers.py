@@ -34,7 +34,11 @@ from ..scene import toml_text
 from . import split_materials
 
 __all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "require_per_fragment", "missing_runtime",
-           "as_f32", "mesh_slots"]
+           "as_f32", "mesh_slots", "TIMEOUT"]
+
+#: Seconds a child process (a peer's, the OpenGL reference's worker) has to answer one message
+#: before the frame is a :class:`~phongref.errors.BackendError`.
+TIMEOUT = 120.0
 
 
 class ChildProcess:
@@ -111,7 +115,7 @@ class PeerProcess(ChildProcess):
 _processes: dict[str, PeerProcess] = {}
 
 
-def call(module: str, label: str, message: dict, timeout: float = 120.0):
+def call(module: str, label: str, message: dict, timeout: float = TIMEOUT):
     """Send ``message`` to the child process of draw module ``module`` (started on first use)."""
     proc = _processes.get(module)
     if proc is None or not proc.alive():

@@ -172,7 +172,7 @@ def payload(scene: Scene) -> dict:
 class ThreeRenderer(Renderer):
     """three.js drawing the scene in Chromium (browser and page kept by the child process)."""
 
-    timeout = 180.0
+    timeout = 180.0  # a browser's start (peers.TIMEOUT for the others)
 
     def _frame(self, scene: Scene) -> np.ndarray:
         folder, chromium = runtime()

@@ -40,7 +40,7 @@ from ..geometry import frame_origin, relative_to, scene_materials
 from ..environment import importable
 from ..scene import Scene
 from . import box_filter
-from .peers import as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
+from .peers import TIMEOUT, as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
 
 __all__ = ["VTKRenderer", "check_limits", "runtime", "payload", "NAME", "versions"]
 
@@ -107,7 +107,7 @@ def payload(scene: Scene) -> dict:
 class VTKRenderer(Renderer):
     """VTK drawing the scene (each frame builds VTK's pipeline anew in the child process)."""
 
-    timeout = 120.0
+    timeout = TIMEOUT
 
     def _frame(self, scene: Scene) -> np.ndarray:
         image, seconds = call(_DRAW, "vtk (OSMesa)", payload(scene), self.timeout)
