@@ -37,15 +37,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..backends import Renderer
 from ..camera import projection_matrix, view_matrix
 from ..errors import SceneError
 from ..geometry import assemble, frame_origin, object_materials, relative_to, requirements
 from ..normals import face_normals
 from ..environment import importable
 from ..scene import Scene
-from . import box_filter, split_materials
-from .peers import TIMEOUT, as_f32, call, missing_runtime, require
+from . import split_materials
+from .peers import PeerRenderer, as_f32, call, missing_runtime, require
 
 __all__ = ["GLFixedRenderer", "check_limits", "runtime", "payload", "versions", "MAX_LIGHTS", "MAX_SHININESS", "NAME"]
 
@@ -137,17 +136,15 @@ def payload(scene: Scene) -> dict:
     }
 
 
-class GLFixedRenderer(Renderer):
+class GLFixedRenderer(PeerRenderer):
     """OpenGL's fixed function drawing the scene (each frame sends the whole scene: small scenes)."""
 
-    timeout = TIMEOUT
+    draw, label = _DRAW, "gl-fixed (OSMesa)"
 
-    def _frame(self, scene: Scene) -> np.ndarray:
-        image, seconds = call(_DRAW, "gl-fixed (OSMesa)", payload(scene), self.timeout)
-        self._info = {"seconds": seconds}
-        return box_filter(image.astype(np.float32) / 255.0, scene.render.ssaa)
+    def message(self, scene: Scene) -> dict:
+        return payload(scene)
 
 
 def versions() -> dict:
     """The OpenGL version and renderer strings of the context the peer draws with."""
-    return call(_DRAW, "gl-fixed (OSMesa)", {"versions": True})
+    return call(_DRAW, GLFixedRenderer.label, {"versions": True})

@@ -28,13 +28,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..backends import Renderer
 from ..errors import BackendError, SceneError
 from ..geometry import assemble, requirements
-from ..scene import toml_text
-from . import split_materials
+from ..scene import Scene, toml_text
+from . import box_filter, split_materials
 
-__all__ = ["ChildProcess", "PeerProcess", "call", "close", "require", "require_per_fragment", "missing_runtime",
-           "as_f32", "mesh_slots", "TIMEOUT"]
+__all__ = ["ChildProcess", "PeerProcess", "PeerRenderer", "call", "close", "require", "require_per_fragment",
+           "missing_runtime", "as_f32", "mesh_slots", "TIMEOUT"]
 
 #: Seconds a child process (a peer's, the OpenGL reference's worker) has to answer one message
 #: before the frame is a :class:`~phongref.errors.BackendError`.
@@ -127,6 +128,30 @@ def call(module: str, label: str, message: dict, timeout: float = TIMEOUT):
             proc.stop()
             _processes.pop(module, None)
         raise
+
+
+class PeerRenderer(Renderer):
+    """A peer drawing the scene in the child process of its draw module: each frame sends
+    :meth:`message` to ``draw`` (``label`` names the child in an error) and box-filters the image it
+    answers, read by :meth:`pixels`, to the scene's size."""
+
+    #: The peer's draw module (its dotted name) and the name of its child process.
+    draw: str
+    label: str
+    timeout = TIMEOUT
+
+    def message(self, scene: Scene) -> dict:
+        """What the draw module is sent for one frame of ``scene``."""
+        raise NotImplementedError
+
+    def pixels(self, image) -> np.ndarray:
+        """The answered image as float32 in [0, 1] (by default from 8-bit codes)."""
+        return image.astype(np.float32) / 255.0
+
+    def _frame(self, scene: Scene) -> np.ndarray:
+        image, seconds = call(self.draw, self.label, self.message(scene), self.timeout)
+        self._info = {"seconds": seconds}
+        return box_filter(self.pixels(image), scene.render.ssaa)
 
 
 def close() -> None:

@@ -41,13 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import frame_origin, object_materials, relative_to, scene_materials
 from ..environment import importable
 from ..scene import Scene
-from . import box_filter
-from .peers import call, mesh_slots, missing_runtime, require, require_per_fragment
+from .peers import PeerRenderer, call, mesh_slots, missing_runtime, require, require_per_fragment
 
 __all__ = ["ThreeRenderer", "check_limits", "runtime", "payload", "NAME", "versions", "three_dir", "PACKAGE_JSON"]
 
@@ -169,20 +167,21 @@ def payload(scene: Scene) -> dict:
     }
 
 
-class ThreeRenderer(Renderer):
+class ThreeRenderer(PeerRenderer):
     """three.js drawing the scene in Chromium (browser and page kept by the child process)."""
 
-    timeout = 180.0  # a browser's start (peers.TIMEOUT for the others)
+    draw, label = _DRAW, "three (Chromium)"
+    timeout = 180.0  # its own, longer than peers.TIMEOUT (the other peers')
 
-    def _frame(self, scene: Scene) -> np.ndarray:
+    def message(self, scene: Scene) -> dict:
         folder, chromium = runtime()
-        image, seconds = call(_DRAW, "three (Chromium)",
-                              {"scene": payload(scene), "three_dir": folder, "chromium": chromium}, self.timeout)
-        self._info = {"seconds": seconds}
-        return box_filter(np.asarray(image, dtype=np.float32), scene.render.ssaa)
+        return {"scene": payload(scene), "three_dir": folder, "chromium": chromium}
+
+    def pixels(self, image) -> np.ndarray:
+        return np.asarray(image, dtype=np.float32)  # the page's float read-back
 
 
 def versions() -> dict:
     """three.js's revision, Chromium's version and the WebGL renderer the page draws with."""
     folder, chromium = runtime()
-    return call(_DRAW, "three (Chromium)", {"versions": True, "three_dir": folder, "chromium": chromium})
+    return call(_DRAW, ThreeRenderer.label, {"versions": True, "three_dir": folder, "chromium": chromium})

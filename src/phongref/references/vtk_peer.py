@@ -34,13 +34,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..backends import Renderer
 from ..errors import SceneError
 from ..geometry import frame_origin, relative_to, scene_materials
 from ..environment import importable
 from ..scene import Scene
-from . import box_filter
-from .peers import TIMEOUT, as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
+from .peers import PeerRenderer, as_f32, call, mesh_slots, missing_runtime, require, require_per_fragment
 
 __all__ = ["VTKRenderer", "check_limits", "runtime", "payload", "NAME", "versions"]
 
@@ -104,17 +102,15 @@ def payload(scene: Scene) -> dict:
     }
 
 
-class VTKRenderer(Renderer):
+class VTKRenderer(PeerRenderer):
     """VTK drawing the scene (each frame builds VTK's pipeline anew in the child process)."""
 
-    timeout = TIMEOUT
+    draw, label = _DRAW, "vtk (OSMesa)"
 
-    def _frame(self, scene: Scene) -> np.ndarray:
-        image, seconds = call(_DRAW, "vtk (OSMesa)", payload(scene), self.timeout)
-        self._info = {"seconds": seconds}
-        return box_filter(image.astype(np.float32) / 255.0, scene.render.ssaa)
+    def message(self, scene: Scene) -> dict:
+        return payload(scene)
 
 
 def versions() -> dict:
     """VTK's version, its window class and the OpenGL it draws with."""
-    return call(_DRAW, "vtk (OSMesa)", {"versions": True})
+    return call(_DRAW, VTKRenderer.label, {"versions": True})
