@@ -712,7 +712,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     import time
 
     from .cache import tally
-    from .comparison import BY_ID, UNREPRODUCIBLE, compare_image, thresholds_with
+    from .comparison import BY_ID, UNREPRODUCIBLE, compare_image, entry_head, thresholds_with
     from .metrics import percent, without_flip
 
     t0 = time.perf_counter()
@@ -736,8 +736,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
                                                        "within_1lsb_interior", "iou", "within_1lsb_silhouette")
                                                        if m.get(k) is not None))
     for d in c.diagnosis:
-        click.echo(f"  {' + '.join(d.causes)}{f' ({d.detail})' if d.detail else ''}: "
-                   f"{'explains' if d.explains else 'does not explain'} (SSIM {d.metrics['ssim']:.4f}, "
+        click.echo(f"  {entry_head(d.causes, d.explains, d.detail)} (SSIM {d.metrics['ssim']:.4f}, "
                    f"{percent(d.metrics['within_1lsb_interior'])} % of the interior within one code, "
                    f"removes {percent(d.explained)} % of the squared difference)")
         if d.explains and d.reproduce:

@@ -83,14 +83,14 @@ def _candidate(case: PackCase, image, out: Path) -> Path:
 
 
 def _message(result, report: Path | None, diagnosed: bool = True) -> str:
+    from .comparison import entry_head
+
     lines = [f"{result.id}: {result.verdict}"]
     lines += [f"  {f}" for f in result.failures if f not in (result.verdict or "")]
     for d in result.diagnosis[:5]:
-        detail = f" ({d['detail']})" if d.get("detail") else ""
-        said = "explains" if d["explains"] else "does not explain"
         again = ("; to check everything else under these conventions: " + d["command_line"]
                  if d["explains"] and d.get("command_line") else "")
-        lines.append(f"  {' + '.join(d['causes'])}{detail}: {said}{again}")
+        lines.append(f"  {entry_head(d['causes'], d['explains'], d.get('detail') or '')}{again}")
     if result.status != "fail" or not diagnosed:  # an error, or diagnose=False: nothing was tried
         pass
     elif not can_diagnose():  # the light install: the image's own conventions only

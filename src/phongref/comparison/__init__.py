@@ -21,7 +21,7 @@ from ..metrics import METRICS, RECORDED
 from .compare import Comparison, compare_image, encoding_flag
 from .conventions import BY_ID, CONVENTIONS, DIAGNOSES, UNREPRODUCIBLE, Convention, Variant
 from .measuring import EdgeTolerance, edge_tolerance, measure
-from .results import Diagnosis, Tried
+from .results import Diagnosis, Tried, entry_head
 from .search import MIN_EXPLAINED, TRIPLE_POOL, diagnose_image, search
 from .thresholds import DEFAULT_THRESHOLDS, REFERENCES, SNAP_BITS, parse_threshold, snap_tolerance, thresholds_with
 
@@ -29,4 +29,4 @@ __all__ = ["compare_image", "diagnose_image", "search", "measure", "Comparison",
            "DEFAULT_THRESHOLDS", "DIAGNOSES", "CONVENTIONS", "BY_ID", "Convention", "Variant", "REFERENCES",
            "METRICS", "RECORDED", "parse_threshold", "thresholds_with", "MIN_EXPLAINED", "UNREPRODUCIBLE",
            "TRIPLE_POOL", "encoding_flag", "SNAP_BITS", "snap_tolerance", "EdgeTolerance",
-           "edge_tolerance"]
+           "edge_tolerance", "entry_head"]

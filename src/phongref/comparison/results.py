@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 from ..metrics import METRICS
 from ..verdict import recheck_command
 
-__all__ = ["Diagnosis", "Tried", "json_metrics"]
+__all__ = ["Diagnosis", "Tried", "json_metrics", "entry_head"]
 
 
 def json_metrics(m: dict) -> dict:
@@ -22,6 +22,12 @@ def json_metrics(m: dict) -> dict:
             v = None if math.isnan(v) else ("inf" if v > 0 else "-inf")
         out[k] = v
     return out
+
+
+def entry_head(causes, explains: bool, detail: str = "") -> str:
+    """How a diagnosis entry (a :class:`Diagnosis` or its JSON) starts where the CLI and
+    :mod:`phongref.testing` print it: ``"a + b (detail): explains"`` or ``"…: does not explain"``."""
+    return f"{' + '.join(causes)}{f' ({detail})' if detail else ''}: {'explains' if explains else 'does not explain'}"
 
 
 @dataclass(frozen=True)
