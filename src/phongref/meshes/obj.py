@@ -19,7 +19,7 @@ from ..errors import SceneError
 from .mesh import Mesh
 from .mtl import read_mtl
 from .polygons import triangulate
-from .text import WHITESPACE, Lines, blocks, numbers, tokens_per_line
+from .text import WHITESPACE, Lines, blocks, numbers, token_starts, tokens_per_line
 
 __all__ = ["read_obj"]
 
@@ -86,10 +86,7 @@ def _face_block(lines: Lines, a: int, b: int, where: str, path: Path):
     its raw (v, vt, vn) indices as written (0: not given)."""
     block = lines.block(a, b)
     buf = np.frombuffer(block, dtype=np.uint8)
-    ws = WHITESPACE[buf]
-    start = ~ws
-    start[1:] &= ws[:-1]
-    first = np.flatnonzero(start)
+    first = token_starts(block)
     line = np.searchsorted(lines.ends[a:b] - lines.starts[a], first)
     count = np.bincount(line, minlength=b - a + 1)
     corners = count - 1

@@ -1,10 +1,11 @@
 """Bulk parsing of text mesh files (OBJ, OFF, ASCII PLY): whole blocks of lines at numpy speed.
 
 Contract. :class:`Lines` indexes a file's lines once (their byte ranges, vectorized).
-:func:`tokens_per_line` counts each line's whitespace-separated tokens in a block of
-consecutive lines, :func:`numbers` converts a block of text to one flat array and says
-whether every token was a number (never a partial array taken as whole), :func:`blocks`
-cuts a set of line indices into runs of consecutive lines of bounded size. Nothing here
+:func:`token_starts` finds where a text's whitespace-separated tokens start,
+:func:`tokens_per_line` counts each line's tokens in a block of consecutive lines,
+:func:`numbers` converts a block of text to one flat array and says whether every token was
+a number (never a partial array taken as whole), :func:`blocks` cuts a set of line indices
+into runs of consecutive lines of bounded size. Nothing here
 raises on malformed text: callers decide, and name the file's line (:meth:`Lines.number`).
 """
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..errors import SceneError
 
-__all__ = ["Lines", "WHITESPACE", "tokens_per_line", "numbers", "indices", "blocks", "BLOCK_LINES"]
+__all__ = ["Lines", "WHITESPACE", "token_starts", "tokens_per_line", "numbers", "indices", "blocks", "BLOCK_LINES"]
 
 #: Bytes that separate tokens (C ``isspace``: what the number parser skips).
 WHITESPACE = np.zeros(256, dtype=bool)
@@ -61,13 +62,17 @@ class Lines:
         return int(i) + 1 + int(np.searchsorted(self.joined, self.starts[i]))
 
 
-def tokens_per_line(lines: Lines, a: int, b: int) -> np.ndarray:
-    """Whitespace-separated tokens on each of the lines ``a`` … ``b``: [b − a + 1] int64."""
-    buf = np.frombuffer(lines.block(a, b), dtype=np.uint8)
-    ws = WHITESPACE[buf]
+def token_starts(text: bytes) -> np.ndarray:
+    """Where each whitespace-separated token of ``text`` starts (byte positions, ascending)."""
+    ws = WHITESPACE[np.frombuffer(text, dtype=np.uint8)]
     start = ~ws
     start[1:] &= ws[:-1]
-    first = np.flatnonzero(start)
+    return np.flatnonzero(start)
+
+
+def tokens_per_line(lines: Lines, a: int, b: int) -> np.ndarray:
+    """Whitespace-separated tokens on each of the lines ``a`` … ``b``: [b − a + 1] int64."""
+    first = token_starts(lines.block(a, b))
     newlines = lines.ends[a:b] - lines.starts[a]
     return np.bincount(np.searchsorted(newlines, first), minlength=b - a + 1).astype(np.int64)
 
