@@ -109,3 +109,21 @@ def test08_machine_names_the_simd_width_dr_jit_compiles_for():
     assert width == (16 if re.search(r"\bavx512f\b", flags) else 8 if re.search(r"\bavx\b", flags) else 4)
     m = machine()
     assert m["simd_width"] == width and m["clock_ghz"] > 0.1 and m["cpus"] >= 1
+
+
+def test09_the_bench_page_renders_the_sections_a_run_measured(tmp_path):
+    """The page's template takes only names it is given (an undefined one is an error): a run that
+    measured nothing but its machine (``--scan-only --scan-triangles 0``) and one with a failed grid
+    cell and a budget without an answer both render, and bench.json holds the run as measured."""
+    import json
+
+    from phongref.bench import write_bench_report
+
+    bare = {"quick": True, "runs": 3, "device": "cpu", "machine": {"cpus": 2, "python": "3", "drjit": "1"}}
+    index = write_bench_report(bare, tmp_path / "bare")
+    assert "Speed grid" in index.read_text() and "Scan-sized mesh" not in index.read_text()
+    assert json.loads((tmp_path / "bare" / "bench.json").read_text()) == bare
+    failed = {**bare, "grid": [{"triangles": 80, "size": 64, "error": "no device"}],
+              "budget": {"metric": "ssim", "bound": 0.99, "per_surface": {"sphere": None}}}
+    html = write_bench_report(failed, tmp_path / "failed").read_text()
+    assert "no device" in html and "sphere: no setting meets it" in html

@@ -527,14 +527,16 @@ _FLOOR_TABLE = """<h3>The machine's floor for each cell</h3>
 </table>
 """
 
+#: The page's sections a run may leave out (``--scan-only``, ``--scan-triangles 0``, no ``--budget``),
+#: as the page is given them then: empty.
+_LEFT_OUT = {"grid": [], "scan": None, "startup": None, "budget": None, "memory": None}
+
 
 def write_bench_report(data: dict, out_dir) -> Path:
     """``index.html`` (tables and plots) and ``bench.json`` into ``out_dir``."""
     import json
 
-    import jinja2
-
-    from .report import COLOURS, figure, save_plot
+    from .report import COLOURS, figure, save_plot, templates
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -569,8 +571,8 @@ def write_bench_report(data: dict, out_dir) -> Path:
             save_plot(plt, fig, ax, out / "img" / f"scaling-{axis}.png", xlabel=label,
                       ylabel="raster warm frame (ms)", title=f"Cost against {axis}", legend=False)
             plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
-                             autoescape=jinja2.select_autoescape(["html", "j2"]))
+    env = templates()
+    written, data = data, {**_LEFT_OUT, **data}  # bench.json holds the run as measured
     grid = data.get("grid") or []
     lean = sorted({n for r in grid for n in (r.get("lean_ms") or {})})
     html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts, lean=lean,
@@ -579,7 +581,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
         floor = env.from_string(_FLOOR_TABLE).render(grid=grid, machine=data.get("machine") or {}, note=FLOOR_NOTE)
         html = html.replace("</body>", floor + "</body>", 1)
     (out / "index.html").write_text(html, encoding="utf-8")
-    (out / "bench.json").write_text(json.dumps(data, indent=1))
+    (out / "bench.json").write_text(json.dumps(written, indent=1))
     return out / "index.html"
 
 

@@ -34,7 +34,7 @@ from .verdict import status as status_word
 from .version import __version__
 
 __all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "command_path",
-           "FIGURES", "INSPECT_BUDGET_BYTES"]
+           "FIGURES", "INSPECT_BUDGET_BYTES", "templates"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
 #: embedded, failing cases first, while they fit; the rest say they were left out.
@@ -348,6 +348,15 @@ def save_plot(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, 
     return out
 
 
+def templates():
+    """The Jinja environment of the pages' templates (``phongref/templates``: the report, the bench
+    and the trade pages): HTML escaped, a name the page is not given an error."""
+    import jinja2
+
+    return jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
+                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
+
+
 COLOURS = {"flat": "tab:blue", "gouraud": "tab:orange", "phong": "tab:green"}
 
 
@@ -526,8 +535,6 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     demonstration cases) is embedded for the cases that did not pass and for demonstrations, those
     that did not pass first, while the folder stays within ``budget`` bytes.
     """
-    import jinja2
-
     page_title = title or "phongref validation"
     from .studies import convergence_order, normal_error_study
 
@@ -587,9 +594,7 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
                   for s in ("sphere", "torus") for w in WEIGHTINGS]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
     made_by = _made_by(results)
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
-                             autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
-    html = env.get_template("report.html.j2").render(
+    html = templates().get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
         summary=_summary(results, seconds), cache=_cache_counts(results), where=str(Path.cwd()),

@@ -537,14 +537,12 @@ def write_trade_report(result: TradeResult, out_dir, *, machine: dict | None = N
     """``index.html`` (the plot, the front with its steps, the answer, every row) and ``trade.json``."""
     import json
 
-    import jinja2
+    from .report import templates
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
     _plot(result, out / "img" / "trade.png")
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
-                             autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
-    html = env.get_template("trade.html.j2").render(r=result, front=list(zip(result.front, result.steps)),
+    html = templates().get_template("trade.html.j2").render(r=result, front=list(zip(result.front, result.steps)),
                                                     machine=machine or {}, plot="img/trade.png")
     (out / "index.html").write_text(html, encoding="utf-8")
     (out / "trade.json").write_text(json.dumps({**result.as_json(), "machine": machine or {}}, indent=1))
