@@ -534,9 +534,7 @@ _LEFT_OUT = {"grid": [], "scan": None, "startup": None, "budget": None, "memory"
 
 def write_bench_report(data: dict, out_dir) -> Path:
     """``index.html`` (tables and plots) and ``bench.json`` into ``out_dir``."""
-    import json
-
-    from .report import COLOURS, figure, save_plot, templates
+    from .report import COLOURS, figure, save_json, save_plot, templates
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -581,7 +579,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
         floor = env.from_string(_FLOOR_TABLE).render(grid=grid, machine=data.get("machine") or {}, note=FLOOR_NOTE)
         html = html.replace("</body>", floor + "</body>", 1)
     (out / "index.html").write_text(html, encoding="utf-8")
-    (out / "bench.json").write_text(json.dumps(written, indent=1))
+    save_json(out / "bench.json", written)
     return out / "index.html"
 
 

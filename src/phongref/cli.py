@@ -504,13 +504,12 @@ def _scan_table(scan: dict) -> dict:
 @click.option("--scan-only", is_flag=True, help="Run only the scan case.")
 def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, scan_only):
     """Measure the speed/accuracy trade and the speed grid against OpenGL and Mitsuba."""
-    import json
-
     from rich.console import Console
     from rich.table import Table
 
     from . import bench as b
     from .backend import default_device
+    from .report import save_json
 
     metric = b.parse_budget(budget) if budget else None
     runs = runs or (3 if quick else 7)
@@ -524,8 +523,7 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     if scan_only:
         index = b.write_bench_report(data, out_dir)
         if json_file:
-            json_file.parent.mkdir(parents=True, exist_ok=True)
-            json_file.write_text(json.dumps(data, indent=1, default=str))
+            save_json(json_file, data, default=str)
         click.echo(f"report: {index}")
         return
     cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
@@ -583,8 +581,7 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
                 click.echo(f"no setting meets {budget} ({surface})")
     index = b.write_bench_report(data, out_dir)
     if json_file:
-        json_file.parent.mkdir(parents=True, exist_ok=True)
-        json_file.write_text(json.dumps(data, indent=1))
+        save_json(json_file, data)
     m = data["memory"]
     click.echo(f"memory: {m['size']}² ssaa {m['ssaa']}, {m['triangles']} triangles: peak RSS {m['peak_rss_mib']:.0f} MiB")
     click.echo(f"report: {index}")
@@ -622,8 +619,6 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
 
     Exit status: 0 done, 1 the budget's answer did not reproduce when re-rendered, 2 usage or input errors.
     """
-    import json
-
     from rich.console import Console
     from rich.table import Table
 
@@ -631,7 +626,8 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     from .bench import machine
     from .backend import default_device
     from .errors import CheckError
-    from .trade import trade as run_trade, write_trade_report
+    from .report import save_json
+    from .trade import trade as run_trade, trade_json, write_trade_report
 
     console = Console(stderr=True)
     say = (lambda msg: console.log(msg)) if sys.stderr.isatty() else None
@@ -663,8 +659,7 @@ def trade(scene_file, budget, reference, shadings, ssaa, precisions, levels, run
     info = {**machine(), "device": default_device()}
     index = write_trade_report(result, out_dir, machine=info)
     if json_file:
-        json_file.parent.mkdir(parents=True, exist_ok=True)
-        json_file.write_text(json.dumps({**result.as_json(), "machine": info}, indent=1))
+        save_json(json_file, trade_json(result, info))
     click.echo(f"report: {index}")
 
 
@@ -708,7 +703,6 @@ def compare(scene_file, image, reference, encoding, thresholds, diagnose, out_di
 
 
 def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_dir, json_file, sets, snap_bits):
-    import json
     import time
 
     from .cache import tally
@@ -749,8 +743,9 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     elif c.diagnosed and not c.diagnosis:
         click.echo("  diagnosis: nothing to explain (the image passes)")
     if json_file:
-        json_file.parent.mkdir(parents=True, exist_ok=True)
-        json_file.write_text(json.dumps({**c.as_json(), "reference_from_cache": cached}, indent=1))
+        from .report import save_json
+
+        save_json(json_file, {**c.as_json(), "reference_from_cache": cached})
     if out_dir is not None:
         from .report import write_report
 

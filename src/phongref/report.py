@@ -34,7 +34,7 @@ from .verdict import status as status_word
 from .version import __version__
 
 __all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status", "command_path",
-           "FIGURES", "INSPECT_BUDGET_BYTES", "templates"]
+           "FIGURES", "INSPECT_BUDGET_BYTES", "templates", "save_json"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
 #: embedded, failing cases first, while they fit; the rest say they were left out.
@@ -128,8 +128,7 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     data = {"summary": _summary(results, seconds), "environment": _made_by(results), "cases": [r.as_json() for r in results]}
     if stress is not None:
         data["stress"] = stress
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=1))
+    save_json(path, data)
     return data
 
 
@@ -355,6 +354,15 @@ def templates():
 
     return jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                               autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
+
+
+def save_json(path, data, *, default=None) -> Path:
+    """``data`` written to ``path`` as indented JSON (its folder made); ``default`` as
+    :func:`json.dumps` takes it. The one way the commands write their JSON files."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, default=default))
+    return path
 
 
 COLOURS = {"flat": "tab:blue", "gouraud": "tab:orange", "phong": "tab:green"}

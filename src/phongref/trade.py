@@ -48,7 +48,7 @@ from .metrics import LSB, compare, silhouette_band
 from .scene import PRECISIONS, SHADINGS, Scene, SceneObject
 
 __all__ = ["trade", "TradeResult", "Level", "levels_of", "has_truth", "sweep", "front_steps",
-           "measure_setting", "measure_item", "check_answer", "write_trade_report", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
+           "measure_setting", "measure_item", "check_answer", "write_trade_report", "trade_json", "REFERENCES", "SILHOUETTE_TOLERANCE", "CHECK_TOLERANCE"]
 
 REFERENCES = ("auto", "truth", "best")
 #: Decimated levels down to ⅛ of the faces keep the silhouette (covered pixel count at SSAA 1)
@@ -533,11 +533,14 @@ def _plot(result: TradeResult, out: Path) -> Path:
                      title=f"{result.scene}: speed against accuracy", legend={"fontsize": 7, "ncol": 2})
 
 
+def trade_json(result: TradeResult, machine: dict | None = None) -> dict:
+    """The trade's JSON record (``trade.json``, ``phongref trade --json``): the result and the machine."""
+    return {**result.as_json(), "machine": machine or {}}
+
+
 def write_trade_report(result: TradeResult, out_dir, *, machine: dict | None = None) -> Path:
     """``index.html`` (the plot, the front with its steps, the answer, every row) and ``trade.json``."""
-    import json
-
-    from .report import templates
+    from .report import save_json, templates
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -545,5 +548,5 @@ def write_trade_report(result: TradeResult, out_dir, *, machine: dict | None = N
     html = templates().get_template("trade.html.j2").render(r=result, front=list(zip(result.front, result.steps)),
                                                     machine=machine or {}, plot="img/trade.png")
     (out / "index.html").write_text(html, encoding="utf-8")
-    (out / "trade.json").write_text(json.dumps({**result.as_json(), "machine": machine or {}}, indent=1))
+    save_json(out / "trade.json", trade_json(result, machine))
     return out / "index.html"
