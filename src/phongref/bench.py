@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
+from .modes import SHADINGS
 from .raster.pipeline import STAGES  # re-exported: the keys of ``CellResult.stage_ms``
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
+from .scene import PRECISIONS, Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",
            "kernel_history", "frame_floor", "FLOOR_NOTE", "llvm_vector_width", "cpu_clock_ghz", "machine", "startup",
@@ -426,7 +427,7 @@ def rebase_cost(*, subdivisions: int = 7, size: int = 512, runs: int = 5, offset
     return out
 
 
-def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("single", "double"),
+def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=PRECISIONS,
                 backends=("raster", "pyrender", "mitsuba"), size: int = 256, runs: int = 3,
                 surfaces=("sphere", "torus"), progress=None):
     """Every setting's warm frame time and error against the exact surface (``truth``), per surface.
@@ -443,7 +444,7 @@ def trade_study(*, subdivisions=(1, 2, 3, 4, 5), ssaa=(1, 2), precisions=("singl
     for surface in surfaces:
         levels = [Level.of(sphere_scene(s, size, surface=surface)) for s in order]
         scene = sphere_scene(order[0], size, surface=surface)
-        measured, _, _, _ = sweep(scene, levels, reference="truth", shadings=("flat", "gouraud", "phong"), ssaa=ssaa,
+        measured, _, _, _ = sweep(scene, levels, reference="truth", shadings=SHADINGS, ssaa=ssaa,
                                   precisions=precisions, backends=backends, runs=runs,
                                   progress=(lambda msg: progress(f"{surface}: {msg}")) if progress else None)
         rows += [{"surface": surface, "subdivisions": order[r["level"]], **r} for r in measured]
@@ -522,14 +523,14 @@ _FLOOR_TABLE = """<h3>The machine's floor for each cell</h3>
 </table>
 """
 
+#: The page's sections a run may leave out (``--scan-only``, ``--scan-triangles 0``, no ``--budget``),
+#: as the page is given them then: empty.
+_LEFT_OUT = {"grid": [], "scan": None, "startup": None, "budget": None, "memory": None}
+
 
 def write_bench_report(data: dict, out_dir) -> Path:
     """``index.html`` (tables and plots) and ``bench.json`` into ``out_dir``."""
-    import json
-
-    import jinja2
-
-    from .report import figure, save_plot
+    from .report import COLOURS, figure, save_json, save_plot, templates
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -541,7 +542,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
         fronts[surface] = pareto(rows)
         plt, fig, ax = figure((7, 4.5))
         for backend, marker in (("raster", "o"), ("pyrender", "s"), ("mitsuba", "^")):
-            for shading, colour in (("flat", "tab:blue"), ("gouraud", "tab:orange"), ("phong", "tab:green")):
+            for shading, colour in COLOURS.items():
                 pts = [(r["ms"], r["flip"]) for r in rows if r["backend"] == backend and r["shading"] == shading]
                 if pts:
                     x, y = zip(*pts)
@@ -564,8 +565,8 @@ def write_bench_report(data: dict, out_dir) -> Path:
             save_plot(plt, fig, ax, out / "img" / f"scaling-{axis}.png", xlabel=label,
                       ylabel="raster warm frame (ms)", title=f"Cost against {axis}", legend=False)
             plots.append({"title": f"Cost against {axis}", "file": f"img/scaling-{axis}.png"})
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
-                             autoescape=jinja2.select_autoescape(["html", "j2"]))
+    env = templates()
+    written, data = data, {**_LEFT_OUT, **data}  # bench.json holds the run as measured
     grid = data.get("grid") or []
     lean = sorted({n for r in grid for n in (r.get("lean_ms") or {})})
     html = env.get_template("bench.html.j2").render(data=data, plots=plots, fronts=fronts, lean=lean,
@@ -574,7 +575,7 @@ def write_bench_report(data: dict, out_dir) -> Path:
         floor = env.from_string(_FLOOR_TABLE).render(grid=grid, machine=data.get("machine") or {}, note=FLOOR_NOTE)
         html = html.replace("</body>", floor + "</body>", 1)
     (out / "index.html").write_text(html, encoding="utf-8")
-    (out / "bench.json").write_text(json.dumps(data, indent=1))
+    save_json(out / "bench.json", written)
     return out / "index.html"
 
 

@@ -26,13 +26,15 @@ import numpy as np
 
 from .imageio import save_png, srgb_encode
 from .metrics import METRICS, percent
+from .modes import SHADINGS
+from .normals import WEIGHTINGS
 from .profiles import PROFILES
 from .verdict import KINDS, MINIMA, STATUSES, case_words, judge, set_flags
 from .verdict import status as status_word
 from .version import __version__
 
 __all__ = ["write_report", "write_json", "write_junit", "figure", "save_plot", "natural_key", "status",
-           "FIGURES", "INSPECT_BUDGET_BYTES"]
+           "FIGURES", "INSPECT_BUDGET_BYTES", "templates", "save_json"]
 
 #: The report folder's size budget (index, images, inspection data): per-pixel inspections are
 #: embedded, failing cases first, while they fit; the rest say they were left out.
@@ -126,8 +128,7 @@ def write_json(results, path: Path, *, seconds: float, stress: dict | None = Non
     data = {"summary": _summary(results, seconds), "environment": _made_by(results), "cases": [r.as_json() for r in results]}
     if stress is not None:
         data["stress"] = stress
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=1))
+    save_json(path, data)
     return data
 
 
@@ -223,7 +224,7 @@ def _summary(results, seconds: float) -> dict:
 
 def _grid(results) -> dict:
     """Counts per reference × shading: ``{"shadings": [...], "rows": [{reference, cells: [{passed, total}]}]}``."""
-    shadings = [s for s in ("flat", "gouraud", "phong") if any(r.shading == s for r in results)]
+    shadings = [s for s in SHADINGS if any(r.shading == s for r in results)]
     refs = sorted({r.reference for r in results}, key=natural_key)
     rows = []
     for ref in refs:
@@ -336,6 +337,24 @@ def save_plot(plt, fig, ax, out: Path, *, xlabel: str, ylabel: str, title: str, 
     return out
 
 
+def templates():
+    """The Jinja environment of the pages' templates (``phongref/templates``: the report, the bench
+    and the trade pages): HTML escaped, a name the page is not given an error."""
+    import jinja2
+
+    return jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
+                              autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
+
+
+def save_json(path, data, *, default=None) -> Path:
+    """``data`` written to ``path`` as indented JSON (its folder made); ``default`` as
+    :func:`json.dumps` takes it. The one way the commands write their JSON files."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, default=default))
+    return path
+
+
 COLOURS = {"flat": "tab:blue", "gouraud": "tab:orange", "phong": "tab:green"}
 
 
@@ -405,13 +424,13 @@ def _comparison_grid(rows, out: Path):
         if r.images:
             by_name.setdefault(r.name, {})[r.shading] = r
     # the coarsest complete variant: where the three modes differ most
-    complete = sorted((n for n in by_name if len(by_name[n]) == 3), key=lambda n: (by_name[n]["phong"].triangles or 0,
+    complete = sorted((n for n in by_name if len(by_name[n]) == len(SHADINGS)), key=lambda n: (by_name[n]["phong"].triangles or 0,
                                                                                      natural_key(n)))
     if not complete:
         return None
     shots = by_name[complete[0]]
     plt, fig, axes = figure((12, 3.3), ncols=4)
-    panels = [(s, shots[s].images["test"]) for s in ("flat", "gouraud", "phong")]
+    panels = [(s, shots[s].images["test"]) for s in SHADINGS]
     panels.append((shots["phong"].reference, shots["phong"].images["reference"]))
     for ax, (title, img) in zip(axes, panels):
         ax.imshow(np.clip(img, 0, 1), interpolation="nearest")
@@ -438,7 +457,7 @@ def _plot_normals(rows, out: Path):
         return None
     plt, fig, ax = figure()
     for surface, style in (("sphere", "o-"), ("torus", "s--")):
-        for w in ("uniform", "area", "angle"):
+        for w in WEIGHTINGS:
             pts = [(r["triangles"], r["mean"]) for r in rows
                    if r["surface"] == surface and r["weighting"] == w and r["mean"] > 1e-9]
             if pts:
@@ -514,8 +533,6 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
     demonstration cases) is embedded for the cases that did not pass and for demonstrations, those
     that did not pass first, while the folder stays within ``budget`` bytes.
     """
-    import jinja2
-
     page_title = title or "phongref validation"
     from .studies import convergence_order, normal_error_study
 
@@ -572,12 +589,10 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         plots.append({"title": "Normal error vs tessellation", "file": f"img/{path.name}", "figure": "normals",
                       "cases": []})
         orders = [{"surface": s, "weighting": w, "order": convergence_order(normal_rows, s, w)}
-                  for s in ("sphere", "torus") for w in ("uniform", "area", "angle")]
+                  for s in ("sphere", "torus") for w in WEIGHTINGS]
     stress_v, stress_breaks, stress_line = _stress_view(stress)
     made_by = _made_by(results)
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
-                             autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
-    html = env.get_template("report.html.j2").render(
+    html = templates().get_template("report.html.j2").render(
         results=view, kinds=kinds, failing=[v for v in view if v["status"] != "pass"], grid=_grid(results),
         counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
         summary=_summary(results, seconds), cache=_cache_counts(results), where=str(Path.cwd()),

@@ -27,7 +27,9 @@ from typing import Callable
 import numpy as np
 
 from ..imageio import LoadedImage
-from ..scene import Scene
+from ..modes import MODES
+from ..normals import WEIGHTINGS
+from ..scene import PROVOKING, Scene
 from ..verdict import set_flags
 
 __all__ = ["Convention", "Variant", "Facts", "CONVENTIONS", "BY_ID", "DIAGNOSES", "UNREPRODUCIBLE", "facts",
@@ -195,7 +197,7 @@ def _tries_inverted(f: Facts) -> tuple:
     if not f.normals:
         return ()
     which = frozenset(i for i, o in enumerate(f.scene.objects)
-                      if f.r.shading == "flat" or o.normals in ("face", "uniform", "area", "angle"))
+                      if f.r.shading == "flat" or o.normals in ("face", *WEIGHTINGS))
     return (Variant(scene=lambda s: _inverted(s, which)),) if which else ()
 
 
@@ -212,10 +214,10 @@ def _tries_falloff(f: Facts) -> tuple:
 
 
 def _tries_weighting(f: Facts) -> tuple:
-    if not (f.normals and f.r.shading in ("gouraud", "phong")):
+    if not (f.normals and MODES[f.r.shading].vertex_normals):
         return ()
     out = []
-    for w in ("uniform", "area", "angle"):
+    for w in WEIGHTINGS:
         objs = frozenset(i for i, o in enumerate(f.scene.objects) if o.normals not in ("face", w))
         if objs:
             out.append(Variant(w, scene=lambda s, w=w, objs=objs: _with_objects(
@@ -330,7 +332,7 @@ def _tries_attenuated_ambient(f: Facts) -> tuple:
 def _tries_flat_vertex_normal(f: Facts) -> tuple:
     if not (f.normals and f.r.shading == "flat" and f.r.flat_normal == "face"):
         return ()
-    if f.r.flat_at in ("first", "last"):
+    if f.r.flat_at in PROVOKING:
         return (_render(flat_normal="vertex"),)
     if f.r.flat_at == "centroid":  # GL_FLAT: the last vertex, lit with its own normal
         return (_render("last", flat_at="last", flat_normal="vertex"), _render("first", flat_at="first", flat_normal="vertex"))
@@ -458,7 +460,7 @@ CONVENTIONS: tuple[Convention, ...] = (
          _when(lambda f: _lit(f) and f.r.specular_normalization == "none", _render(specular_normalization="energy"))),
     _row("flat_for_smooth", "one colour per face (flat) where the scene asks for smooth shading (Gouraud or Phong)",
          'render.shading = "flat"', {"shading"},
-         _when(lambda f: f.r.shading in ("gouraud", "phong"), _render(shading="flat"))),
+         _when(lambda f: MODES[f.r.shading].vertex_normals, _render(shading="flat"))),
     _row("smooth_for_flat", "smooth shading (Gouraud or Phong) where the scene asks for flat",
          'render.shading = "gouraud" | "phong"', {"shading"},
          _when(lambda f: f.r.shading == "flat", _render("gouraud", shading="gouraud"), _render("phong", shading="phong")),
