@@ -361,6 +361,20 @@ def test19_integer_arrays_are_read_as_codes_not_clipped():
     for dtype in (np.int8, np.int16, np.int32, np.int64, np.uint32, np.uint64, np.bool_):
         with pytest.raises(SceneError, match=rf"dtype {np.dtype(dtype).name}.*uint8 / uint16 codes"):
             from_array(np.full((2, 2, 3), 1, dtype))
+    # negative linear values are no light: read as 0, with one warning (values above 1 are HDR: none)
+    from phongref import SceneWarning
+
+    a = np.full((2, 2, 3), 0.5, np.float32)
+    a[0, 0] = -0.25
+    with pytest.warns(SceneWarning, match=r"<array>: 1 pixel holds negative values \(down to -0.25\); they are read as 0"):
+        got = from_array(a)
+    assert got.pixels[0, 0].max() == 0.0 and got.pixels[1, 1, 0] == np.float32(0.5)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        from_array(np.full((2, 2, 3), 2.0, np.float32))  # HDR: no warning
+        from_array(np.full((2, 2, 3), -1e-7, np.float32))  # a rounding of 0: no warning
 
 
 def _seed_scene(shading):

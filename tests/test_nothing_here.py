@@ -285,3 +285,25 @@ def test12_references_render_nothing_as_the_background(reference):
     assert ref.shape == (12, 16, 3) and np.allclose(ref, _background(ref.shape), atol=lsb)
     c = phongref.compare_image(scene, phongref.render(scene), reference=reference)
     assert not c.passed and any(f.startswith("blank") for f in c.failures)
+
+
+def test11b_the_blank_warning_says_why_where_it_can(tmp_path):
+    """A lit scene drawn as the background says why where the geometry shows it (a teacher's trial found
+    a zero-area mesh and an eye inside a sphere blamed on the camera): every triangle of zero area; the
+    eye inside an object whose back faces are culled (cull = 'none' then draws its inside)."""
+    (tmp_path / "line.obj").write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
+    base = ('[camera]\nwidth = 16\nheight = 16\n[[lights]]\nposition = [0.1, 0.1, 0.1]\n[[objects]]\n')
+    cases = {
+        "flat.toml": (base + 'mesh = "line.obj"\n', "(every triangle of the scene has zero area)"),
+        "inside.toml": ('[camera]\nwidth = 16\nheight = 16\neye = [0.0, 0.0, 0.2]\ntarget = [0.0, 0.0, -1.0]\n'
+                        '[render]\nbackground = [0.5, 0.5, 0.5]\n[[lights]]\nposition = [0.1, 0.1, 0.1]\n[[objects]]\nmesh = { generator = "icosphere" }\n',
+                        "(the eye is inside objects[0]'s bounds, where only its back faces would show: "
+                        "render.cull = 'none' draws them"),
+    }
+    for name, (text, said) in cases.items():
+        (tmp_path / name).write_text(text)
+        res = CliRunner().invoke(main, ["render", str(tmp_path / name), "-o", str(tmp_path / "x.png")])
+        assert res.exit_code == 0 and said in res.output, res.output
+    res = CliRunner().invoke(main, ["render", str(tmp_path / "inside.toml"), "-o", str(tmp_path / "y.png"),
+                                    "--set", "render.cull=none"])
+    assert res.exit_code == 0 and "nothing of the scene is in view" not in res.output, res.output

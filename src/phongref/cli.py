@@ -219,8 +219,9 @@ def render(scene_file, output, shading, ssaa, precision, backend, exr, linear, s
     image = render_scene(scene, backend=backend, shading=shading, ssaa=ssaa, precision=precision)
     # (a scene without lights is black anyway, and already warned about)
     if scene.lights and np.array_equal(image, np.broadcast_to(np.float32(scene.render.background), image.shape)):
-        warnings.warn("nothing of the scene is in view: the image is the background everywhere "
-                      "(check camera.eye, target, near and far)", SceneWarning, stacklevel=1)
+        from .geometry import blank_reason
+
+        warnings.warn(blank_reason(scene), SceneWarning, stacklevel=1)
     save_png(image, output, encoding="linear" if linear else "srgb")
     written = [str(output)]
     if exr:

@@ -31,7 +31,7 @@ from .sources import mesh_key, object_mesh  # re-exported: assembly's callers na
 
 __all__ = ["Needs", "Geometry", "DeviceGeometry", "requirements", "assemble", "clear_assembled", "object_mesh",
            "mesh_key", "geometry_key", "scene_materials", "object_materials", "frame_origin", "relative_to",
-           "first_use_order"]
+           "first_use_order", "blank_reason"]
 
 
 @dataclass(frozen=True)
@@ -413,3 +413,22 @@ class DeviceGeometry:
             raise SceneError("materials", f"{len(materials)} materials",
                              f"expected {len(self.materials)}, one per material slot of the prepared geometry")
         return self if materials == self.materials else replace(self, materials=tuple(materials))
+
+
+def blank_reason(scene: Scene) -> str:
+    """Why a lit scene's image may be the background everywhere, as one warning's text: every
+    triangle of zero area, the eye inside an object whose back faces are culled (its inside is
+    all back faces), or else the camera (its eye, target, near and far)."""
+    geo = assemble(scene, requirements(scene, shading="flat"))
+    V, F = geo.vertices, geo.faces
+    head = "nothing of the scene is in view: the image is the background everywhere"
+    if len(F) == 0 or not np.any(np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)):
+        return f"{head} (every triangle of the scene has zero area)"
+    eye = np.asarray(scene.camera.eye, dtype=np.float64)
+    if scene.render.cull == "back":
+        for i in range(len(scene.objects)):
+            P = V[np.unique(F[geo.face_object == i])]
+            if len(P) and np.all(P.min(axis=0) < eye) and np.all(eye < P.max(axis=0)):
+                return (f"{head} (the eye is inside objects[{i}]'s bounds, where only its back faces would show: "
+                        "render.cull = 'none' draws them; else check camera.eye, target, near and far)")
+    return f"{head} (check camera.eye, target, near and far)"

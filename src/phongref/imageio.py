@@ -229,6 +229,10 @@ class LoadedImage:
                            self.encoding, self.bits, self.source)
 
 
+#: How far below zero a float image's value may be without a warning (a renderer's rounding of 0).
+NEGATIVE_SLACK = 1e-6
+
+
 def from_array(image, *, encoding: str = "linear", bits: int | None = None, source: str = "<array>") -> LoadedImage:
     """An in-memory image: ``image`` holds stored values under ``encoding`` (default: linear;
     ``"auto"``: :func:`auto_encoding`, sRGB for integer codes, linear for floats)."""
@@ -254,6 +258,14 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
         count = int(np.count_nonzero(~np.isfinite(a).all(-1)))
         raise SceneError(f"{source} pixel (row {bad[0]}, column {bad[1]})", float(a[tuple(bad)]),
                          f"pixels must be finite; {count} pixel{'s hold' if count != 1 else ' holds'} NaN or Inf")
+    if not integer and (a < -NEGATIVE_SLACK).any():  # a linear image has no light below zero: suspicious, read as 0
+        count = int(np.count_nonzero((a < -NEGATIVE_SLACK).any(-1)))
+        import warnings
+
+        from .errors import SceneWarning
+
+        warnings.warn(SceneWarning(f"{source}: {count} pixel{'s hold' if count != 1 else ' holds'} negative values "
+                                   f"(down to {float(a.min()):.4g}); they are read as 0"), stacklevel=2)
     stored = np.clip(a, 0.0, 1.0)
     return LoadedImage(decode(stored, encoding).astype(np.float32), stored, check_encoding(encoding), bits, source)
 
