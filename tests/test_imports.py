@@ -63,3 +63,14 @@ def test03_a_passing_compare_imports_neither_scipy_nor_what_it_does_not_use(tmp_
             "dask", "distributed", "phongref.trade", "phongref.validate", "phongref.report", "phongref.mistakes"}
     for loaded in (rendered, cached):
         assert not {m for m in lean if m in loaded}, sorted(m for m in lean if m in loaded)
+
+
+def test04_dir_of_the_package_is_its_public_names():
+    """``dir(phongref)`` lists the public API, the submodules loaded and the dunders, not the names
+    the package's own file imports (a teacher's trial saw ``sys``, ``find_spec``, ``TYPE_CHECKING``)."""
+    import phongref
+    import phongref.scene  # noqa: F401  (a loaded submodule is listed)
+
+    names = dir(phongref)
+    assert set(phongref.__all__) <= set(names) and "scene" in names and "__version__" in names
+    assert not {"sys", "types", "import_module", "find_spec", "TYPE_CHECKING", "annotations"} & set(names)

@@ -83,4 +83,6 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+    """The public names, the submodules loaded so far and the dunders (not the imports this file uses)."""
+    return sorted({*__all__, *(k for k, v in globals().items() if k.startswith("__")
+                               or (isinstance(v, types.ModuleType) and v.__name__.startswith(f"{__name__}.")))})
