@@ -59,6 +59,15 @@ def test09_bad_option_values_are_one_line_and_exit_2(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "phongref", "render", str(scene), "-o", str(tmp_path / "o.jpg")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "--output" in proc.stderr and not (tmp_path / "o.jpg").exists()
+    # a --set path that does not fit says what is there (a teacher's trial: "does not fit" alone)
+    from click.testing import CliRunner
+
+    from phongref.cli import main
+
+    for setting, said in (("objects.5.normals=face", "does not fit the scene s.toml: objects has 1 entry (index 0)"),
+                          ("objects.x.normals=face", "objects is a list: expected an index, not 'x'")):
+        out = CliRunner().invoke(main, ["render", str(scene), "-o", str(tmp_path / "o.png"), "--set", setting])
+        assert out.exit_code == 2 and said in out.output, out.output
 
 
 def test10_an_empty_view_is_one_warning(tmp_path):

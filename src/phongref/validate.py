@@ -137,17 +137,29 @@ def set_path(data: dict, path: str, value) -> None:
     keys = path.split(".")
     if not path or any(k == "" for k in keys):
         raise ValueError(f"empty key in {path!r}")
+
+    def index(node: list, k: str, at: str) -> int:
+        """``k`` as an index of the list ``node`` (at path ``at``), or the error that says what it holds."""
+        if not k.lstrip("-").isdigit():
+            raise ValueError(f"{at} is a list: expected an index, not {k!r}")
+        i = int(k)
+        if not -len(node) <= i < len(node):
+            raise IndexError(f"{at} has {len(node)} entr{'y' if len(node) == 1 else 'ies'}"
+                             + ("" if not node else " (index 0)" if len(node) == 1 else f" (0 … {len(node) - 1})"))
+        return i
+
     node = data
-    for k in keys[:-1]:
+    for n, k in enumerate(keys[:-1]):
+        at = ".".join(keys[:n]) or "the scene"
         if isinstance(node, list):
-            node = node[int(k)]
+            node = node[index(node, k, at)]
         elif isinstance(node, dict):
             node = node.setdefault(k, {})
         else:
             raise TypeError(f"{k!r} is inside a value, not a table")
     last = keys[-1]
     if isinstance(node, list):
-        node[int(last)] = value
+        node[index(node, last, ".".join(keys[:-1]))] = value
     elif isinstance(node, dict):
         node[last] = value
     else:
@@ -358,8 +370,10 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override", profi
     for key, value in overrides.items():
         try:
             set_path(data, key, copy.deepcopy(value))
-        except (KeyError, IndexError, ValueError, TypeError):
-            raise SceneError(f"{what} {key}", value, f"does not fit the scene {path.name}") from None
+        except (KeyError, IndexError, ValueError, TypeError) as exc:
+            why = exc.args[0] if exc.args and isinstance(exc.args[0], str) and type(exc) is not KeyError else ""
+            raise SceneError(f"{what} {key}", value, f"does not fit the scene {path.name}"
+                             + (f": {why}" if why else "")) from None
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)
 
 
