@@ -153,6 +153,11 @@ def test02b_attenuation_and_its_spellings():
     scene = scene_from_dict(_with(("render", "flat_at"), "last"))
     assert phongref.RenderSettings(flat_at="first", flat_normal="vertex").flat_normal == "vertex"
     assert scene.render.snap_bits == 0 and isinstance(phongref.RenderSettings(snap_bits=8.0).snap_bits, int)
+    # a colour of the wrong length says a grey number is allowed too; a position does not
+    with pytest.raises(SceneError, match=r"material.diffuse = \[1, 2\]: expected a list of 3 numbers \(RGB\), or one number \(grey\)"):
+        phongref.Material(diffuse=[1, 2])
+    with pytest.raises(SceneError, match=r"expected a list of 3 numbers$"):
+        phongref.Light(position=(1, 2))
 
 
 def test03_resolution_over_the_memory_bound():

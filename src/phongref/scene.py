@@ -123,9 +123,9 @@ def _not_tiny(path: str, value: float) -> None:
         raise SceneError(path, value, f"must be at least {MIN_MAGNITUDE:g} in magnitude (its reciprocal is used)")
 
 
-def _vec3(path: str, value, *, nonneg=False) -> tuple[float, float, float]:
+def _vec3(path: str, value, *, nonneg=False, expected: str = "expected a list of 3 numbers") -> tuple[float, float, float]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
-        raise SceneError(path, value, "expected a list of 3 numbers")
+        raise SceneError(path, value, expected)
     out = tuple(check_number(f"{path}[{i}]", v, lo=0.0 if nonneg else None) for i, v in enumerate(value))
     return out  # type: ignore[return-value]
 
@@ -134,7 +134,7 @@ def _colour(path: str, value) -> tuple[float, float, float]:
     """An RGB colour ≥ 0: three numbers, or one number meaning grey (``0.2`` is ``[0.2, 0.2, 0.2]``)."""
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
         value = (check_number(path, value, lo=0.0),) * 3
-    return _vec3(path, value, nonneg=True)
+    return _vec3(path, value, nonneg=True, expected="expected a list of 3 numbers (RGB), or one number (grey)")
 
 
 def _choice(path: str, value, allowed) -> str:
