@@ -792,3 +792,32 @@ def test36_a_16_bit_png_is_judged_as_the_8_bit_file_it_rounds_to(tmp_path):
         true16 = exact16.copy()
         true16[covered] = np.clip(true16[covered] + off, 0, 65535)
         assert compare_image(scene, from_array(true16.astype(np.uint16), encoding="srgb")).passed == passes, off
+
+
+def test37_profiles_with_a_shading_row_are_named_once_and_never_for_one_convention():
+    """Where a profile does not explain an image alone it is tried with the rows that change only the
+    shading mode, to a mode its renderer draws: each (profile, row) is named once (its best variant), not
+    at all where the row explains alone (a renderer is not blamed for one convention), and the scenes
+    tried warn nothing (a Phong scene with renormalize = false moved to Gouraud would)."""
+    import warnings
+
+    from phongref.profiles import apply_profile
+
+    base = _seed_scene("phong")
+    plain = base.with_render(renormalize=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c = compare_image(plain, render(plain.with_render(specular="blinn")), diagnose=True)
+    assert c.diagnosis[0].causes == ("blinn_vs_phong",) and c.diagnosis[0].explains
+    # an image that is the scene under Gouraud: the row explains alone, so no renderer is named for it
+    c = compare_image(base, render(base.with_render(shading="gouraud")), diagnose=True)
+    assert c.diagnosis[0].causes == ("gouraud_for_phong",)
+    assert not [d for d in c.diagnosis if d.profile and len(d.causes) > 1]
+    # a flat scene drawn by three.js's conventions with Phong: one entry for (three, smooth_for_flat)
+    flat = base.with_render(shading="flat")
+    c = compare_image(flat, render(apply_profile(base, "three")), diagnose=True)
+    pairs = [(d.profile, d.causes[1:]) for d in c.diagnosis if d.profile]
+    assert len(pairs) == len(set(pairs)), pairs
+    first = c.diagnosis[0]
+    assert first.causes == ("profile three", "smooth_for_flat") and first.explains, [d.causes for d in c.diagnosis[:4]]
+    assert first.reproduce == ("--profile", "three", "--set", "render.shading=phong")

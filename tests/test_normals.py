@@ -284,3 +284,9 @@ def test17_auto_normals_on_a_generator_with_edges_warn_once():
     got = said()
     assert len(got) == 1 and "objects[0].normals = 'auto' averages the normals of the mesh 'cube'" in got[0]
     assert said(normals="analytic") == said(normals="face") == said(crease_deg=30.0) == said(weld=False) == []
+    with warnings.catch_warnings(record=True) as w:  # flat shading lights the face normals: nothing rounds
+        warnings.simplefilter("always")
+        phongref.render(phongref.scene_from_dict({"camera": {"width": 8, "height": 8}, "render": {"shading": "flat"},
+                                                  "lights": [{"position": [2, 2, 3]}],
+                                                  "objects": [{"mesh": {"generator": "cube"}}]}))
+    assert not [x for x in w if issubclass(x.category, SceneWarning)]

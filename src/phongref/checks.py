@@ -18,6 +18,7 @@ from __future__ import annotations
 import warnings
 
 from .errors import SceneWarning
+from .modes import MODES
 from .meshes import resolve_materials, sharp_edges, winding
 from .sources import mesh_key, object_mesh
 
@@ -54,7 +55,8 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
             out += resolve_materials(mesh, obj.material, where)[2]
         if obj.normals in ("auto", "file"):
             out += [text for topic, text in mesh.notes if topic == "normals"]
-        if obj.normals == "auto" and obj.crease_deg is None and obj.weld and mesh.normals is None and sharp_edges(mesh):
+        if (obj.normals == "auto" and obj.crease_deg is None and obj.weld and mesh.normals is None
+                and MODES[scene.render.shading].vertex_normals and sharp_edges(mesh)):  # flat shading: face normals
             out.append(f"{where}.normals = 'auto' averages the normals of the mesh {mesh.name!r} where its faces meet "
                        "at an edge (a rounded look); normals = 'analytic' gives its exact normals, 'face' flat faces")
         if obj.normals == "file" and mesh.normals is None and not any(t == "normals" for t, _ in mesh.notes):

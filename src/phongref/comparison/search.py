@@ -50,6 +50,8 @@ import numpy as np
 from ..errors import SceneError, SceneWarning
 from ..imageio import LoadedImage
 from ..metrics import METRICS, without_flip
+from ..backends import BACKENDS
+from ..modes import SHADINGS
 from ..profiles import PROFILES, apply_profile, profile_changes
 from ..scene import Scene
 from ..verdict import judge
@@ -193,7 +195,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     f = facts(scene, candidate, render)
 
     # ---- the profiles: an established renderer's conventions at once ----
-    profiled, profiles_tried = [], []
+    profiled, profiles_tried = {}, []
 
     def profile_entry(name: str, key, make, changes, shading=None) -> bool | None:
         """Whether the image passes under profile ``name`` (``make``: its scene; ``shading``: the
@@ -216,27 +218,37 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             row, v = shading
             causes, reproduce = causes + (row.id,), reproduce + v.reproduce
             detail = f"{detail}; {row.states}" + (f" ({v.detail})" if v.detail else "")
-        profiled.append((len(changes) + (shading is not None), Diagnosis(
-            causes, _public(m), True, (1.0 - mse / base) if base > 0 else 1.0, detail, reproduce, profile=name)))
+        key = (name, causes[1:])  # a (profile, row) pair is named once: by its best variant
+        if key not in profiled or mse < profiled[key][1]:
+            profiled[key] = (len(changes) + (shading is not None), mse, Diagnosis(
+                causes, _public(m), True, (1.0 - mse / base) if base > 0 else 1.0, detail, reproduce, profile=name))
         return True
 
     for name in PROFILES if failures and not image_only else ():  # nothing to explain: no renderer to name
-        changes = profile_changes(scene, name)
-        if not changes:
-            continue
-        alone = profile_entry(name, ("profile", name), lambda: apply_profile(scene, name), changes)
-        if alone is None:
-            continue
-        profiles_tried.append(name)
-        if alone:
-            continue
-        # a renderer drawing another shading mode than the scene asks (OpenGL's fixed function has
-        # no per-pixel shading: its image of a Phong scene is Gouraud): the profile on each shading row's variant
-        for row in (r for r in CONVENTIONS if r.touches == SHADING_ONLY):
-            for v in (v for v in row.tries(f) if v.scene is not None and v.candidate is None and v.reproduce):
-                shaded = v.scene(scene)
-                profile_entry(name, ("profile", name, row.id, v.detail), lambda: apply_profile(shaded, name),
-                              profile_changes(shaded, name), (row, v))
+        with warnings.catch_warnings():  # the tried scenes are phongref's constructions (see model)
+            warnings.simplefilter("ignore", SceneWarning)
+            changes = profile_changes(scene, name)
+            if not changes:
+                continue
+            alone = profile_entry(name, ("profile", name), lambda: apply_profile(scene, name), changes)
+            if alone is None:
+                continue
+            profiles_tried.append(name)
+            if alone:
+                continue
+            # a renderer drawing another shading mode than the scene asks (OpenGL's fixed function has no
+            # per-pixel shading: its image of a Phong scene is Gouraud): the profile on each variant of a row
+            # that changes the mode to one the renderer draws (its backend honours it)
+            modes = BACKENDS[name].honoured("render.shading") if name in BACKENDS else SHADINGS
+            for row in (r for r in CONVENTIONS if r.touches == SHADING_ONLY):
+                for v in row.tries(f):
+                    if v.scene is None or v.candidate is not None or not v.reproduce:
+                        continue
+                    shaded = v.scene(scene)
+                    if shaded.render.shading == scene.render.shading or shaded.render.shading not in modes:
+                        continue
+                    profile_entry(name, ("profile", name, row.id, v.detail), lambda: apply_profile(shaded, name),
+                                  profile_changes(shaded, name), (row, v))
     # ---- single ids: every variant; the best stands for the id ----
     variants: dict = {}
     inapplicable, not_tried = [], []
@@ -314,7 +326,10 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     alone = [frozenset(d.causes) for _, d in ranked if d.explains]
     entries = [d for _, d in sorted(ranked, key=lambda e: (not e[1].explains,
                                                           any(a < frozenset(e[1].causes) for a in alone), e[0]))]
-    profiled = [d for _, d in sorted(profiled, key=lambda p: p[0])]
+    # a profile with a shading row is not named where that row explains alone (a renderer is not blamed
+    # for one convention); fewest changes first, then what is left
+    profiled = [d for n, mse, d in sorted(profiled.values(), key=lambda p: (p[0], p[1]))
+                if not (len(d.causes) > 1 and d.causes[1] in explaining)]
     if any(e.explains and len(e.causes) == 1 for e in entries):  # one convention explains: no renderer is blamed first
         at = sum(e.explains for e in entries)
         entries = entries[:at] + profiled + entries[at:]
