@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import warnings
 
 import numpy as np
 import pytest
@@ -257,3 +258,24 @@ def test13_normals_at_only_some_corners_warn_once(tmp_path):
     with pytest.warns(SceneWarning, match="have no normal in the file; averaged normals") as record:
         scene_from_dict({"lights": [{"position": [2, 2, 2]}], "objects": [{"mesh": "p.obj"}]}, base_dir=tmp_path)
     assert len(record) == 1
+
+
+def test14_zero_area_and_duplicated_faces_say_so(tmp_path):
+    """A face of zero area draws nothing: one warning counts them. A duplicated face (the same corner
+    positions twice) makes the winding disagree, and orient = 'outward' cannot repair it (its copies share
+    every edge; their welded normals cancel): the warning names the duplicate instead (a teacher's trial
+    followed the old advice and got a half-dark triangle). A plain misoriented face still says orient."""
+    cases = {"deg.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 2 2 3\n",
+                         "1 of 2 faces of the mesh 'deg' has zero area (collinear or repeated corners): it draws nothing"),
+             "dup.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nf 1 2 3\nf 4 2 3\n",
+                         "1 of 2 faces of the mesh 'dup' repeats another face's corners (a duplicated face: remove it; "
+                         "orient = 'outward' cannot repair it)"),
+             "flip.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 3 4\n",
+                          "1 of 2 faces of the mesh 'flip' disagree with the majority orientation (orient = 'outward' repairs it)")}
+    for name, (text, said) in cases.items():
+        (tmp_path / name).write_text(text)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            scene_from_dict({"lights": [{"position": [0, 0, 3]}], "objects": [{"mesh": name}]}, base_dir=tmp_path)
+        got = [str(x.message) for x in w if issubclass(x.category, SceneWarning)]
+        assert got == [f"objects[0]: {said}"], got

@@ -19,7 +19,7 @@ import warnings
 
 from .errors import SceneWarning
 from .modes import MODES
-from .meshes import resolve_materials, sharp_edges, winding
+from .meshes import repeated_faces, resolve_materials, sharp_edges, winding, zero_area_faces
 from .sources import mesh_key, object_mesh
 
 __all__ = ["scene_warnings", "warn_scene"]
@@ -62,9 +62,20 @@ def scene_warnings(scene, *, tables: bool = False) -> list[str]:
         if obj.normals == "file" and mesh.normals is None and not any(t == "normals" for t, _ in mesh.notes):
             out.append(f"{where}.normals = 'file': the mesh {mesh.name!r} stores no vertex normals; "
                        "angle-weighted averages are used (normals = 'auto' says so without a warning)")
+        if not isinstance(obj.mesh, dict):  # generators make neither
+            flat = zero_area_faces(mesh)
+            if flat:
+                out.append(f"{where}: {flat} of {len(mesh.faces)} faces of the mesh {mesh.name!r} "
+                           f"{'have' if flat != 1 else 'has'} zero area (collinear or repeated corners): "
+                           f"{'they draw' if flat != 1 else 'it draws'} nothing")
         if obj.orient == "keep" and not isinstance(obj.mesh, dict):  # generators wind CCW outward by construction
             w = winding(mesh)  # measured once per mesh, cached with it
-            if w.disagree:
+            repeated = repeated_faces(mesh) if w.disagree else 0
+            if repeated:  # copies share every edge: no orientation agrees, and welded normals cancel
+                out.append(f"{where}: {repeated} of {len(mesh.faces)} faces of the mesh {mesh.name!r} "
+                           f"{'repeat' if repeated != 1 else 'repeats'} another face's corners (a duplicated face: "
+                           "remove it; orient = 'outward' cannot repair it)")
+            elif w.disagree:
                 out.append(f"{where}: {w.disagree} of {len(mesh.faces)} faces of the mesh {mesh.name!r} disagree "
                            "with the majority orientation (orient = 'outward' repairs it)")
             elif w.inside_out:

@@ -12,8 +12,9 @@ from .generators import GENERATORS, generate, generator_defaults
 from .mesh import Mesh, validate_mesh
 from .mtl import read_mtl, resolve_materials
 from .polygons import triangulate
-from .orientation import Topology, Winding, orient_outward, sharp_edges, topology, winding
+from .orientation import (Topology, Winding, orient_outward, repeated_faces, sharp_edges, topology, winding,
+                          zero_area_faces)
 
 __all__ = ["Mesh", "validate_mesh", "load_mesh_file", "read_mtl", "triangulate", "Winding", "winding",
            "orient_outward", "resolve_materials", "generate", "generator_defaults", "GENERATORS", "Topology",
-           "topology", "sharp_edges"]
+           "topology", "sharp_edges", "repeated_faces", "zero_area_faces"]

@@ -211,6 +211,32 @@ def winding(mesh: Mesh) -> Winding:
     return got
 
 
+def repeated_faces(mesh: Mesh) -> int:
+    """How many faces of ``mesh`` repeat another face's corner positions (welded, in any order):
+    a duplicated face, which no orientation makes consistent (its copies share every edge)."""
+    if len(mesh.faces) < 2:
+        return 0
+    corners = np.sort(topology(mesh).welded[mesh.faces], axis=1)
+    return int(len(corners) - len(np.unique(corners, axis=0)))
+
+
+_FLAT: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def zero_area_faces(mesh: Mesh) -> int:
+    """How many faces of ``mesh`` have zero area (collinear or repeated corners: they draw nothing);
+    cached per mesh."""
+    got = _FLAT.get(mesh)
+    if got is None:
+        V, F = mesh.vertices, mesh.faces
+        got = 0
+        if len(F):
+            cross = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+            got = int(np.count_nonzero(~cross.any(axis=1)))
+        _FLAT[mesh] = got
+    return got
+
+
 def orient_outward(mesh: Mesh) -> Mesh:
     """``mesh`` with consistent, outward winding, measured on the mesh welded by position: each
     piece's faces are turned to its majority winding (ties: the side of its first face), then
