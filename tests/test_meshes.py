@@ -103,3 +103,33 @@ def test07_icosphere_is_closed_and_samples_trimeshs_surface(subdivisions):
     assert key(V) == key(tm.vertices)
     tris = lambda P, T: {frozenset(map(tuple, np.round(P[t], 9))) for t in T}  # noqa: E731
     assert tris(V, F) == tris(tm.vertices, tm.faces)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.integers(0, 2 ** 31 - 1), st.integers(1, 40), st.integers(0, 10))
+def test08_zero_area_faces_counts_what_the_cross_product_says(seed, faces, flat):
+    """:func:`~phongref.meshes.zero_area_faces` (products compared, in chunks) counts exactly the faces
+    whose cross product is zero: random faces, ``flat`` of them made collinear or given a repeated corner,
+    a chunk smaller than the mesh."""
+    from phongref.meshes import Mesh, zero_area_faces
+    from phongref.meshes import orientation
+
+    rng = np.random.default_rng(seed)
+    V = rng.integers(-4, 5, size=(3 * faces + 3 * flat, 3)).astype(np.float64) * 0.25
+    F = rng.integers(0, len(V), size=(faces + flat, 3))
+    for k in range(flat):  # collinear (c = a + 2(b − a)) or a repeated corner
+        a, b, c = F[faces + k]
+        if k % 2:
+            V[c] = V[a] + 2.0 * (V[b] - V[a])
+        else:
+            F[faces + k, 2] = a
+    want = int(np.count_nonzero(~np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]).any(axis=1)))
+    old = orientation.FLAT_CHUNK
+    try:
+        orientation.FLAT_CHUNK = 7
+        assert zero_area_faces(Mesh(V, F)) == want >= 0
+    finally:
+        orientation.FLAT_CHUNK = old
