@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import warnings
 import json
 
 import numpy as np
@@ -20,7 +21,7 @@ import pytest
 from click.testing import CliRunner
 
 import phongref
-from phongref import Camera, SceneError, SceneObject
+from phongref import Camera, SceneError, SceneObject, SceneWarning
 from phongref.cli import main
 from phongref.inspection import inspect_image, triangle_ids
 from phongref.profile import row_profile, write_profile
@@ -72,9 +73,11 @@ def test01_an_empty_frame_is_the_background_exactly(kind, precision):
         shading = ("flat", "gouraud", "phong")[i % 3]
         scene = _scene(EMPTY[kind], projection, precision=precision, depth=depth, ssaa=ssaa, origin=origin,
                        shading=shading)
-        with RasterRenderer(scene, device=device, backend=backend) as r:
-            img = r.render()
-            info = r.info
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", r"objects\[0\]: 1 of 1 faces .* has zero area", SceneWarning)  # test02 asserts it
+            with RasterRenderer(scene, device=device, backend=backend) as r:
+                img = r.render()
+                info = r.info
         assert img.shape == (64, 64, 3) and img.dtype == np.float32
         assert np.array_equal(img, _background(img.shape)), (projection, depth, ssaa, origin, shading)
         assert info["covered"] == 0
@@ -88,9 +91,14 @@ def test02_the_sliver_reaches_the_depth_pass():
         r.render()
         assert r.info["primitives"] == 1 and r.info["fragments"] > 0 and r.info["covered"] == 0
     for kind in ("zero_area", "outside", "behind", "back_facing"):
-        with phongref.prepare(_scene(EMPTY[kind])) as r:
-            r.render()
-            assert r.info["primitives"] == 0 and r.info["fragments"] == 0, kind
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            with phongref.prepare(_scene(EMPTY[kind])) as r:
+                r.render()
+                assert r.info["primitives"] == 0 and r.info["fragments"] == 0, kind
+        said = [str(w.message) for w in seen if issubclass(w.category, phongref.SceneWarning)]
+        assert said == (["objects[0]: 1 of 1 faces of the mesh 'tri' has zero area (collinear or repeated corners): "
+                         "it draws nothing"] if kind == "zero_area" else []), (kind, said)
 
 
 @pytest.mark.parametrize("precision", ["single", "double"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from phongref import Camera, SceneObject, Transform
 from phongref.meshes import Mesh
@@ -47,7 +47,9 @@ def test01_random_convex_meshes_are_covered_exactly_once(seed, n, view):
     silhouette = (front + back) > 0
     cracks = int(np.sum(silhouette & ((front == 0) | (back == 0))))
     doubles = int(np.sum((front > 1) | (back > 1)))
-    assert silhouette.sum() > 0
+    # a hull that covers no pixel centre (seed 1 319 816 857, 5 points, 17² far off) says nothing:
+    # such examples do not count (Hypothesis draws others), so no pass rests on an empty silhouette
+    assume(silhouette.sum() > 0)
     assert cracks == 0 and doubles == 0, (cracks, doubles)
 
 

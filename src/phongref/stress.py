@@ -20,10 +20,12 @@ at the origin, at unit scale, …). Every image is also counted for NaN and Inf.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .errors import SceneWarning
 from .meshes import Mesh, generate
 from .metrics import LSB, coverage_iou
 from .normals import WEIGHTINGS
@@ -211,9 +213,13 @@ def study_geometry() -> list[dict]:
     rows = []
     for normals in (*WEIGHTINGS, "face"):
         scene = replace(offset_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
-        ref = _render(scene, "double")
+        with warnings.catch_warnings():  # its zero-area faces are the study's point, not the user's input
+            warnings.simplefilter("ignore", SceneWarning)
+            ref = _render(scene, "double")
         for p in PRECISIONS:
-            img = _render(scene, p)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SceneWarning)
+                img = _render(scene, p)
             within, err = _agree(img, ref)
             rows.append(StressRow(study="geometry", parameter="degenerate triangles, normals", value=normals,
                                   precision=p, within_1lsb=within, max_abs=err, nan=_nan(img)))
