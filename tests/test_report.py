@@ -494,3 +494,18 @@ def test19_junit_classnames_hold_no_package_separator(tmp_path):
     r.passed, r.seconds = True, 0.1
     case = ET.parse(write_junit([r], tmp_path / "j.xml")).getroot().find("testcase")
     assert case.get("classname") == "real-crease-30_0" and case.get("name") == "real-crease-30.0/phong/pyrender"
+
+
+def test20_the_report_says_what_each_number_means(report):
+    """A student reading the report meets ssim, within_1lsb_interior, iou...: a glossary (closed by
+    default) names each recorded metric's meaning and which way is better (a teacher's trial found none)."""
+    import re
+
+    from phongref.metrics import MEANINGS, RECORDED
+
+    html = report[0].read_text()
+    glossary = re.search(r'<details id="glossary">(.*?)</details>', html, re.S).group(1)
+    assert set(MEANINGS) == set(RECORDED)
+    for name in RECORDED:
+        assert f"<dt><code>{name}</code></dt>" in glossary
+    assert "higher is better" in glossary and "lower is better" in glossary and "interior" in glossary

@@ -12,7 +12,7 @@ import contextvars
 
 import numpy as np
 
-__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED",
+__all__ = ["compare", "ssim", "psnr", "flip", "coverage_iou", "silhouette_band", "interior", "share", "percent", "LSB", "METRICS", "RECORDED", "MEANINGS",
            "without_flip"]
 
 #: The metrics of a comparison (and of each diagnosis entry), in JSON order.
@@ -22,6 +22,22 @@ METRICS = ("ssim", "psnr", "flip", "max_abs", "mean_abs", "within_1lsb", "within
            "within_1lsb_silhouette")
 #: What a case's record (JSON, report) keeps: the metrics and the two coverages.
 RECORDED = METRICS + ("coverage", "coverage_test")
+#: What each of :data:`RECORDED` measures, in a sentence (the report's glossary).
+MEANINGS = {
+    "ssim": "structural similarity of the two images (1 = the same structure; skimage's SSIM on the linear values)",
+    "psnr": "peak signal-to-noise ratio in dB (higher = closer; infinite for identical images)",
+    "flip": "NVIDIA's FLIP perceptual difference (0 = indistinguishable)",
+    "max_abs": "the largest difference of any channel at any pixel (linear values, 1 = full scale)",
+    "mean_abs": "the mean difference over every channel and pixel",
+    "within_1lsb": "the share of all pixels whose every channel is within one 8-bit code (1/255)",
+    "within_1lsb_interior": "the same share over the interior: pixels covered in both images with their 3×3 "
+                            "neighbourhood covered too (the pixels no fill rule or antialiasing can move)",
+    "iou": "intersection over union of the two images' covered pixels (1 = the same silhouette)",
+    "within_1lsb_silhouette": "the share of the silhouette pixels (the band on both sides of the coverage edge) "
+                              "within one code: measured for another renderer's image",
+    "coverage": "the share of the image the reference covers",
+    "coverage_test": "the share of the image the image under test covers",
+}
 
 #: One step of an 8-bit framebuffer.
 LSB = 1.0 / 255.0

@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from .imageio import save_png, srgb_encode
-from .metrics import METRICS, percent
+from .metrics import MEANINGS, METRICS, RECORDED, percent
 from .modes import SHADINGS
 from .normals import WEIGHTINGS
 from .profiles import PROFILES
-from .verdict import KINDS, MINIMA, STATUSES, case_words, judge, set_flags
+from .verdict import KINDS, MAXIMA, MINIMA, STATUSES, case_words, judge, set_flags
 from .verdict import status as status_word
 from .version import __version__
 
@@ -597,7 +597,8 @@ def write_report(results, out_dir: Path, *, seconds: float, normal_rows=None, st
         counts={s: sum(v["status"] == s for v in view) for s in STATUSES},
         summary=_summary(results, seconds), cache=_cache_counts(results), where=str(Path.cwd()),
         title=page_title, percent=percent, plots=plots, normal_orders=orders, version=__version__, fmt=_fmt,
-        made_by=made_by,
+        made_by=made_by, glossary=[(k, MEANINGS[k], "higher is better" if k in MINIMA else
+                                    "lower is better" if k in MAXIMA else "") for k in RECORDED],
         stress=stress_v, stress_breaks=stress_breaks, stress_line=stress_line, srgb_table=_srgb_table(),
         magma=_gradient("magma"))
     index = out_dir / "index.html"
