@@ -234,3 +234,18 @@ def test06_inspect_takes_render_fields_and_says_what_it_samples(tmp_path):
     assert "viewer: local" in text and "(one sample at the pixel's centre; the image averages render.ssaa = 2²)" in text
     out = CliRunner().invoke(main, ["profile", str(scenes / "cube.toml"), "-o", str(tmp_path / "p.png")])
     assert out.exit_code == 2 and "--reference raster, --no-reference" in out.output and "Traceback" not in out.output
+
+
+def test07_an_attenuated_light_shows_its_distance_and_factor():
+    """A point light with an attenuation shows the distance d and the factor 1/(kc + kl·d + kq·d²)
+    (a teacher's trial rebuilt them by hand); per corner under Gouraud; absent without attenuation."""
+    from phongref.validate import DEFAULT_SUITE, scene_with_overrides
+
+    path = DEFAULT_SUITE.parent / "scenes" / "sphere.toml"
+    scene = scene_with_overrides(path, {"lights.0.attenuation": [1.0, 0.1, 0.05]})
+    got = phongref.inspect(scene, 80, 70)
+    light = got["lights"][0]
+    d = float(np.linalg.norm(np.asarray(scene.lights[0].position) - np.asarray(got["position"])))
+    assert abs(light["distance"] - d) < 1e-5 and abs(light["attenuation"] - 1 / (1 + 0.1 * d + 0.05 * d * d)) < 1e-6
+    assert len(phongref.inspect(scene, 80, 70, shading="gouraud")["lights"][0]["attenuation"]) == 3
+    assert "distance" not in phongref.inspect(path, 80, 70)["lights"][0]

@@ -167,7 +167,7 @@ def _term_columns(evaluated: str, ctx, colour, terms) -> dict:
             "position": None if position is None else position + origin,  # back in world coordinates
             "normal": corners(terms.get("normal")), "view": corners(terms.get("view"))}
     for i, rec in enumerate(terms.get("lights", [])):
-        for name in ("l", "n_dot_l", "r", "h"):
+        for name in ("l", "n_dot_l", "distance", "attenuation", "r", "h"):
             if name in rec:
                 cols[f"light{i}.{name}"] = corners(rec[name])
         for name in ("ambient", "diffuse", "specular"):
@@ -213,7 +213,8 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         triangle faces away, its normal then flipped; else None),
         ``triangle`` (index into the scene's concatenated triangles, or None for background),
         ``barycentrics`` (weights of its vertices 0, 1, 2), ``position``, ``normal`` (as shaded: −n
-        on a two-sided back face), ``view`` (the v used), ``lights`` (per light: ``l``, ``n_dot_l``, ``r`` (Phong) or ``h`` (Blinn),
+        on a two-sided back face), ``view`` (the v used), ``lights`` (per light: ``l``, ``n_dot_l``, for an attenuated point light
+        its ``distance`` and ``attenuation`` factor 1/(kc + kl·d + kq·d²), ``r`` (Phong) or ``h`` (Blinn),
         ``fresnel`` (with ``render.fresnel = "schlick"``: the weight (1 − v·h)^5 of white in F),
         ``ambient``, ``diffuse``, ``specular`` — RGB; attenuated as the light asks), ``colour`` (the model's sum) and ``pixel_value``
         (as the image stores it: clamped when ``render.clamp``, the background where nothing is hit).
@@ -257,7 +258,7 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         out["back_face"] = bool(cols["back_face"][0, 0])
     for i, light in enumerate(scene.lights):
         rec = {"kind": light.kind}
-        for name in ("l", "n_dot_l", "r", "h", "fresnel", "ambient", "diffuse", "specular"):
+        for name in ("l", "n_dot_l", "distance", "attenuation", "r", "h", "fresnel", "ambient", "diffuse", "specular"):
             if f"light{i}.{name}" in cols:
                 rec[name] = vec(f"light{i}.{name}")
         for name in ("ambient", "diffuse", "specular"):

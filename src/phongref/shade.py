@@ -265,6 +265,8 @@ def evaluate(T: Types, ctx: Lighting, p, n, mat: MaterialFields, *, terms: dict 
         ndl = dr.dot(n, l)
         if rec is not None:
             rec[i].update(l=l, n_dot_l=ndl)
+            if att is not None:  # the point light's distance and its factor 1/(kc + kl·d + kq·d²)
+                rec[i].update(distance=dr.norm(to_light(i, light)), attenuation=att)
         if want_d:
             lambert = dr.maximum(ndl, 0.0)
             diffuse = coef("diffuse", light.diffuse) * (lambert if att is None else lambert * att)
