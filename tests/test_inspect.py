@@ -249,3 +249,8 @@ def test07_an_attenuated_light_shows_its_distance_and_factor():
     assert abs(light["distance"] - d) < 1e-5 and abs(light["attenuation"] - 1 / (1 + 0.1 * d + 0.05 * d * d)) < 1e-6
     assert len(phongref.inspect(scene, 80, 70, shading="gouraud")["lights"][0]["attenuation"]) == 3
     assert "distance" not in phongref.inspect(path, 80, 70)["lights"][0]
+    # Schlick's Fresnel weight is shown as documented (it was recorded but never listed): (1 − v·h)^5
+    got = phongref.inspect(scene_with_overrides(path, {"render.fresnel": "schlick", "render.specular": "blinn"}), 80, 70)
+    light = got["lights"][0]
+    h = np.asarray(light["h"])
+    assert abs(light["fresnel"] - (1 - float(np.clip(np.dot(got["view"], h), 0, 1))) ** 5) < 1e-5

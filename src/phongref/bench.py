@@ -20,7 +20,7 @@ import numpy as np
 
 from .frontier import fastest_within, pareto, parse_budget, time_frames  # re-exported: shared with trade
 from .modes import SHADINGS
-from .raster.pipeline import STAGES  # re-exported: the keys of ``CellResult.stage_ms``
+from .raster import STAGES  # re-exported: the keys of ``CellResult.stage_ms`` (loads no engine)
 from .scene import PRECISIONS, Camera, Light, Material, RenderSettings, Scene, SceneObject, Transform
 
 __all__ = ["rebase_cost", "sphere_scene", "time_frames", "anchor_grid", "grid_cell", "CellResult", "STAGES", "lean_anchors",

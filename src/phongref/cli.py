@@ -38,16 +38,14 @@ def _backend_names():
     return list(BACKENDS)
 
 
-def _compare_references():
-    from .comparison import REFERENCES
+def _names(module: str, name: str):
+    """A :class:`_LiveChoice` source: ``phongref.<module>.<name>``, imported when the choice is used."""
+    def read():
+        from importlib import import_module
 
-    return REFERENCES
+        return getattr(import_module(f".{module}", __package__), name)
 
-
-def _trade_references():
-    from .trade import REFERENCES
-
-    return REFERENCES
+    return read
 
 
 class _LiveHelp(click.Option):
@@ -340,19 +338,12 @@ def _validate(suites, out_dir, json_file, junit_file, jobs, scheduler, only, str
     from .verdict import STATUSES, exit_status
 
     only = only or None
-    if candidates is not None and not candidates.is_dir():
-        raise SceneError("--candidates", str(candidates), "no such folder")
+    if candidates is not None:
+        from .export import check_candidates
+
+        check_candidates(candidates, pack)
     if pack is not None and candidates is None:
         raise SceneError("--pack", str(pack), "judges another renderer's images: give them with --candidates DIR")
-    if candidates is not None:
-        from .export import is_pack
-
-        if is_pack(candidates):  # the pack itself, or another: never a renderer's images
-            here = candidates.resolve()
-            which = ("the pack itself" if pack is not None and Path(pack).resolve() in (here, here / "index.json")
-                     else "a reference pack")
-            raise SceneError("--candidates", str(candidates), f"is {which}: give the pack with --pack PACK, and "
-                             "the folder your renderer wrote its images to with --candidates DIR")
     if candidates is not None:  # another renderer's images: checked here, one after another
         for flag, value, given in (("--jobs", jobs, jobs != 1), ("--scheduler", scheduler, scheduler),
                                    ("--stress", stress, stress)):
@@ -519,7 +510,7 @@ def bench(quick, out_dir, json_file, budget, runs, scheduler, scan_triangles, sc
     if scan_only:
         index = b.write_bench_report(data, out_dir)
         if json_file:
-            save_json(json_file, data, default=str)
+            save_json(json_file, data)
         click.echo(f"report: {index}")
         return
     cells = b.anchor_grid(runs=runs, scheduler=scheduler, progress=say)
@@ -598,7 +589,7 @@ def _list(kind=str):
 @main.command()
 @click.argument("scene_file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--budget", help="Report the fastest setting meeting it, e.g. SSIM=0.99, FLIP=0.05 or MAX_ABS=0.1.")
-@click.option("--reference", type=_LiveChoice(_trade_references), default="auto", show_default=True,
+@click.option("--reference", type=_LiveChoice(_names("trade", "REFERENCES")), default="auto", show_default=True,
               help="truth: the exact surface (spheres, one torus); best: phongref's most accurate setting (a self-reference).")
 @click.option("--shadings", callback=_list(), default=",".join(SHADING_NAMES), show_default=True)
 @click.option("--ssaa", callback=_list(int), default="1,2", show_default=True)
@@ -672,7 +663,7 @@ class _VocabularyCommand(click.Command):
 @main.command(cls=_VocabularyCommand)
 @click.argument("scene_file", type=click.Path(path_type=Path))  # a folder, JSON, an image: the loader says so
 @click.argument("image", type=click.Path(path_type=Path))
-@click.option("--reference", type=_LiveChoice(_compare_references), default="raster",
+@click.option("--reference", type=_LiveChoice(_names("comparison", "REFERENCES")), default="raster",
               show_default=True, help="The backend that renders the reference.")
 @click.option("--encoding", default="auto", show_default=True, metavar="auto|linear|srgb|'gamma G'",
               help="How IMAGE's values are encoded (auto: a PNG's sRGB/gAMA tags, untagged PNG = sRGB; EXR, .npy linear).")
@@ -739,7 +730,7 @@ def _compare(scene_file, image, reference, encoding, thresholds, diagnose, out_d
     if json_file:
         from .report import save_json
 
-        save_json(json_file, {**c.as_json(), "reference_from_cache": cached})
+        save_json(json_file, c.as_json())
     if out_dir is not None:
         from .report import write_report
 

@@ -26,7 +26,7 @@ from .errors import PlatformError
 from .version import __version__
 
 __all__ = ["EXTRAS", "importable", "missing_extra", "canonical_name", "LIBRARIES", "SYSTEM_PACKAGES", "versions", "system_packages", "gl_strings", "describe", "text", "pins",
-           "pin_mismatches", "three_dir"]
+           "pin_mismatches", "three_dir", "peers_dir"]
 
 #: The optional parts of the install (pyproject.toml's extras) → the top-level modules they bring, by
 #: import name, and what needs them. The core install (``pip install phongref``) has none of them.
@@ -114,14 +114,21 @@ def versions() -> dict[str, str]:
     return out
 
 
+def peers_dir():
+    """The checkout's ``peers/`` folder: the npm project (``package.json``, the pins) that
+    ``scripts/setup_peers.sh`` installs three.js into."""
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[2] / "peers"
+
+
 def three_dir():
     """The three.js package the ``three`` peer runs: ``$PHONGREF_THREE_DIR``, else
-    ``peers/node_modules/three`` (what ``scripts/setup_peers.sh`` installs)."""
-    import os
+    ``peers/node_modules/three`` (:func:`peers_dir`)."""
     from pathlib import Path
 
     env = os.environ.get("PHONGREF_THREE_DIR")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "peers" / "node_modules" / "three"
+    return Path(env) if env else peers_dir() / "node_modules" / "three"
 
 
 def _three_version() -> str:

@@ -423,6 +423,20 @@ def is_pack(folder: str | Path) -> bool:
     return isinstance(data, dict) and data.get("format") == PACK_FORMAT and isinstance(data.get("cases"), list)
 
 
+def check_candidates(candidates: str | Path, pack: str | Path | None = None) -> Path:
+    """``candidates`` as a folder of another renderer's images, or the SceneError that says why not:
+    no such folder, or a reference pack (``pack`` itself, or another: never a renderer's images)."""
+    candidates = Path(candidates)
+    if not candidates.is_dir():
+        raise SceneError("--candidates", str(candidates), "no such folder")
+    if is_pack(candidates):
+        itself = pack is not None and _pack_folder(pack).resolve() == candidates.resolve()
+        raise SceneError("--candidates", str(candidates), f"is {'the pack itself' if itself else 'a reference pack'}: "
+                         "give the pack with --pack PACK, and the folder your renderer wrote its images to with "
+                         "--candidates DIR")
+    return candidates
+
+
 def load_pack(pack: str | Path, *, only=None, field: str = "--pack") -> list[PackCase]:
     """The cases of the reference pack ``pack`` (a folder with ``index.json``, or that file itself:
     what :func:`export_suite` returns), those matching the globs ``only`` (as
@@ -463,7 +477,7 @@ def pack_summary(pack: str | Path) -> str:
     cases, folder = load_pack(pack), _pack_folder(pack)
     size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
     n = len({c.name for c in cases})
-    return (f"{folder / 'index.json'}: {n} case{'' if n == 1 else 's'}, {len(cases)} folders "
+    return (f"{folder / 'index.json'}: {n} case{'' if n == 1 else 's'}, {len(cases)} folder{'' if len(cases) == 1 else 's'} "
             f"(one per case and shading), {size / 1e6:.1f} MB")
 
 
@@ -702,10 +716,8 @@ def run_candidates(cases, candidates: str | Path, *, encoding: str = "auto", kee
     """:func:`run_candidate` for every agreement case of ``cases`` (suite cases, or a pack's
     :class:`PackCase` list; ``progress(i, case)`` before each). The candidate folder is scanned
     first (:func:`scan_candidates`: a warning for each file no case reads; ``known``: every case a
-    file may be meant for, default ``cases``)."""
-    candidates = Path(candidates)
-    if not candidates.is_dir():
-        raise SceneError("--candidates", str(candidates), "no such folder")
+    file may be meant for, default ``cases``; :func:`check_candidates` first)."""
+    candidates = check_candidates(candidates)
     given = list(cases)
     cases = [c for c in given if isinstance(c, PackCase) or is_agreement(c)]
     if not cases:

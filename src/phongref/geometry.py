@@ -22,7 +22,7 @@ import numpy as np
 from .backend import device_array
 from .checks import warn_scene
 from .errors import SceneError
-from .meshes import Mesh, orient_outward, resolve_materials, topology
+from .meshes import Mesh, orient_outward, resolve_materials, topology, zero_area_count
 from .modes import MODES
 from .progress import step
 from .normals import object_normals, polygon_flat
@@ -422,7 +422,7 @@ def blank_reason(scene: Scene) -> str:
     geo = assemble(scene, requirements(scene, shading="flat"))
     V, F = geo.vertices, geo.faces
     head = "nothing of the scene is in view: the image is the background everywhere"
-    if len(F) == 0 or not np.any(np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)):
+    if zero_area_count(V, F) == len(F):
         return f"{head} (every triangle of the scene has zero area)"
     eye = np.asarray(scene.camera.eye, dtype=np.float64)
     if scene.render.cull == "back":

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 import struct
+import warnings
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
+from .errors import SceneError, SceneWarning
 
 __all__ = ["to_uint8", "save_png", "save_exr", "save_npy", "srgb_encode", "srgb_decode", "encode", "decode",
            "quantize", "check_encoding", "LoadedImage", "read_image", "load_image", "from_array", "ENCODINGS",
@@ -260,10 +261,6 @@ def from_array(image, *, encoding: str = "linear", bits: int | None = None, sour
                          f"pixels must be finite; {count} pixel{'s hold' if count != 1 else ' holds'} NaN or Inf")
     if not integer and (a < -NEGATIVE_SLACK).any():  # a linear image has no light below zero: suspicious, read as 0
         count = int(np.count_nonzero((a < -NEGATIVE_SLACK).any(-1)))
-        import warnings
-
-        from .errors import SceneWarning
-
         warnings.warn(SceneWarning(f"{source}: {count} pixel{'s hold' if count != 1 else ' holds'} negative values "
                                    f"(down to {float(a.min()):.4g}); they are read as 0"), stacklevel=2)
     stored = np.clip(a, 0.0, 1.0)

@@ -36,7 +36,12 @@ import numpy as np
 from .errors import SceneError
 from .scene import Scene
 
-__all__ = ["inspect", "inspect_image", "triangle_ids"]
+__all__ = ["inspect", "inspect_image", "triangle_ids", "LIGHT_GEOMETRY", "LIGHT_COLOURS"]
+
+#: A light's terms that are geometry at the point the model is evaluated (per corner under Gouraud).
+LIGHT_GEOMETRY = ("l", "n_dot_l", "distance", "attenuation", "r", "h", "fresnel")
+#: A light's colour terms (interpolated under Gouraud; zero where the scene leaves the term out).
+LIGHT_COLOURS = ("ambient", "diffuse", "specular")
 
 
 def _load(scene):
@@ -167,10 +172,10 @@ def _term_columns(evaluated: str, ctx, colour, terms) -> dict:
             "position": None if position is None else position + origin,  # back in world coordinates
             "normal": corners(terms.get("normal")), "view": corners(terms.get("view"))}
     for i, rec in enumerate(terms.get("lights", [])):
-        for name in ("l", "n_dot_l", "distance", "attenuation", "r", "h"):
+        for name in LIGHT_GEOMETRY:
             if name in rec:
                 cols[f"light{i}.{name}"] = corners(rec[name])
-        for name in ("ambient", "diffuse", "specular"):
+        for name in LIGHT_COLOURS:
             cols[f"light{i}.{name}"] = sample(rec.get(name))
     cols["colour"] = _np(colour, K).reshape(K, 3)
     return {k: v for k, v in cols.items() if v is not None}
@@ -247,7 +252,7 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         v = [float(c) for c in cols[name][0]]
         if len(v) == 1:
             return v[0]
-        if evaluated == "vertex" and name.split(".")[-1] in ("normal", "view", "l", "n_dot_l", "r", "h"):
+        if evaluated == "vertex" and name.split(".")[-1] in ("normal", "view", *LIGHT_GEOMETRY):
             k = len(v) // 3
             return [tuple(v[i * k:(i + 1) * k]) if k > 1 else v[i] for i in range(3)]
         return tuple(v)
@@ -258,10 +263,10 @@ def inspect(scene, x: int, y: int, *, backend: str = "raster", device: str | Non
         out["back_face"] = bool(cols["back_face"][0, 0])
     for i, light in enumerate(scene.lights):
         rec = {"kind": light.kind}
-        for name in ("l", "n_dot_l", "distance", "attenuation", "r", "h", "fresnel", "ambient", "diffuse", "specular"):
+        for name in (*LIGHT_GEOMETRY, *LIGHT_COLOURS):
             if f"light{i}.{name}" in cols:
                 rec[name] = vec(f"light{i}.{name}")
-        for name in ("ambient", "diffuse", "specular"):
+        for name in LIGHT_COLOURS:
             rec.setdefault(name, (0.0, 0.0, 0.0))  # not computed: the scene makes it zero
         out["lights"].append(rec)
     c = np.asarray(out["colour"])

@@ -116,6 +116,12 @@ def fill_render(profile: Profile, table: dict) -> dict:
     return {k: v for k, v in merged.items() if k in table or _acts(k, v, merged)}
 
 
+def _acting(profile: Profile, render: dict) -> dict:
+    """The profile's render values that act under ``render`` (all but a :data:`CONDITIONAL` one
+    whose setting is not there)."""
+    return {k: v for k, v in profile.render.items() if _acts(k, v, render)}
+
+
 def _attenuated_point(table: dict) -> bool:
     """Whether a light's table is a point light with an attenuation (where :attr:`Profile.point_lights` act)."""
     attenuated = table.get("attenuation") is not None or table.get("falloff", "none") != "none"
@@ -138,8 +144,7 @@ def put_profile(data: dict, name: str, *, later: dict | None = None) -> dict:
     render = data.get("render", {})
     if isinstance(render, dict):  # anything else: the scene parser's error, as without --profile
         after = {k.partition(".")[2]: v for k, v in later.items() if k.startswith("render.")}
-        merged = {**render, **p.render, **after}
-        out["render"] = {**render, **{k: v for k, v in p.render.items() if _acts(k, v, merged)}, "profile": name}
+        out["render"] = {**render, **_acting(p, {**render, **p.render, **after}), "profile": name}
     lights = data.get("lights")
     if isinstance(lights, list):
         def point(i, t):  # the light as it will be (later's values set on it): where the profile's values act
@@ -156,8 +161,7 @@ def apply_profile(scene: Scene, name: str) -> Scene:
     lights = tuple(replace(L, **p.point_lights) if L.kind == "point" and L.attenuation_factors is not None else L
                    for L in scene.lights)
     merged = {**{f.name: getattr(scene.render, f.name) for f in fields(scene.render)}, **p.render}
-    render = {k: v for k, v in p.render.items() if _acts(k, v, merged)}
-    return replace(scene, render=replace(scene.render, **render), lights=lights)
+    return replace(scene, render=replace(scene.render, **_acting(p, merged)), lights=lights)
 
 
 def profile_rows(name: str) -> list[tuple[str, str, str]]:

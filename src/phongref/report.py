@@ -346,12 +346,12 @@ def templates():
                               autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined)
 
 
-def save_json(path, data, *, default=None) -> Path:
-    """``data`` written to ``path`` as indented JSON (its folder made); ``default`` as
-    :func:`json.dumps` takes it. The one way the commands write their JSON files."""
+def save_json(path, data) -> Path:
+    """``data`` written to ``path`` as indented JSON (its folder made): how the reports, the bench,
+    the trade and the commands' ``--json`` write their files."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=1, default=default))
+    path.write_text(json.dumps(data, indent=1))
     return path
 
 

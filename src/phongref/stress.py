@@ -211,18 +211,16 @@ def study_geometry() -> list[dict]:
     zero = np.stack([np.arange(50), np.arange(50), np.arange(1, 51)], -1)
     mesh = Mesh(extra_v, np.vstack([F, needles, zero]), None, None, "degenerate")
     rows = []
-    for normals in (*WEIGHTINGS, "face"):
-        scene = replace(offset_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
-        with warnings.catch_warnings():  # its zero-area faces are the study's point, not the user's input
-            warnings.simplefilter("ignore", SceneWarning)
+    with warnings.catch_warnings():  # its zero-area faces are the study's point, not the user's input
+        warnings.simplefilter("ignore", SceneWarning)
+        for normals in (*WEIGHTINGS, "face"):
+            scene = replace(offset_scene(), objects=(SceneObject(mesh=mesh, normals=normals),))
             ref = _render(scene, "double")
-        for p in PRECISIONS:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", SceneWarning)
+            for p in PRECISIONS:
                 img = _render(scene, p)
-            within, err = _agree(img, ref)
-            rows.append(StressRow(study="geometry", parameter="degenerate triangles, normals", value=normals,
-                                  precision=p, within_1lsb=within, max_abs=err, nan=_nan(img)))
+                within, err = _agree(img, ref)
+                rows.append(StressRow(study="geometry", parameter="degenerate triangles, normals", value=normals,
+                                      precision=p, within_1lsb=within, max_abs=err, nan=_nan(img)))
     return rows
 
 

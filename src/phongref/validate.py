@@ -131,8 +131,8 @@ class CaseResult:
 def set_path(data: dict, path: str, value) -> None:
     """Set ``value`` at a dotted ``path`` of nested TOML data (``"objects.0.mesh.subdivisions"``).
 
-    Integers index lists; missing tables are created. Raises ``KeyError``, ``IndexError``,
-    ``ValueError`` or ``TypeError`` where the path does not fit the data (callers name the field).
+    Integers index lists; missing tables are created. Raises ``IndexError``, ``ValueError`` or
+    ``TypeError`` where the path does not fit the data, saying what is there (callers name the field).
     """
     keys = path.split(".")
     if not path or any(k == "" for k in keys):
@@ -140,7 +140,7 @@ def set_path(data: dict, path: str, value) -> None:
 
     def index(node: list, k: str, at: str) -> int:
         """``k`` as an index of the list ``node`` (at path ``at``), or the error that says what it holds."""
-        if not k.lstrip("-").isdigit():
+        if not k.removeprefix("-").isdigit():
             raise ValueError(f"{at} is a list: expected an index, not {k!r}")
         i = int(k)
         if not -len(node) <= i < len(node):
@@ -370,8 +370,8 @@ def scene_with_overrides(path, overrides: dict, *, what: str = "override", profi
     for key, value in overrides.items():
         try:
             set_path(data, key, copy.deepcopy(value))
-        except (KeyError, IndexError, ValueError, TypeError) as exc:
-            why = exc.args[0] if exc.args and isinstance(exc.args[0], str) and type(exc) is not KeyError else ""
+        except (IndexError, ValueError, TypeError) as exc:  # set_path's, each saying what is there
+            why = exc.args[0] if exc.args and isinstance(exc.args[0], str) else ""
             raise SceneError(f"{what} {key}", value, f"does not fit the scene {path.name}"
                              + (f": {why}" if why else "")) from None
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)

@@ -19,6 +19,7 @@ commands (a convention's reproduce flags, a suite case's overrides on the report
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
 __all__ = ["judge", "verdict_line", "status", "exit_status", "MIN_COVERAGE", "MINIMA", "MAXIMA", "KINDS", "STATUSES", "recheck_command",
@@ -79,7 +80,7 @@ def verdict_line(failures, diagnosis, *, under=()) -> str:
         from .profiles import PROFILES
 
         also = "".join(f" + {c}" for c in causes[1:])  # a shading mode beside the profile's conventions
-        flags = " ".join(first["reproduce"] if isinstance(first, dict) else first.reproduce)
+        flags = shlex.join(first["reproduce"] if isinstance(first, dict) else first.reproduce)
         return (f"FAIL{said}: differs by the conventions of {PROFILES[profile].renderer}{also} ({flags}) "
                 f"({'; '.join(failures)})")
     return f"FAIL{said}: differs by known conventions: {' + '.join(causes)} ({'; '.join(failures)})"

@@ -147,7 +147,7 @@ class Comparison:
                 "metrics": json_metrics(self.metrics), "thresholds": self.thresholds, "passed": self.passed,
                 "failures": list(self.failures), "verdict": self.verdict, "conventions": list(self.conventions),
                 "command": list(self.command), "diagnosis": [d.as_json() for d in self.diagnosis],
-                "tried": self.tried.as_json() if self.tried else None}
+                "tried": self.tried.as_json() if self.tried else None, "reference_from_cache": self.reference_from_cache}
 
 
 def _candidate(image, encoding: str) -> LoadedImage:

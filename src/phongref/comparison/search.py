@@ -47,10 +47,10 @@ from typing import Callable
 
 import numpy as np
 
+from ..backends import BACKENDS
 from ..errors import SceneError, SceneWarning
 from ..imageio import LoadedImage
 from ..metrics import METRICS, without_flip
-from ..backends import BACKENDS
 from ..modes import SHADINGS
 from ..profiles import PROFILES, apply_profile, profile_changes
 from ..scene import Scene
@@ -193,6 +193,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
         return _Try(fix, cand, ref, mse, (1.0 - mse / base) if base > 0 else 0.0)
 
     f = facts(scene, candidate, render)
+    offered = {row.id: row.tries(f) for row in CONVENTIONS}  # once per row (a row may estimate, rendering)
 
     # ---- the profiles: an established renderer's conventions at once ----
     profiled, profiles_tried = {}, []
@@ -241,7 +242,7 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
             # that changes the mode to one the renderer draws (its backend honours it)
             modes = BACKENDS[name].honoured("render.shading") if name in BACKENDS else SHADINGS
             for row in (r for r in CONVENTIONS if r.touches == SHADING_ONLY):
-                for v in row.tries(f):
+                for v in offered[row.id]:
                     if v.scene is None or v.candidate is not None or not v.reproduce:
                         continue
                     shaded = v.scene(scene)
@@ -252,7 +253,6 @@ def search(scene: Scene, candidate: LoadedImage, reference: np.ndarray, *, thres
     # ---- single ids: every variant; the best stands for the id ----
     variants: dict = {}
     inapplicable, not_tried = [], []
-    offered = {row.id: row.tries(f) for row in CONVENTIONS}  # once per row (a row may estimate, rendering)
     usable = {k: tuple(v for v in vs if v.scene is None) if image_only else vs for k, vs in offered.items()}
     for row in CONVENTIONS:
         tries = [t for t in (attempt(_Fix((row.id,), (v,), row.touches)) for v in usable[row.id]) if t is not None]

@@ -13,8 +13,8 @@ from .mesh import Mesh, validate_mesh
 from .mtl import read_mtl, resolve_materials
 from .polygons import triangulate
 from .orientation import (Topology, Winding, orient_outward, repeated_faces, sharp_edges, topology, winding,
-                          zero_area_faces)
+                          zero_area_count, zero_area_faces)
 
 __all__ = ["Mesh", "validate_mesh", "load_mesh_file", "read_mtl", "triangulate", "Winding", "winding",
            "orient_outward", "resolve_materials", "generate", "generator_defaults", "GENERATORS", "Topology",
-           "topology", "sharp_edges", "repeated_faces", "zero_area_faces"]
+           "topology", "sharp_edges", "repeated_faces", "zero_area_count", "zero_area_faces"]

@@ -104,9 +104,9 @@ def sharp_edges(mesh: Mesh) -> bool:
             n = np.asarray(mesh.analytic, dtype=np.float64)
             first = np.full(int(welded.max()) + 1, -1, dtype=np.int64)
             first[welded[::-1]] = np.arange(len(welded) - 1, -1, -1)  # each position's first vertex
-            cos = np.einsum("ij,ij->i", n, n[first[welded]])
-            got = bool((cos < np.cos(np.radians(SHARP_DEG)) * np.linalg.norm(n, axis=1)
-                        * np.linalg.norm(n[first[welded]], axis=1)).any())
+            m = n[first[welded]]  # the normal of the first vertex at each vertex's position
+            cos = np.einsum("ij,ij->i", n, m)
+            got = bool((cos < np.cos(np.radians(SHARP_DEG)) * np.linalg.norm(n, axis=1) * np.linalg.norm(m, axis=1)).any())
         _SHARP[mesh] = got
     return got
 
@@ -226,21 +226,26 @@ _FLAT: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 FLAT_CHUNK = 1 << 18
 
 
+def zero_area_count(V: np.ndarray, F: np.ndarray) -> int:
+    """How many triangles ``F`` (indices into the positions ``V``) have zero area: collinear or
+    repeated corners, a cross product of exactly zero."""
+    X, Y, Z = (np.ascontiguousarray(V[:, k]) for k in range(3))
+    count = 0
+    for start in range(0, len(F), FLAT_CHUNK):  # in chunks: a scan's temporaries stay small
+        i0, i1, i2 = F[start:start + FLAT_CHUNK].T
+        x0, y0, z0 = X[i0], Y[i0], Z[i0]
+        ux, uy, uz = X[i1] - x0, Y[i1] - y0, Z[i1] - z0
+        vx, vy, vz = X[i2] - x0, Y[i2] - y0, Z[i2] - z0
+        # the cross product's components are zero exactly where their two products are equal
+        count += int(np.count_nonzero((uy * vz == uz * vy) & (uz * vx == ux * vz) & (ux * vy == uy * vx)))
+    return count
+
+
 def zero_area_faces(mesh: Mesh) -> int:
-    """How many faces of ``mesh`` have zero area (collinear or repeated corners: they draw nothing);
-    cached per mesh."""
+    """:func:`zero_area_count` of ``mesh``'s faces (they draw nothing), cached per mesh."""
     got = _FLAT.get(mesh)
     if got is None:
-        X, Y, Z = (np.ascontiguousarray(mesh.vertices[:, k]) for k in range(3))
-        got = 0
-        for start in range(0, len(mesh.faces), FLAT_CHUNK):  # in chunks: a scan's temporaries stay small
-            i0, i1, i2 = mesh.faces[start:start + FLAT_CHUNK].T
-            x0, y0, z0 = X[i0], Y[i0], Z[i0]
-            ux, uy, uz = X[i1] - x0, Y[i1] - y0, Z[i1] - z0
-            vx, vy, vz = X[i2] - x0, Y[i2] - y0, Z[i2] - z0
-            # the cross product's components are zero exactly where their two products are equal
-            got += int(np.count_nonzero((uy * vz == uz * vy) & (uz * vx == ux * vz) & (ux * vy == uy * vx)))
-        _FLAT[mesh] = got
+        got = _FLAT[mesh] = zero_area_count(mesh.vertices, mesh.faces)
     return got
 
 

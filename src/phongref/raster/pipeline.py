@@ -19,6 +19,7 @@ from ..camera import projection_matrix, view_matrix
 from ..geometry import DeviceGeometry, assemble, frame_origin, geometry_key, relative_to, requirements, scene_materials
 from ..scene import Scene
 from ..shade import Lighting, shade_surface, vertex_records
+from . import STAGES  # re-exported: the stage names mark() takes
 from .clip import primitives
 from .coverage import spans, sweep
 from .depth import visibility
@@ -27,9 +28,6 @@ from .vertex import to_clip, to_window
 
 __all__ = ["RasterRenderer", "Prepared", "rasterize", "coverage_counts", "box_filter", "resolve", "STAGES"]
 
-#: The stages of a frame, in order: what :func:`rasterize` and :meth:`RasterRenderer.profile` book
-#: kernels to (``mark(stage, ...)``).
-STAGES = ("vertex", "clip", "coverage", "depth", "interpolate", "shade", "resolve")
 
 
 def _no_mark(stage: str, *outputs) -> None:

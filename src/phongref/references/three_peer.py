@@ -36,13 +36,12 @@ from __future__ import annotations
 import json
 import math
 import shutil
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
 from ..geometry import frame_origin, object_materials, relative_to, scene_materials
-from ..environment import importable, three_dir  # three_dir re-exported: the package the peer runs
+from ..environment import importable, peers_dir, three_dir  # three_dir re-exported: the package the peer runs
 from ..scene import Scene
 from .peers import PeerRenderer, call, mesh_slots, missing_runtime, require, require_per_fragment
 
@@ -51,7 +50,7 @@ __all__ = ["ThreeRenderer", "check_limits", "runtime", "payload", "NAME", "versi
 NAME = "three"
 _DRAW = "phongref.references.three_draw"
 #: The npm package that pins three.js (its one owner); ``bash scripts/setup_peers.sh`` installs it.
-PACKAGE_JSON = Path(__file__).resolve().parents[3] / "peers" / "package.json"
+PACKAGE_JSON = peers_dir() / "package.json"
 #: three.js's point-light decay per phongref attenuation (kc, kl, kq): 1/d^decay.
 _DECAY = {None: 0.0, (0.0, 0.0, 1.0): 2.0, (0.0, 1.0, 0.0): 1.0}
 
